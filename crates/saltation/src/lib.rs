@@ -12,3 +12,5 @@ pub use saltation_dem as dem;
 pub use saltation_powerlaw as powerlaw;
 pub use saltation_turbulence as turbulence;
 pub use saltation_wind as wind;
+
+pub mod cli;
