@@ -160,8 +160,7 @@ impl GrainStressBins {
             });
         }
         if let Some(k) = self.grid.cell_of(y) {
-            let q = (fx * FORCE_SCALE) as i128;
-            self.bins[k] = self.bins[k].wrapping_add(q);
+            self.bins[k] = self.bins[k].wrapping_add(force_to_fixed(fx));
         }
         Ok(())
     }
@@ -322,8 +321,44 @@ impl SolidBins {
     }
 }
 
+/// A force (|fx| ≤ [`MAX_GRAIN_FORCE`]) in units of 2⁻⁸⁰ N, truncated toward zero.
+///
+/// Split in two 40-bit halves so that both conversions are native f64 → i64 ones (a direct
+/// f64 → i128 cast is a slow library call). Both products by powers of two and the
+/// subtraction are exact.
+#[inline]
+pub(crate) fn force_to_fixed(fx: f64) -> i128 {
+    const HALF: f64 = 1_099_511_627_776.0; // 2⁴⁰
+    let hi = (fx * HALF).trunc();
+    let lo = ((fx * HALF - hi) * HALF) as i64;
+    ((hi as i64 as i128) << 40) + lo as i128
+}
+
 /// Converts a fixed-point force sum to newtons.
 #[inline]
 pub(crate) fn force_from_fixed(q: i128) -> f64 {
     q as f64 / FORCE_SCALE
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn split_conversion_equals_the_direct_i128_cast() {
+        let mut x = 1e-30_f64;
+        while x < MAX_GRAIN_FORCE {
+            for v in [x, -x, x * 1.234_567_89, -x * 7.654_321] {
+                if v.abs() <= MAX_GRAIN_FORCE {
+                    assert_eq!(force_to_fixed(v), (v * FORCE_SCALE) as i128, "{v}");
+                }
+            }
+            x *= 1.37;
+        }
+        assert_eq!(force_to_fixed(0.0), 0);
+        assert_eq!(
+            force_to_fixed(MAX_GRAIN_FORCE),
+            (MAX_GRAIN_FORCE * FORCE_SCALE) as i128
+        );
+    }
 }

@@ -21,6 +21,17 @@ pub enum BedRule {
         /// Height over which the bulk value is averaged (m; default 2 D).
         bulk_window: f64,
     },
+    /// The lineage's wind-speed rule (saltation_physics.md §6.3, `Davidcparrar/Saltation`
+    /// `Wind.h`): h0 is the lowest grid face from which the wind, integrated with the
+    /// window's air stress, exceeds `fraction` × u* within one cell, i.e. the lowest face
+    /// k with sign(τa) √(|τa|/ρa)/κ · ln(Δy/y0) > `fraction` · u* in cell k. It only sees
+    /// the stress of grains that were given forces, and grains below h0 feel none (D6); so
+    /// that the bed can re-expose itself, h0 moves **down by at most one cell per update**
+    /// (our choice; upward moves are not limited). Resolution: one cell.
+    WindSpeed {
+        /// Fraction of u* (default 0.1).
+        fraction: f64,
+    },
     /// h0 stays where [`WindConfig::initial_bed_height`] or [`WindProfile::set_bed_height`]
     /// put it.
     Fixed,
@@ -138,6 +149,14 @@ impl WindConfig {
             }
             positive("bulk window", bulk_window)?;
         }
+        if let BedRule::WindSpeed { fraction } = self.bed
+            && !(fraction > 0.0 && fraction < 1.0)
+        {
+            return Err(WindError::BadFraction {
+                name: "bed wind-speed ratio",
+                value: fraction,
+            });
+        }
         finite("initial bed height", self.initial_bed_height)?;
         Ok(())
     }
@@ -148,8 +167,14 @@ impl WindConfig {
 pub struct UpdateReport {
     /// Bed height h0 used for the new profile (m).
     pub bed_height: f64,
-    /// h0 from the solid-fraction rule, when it could be evaluated (m).
+    /// h0 from the solid-fraction rule whenever solid bins were given and hold solid (m);
+    /// evaluated for every rule (with fraction 0.5 and a 2 D window for the other rules, Δy = D/2
+    /// assumed) so that the rules can be compared.
     pub solid_fraction_bed_height: Option<f64>,
+    /// h0 from the lineage's wind-speed rule with fraction 0.1 (or the configured one), from
+    /// this window's stress, before any step limit (m). Evaluated for every rule so that the
+    /// two can be compared.
+    pub wind_speed_bed_height: f64,
     /// Steps averaged in the window.
     pub steps: u32,
     /// Largest |Δu| over the nodes caused by this update (m/s).
@@ -260,6 +285,22 @@ impl WindProfile {
         finite("bed height", h0)?;
         self.set_h0(h0);
         self.rebuild();
+        Ok(())
+    }
+
+    /// Whether a grain with centre height `y` feels the wind (y > h0; decisions.md D6).
+    #[inline]
+    pub fn feels_wind(&self, y: f64) -> bool {
+        y > self.h0
+    }
+
+    /// Changes the imposed shear velocity (for ramps of θ): τ becomes ρa u*² from the next
+    /// [`Self::update`] on, and the profile relaxes toward it like any other change. Errors
+    /// on u* ≤ 0 or non-finite.
+    pub fn set_shear_velocity(&mut self, shear_velocity: f64) -> Result<(), WindError> {
+        positive("shear velocity", shear_velocity)?;
+        self.cfg.shear_velocity = shear_velocity;
+        self.tau = self.cfg.air.density * shear_velocity * shear_velocity;
         Ok(())
     }
 
@@ -408,17 +449,29 @@ impl WindProfile {
         self.window.clear();
         self.steps = 0;
 
-        let mut solid_h0 = None;
-        if let BedRule::SolidFraction {
-            fraction,
-            bulk_window,
-        } = self.cfg.bed
-            && let Some(s) = solid
-        {
-            solid_h0 = solid_fraction_bed_height(s, self.cfg.footprint_area, fraction, bulk_window);
-            if let Some(h) = solid_h0 {
-                self.set_h0(h);
-            }
+        // The solid-fraction rule is evaluated whenever solid bins are given (diagnostic for
+        // the other rules, with the default fraction 0.5 and window 2 Δy·2).
+        let (sf_fraction, sf_window, sf_rule) = match self.cfg.bed {
+            BedRule::SolidFraction {
+                fraction,
+                bulk_window,
+            } => (fraction, bulk_window, true),
+            _ => (0.5, 4.0 * self.cfg.grid.dy(), false),
+        };
+        let solid_h0 = solid.and_then(|s| {
+            solid_fraction_bed_height(s, self.cfg.footprint_area, sf_fraction, sf_window)
+        });
+        if sf_rule && let Some(h) = solid_h0 {
+            self.set_h0(h);
+        }
+
+        let ws_fraction = match self.cfg.bed {
+            BedRule::WindSpeed { fraction } => fraction,
+            _ => 0.1,
+        };
+        let ws_h0 = self.wind_speed_bed_height(ws_fraction);
+        if let BedRule::WindSpeed { .. } = self.cfg.bed {
+            self.set_h0(ws_h0.max(self.h0 - self.cfg.grid.dy()));
         }
 
         self.solve_fresh();
@@ -438,10 +491,27 @@ impl WindProfile {
         Ok(UpdateReport {
             bed_height: self.h0,
             solid_fraction_bed_height: solid_h0,
+            wind_speed_bed_height: ws_h0,
             steps,
             max_change,
             surface_grain_stress: surface,
         })
+    }
+
+    /// The lineage rule on the current `tau_g`.
+    fn wind_speed_bed_height(&self, fraction: f64) -> f64 {
+        let g = self.cfg.grid;
+        let rho = self.cfg.air.density;
+        let span = (g.dy() / self.cfg.roughness).ln();
+        let threshold = fraction * self.cfg.shear_velocity;
+        for k in 0..g.cells() {
+            let tau_a = self.tau - 0.5 * (self.tau_g[k] + self.tau_g[k + 1]);
+            let du = tau_a.signum() * (tau_a.abs() / rho).sqrt() / self.cfg.kappa * span;
+            if du > threshold {
+                return g.face(k);
+            }
+        }
+        g.top()
     }
 
     /// The fresh (unrelaxed) profile from `tau_g` into `fresh`.

@@ -542,3 +542,83 @@ fn hard_case_hundred_times_threshold_stays_finite_and_non_negative() {
     assert!(wind.speed_at(top) <= law * (1.0 + 1e-12));
     assert!(wind.speed_at(top) > 0.5 * law);
 }
+
+/// A settled-looking bed: grains on a jittered simple-cubic lattice, 12 layers, spacing 0.95 D
+/// (φ ≈ 0.61 for spheres of diameter D).
+fn lattice_bed(lx: f64, lz: f64, rng: &mut Pcg64) -> Vec<f64> {
+    let a = 0.95 * D;
+    let (nx, nz) = ((lx / a) as usize, (lz / a) as usize);
+    let mut ys = vec![];
+    for layer in 0..12 {
+        for _ in 0..nx * nz {
+            ys.push(0.5 * D + layer as f64 * a + 0.1 * D * (rng.random::<f64>() - 0.5));
+        }
+    }
+    ys
+}
+
+#[test]
+fn wind_speed_bed_rule_agrees_with_solid_fraction_rule_within_half_a_diameter() {
+    let (lx, lz) = (20.0 * D, 7.5 * D);
+    let mut rng = Pcg64::seed_from_u64(21);
+    let bed = lattice_bed(lx, lz, &mut rng);
+    let top = bed.iter().cloned().fold(0.0, f64::max);
+    let mut cfg = WindConfig::new(0.25, D, 200.0 * D, lx * lz).unwrap();
+    cfg.bed = BedRule::WindSpeed { fraction: 0.1 };
+    cfg.window_steps = 10;
+    // start 3 D above the bed: the rule must walk down (one cell per update) and stop there
+    cfg.initial_bed_height = top + 3.0 * D;
+    let mut wind = WindProfile::new(cfg).unwrap();
+    let mut bins = wind.new_stress_bins();
+    let mut solid = wind.new_solid_bins();
+    for &y in &bed {
+        solid.add_sphere(y, 0.5 * D).unwrap();
+    }
+    let mut reports = vec![];
+    for _ in 0..150 {
+        loop {
+            bins.clear();
+            for &y in &bed {
+                let f = wind.fluid_force(&Cheng, Lift::Off, y, D, [0.0; 3], [0.0; 3]);
+                bins.add(y, f[0]).unwrap();
+            }
+            if wind.record_step(&bins).unwrap() {
+                break;
+            }
+        }
+        reports.push(wind.update(Some(&solid)).unwrap());
+    }
+    let last = reports.last().unwrap();
+    let sf = last.solid_fraction_bed_height.unwrap();
+    assert!((sf - top).abs() < 0.6 * D, "solid-fraction h0 {} D", sf / D);
+    // The rule flickers between two neighbouring faces: at the upper one the top layer sits
+    // below h0, carries no stress, and the rule steps down one cell; there the exposed layer
+    // chokes the wind and the rule steps back up. The upper face (where the lineage, whose bed
+    // grains always carry stress, would stay) agrees with the solid-fraction rule within half
+    // a diameter; the time mean, within 0.75 D (measured 0.68 D for this bed).
+    let tail = &reports[100..];
+    let (lo, hi) = tail.iter().fold((f64::MAX, f64::MIN), |(a, b), r| {
+        (a.min(r.bed_height), b.max(r.bed_height))
+    });
+    assert!(
+        hi - lo <= cfg.grid.dy() * 1.000_001,
+        "range {} D",
+        (hi - lo) / D
+    );
+    assert!(
+        (hi - sf).abs() <= 0.5 * D,
+        "upper h0 {} D vs {} D",
+        hi / D,
+        sf / D
+    );
+    let mean = tail.iter().map(|r| r.bed_height).sum::<f64>() / tail.len() as f64;
+    assert!(
+        (mean - sf).abs() <= 0.75 * D,
+        "mean wind-speed h0 {} D vs solid-fraction {} D",
+        mean / D,
+        sf / D
+    );
+    // the wind over the bed is the grains' business: it is choked just above h0 and
+    // log-like well above
+    assert!(wind.speed_at(wind.bed_height() + 40.0 * D) > 3.0);
+}
