@@ -114,11 +114,21 @@ pub const MAX_GRAIN_VOLUME: f64 = 1.0;
 /// assert!((a.force_above(0.0) - 4e-7).abs() < 1e-20);
 /// # Ok::<(), saltation_wind::WindError>(())
 /// ```
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct GrainStressBins {
     grid: Grid,
     /// `cells + 1` bins, the last is "above the grid".
     bins: Vec<i128>,
+    /// Bins outside `lo..hi` are zero (so that merge and clear touch only the loaded range).
+    lo: usize,
+    hi: usize,
+}
+
+impl PartialEq for GrainStressBins {
+    /// Same grid and same sums (the tracked loaded range does not matter).
+    fn eq(&self, other: &Self) -> bool {
+        self.grid == other.grid && self.bins == other.bins
+    }
 }
 
 impl GrainStressBins {
@@ -127,6 +137,8 @@ impl GrainStressBins {
         Self {
             grid,
             bins: vec![0; grid.cells + 1],
+            lo: 0,
+            hi: 0,
         }
     }
 
@@ -135,12 +147,23 @@ impl GrainStressBins {
         &self.grid
     }
 
+    #[inline]
+    fn touch(&mut self, k: usize) {
+        if self.lo == self.hi {
+            self.lo = k;
+            self.hi = k + 1;
+        } else {
+            self.lo = self.lo.min(k);
+            self.hi = self.hi.max(k + 1);
+        }
+    }
+
     /// Adds a grain's streamwise fluid force `fx` (N, positive downwind) at its centre height
     /// `y` (m). Grains below the grid carry stress on no face and are ignored.
     /// Errors: non-finite `y` or `fx`, |fx| > [`MAX_GRAIN_FORCE`].
     #[inline]
     pub fn add(&mut self, y: f64, fx: f64) -> Result<(), WindError> {
-        if y.is_nan() {
+        if !y.is_finite() {
             return Err(WindError::NotFinite {
                 name: "grain height",
                 value: y,
@@ -161,24 +184,35 @@ impl GrainStressBins {
         }
         if let Some(k) = self.grid.cell_of(y) {
             self.bins[k] = self.bins[k].wrapping_add(force_to_fixed(fx));
+            self.touch(k);
         }
         Ok(())
     }
 
-    /// Adds another accumulator's bins (same grid). Exact: order does not matter.
+    /// Adds another accumulator's bins (same grid). Exact: order does not matter. Costs in
+    /// proportion to the range of cells `other` was loaded in, not to the grid size.
     pub fn merge(&mut self, other: &Self) -> Result<(), WindError> {
         if self.grid != other.grid {
             return Err(WindError::GridMismatch);
         }
-        for (a, b) in self.bins.iter_mut().zip(&other.bins) {
+        if other.lo == other.hi {
+            return Ok(());
+        }
+        let (lo, hi) = (other.lo, other.hi);
+        for (a, b) in self.bins[lo..hi].iter_mut().zip(&other.bins[lo..hi]) {
             *a = a.wrapping_add(*b);
         }
+        self.touch(lo);
+        self.touch(hi - 1);
         Ok(())
     }
 
-    /// Resets every bin to zero (no allocation).
+    /// Resets every bin to zero (no allocation; touches only the loaded range).
     pub fn clear(&mut self) {
-        self.bins.fill(0);
+        let (lo, hi) = (self.lo, self.hi);
+        self.bins[lo..hi].fill(0);
+        self.lo = 0;
+        self.hi = 0;
     }
 
     /// Total force binned in cell `k` (N); `k = cells` is the open bin above the grid.

@@ -415,9 +415,35 @@ impl WindProfile {
     /// Adds one DEM step's binned grain forces to the window. Returns `true` once the window
     /// holds [`WindConfig::window_steps`] steps (time to call [`Self::update`]).
     pub fn record_step(&mut self, step: &GrainStressBins) -> Result<bool, WindError> {
-        self.window.merge(step)?;
-        self.steps = self.steps.saturating_add(1);
+        self.record_steps(step, 1)
+    }
+
+    /// Adds bins that hold the forces of `steps` DEM steps at once (a caller may keep one
+    /// buffer per thread over the whole window and record it once). `steps = 0` adds forces
+    /// without advancing the window. Returns `true` once the window is full.
+    pub fn record_steps(&mut self, bins: &GrainStressBins, steps: u32) -> Result<bool, WindError> {
+        self.window.merge(bins)?;
+        self.steps = self.steps.saturating_add(steps);
         Ok(self.steps >= self.cfg.window_steps)
+    }
+
+    /// Changes the relaxation factor α ∈ (0, 1] from the next update on (e.g. 0.3 for the
+    /// iterated start of saltation_physics.md §6.4, then back to the default).
+    pub fn set_relaxation(&mut self, relaxation: f64) -> Result<(), WindError> {
+        if !(relaxation > 0.0 && relaxation <= 1.0) {
+            return Err(WindError::BadRelaxation(relaxation));
+        }
+        self.cfg.relaxation = relaxation;
+        Ok(())
+    }
+
+    /// Changes the window length Nw ≥ 1 (steps already recorded are kept).
+    pub fn set_window_steps(&mut self, steps: u32) -> Result<(), WindError> {
+        if steps == 0 {
+            return Err(WindError::EmptyWindow);
+        }
+        self.cfg.window_steps = steps;
+        Ok(())
     }
 
     /// Re-solves the profile from the window-averaged grain-borne stress, relaxes the nodes

@@ -622,3 +622,92 @@ fn wind_speed_bed_rule_agrees_with_solid_fraction_rule_within_half_a_diameter() 
     // log-like well above
     assert!(wind.speed_at(wind.bed_height() + 40.0 * D) > 3.0);
 }
+
+#[test]
+fn many_threads_give_the_bit_identical_profile_of_one_thread() {
+    fn assert_sync<T: Send + Sync>() {}
+    assert_sync::<WindProfile>();
+    let mut rng = Pcg64::seed_from_u64(9);
+    let ys: Vec<f64> = (0..3000).map(|_| draw_height(&mut rng, 12.0 * D)).collect();
+    let run = |threads: usize| {
+        let mut cfg = paper_config(0.3);
+        cfg.bed = BedRule::Fixed;
+        cfg.initial_bed_height = 12.0 * D;
+        cfg.window_steps = 5;
+        let mut wind = WindProfile::new(cfg).unwrap();
+        let mut per_thread = vec![wind.new_stress_bins(); threads];
+        for _ in 0..20 {
+            for _ in 0..cfg.window_steps {
+                let chunk = ys.len().div_ceil(threads);
+                std::thread::scope(|s| {
+                    for (bins, part) in per_thread.iter_mut().zip(ys.chunks(chunk)) {
+                        let w = &wind;
+                        s.spawn(move || {
+                            bins.clear();
+                            for &y in part {
+                                let f = w.fluid_force(
+                                    &Cheng,
+                                    Lift::Off,
+                                    y,
+                                    D,
+                                    [0.3, 0.0, 0.0],
+                                    [0.0; 3],
+                                );
+                                bins.add(y, 1e-2 * f[0]).unwrap();
+                            }
+                        });
+                    }
+                });
+                let mut step = wind.new_stress_bins();
+                // merge in reverse thread order: exactness makes the order irrelevant
+                for b in per_thread.iter().rev() {
+                    step.merge(b).unwrap();
+                }
+                wind.record_step(&step).unwrap();
+            }
+            wind.update(None).unwrap();
+        }
+        wind.node_speeds()
+            .iter()
+            .map(|u| u.to_bits())
+            .collect::<Vec<u64>>()
+    };
+    let one = run(1);
+    for threads in [2, 3, 8] {
+        assert!(run(threads) == one, "{threads} threads differ");
+    }
+}
+
+#[test]
+fn recording_a_whole_window_at_once_equals_recording_each_step() {
+    let mut cfg = paper_config(0.3);
+    cfg.bed = BedRule::Fixed;
+    cfg.initial_bed_height = 12.0 * D;
+    cfg.window_steps = 7;
+    let mut a = WindProfile::new(cfg).unwrap();
+    let mut b = WindProfile::new(cfg).unwrap();
+    let mut rng = Pcg64::seed_from_u64(4);
+    let mut step = a.new_stress_bins();
+    let mut whole = b.new_stress_bins();
+    for _ in 0..cfg.window_steps {
+        step.clear();
+        // ranges that move from step to step exercise the partial clear and merge
+        let base = 12.0 * D + rng.random::<f64>() * 40.0 * D;
+        for _ in 0..50 {
+            let y = base + rng.random::<f64>() * 5.0 * D;
+            let f = rng.random::<f64>() * 1e-6;
+            step.add(y, f).unwrap();
+            whole.add(y, f).unwrap();
+        }
+        a.record_step(&step).unwrap();
+    }
+    assert!(b.record_steps(&whole, cfg.window_steps).unwrap());
+    a.update(None).unwrap();
+    b.update(None).unwrap();
+    assert!(a.node_speeds() == b.node_speeds());
+    assert!(a.grain_stress() == b.grain_stress());
+    assert_eq!(a.set_relaxation(1.5), Err(WindError::BadRelaxation(1.5)));
+    assert_eq!(a.set_window_steps(0), Err(WindError::EmptyWindow));
+    assert!(a.set_relaxation(0.3).is_ok() && a.set_window_steps(10).is_ok());
+    assert!(a.set_shear_velocity(0.0).is_err());
+}
