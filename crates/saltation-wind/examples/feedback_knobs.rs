@@ -31,7 +31,42 @@ const REF: usize = 100;
 struct Outcome {
     mean_err: f64,
     track_err: f64,
-    ns_per_step: f64,
+}
+
+/// Wind cost per DEM step, as (grain work per step, one update), each the minimum over
+/// repetitions so that the shared machine's noise does not decide the table.
+fn costs() -> (f64, f64) {
+    let mut cfg = WindConfig::new(2.0 * 0.1785, D, 700.0 * D, 50.0 * D * 7.5 * D).unwrap();
+    cfg.bed = BedRule::Fixed;
+    cfg.initial_bed_height = 12.0 * D;
+    cfg.window_steps = u32::MAX;
+    let mut wind = WindProfile::new(cfg).unwrap();
+    let mut rng = Pcg64::seed_from_u64(1);
+    let ys: Vec<f64> = (0..40)
+        .map(|_| 12.5 * D + 8.0 * D * -(1.0 - rng.random::<f64>()).ln())
+        .collect();
+    let mut bins = wind.new_stress_bins();
+    let (mut step_ns, mut update_ns) = (f64::MAX, f64::MAX);
+    for _ in 0..30 {
+        let t0 = Instant::now();
+        for _ in 0..1000 {
+            bins.clear();
+            for &y in &ys {
+                let u = wind.speed_at(y);
+                let f = wind.fluid_force(&Cheng, Lift::Off, y, D, [0.4 * u, 0.0, 0.0], [0.0; 3]);
+                bins.add(y, f[0]).unwrap();
+            }
+            wind.record_step(&bins).unwrap();
+        }
+        step_ns = step_ns.min(t0.elapsed().as_nanos() as f64 / 1000.0);
+        let t0 = Instant::now();
+        for _ in 0..100 {
+            wind.record_step(&bins).unwrap();
+            wind.update(None).unwrap();
+        }
+        update_ns = update_ns.min(t0.elapsed().as_nanos() as f64 / 100.0);
+    }
+    (step_ns, update_ns)
 }
 
 fn run(window: u32, alpha: f64, steps: usize) -> Outcome {
@@ -58,21 +93,18 @@ fn run(window: u32, alpha: f64, steps: usize) -> Outcome {
     // only cells inside the loaded layer are scored
     let top_cell = cfg.grid.cell_of(h0 + 60.0 * D).unwrap();
     let first_cell = cfg.grid.cell_of(h0 + D / 30.0).unwrap() + 1;
-    let mut wind_ns = 0u128;
     for step in 0..steps {
         let t = step as f64 * DT;
         let load = 1.0 + 0.5 * (2.0 * std::f64::consts::PI * t / 0.01).sin();
         let k = (grains as f64 * load).round() as usize;
-        // the drawing of heights is the "DEM"; the wind work is timed separately
-        let ys: Vec<(f64, f64)> = (0..k)
+        let draws: Vec<(f64, f64)> = (0..k)
             .map(|_| {
                 let y = h0 + 0.5 * D + 8.0 * D * -(1.0 - rng.random::<f64>()).ln();
                 (y.min(h0 + 59.5 * D), rng.random::<f64>() - 0.5)
             })
             .collect();
-        let t0 = Instant::now();
         bins.clear();
-        for &(y, r) in &ys {
+        for &(y, r) in &draws {
             let u = wind.speed_at(y);
             let f = wind.fluid_force(
                 &Cheng,
@@ -87,7 +119,6 @@ fn run(window: u32, alpha: f64, steps: usize) -> Outcome {
         if wind.record_step(&bins).unwrap() {
             wind.update(None).unwrap();
         }
-        wind_ns += t0.elapsed().as_nanos();
         // the reference interval: grain stress exerted and air stress felt over 100 steps
         reference.merge(&bins).unwrap();
         for (kc, ta) in ta_ref.iter_mut().enumerate() {
@@ -130,7 +161,6 @@ fn run(window: u32, alpha: f64, steps: usize) -> Outcome {
     Outcome {
         mean_err,
         track_err: (track_sq / m).sqrt(),
-        ns_per_step: wind_ns as f64 / steps as f64,
     }
 }
 
@@ -141,13 +171,16 @@ fn main() {
     let steps = if quick { 20_000 } else { 100_000 };
     let windows = [1u32, 10, 100, 1000];
     let alphas = [0.01, 0.03, 0.1, 0.3, 1.0];
+    let (step_ns, update_ns) = costs();
+    eprintln!("grain work {step_ns:.0} ns/step, update {update_ns:.0} ns");
+    let cost = |w: u32| step_ns + update_ns / f64::from(w);
     let mut rows = vec![];
     for &w in &windows {
         for &a in &alphas {
             let o = run(w, a, steps);
             eprintln!(
-                "Nw {w:5} α {a:5}: mean {:.4} tracking {:.4} {:.0} ns/step",
-                o.mean_err, o.track_err, o.ns_per_step
+                "Nw {w:5} α {a:5}: mean {:.4} tracking {:.4}",
+                o.mean_err, o.track_err
             );
             rows.push((w, a, o));
         }
@@ -171,8 +204,11 @@ fn main() {
          * **tracking**: rms over time of |τa + τg − τ| over 0.1 ms intervals — τg exerted by the \
          grains in the interval, τa of the profile they felt. It grows with the noise of short \
          windows with α near 1 and with the lag of long memories (memory ≈ Nw·dt/α);\n\
-         * **cost**: wind work per DEM step for these 40 grains (lookup + drag + binning + \
-         the amortised update), on the shared 2-core machine (noisy; compare within the table).\n"
+         * **cost**: wind work per DEM step = grain work (40 lookups + Cheng drags + binning + \
+         record_step: {:.2} µs) + one update ({:.1} µs for 1 400 cells) / Nw; both are minima \
+         over 30 repetitions on the shared 2-core machine.\n",
+        step_ns * 1e-3,
+        update_ns * 1e-3
     )
     .unwrap();
     writeln!(
@@ -193,7 +229,7 @@ fn main() {
             f64::from(*w) * DT / a * 1e3,
             100.0 * o.mean_err,
             100.0 * o.track_err,
-            o.ns_per_step * 1e-3
+            cost(*w) * 1e-3
         )
         .unwrap();
     }
@@ -203,7 +239,7 @@ fn main() {
             .map(|(_, _, o)| o)
             .unwrap()
     };
-    let (def, every) = (find(100, 0.1), find(1, 0.1));
+    let def = find(100, 0.1);
     writeln!(
         md,
         "\n**Why the default is Nw = 100, α = 0.1.** Re-solving every step (Nw = 1, the \
@@ -217,7 +253,7 @@ fn main() {
          cent; at Nw = 1000 its mean is right but it tracks the load poorly. Memories of 10 ms \
          or more (α = 0.01 at Nw ≥ 100, α ≤ 0.1 at Nw = 1000) lag the load. For faster \
          bursts, lower Nw (to 10) rather than raise α.\n",
-        every.ns_per_step / def.ns_per_step,
+        cost(1) / cost(100),
         100.0 * def.mean_err
     )
     .unwrap();

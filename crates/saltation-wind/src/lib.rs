@@ -52,14 +52,14 @@
 //! load modulation; full table and method in `docs/speed-vs-error.md`, regenerate with
 //! `cargo run --release -p saltation-wind --example feedback_knobs`):
 //!
-//! | Nw | α | memory | mean ⟨τa⟩+⟨τg⟩−τ | rms tracking | wind cost / step |
+//! | Nw | α | memory | mean ⟨τa⟩+⟨τg⟩−τ | rms tracking | wind cost / step (40 grains) |
 //! |---:|---:|---:|---:|---:|---:|
-//! | 1 | 0.1 | 0.01 ms | 0.17 % | 0.33 % | 7.3× default |
-//! | 10 | 0.1 | 0.1 ms | 0.02 % | 1.0 % | 1.1× |
-//! | **100** | **0.1** | **1 ms** | **0.28 %** | **7.0 %** | **1** |
-//! | 100 | 0.3 | 0.33 ms | 0.03 % | 2.6 % | 1.1× |
-//! | 100 | 1 | 0.1 ms | 11 % | 83 % | 1.2× |
-//! | 1000 | 0.1 | 10 ms | 3.4 % | 23 % | 0.4× |
+//! | 1 | 0.1 | 0.01 ms | 0.17 % | 0.33 % | 33 µs |
+//! | 10 | 0.1 | 0.1 ms | 0.02 % | 1.0 % | 5.2 µs |
+//! | **100** | **0.1** | **1 ms** | **0.28 %** | **7.0 %** | **2.4 µs** |
+//! | 100 | 0.3 | 0.33 ms | 0.03 % | 2.6 % | 2.4 µs |
+//! | 100 | 1 | 0.1 ms | 11 % | 83 % | 2.4 µs |
+//! | 1000 | 0.1 | 10 ms | 3.4 % | 23 % | 2.1 µs |
 //!
 //! Defaults Nw = 100, α = 0.1 (saltation_physics.md §6.4): inside the 2 % of N4 at a fraction
 //! of the cost of re-solving every step; α = 1 is unstable (the grain drag's negative
