@@ -216,7 +216,7 @@ pub struct WindProfile {
     cutoff: f64,
     /// u at faces 0..=n (relaxed).
     nodes: Vec<f64>,
-    /// Per cell (and one above the grid): u = u_lo + b ln((y − h0) · inv), inv = 1/(y_lo − h0).
+    /// Per cell (and one above the grid): u = a + b ln((y − h0) · c), see [`coefficients`].
     coef: Vec<[f64; 3]>,
     /// Scratch: the fresh solution.
     fresh: Vec<f64>,
@@ -356,8 +356,8 @@ impl WindProfile {
         if y <= self.cutoff {
             return 0.0;
         }
-        let [u_lo, b, inv] = self.coef[self.cfg.grid.cell_unchecked(y)];
-        let u = u_lo + b * ((y - self.h0) * inv).ln();
+        let [a, b, c] = self.coef[self.cfg.grid.cell_unchecked(y)];
+        let u = a + b * ((y - self.h0) * c).ln();
         if u < 0.0 { 0.0 } else { u }
     }
 
@@ -587,7 +587,7 @@ impl WindProfile {
             };
             let l = ((y_hi - h0) / dist).ln();
             let b = (self.nodes[k + 1] - u_lo) / l;
-            self.coef[k] = [u_lo, b, 1.0 / dist];
+            self.coef[k] = coefficients(u_lo, b, dist);
         }
         // Above the grid: the unladen log law continued from the top node.
         let b = self.cfg.shear_velocity / self.cfg.kappa;
@@ -597,7 +597,23 @@ impl WindProfile {
         } else {
             (top - h0, self.nodes[n])
         };
-        self.coef[n] = [u_lo, b, 1.0 / dist];
+        self.coef[n] = coefficients(u_lo, b, dist);
+    }
+}
+
+/// Lookup coefficients [a, b, c] of a cell, u = a + b ln((y − h0) c), for a cell that starts
+/// `dist` above h0 with speed `u_lo` and log slope `b`.
+///
+/// Where u_lo ≥ |b| the absolute form (a = u_lo − b ln dist, c = 1) is used: its rounding error
+/// is a few ulps of u there, and libm's ln is about twice as fast far from 1 as near 1. Near
+/// the bed or in choked cells (u_lo < |b|) the ratio form (a = u_lo, c = 1/dist) keeps full
+/// relative precision of the small speeds.
+#[inline]
+fn coefficients(u_lo: f64, b: f64, dist: f64) -> [f64; 3] {
+    if u_lo > 0.0 && u_lo >= b.abs() {
+        [u_lo - b * dist.ln(), b, 1.0]
+    } else {
+        [u_lo, b, 1.0 / dist]
     }
 }
 

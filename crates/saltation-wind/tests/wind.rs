@@ -274,7 +274,12 @@ fn relaxation_converges_without_oscillation_for_the_defaults() {
     }
     // the update size decays to nothing
     assert!(changes.last().unwrap() < &(1e-8 * u_star));
-    assert!(changes.windows(2).all(|w| w[1] <= w[0] * (1.0 + 1e-9)));
+    // ... monotonically, down to rounding level
+    assert!(
+        changes
+            .windows(2)
+            .all(|w| w[0] < 1e-12 * u_star || w[1] <= w[0] * (1.0 + 1e-9))
+    );
 }
 
 #[test]
