@@ -57,9 +57,13 @@ fn main() {
         .collect();
     let reps = 40;
     let ln = min_ns_per_grain(reps, || ys.iter().map(|&y| black_box(y).ln()).sum());
-    let lookup = min_ns_per_grain(reps, || ys.iter().map(|&y| wind.speed_at(black_box(y))).sum());
+    let lookup = min_ns_per_grain(reps, || {
+        ys.iter().map(|&y| wind.speed_at(black_box(y))).sum()
+    });
     let cheng = min_ns_per_grain(reps, || drag_sum(&wind, &Cheng, Lift::Off, &ys, &vs));
-    let sn = min_ns_per_grain(reps, || drag_sum(&wind, &SchillerNaumann, Lift::Off, &ys, &vs));
+    let sn = min_ns_per_grain(reps, || {
+        drag_sum(&wind, &SchillerNaumann, Lift::Off, &ys, &vs)
+    });
     let dv = min_ns_per_grain(reps, || {
         drag_sum(&wind, &Dallavalle::NATURAL_SAND, Lift::Off, &ys, &vs)
     });
@@ -87,7 +91,10 @@ fn main() {
     }
     eprintln!("minimum over {reps} repetitions of {N} grains (ns per grain):");
     eprintln!("  bare f64::ln              {ln:7.1}");
-    eprintln!("  wind lookup u(y)          {lookup:7.1}   ({:.2}× ln)", lookup / ln);
+    eprintln!(
+        "  wind lookup u(y)          {lookup:7.1}   ({:.2}× ln)",
+        lookup / ln
+    );
     eprintln!("  lookup + Cheng drag       {cheng:7.1}");
     eprintln!("  lookup + Schiller–Naumann {sn:7.1}");
     eprintln!("  lookup + Dallavalle       {dv:7.1}");

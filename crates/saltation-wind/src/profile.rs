@@ -361,6 +361,17 @@ impl WindProfile {
         if u < 0.0 { 0.0 } else { u }
     }
 
+    /// The unladen log law over the current h0, (u*/κ) ln((y − h0)/y0) above h0 + y0 and zero
+    /// below: the reference for the wind reduction u(y)/u_unladen(y) in the saltation layer
+    /// (saltation_physics.md P10). Not checked: NaN gives NaN.
+    #[inline]
+    pub fn unladen_speed_at(&self, y: f64) -> f64 {
+        if y <= self.cutoff {
+            return 0.0;
+        }
+        self.cfg.shear_velocity / self.cfg.kappa * ((y - self.h0) / self.cfg.roughness).ln()
+    }
+
     /// [`Self::speed_at`] with a typed error for a NaN height (±∞ are errors too).
     pub fn try_speed_at(&self, y: f64) -> Result<f64, WindError> {
         finite("height", y)?;

@@ -31,6 +31,7 @@ fn no_grains_profile_equals_log_law_to_1e9() {
                 let y = h0 + y0 * (1.0 + 1e-6) * (1.0 + (i as f64) * 1e-3).powf(1.6);
                 let law = u_star / KAPPA * ((y - h0) / y0).ln();
                 let u = w.speed_at(y);
+                assert!((w.unladen_speed_at(y) - law).abs() <= 1e-12 * law.abs().max(1e-300));
                 assert!(
                     (u - law).abs() <= 1e-9 * law.abs().max(1e-300),
                     "h0 {h0} y {y}: {u} vs {law}"
@@ -220,8 +221,7 @@ fn time_averaged_air_plus_grain_stress_equals_total_within_2_percent() {
     }
     // and the wind in the layer is reduced below the log law
     let y = h0 + 5.0 * D;
-    let law = u_star / KAPPA * ((y - h0) / (D / 30.0)).ln();
-    assert!(wind.speed_at(y) < 0.95 * law);
+    assert!(wind.speed_at(y) < 0.95 * wind.unladen_speed_at(y));
 }
 
 #[test]
