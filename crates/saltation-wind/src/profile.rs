@@ -535,6 +535,83 @@ impl WindProfile {
         })
     }
 
+    /// The iterated start of saltation_physics.md §6.4: repeats "grain forces from the current
+    /// profile → re-solve → relax with `relaxation`" until the largest node change falls below
+    /// `tolerance` × u* or `max_iterations` is reached, with h0 held. `forces` fills the (cleared)
+    /// bins with one step's grain forces for the current profile (the grains do not move).
+    /// The configured α is restored afterwards and the window is left empty. Returns the number
+    /// of iterations and the last change (m/s): check it, because a large `relaxation` under a
+    /// load with a strong feedback (many grains at rest in the wind) can cycle instead of
+    /// converging — lower it then. Allocates one bins buffer (start-up only).
+    ///
+    /// ```
+    /// use saltation_wind::{BedRule, Cheng, Lift, WindConfig, WindProfile};
+    /// let d = 200e-6;
+    /// let mut cfg = WindConfig::new(0.3, d, 700.0 * d, 50.0 * d * 7.5 * d)?;
+    /// cfg.bed = BedRule::Fixed;
+    /// cfg.initial_bed_height = 12.0 * d;
+    /// let mut wind = WindProfile::new(cfg)?;
+    /// let grains: Vec<f64> = (0..40).map(|i| (12.5 + 0.5 * i as f64) * d).collect();
+    /// // grains moving at 90 % of the local wind
+    /// let (iterations, change) = wind.converge(0.3, 10_000, 1e-4, |w, bins| {
+    ///     for &y in &grains {
+    ///         let v = [0.9 * w.speed_at(y), 0.0, 0.0];
+    ///         bins.add(y, w.fluid_force(&Cheng, Lift::Off, y, d, v, [0.0; 3])[0])?;
+    ///     }
+    ///     Ok(())
+    /// })?;
+    /// assert!(change < 1e-4 * 0.3 && iterations < 10_000);
+    /// # Ok::<(), saltation_wind::WindError>(())
+    /// ```
+    pub fn converge<F>(
+        &mut self,
+        relaxation: f64,
+        max_iterations: u32,
+        tolerance: f64,
+        mut forces: F,
+    ) -> Result<(u32, f64), WindError>
+    where
+        F: FnMut(&WindProfile, &mut GrainStressBins) -> Result<(), WindError>,
+    {
+        positive("convergence tolerance", tolerance)?;
+        let saved = self.cfg.relaxation;
+        self.set_relaxation(relaxation)?;
+        let saved_rule = self.cfg.bed;
+        self.cfg.bed = BedRule::Fixed;
+        self.window.clear();
+        self.steps = 0;
+        let mut bins = self.new_stress_bins();
+        let mut result = Ok((0, f64::INFINITY));
+        for it in 1..=max_iterations.max(1) {
+            bins.clear();
+            if let Err(e) = forces(self, &mut bins) {
+                result = Err(e);
+                break;
+            }
+            if let Err(e) = self.record_steps(&bins, 1) {
+                result = Err(e);
+                break;
+            }
+            match self.update(None) {
+                Ok(r) => {
+                    result = Ok((it, r.max_change));
+                    if r.max_change < tolerance * self.cfg.shear_velocity {
+                        break;
+                    }
+                }
+                Err(e) => {
+                    result = Err(e);
+                    break;
+                }
+            }
+        }
+        self.cfg.relaxation = saved;
+        self.cfg.bed = saved_rule;
+        self.window.clear();
+        self.steps = 0;
+        result
+    }
+
     /// The lineage rule on the current `tau_g`.
     fn wind_speed_bed_height(&self, fraction: f64) -> f64 {
         let g = self.cfg.grid;

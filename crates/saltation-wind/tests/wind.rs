@@ -716,3 +716,41 @@ fn recording_a_whole_window_at_once_equals_recording_each_step() {
     assert!(a.set_relaxation(0.3).is_ok() && a.set_window_steps(10).is_ok());
     assert!(a.set_shear_velocity(0.0).is_err());
 }
+
+#[test]
+fn iterated_start_reaches_the_fixed_point_of_the_default_relaxation() {
+    let mut cfg = paper_config(0.3);
+    cfg.bed = BedRule::Fixed;
+    cfg.initial_bed_height = 12.0 * D;
+    let heights: Vec<f64> = (0..30).map(|i| (13.0 + i as f64) * D).collect();
+    // resting grains whose drag is scaled to carry ≈ 0.9 τ at 4 m/s in total
+    let boost = 0.9 * 1.174 * 0.09 * cfg.footprint_area
+        / (30.0 * drag_force(&Cheng, &cfg.air, D, [4.0, 0.0, 0.0])[0]);
+    let load = |w: &WindProfile, bins: &mut GrainStressBins| {
+        for &y in &heights {
+            let f = w.fluid_force(&Cheng, Lift::Off, y, D, [0.0; 3], [0.0; 3]);
+            bins.add(y, boost * f[0])?;
+        }
+        Ok(())
+    };
+    let mut fast = WindProfile::new(cfg).unwrap();
+    let (it, change) = fast.converge(0.3, 10_000, 1e-10, load).unwrap();
+    assert!(change < 1e-10 * 0.3 && it < 10_000, "{it} {change}");
+    assert!((fast.config().relaxation - 0.1).abs() == 0.0);
+    assert_eq!(fast.steps_in_window(), 0);
+    // the default relaxation run long enough lands on the same profile
+    let mut slow = WindProfile::new(cfg).unwrap();
+    let mut bins = slow.new_stress_bins();
+    for _ in 0..600 {
+        bins.clear();
+        load(&slow, &mut bins).unwrap();
+        slow.record_step(&bins).unwrap();
+        slow.update(None).unwrap();
+    }
+    for (a, b) in fast.node_speeds().iter().zip(slow.node_speeds()) {
+        assert!((a - b).abs() <= 1e-8 * 0.3, "{a} vs {b}");
+    }
+    // the grains carried part of the stress: the wind in the layer is reduced
+    let y = 20.0 * D;
+    assert!(fast.speed_at(y) < 0.9 * fast.unladen_speed_at(y));
+}
