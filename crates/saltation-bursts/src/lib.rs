@@ -5,3 +5,51 @@
 //! stretches across short quiet gaps, burst sizes, durations and waiting
 //! times on exact integer ticks, segments, censoring, a streaming detector,
 //! and a video front end. Depends on no other crate of this workspace.
+//!
+//! # Time
+//! Every time is an integer number of ticks of [`Config::time_base`]
+//! seconds (a [`Rational`]), so that "more than 3 s" at 29.97 fps
+//! (tick = 1001/30000 s) is decided exactly. A sample occupies the interval
+//! `[t_k, t_{k+1})`; a burst runs from its first active sample's time to
+//! the end of its last active sample's interval.
+//!
+//! # Censoring
+//! A burst is left-censored when it is active at the first sample of its
+//! segment *or* the quiet time since the segment start does not exceed the
+//! merge gap (an earlier, unseen burst could have merged with it);
+//! right-censored symmetrically at the segment end. With no merge gap this
+//! reduces to "active at the first/last sample".
+//!
+//! # Degenerate input
+//! Batch [`detect`] on a series without a single sample is
+//! [`BurstError::EmptySeries`]. A constant series gives no burst under the
+//! increment rule, and under a level rule either none (below θ) or one
+//! burst censored on both sides (above θ). An all-NaN series is an error
+//! under [`MissingPolicy::Error`], gives no burst and no segment under
+//! `SplitSegment`, and no burst in one all-missing segment under
+//! `TreatAsInactive`.
+//!
+//! ```
+//! use saltation_bursts::{detect_series, Config, Rational};
+//! // The paper's detector at 30 fps: three frames of activity.
+//! let cfg = Config::carneiro2015(Rational::new(1, 30).unwrap());
+//! let n = [0.0, 0.0, 500.0, 510.0, 505.0, 0.0, 0.0];
+//! let d = detect_series(&cfg, &n).unwrap();
+//! assert_eq!(d.bursts.len(), 1);
+//! assert_eq!((d.bursts[0].first_sample, d.bursts[0].last_sample), (2, 4));
+//! ```
+
+mod config;
+mod detector;
+mod error;
+mod time;
+
+pub use config::{
+    Activity, Attribution, Baseline, CensoredPolicy, Clock, Comparison, Config, GapConvention,
+    Merge, MissingPolicy,
+};
+pub use detector::{
+    Burst, Detection, Detector, Segment, SegmentSummary, Sink, Times, Wait, detect, detect_series,
+};
+pub use error::BurstError;
+pub use time::Rational;

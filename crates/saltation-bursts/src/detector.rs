@@ -1,0 +1,912 @@
+//! The burst state machine, shared by the streaming detector and batch
+//! detection (batch detection *is* streaming over the whole input).
+
+use crate::config::{Activity, Attribution, CensoredPolicy, Clock, Comparison, GapConvention};
+use crate::{BurstError, Config, MissingPolicy, Rational};
+
+/// The times between a burst and the previous emitted burst of the same
+/// segment, in ticks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Wait {
+    /// Quiet time: this start − previous end. Always exact (the previous
+    /// burst's end and this one's start are never censored).
+    pub quiet: i64,
+    /// Inter-onset time: this start − previous start.
+    pub inter_onset: i64,
+    /// Peak-to-peak time.
+    pub peak_to_peak: i64,
+    /// Whether either neighbour is censored: the inter-onset and
+    /// peak-to-peak times are then bounds, not observations.
+    pub censored: bool,
+}
+
+/// One burst.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Burst {
+    /// Seconds per tick of every time below.
+    pub time_base: Rational,
+    /// Segment number (0-based, counted by the detector; a split on a
+    /// missing value starts a new segment).
+    pub segment: usize,
+    /// Index within the segment of the first active sample.
+    pub first_sample: u64,
+    /// Index within the segment of the last active sample (inclusive).
+    pub last_sample: u64,
+    /// Start time, ticks (the first active sample's time).
+    pub start: i64,
+    /// End time, ticks (the end of the last active sample's interval).
+    pub end: i64,
+    /// Samples in the window `last_sample − first_sample + 1`, bridged quiet
+    /// samples included.
+    pub n_samples: u64,
+    /// Missing samples inside the window (only under `TreatAsInactive`).
+    pub n_missing: u64,
+    /// Size: Σ (x_k − b)·Δt_k over the whole window, seconds × units of x.
+    pub size: f64,
+    /// Σ (x_k − b) over the window (units of x × samples).
+    pub sum: f64,
+    /// Largest value in the window.
+    pub peak: f64,
+    /// Time of the first sample holding the peak, ticks.
+    pub peak_time: i64,
+    /// Mean of x over the non-missing samples of the window.
+    pub mean: f64,
+    /// Active at, or not confirmed quiet since, the segment start.
+    pub left_censored: bool,
+    /// Active at, or not confirmed closed before, the segment end.
+    pub right_censored: bool,
+    /// Times to the previous emitted burst of the segment, if any.
+    pub wait: Option<Wait>,
+    /// The values over the window, when asked for (missing samples hold the
+    /// baseline, so that size = Σ (profile − b)·Δt).
+    pub profile: Option<Vec<f64>>,
+}
+
+impl Burst {
+    /// Either flag.
+    pub fn censored(&self) -> bool {
+        self.left_censored || self.right_censored
+    }
+    /// Duration, ticks.
+    pub fn duration_ticks(&self) -> i64 {
+        self.end - self.start
+    }
+    /// Start, seconds.
+    pub fn start_seconds(&self) -> f64 {
+        self.time_base.seconds(self.start)
+    }
+    /// End, seconds.
+    pub fn end_seconds(&self) -> f64 {
+        self.time_base.seconds(self.end)
+    }
+    /// Duration, seconds.
+    pub fn duration_seconds(&self) -> f64 {
+        self.time_base.seconds(self.duration_ticks())
+    }
+    /// Peak time, seconds.
+    pub fn peak_time_seconds(&self) -> f64 {
+        self.time_base.seconds(self.peak_time)
+    }
+    /// Quiet time before this burst, seconds.
+    pub fn quiet_before_seconds(&self) -> Option<f64> {
+        self.wait.map(|w| self.time_base.seconds(w.quiet))
+    }
+}
+
+/// What the detector reports when a segment ends.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SegmentSummary {
+    /// Segment number.
+    pub segment: usize,
+    /// Time of the first sample, ticks.
+    pub start: i64,
+    /// End of the last sample's interval, ticks.
+    pub end: i64,
+    /// Samples in the segment, missing ones included.
+    pub n_samples: u64,
+    /// Missing samples (under `TreatAsInactive`).
+    pub n_missing: u64,
+    /// Active samples (before merging).
+    pub n_active: u64,
+    /// Bursts emitted in this segment.
+    pub n_bursts: u64,
+    /// Start of the first emitted burst − segment start: a censored
+    /// (left-truncated) waiting time, not in the default statistics.
+    pub leading_quiet: Option<i64>,
+    /// Segment end − end of the last emitted burst (censored).
+    pub trailing_quiet: Option<i64>,
+}
+
+/// Receives what a detector emits.
+pub trait Sink {
+    /// A closed burst.
+    fn burst(&mut self, burst: Burst);
+    /// A closed segment (ignored by default).
+    fn segment(&mut self, _summary: SegmentSummary) {}
+}
+
+impl Sink for Vec<Burst> {
+    fn burst(&mut self, burst: Burst) {
+        self.push(burst);
+    }
+}
+
+/// The result of a batch detection: every burst and every segment.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Detection {
+    /// Bursts in time order.
+    pub bursts: Vec<Burst>,
+    /// One summary per segment.
+    pub segments: Vec<SegmentSummary>,
+}
+
+impl Sink for Detection {
+    fn burst(&mut self, burst: Burst) {
+        self.bursts.push(burst);
+    }
+    fn segment(&mut self, summary: SegmentSummary) {
+        self.segments.push(summary);
+    }
+}
+
+impl Detection {
+    /// Sizes of the uncensored bursts.
+    pub fn sizes(&self) -> Vec<f64> {
+        self.uncensored().map(|b| b.size).collect()
+    }
+    /// Durations (seconds) of the uncensored bursts.
+    pub fn durations(&self) -> Vec<f64> {
+        self.uncensored().map(Burst::duration_seconds).collect()
+    }
+    /// Quiet times (seconds) between consecutive bursts of a segment. They
+    /// are exact observations even next to a censored burst.
+    pub fn quiet_times(&self) -> Vec<f64> {
+        self.bursts
+            .iter()
+            .filter_map(Burst::quiet_before_seconds)
+            .collect()
+    }
+    /// Inter-onset times (seconds) whose neighbours are both uncensored.
+    pub fn inter_onset_times(&self) -> Vec<f64> {
+        self.waits(|w| w.inter_onset)
+    }
+    /// Peak-to-peak times (seconds) whose neighbours are both uncensored.
+    pub fn peak_to_peak_times(&self) -> Vec<f64> {
+        self.waits(|w| w.peak_to_peak)
+    }
+    fn waits(&self, f: impl Fn(&Wait) -> i64) -> Vec<f64> {
+        self.bursts
+            .iter()
+            .filter_map(|b| {
+                b.wait
+                    .filter(|w| !w.censored)
+                    .map(|w| b.time_base.seconds(f(&w)))
+            })
+            .collect()
+    }
+    fn uncensored(&self) -> impl Iterator<Item = &Burst> {
+        self.bursts.iter().filter(|b| !b.censored())
+    }
+}
+
+/// Where a segment's samples are in time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Times<'a> {
+    /// Uniform clock: the first sample's time, ticks.
+    Start(i64),
+    /// Explicit timestamps, ticks, one per value.
+    Timestamps(&'a [i64]),
+}
+
+/// One recording: values and their times.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment<'a> {
+    /// The samples.
+    pub values: &'a [f64],
+    /// Their times.
+    pub times: Times<'a>,
+}
+
+impl<'a> Segment<'a> {
+    /// Values on the uniform clock from tick `t0`.
+    pub fn uniform(t0: i64, values: &'a [f64]) -> Segment<'a> {
+        Segment {
+            values,
+            times: Times::Start(t0),
+        }
+    }
+    /// Values with explicit timestamps (ticks).
+    pub fn timestamps(times: &'a [i64], values: &'a [f64]) -> Segment<'a> {
+        Segment {
+            values,
+            times: Times::Timestamps(times),
+        }
+    }
+}
+
+/// Batch detection over several segments: a [`Detector`] fed each segment
+/// in turn. Errors with [`BurstError::EmptySeries`] when there is no sample
+/// at all.
+///
+/// ```
+/// use saltation_bursts::{detect, Activity, Config, Rational, Segment};
+/// let cfg = Config::new(Rational::new(1, 30).unwrap(), Activity::increment(30.0));
+/// let d = detect(&cfg, &[Segment::uniform(0, &[0.0, 0.0, 500.0, 0.0, 0.0])]).unwrap();
+/// assert_eq!(d.bursts.len(), 1);
+/// assert_eq!(d.bursts[0].n_samples, 1);
+/// assert!((d.bursts[0].size - 500.0 / 30.0).abs() < 1e-12);
+/// ```
+pub fn detect(config: &Config, segments: &[Segment<'_>]) -> Result<Detection, BurstError> {
+    if segments.iter().all(|s| s.values.is_empty()) {
+        return Err(BurstError::EmptySeries);
+    }
+    let mut det = Detector::new(config.clone())?;
+    let mut out = Detection::default();
+    for s in segments {
+        if s.values.is_empty() {
+            continue;
+        }
+        match s.times {
+            Times::Start(t0) => {
+                det.set_time(t0)?;
+                det.push_slice(s.values, &mut out)?;
+            }
+            Times::Timestamps(t) => det.push_slice_at(t, s.values, &mut out)?,
+        }
+        det.end_segment(&mut out);
+    }
+    Ok(out)
+}
+
+/// Batch detection of one uniform series starting at tick 0.
+pub fn detect_series(config: &Config, values: &[f64]) -> Result<Detection, BurstError> {
+    detect(config, &[Segment::uniform(0, values)])
+}
+
+/// A finalised sample: its interval, value and activity.
+#[derive(Debug, Clone, Copy)]
+struct Fin {
+    t: i64,
+    e: i64,
+    x: f64,
+    missing: bool,
+    /// A hole follows: increments across it are not evaluated.
+    hole_after: bool,
+    active: bool,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Acc {
+    sum: f64,
+    size: f64,
+    n: u64,
+    n_missing: u64,
+    peak: f64,
+    peak_time: i64,
+    has_peak: bool,
+}
+
+impl Acc {
+    #[inline]
+    fn add(&mut self, f: &Fin, b: f64) {
+        self.n += 1;
+        if f.missing {
+            self.n_missing += 1;
+            return;
+        }
+        let v = f.x - b;
+        self.sum += v;
+        self.size += v * (f.e - f.t) as f64;
+        if !self.has_peak || f.x > self.peak {
+            self.peak = f.x;
+            self.peak_time = f.t;
+            self.has_peak = true;
+        }
+    }
+    fn absorb(&mut self, o: &Acc) {
+        self.sum += o.sum;
+        self.size += o.size;
+        self.n += o.n;
+        self.n_missing += o.n_missing;
+        if o.has_peak && (!self.has_peak || o.peak > self.peak) {
+            self.peak = o.peak;
+            self.peak_time = o.peak_time;
+            self.has_peak = true;
+        }
+    }
+    fn valid_sum_raw(&self, b: f64) -> f64 {
+        // Σ x over valid samples = Σ (x − b) + b·n_valid.
+        self.sum + b * (self.n - self.n_missing) as f64
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Open {
+    first: u64,
+    start: i64,
+    last: u64,
+    last_start: i64,
+    last_end: i64,
+    acc: Acc,
+    pending: Acc,
+    profile_len: usize,
+    left_censored: bool,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Prev {
+    start: i64,
+    end: i64,
+    peak_time: i64,
+    censored: bool,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Raw {
+    t: i64,
+    x: f64,
+    missing: bool,
+}
+
+/// The streaming detector. Push samples (or chunks); closed bursts go to
+/// the [`Sink`] as soon as they are known to be closed. Memory is O(1)
+/// beyond the open burst's profile (kept only when asked for).
+///
+/// ```
+/// use saltation_bursts::{Activity, Burst, Config, Detector, Rational};
+/// let mut det = Detector::new(Config::new(Rational::integer(1), Activity::level(1.0))).unwrap();
+/// let mut out: Vec<Burst> = Vec::new();
+/// det.push_slice(&[0.0, 2.0, 3.0], &mut out).unwrap();
+/// assert!(out.is_empty()); // still open
+/// det.push(0.0, &mut out).unwrap();
+/// assert_eq!(out.len(), 1); // closed by the quiet sample
+/// assert_eq!((out[0].start, out[0].end, out[0].size), (1, 3, 5.0));
+/// det.finish(&mut out);
+/// ```
+#[derive(Debug, Clone)]
+pub struct Detector {
+    cfg: Config,
+    baseline: f64,
+    limit: i64,
+    min_duration: Option<i64>,
+    // Clock.
+    next_t: i64,
+    last_t: Option<i64>,
+    // Segment.
+    segment: usize,
+    seg_open: bool,
+    seg_start: i64,
+    seg_n: u64,
+    seg_missing: u64,
+    seg_active: u64,
+    seg_bursts: u64,
+    seg_first_burst_start: Option<i64>,
+    seg_last_end: i64,
+    fin_index: u64,
+    // Lag slots.
+    raw: Option<Raw>,
+    inc: Option<Fin>,
+    hyst_on: bool,
+    // Merger.
+    open: Option<Open>,
+    prev: Option<Prev>,
+    profile: Vec<f64>,
+}
+
+impl Detector {
+    /// Validates `config` and builds an idle detector. A uniform clock
+    /// starts at tick 0 (see [`Detector::set_time`]).
+    pub fn new(config: Config) -> Result<Detector, BurstError> {
+        config.validate()?;
+        let baseline = config.baseline_value();
+        let limit = config.gap_limit();
+        let min_duration = config.min_duration.map(|d| d.ceil_ticks(config.time_base));
+        Ok(Detector {
+            cfg: config,
+            baseline,
+            limit,
+            min_duration,
+            next_t: 0,
+            last_t: None,
+            segment: 0,
+            seg_open: false,
+            seg_start: 0,
+            seg_n: 0,
+            seg_missing: 0,
+            seg_active: 0,
+            seg_bursts: 0,
+            seg_first_burst_start: None,
+            seg_last_end: 0,
+            fin_index: 0,
+            raw: None,
+            inc: None,
+            hyst_on: false,
+            open: None,
+            prev: None,
+            profile: Vec::new(),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// Sets the time of the next sample on a uniform clock. Only between
+    /// segments (before the first push or after [`Detector::end_segment`]).
+    pub fn set_time(&mut self, t0: i64) -> Result<(), BurstError> {
+        if !matches!(self.cfg.clock, Clock::Uniform { .. }) {
+            return Err(BurstError::WrongClock("set_time needs a uniform clock"));
+        }
+        if self.seg_open {
+            return Err(BurstError::WrongClock(
+                "set_time is only allowed between segments",
+            ));
+        }
+        self.next_t = t0;
+        Ok(())
+    }
+
+    fn step(&self) -> Option<u64> {
+        match self.cfg.clock {
+            Clock::Uniform { step } => Some(step),
+            Clock::Timestamps { .. } => None,
+        }
+    }
+
+    /// Pushes one sample on a uniform clock.
+    pub fn push(&mut self, x: f64, sink: &mut dyn Sink) -> Result<(), BurstError> {
+        self.push_slice(&[x], sink)
+    }
+
+    /// Pushes samples on a uniform clock. On error, the samples before the
+    /// offending one have been consumed and the detector is consistent.
+    pub fn push_slice(&mut self, xs: &[f64], sink: &mut dyn Sink) -> Result<(), BurstError> {
+        let Some(step) = self.step() else {
+            return Err(BurstError::WrongClock(
+                "push/push_slice need a uniform clock; use push_at",
+            ));
+        };
+        let step_i = i64::try_from(step).map_err(|_| BurstError::Overflow("step"))?;
+        let fast = match self.cfg.activity {
+            Activity::Level {
+                threshold,
+                comparison,
+            } => Some((threshold, comparison)),
+            Activity::Hysteresis { high, enter, .. } => Some((high, enter)),
+            Activity::Increment { .. } => None,
+        };
+        let mut i = 0;
+        while i < xs.len() {
+            // Fast path: idle inside an open segment, skip quiet samples.
+            if let Some((lvl, cmp)) = fast
+                && self.seg_open
+                && self.open.is_none()
+                && !self.hyst_on
+            {
+                let rest = &xs[i..];
+                let skip = match cmp {
+                    Comparison::Greater => rest.iter().position(|&v| !(v <= lvl)),
+                    Comparison::GreaterOrEqual => rest.iter().position(|&v| !(v < lvl)),
+                }
+                .unwrap_or(rest.len());
+                if skip > 0 {
+                    let adv = (skip as i64)
+                        .checked_mul(step_i)
+                        .and_then(|a| a.checked_add(self.next_t))
+                        .ok_or(BurstError::Overflow("uniform clock"))?;
+                    self.next_t = adv;
+                    self.seg_n += skip as u64;
+                    self.fin_index += skip as u64;
+                    self.seg_last_end = adv;
+                    i += skip;
+                    continue;
+                }
+            }
+            let x = xs[i];
+            let t = self.next_t;
+            let e = t.checked_add(step_i).ok_or(BurstError::Overflow("uniform clock"))?;
+            let missing = !x.is_finite();
+            if missing {
+                match self.cfg.missing {
+                    MissingPolicy::Error => {
+                        return Err(BurstError::MissingValue {
+                            segment: self.segment,
+                            index: self.seg_n,
+                        });
+                    }
+                    MissingPolicy::SplitSegment => {
+                        self.end_segment(sink);
+                        self.next_t = e;
+                        i += 1;
+                        continue;
+                    }
+                    MissingPolicy::TreatAsInactive => {}
+                }
+            }
+            self.next_t = e;
+            self.begin_sample(t);
+            self.activity(
+                Fin {
+                    t,
+                    e,
+                    x,
+                    missing,
+                    hole_after: false,
+                    active: false,
+                },
+                sink,
+            );
+            i += 1;
+        }
+        Ok(())
+    }
+
+    /// Pushes one sample with an explicit timestamp (ticks).
+    pub fn push_at(&mut self, t: i64, x: f64, sink: &mut dyn Sink) -> Result<(), BurstError> {
+        let Clock::Timestamps {
+            nominal_period,
+            max_interval,
+        } = self.cfg.clock
+        else {
+            return Err(BurstError::WrongClock(
+                "push_at needs a timestamp clock; use push",
+            ));
+        };
+        let period = i64::try_from(nominal_period).map_err(|_| BurstError::Overflow("period"))?;
+        // Validate before touching any state.
+        if let Some(prev) = self.last_t
+            && t <= prev
+        {
+            return Err(BurstError::NonMonotone {
+                segment: self.segment,
+                index: self.seg_n,
+                previous: prev,
+                time: t,
+            });
+        }
+        let missing = !x.is_finite();
+        if missing && self.cfg.missing == MissingPolicy::Error {
+            return Err(BurstError::MissingValue {
+                segment: self.segment,
+                index: self.seg_n,
+            });
+        }
+        let mut hole = false;
+        if let (Some(r), Some(m)) = (self.raw, max_interval) {
+            let interval = t - r.t;
+            if interval as u128 > u128::from(m) {
+                if self.cfg.missing == MissingPolicy::Error {
+                    return Err(BurstError::Hole {
+                        segment: self.segment,
+                        index: self.seg_n,
+                        interval,
+                        max_interval: m,
+                    });
+                }
+                hole = true;
+            }
+        }
+        t.checked_add(period)
+            .ok_or(BurstError::Overflow("timestamp + period"))?;
+        self.last_t = Some(t);
+        let split = self.cfg.missing == MissingPolicy::SplitSegment;
+        if split && (hole || missing) {
+            // The hole or the missing sample ends the segment.
+            self.end_segment(sink);
+            self.last_t = Some(t);
+            if missing {
+                return Ok(());
+            }
+        } else if let Some(r) = self.raw.take() {
+            let e = if hole { r.t + period } else { t };
+            self.activity(
+                Fin {
+                    t: r.t,
+                    e,
+                    x: r.x,
+                    missing: r.missing,
+                    hole_after: hole,
+                    active: false,
+                },
+                sink,
+            );
+        }
+        self.begin_sample(t);
+        self.raw = Some(Raw { t, x, missing });
+        Ok(())
+    }
+
+    /// Pushes samples with explicit timestamps (ticks).
+    pub fn push_slice_at(
+        &mut self,
+        times: &[i64],
+        xs: &[f64],
+        sink: &mut dyn Sink,
+    ) -> Result<(), BurstError> {
+        if times.len() != xs.len() {
+            return Err(BurstError::LengthMismatch {
+                what: "timestamps",
+                got: times.len(),
+                expected: xs.len(),
+            });
+        }
+        for (&t, &x) in times.iter().zip(xs) {
+            self.push_at(t, x, sink)?;
+        }
+        Ok(())
+    }
+
+    /// Ends the current segment: flushes the lag slots, closes the open
+    /// burst (censored unless confirmed closed) and emits the segment
+    /// summary. Nothing happens if no sample was pushed since the last end.
+    pub fn end_segment(&mut self, sink: &mut dyn Sink) {
+        if let Some(r) = self.raw.take() {
+            let period = match self.cfg.clock {
+                Clock::Timestamps { nominal_period, .. } => nominal_period as i64,
+                Clock::Uniform { step } => step as i64,
+            };
+            self.activity(
+                Fin {
+                    t: r.t,
+                    e: r.t + period,
+                    x: r.x,
+                    missing: r.missing,
+                    hole_after: true,
+                    active: false,
+                },
+                sink,
+            );
+        }
+        if let Some(f) = self.inc.take() {
+            self.merge(f, sink);
+        }
+        if !self.seg_open {
+            return;
+        }
+        if let Some(o) = self.open.take() {
+            let trail = match self.cfg.merge.convention {
+                GapConvention::QuietDuration => self.seg_last_end - o.last_end,
+                GapConvention::OnsetDifference => self.seg_last_end - o.last_start,
+            };
+            let right = o.last + 1 == self.fin_index || trail <= self.limit;
+            self.close(o, right, sink);
+        }
+        let summary = SegmentSummary {
+            segment: self.segment,
+            start: self.seg_start,
+            end: self.seg_last_end,
+            n_samples: self.seg_n,
+            n_missing: self.seg_missing,
+            n_active: self.seg_active,
+            n_bursts: self.seg_bursts,
+            leading_quiet: self.seg_first_burst_start.map(|s| s - self.seg_start),
+            trailing_quiet: self.prev.map(|p| self.seg_last_end - p.end),
+        };
+        sink.segment(summary);
+        self.segment += 1;
+        self.seg_open = false;
+        self.prev = None;
+        self.hyst_on = false;
+        if matches!(self.cfg.clock, Clock::Timestamps { .. }) {
+            // A new segment may restart its own clock.
+            self.last_t = None;
+        }
+    }
+
+    /// Ends the stream (same as [`Detector::end_segment`]).
+    pub fn finish(&mut self, sink: &mut dyn Sink) {
+        self.end_segment(sink);
+    }
+
+    fn begin_sample(&mut self, t: i64) {
+        if !self.seg_open {
+            self.seg_open = true;
+            self.seg_start = t;
+            self.seg_n = 0;
+            self.seg_missing = 0;
+            self.seg_active = 0;
+            self.seg_bursts = 0;
+            self.seg_first_burst_start = None;
+            self.fin_index = 0;
+            self.prev = None;
+        }
+        self.seg_n += 1;
+    }
+
+    /// Activity stage: decides `active` (with a one-sample lag for the
+    /// increment rule) and forwards to the merger.
+    #[inline]
+    fn activity(&mut self, mut f: Fin, sink: &mut dyn Sink) {
+        match self.cfg.activity {
+            Activity::Level {
+                threshold,
+                comparison,
+            } => {
+                f.active = !f.missing && comparison.holds(f.x, threshold);
+                self.merge(f, sink);
+            }
+            Activity::Hysteresis {
+                high,
+                low,
+                enter,
+                stay,
+            } => {
+                let on = !f.missing
+                    && if self.hyst_on {
+                        stay.holds(f.x, low)
+                    } else {
+                        enter.holds(f.x, high)
+                    };
+                self.hyst_on = on;
+                f.active = on;
+                self.merge(f, sink);
+            }
+            Activity::Increment {
+                threshold,
+                comparison,
+                attribution,
+            } => {
+                if let Some(mut p) = self.inc.take() {
+                    if !p.missing && !f.missing && !p.hole_after {
+                        let d = f.x - p.x;
+                        if comparison.holds(d.abs(), threshold) {
+                            let (later, earlier) = match attribution {
+                                Attribution::HighSide => (d >= 0.0, d < 0.0),
+                                Attribution::Later => (true, false),
+                                Attribution::Earlier => (false, true),
+                                Attribution::Both => (true, true),
+                            };
+                            f.active |= later;
+                            p.active |= earlier;
+                        }
+                    }
+                    self.merge(p, sink);
+                }
+                self.inc = Some(f);
+            }
+        }
+    }
+
+    /// Merger: extends, bridges, opens and closes bursts.
+    fn merge(&mut self, f: Fin, sink: &mut dyn Sink) {
+        let idx = self.fin_index;
+        self.fin_index += 1;
+        self.seg_last_end = f.e;
+        if f.missing {
+            self.seg_missing += 1;
+        }
+        let b = self.baseline;
+        let keep_profile = self.cfg.keep_profile;
+        let onset = self.cfg.merge.convention == GapConvention::OnsetDifference;
+        if f.active {
+            self.seg_active += 1;
+            if let Some(mut o) = self.open.take() {
+                let q = if onset {
+                    f.t - o.last_start
+                } else {
+                    f.t - o.last_end
+                };
+                if q > self.limit {
+                    self.close(o, false, sink);
+                } else {
+                    let p = o.pending;
+                    o.acc.absorb(&p);
+                    o.pending = Acc::default();
+                    o.acc.add(&f, b);
+                    o.last = idx;
+                    o.last_start = f.t;
+                    o.last_end = f.e;
+                    if keep_profile {
+                        self.profile.push(if f.missing { b } else { f.x });
+                        o.profile_len = self.profile.len();
+                    }
+                    self.open = Some(o);
+                    return;
+                }
+            }
+            // Open a new burst.
+            let lead = if onset {
+                f.t - self.seg_start + self.period()
+            } else {
+                f.t - self.seg_start
+            };
+            let left = idx == 0 || lead <= self.limit;
+            let mut acc = Acc::default();
+            acc.add(&f, b);
+            self.profile.clear();
+            if keep_profile {
+                self.profile.push(f.x);
+            }
+            self.open = Some(Open {
+                first: idx,
+                start: f.t,
+                last: idx,
+                last_start: f.t,
+                last_end: f.e,
+                acc,
+                pending: Acc::default(),
+                profile_len: self.profile.len(),
+                left_censored: left,
+            });
+        } else if let Some(o) = self.open.as_mut() {
+            o.pending.add(&f, b);
+            if keep_profile {
+                self.profile.push(if f.missing { b } else { f.x });
+            }
+            let q = if onset {
+                f.e - o.last_start
+            } else {
+                f.e - o.last_end
+            };
+            if q > self.limit {
+                let o = self.open.take().expect("checked above");
+                self.close(o, false, sink);
+            }
+        }
+    }
+
+    fn period(&self) -> i64 {
+        match self.cfg.clock {
+            Clock::Uniform { step } => step as i64,
+            Clock::Timestamps { nominal_period, .. } => nominal_period as i64,
+        }
+    }
+
+    fn close(&mut self, o: Open, right_censored: bool, sink: &mut dyn Sink) {
+        let tb = self.cfg.time_base;
+        let acc = o.acc;
+        let duration = o.last_end - o.start;
+        let size = acc.size * tb.num() as f64 / tb.den() as f64;
+        let censored = o.left_censored || right_censored;
+        let dropped = self.min_duration.is_some_and(|m| duration < m)
+            || self.cfg.min_size.is_some_and(|m| size < m)
+            || (censored && self.cfg.censored == CensoredPolicy::Drop);
+        let profile = if self.cfg.keep_profile {
+            self.profile.truncate(o.profile_len);
+            Some(std::mem::take(&mut self.profile))
+        } else {
+            None
+        };
+        if dropped {
+            return;
+        }
+        let wait = self.prev.map(|p| Wait {
+            quiet: o.start - p.end,
+            inter_onset: o.start - p.start,
+            peak_to_peak: acc.peak_time - p.peak_time,
+            censored: p.censored || censored,
+        });
+        let n_valid = acc.n - acc.n_missing;
+        let burst = Burst {
+            time_base: tb,
+            segment: self.segment,
+            first_sample: o.first,
+            last_sample: o.last,
+            start: o.start,
+            end: o.last_end,
+            n_samples: acc.n,
+            n_missing: acc.n_missing,
+            size,
+            sum: acc.sum,
+            peak: acc.peak,
+            peak_time: acc.peak_time,
+            mean: acc.valid_sum_raw(self.baseline) / n_valid as f64,
+            left_censored: o.left_censored,
+            right_censored,
+            wait,
+            profile,
+        };
+        self.prev = Some(Prev {
+            start: o.start,
+            end: o.last_end,
+            peak_time: acc.peak_time,
+            censored,
+        });
+        if self.seg_first_burst_start.is_none() {
+            self.seg_first_burst_start = Some(o.start);
+        }
+        self.seg_bursts += 1;
+        sink.burst(burst);
+    }
+}
