@@ -146,13 +146,15 @@ fn lone_spike_marks_only_the_spike_frame() {
     let b = &d.bursts[0];
     assert!(close(b.duration_seconds(), 1.0 / 30.0));
     assert!(close(b.size, 500.0 / 30.0));
-    // Only 2 frames of quiet follow, less than the 3 s gap: not confirmed
-    // closed, so right-censored; with 91 quiet frames it is a clean event.
-    assert!(b.right_censored && !b.left_censored);
-    let mut x = vec![0.0, 0.0, 500.0];
+    // Only 2 quiet frames on each side, less than the 3 s gap: an unseen
+    // burst could merge with it, so it is censored on both sides; with 91
+    // quiet frames on each side it is a clean event.
+    assert!(b.right_censored && b.left_censored);
+    let mut x = vec![0.0; 92];
+    x.push(500.0);
     x.extend([0.0; 91]);
     let d = detect_series(&paper(r(1, 30)), &x).unwrap();
-    assert!(!d.bursts[0].right_censored);
+    assert!(!d.bursts[0].censored());
 }
 
 #[test]
