@@ -328,19 +328,25 @@ impl Config {
         }
         match self.clock {
             Clock::Uniform { step: 0 } => {
-                return Err(BurstError::NonPositive { what: "sample step" });
+                return Err(BurstError::NonPositive {
+                    what: "sample step",
+                });
             }
             Clock::Timestamps {
                 nominal_period: 0, ..
-            } => return Err(BurstError::NonPositive {
-                what: "nominal period",
-            }),
+            } => {
+                return Err(BurstError::NonPositive {
+                    what: "nominal period",
+                });
+            }
             Clock::Timestamps {
                 max_interval: Some(0),
                 ..
-            } => return Err(BurstError::NonPositive {
-                what: "maximum interval",
-            }),
+            } => {
+                return Err(BurstError::NonPositive {
+                    what: "maximum interval",
+                });
+            }
             _ => {}
         }
         self.activity.validate()?;

@@ -486,10 +486,9 @@ impl Detector {
             {
                 let rest = &xs[i..];
                 let skip = match cmp {
-                    Comparison::Greater => rest.iter().position(|&v| !(v <= lvl)),
-                    Comparison::GreaterOrEqual => rest.iter().position(|&v| !(v < lvl)),
-                }
-                .unwrap_or(rest.len());
+                    Comparison::Greater => first_hit(rest, |v| v > lvl || !v.is_finite()),
+                    Comparison::GreaterOrEqual => first_hit(rest, |v| v >= lvl || !v.is_finite()),
+                };
                 if skip > 0 {
                     let adv = (skip as i64)
                         .checked_mul(step_i)
@@ -505,7 +504,9 @@ impl Detector {
             }
             let x = xs[i];
             let t = self.next_t;
-            let e = t.checked_add(step_i).ok_or(BurstError::Overflow("uniform clock"))?;
+            let e = t
+                .checked_add(step_i)
+                .ok_or(BurstError::Overflow("uniform clock"))?;
             let missing = !x.is_finite();
             if missing {
                 match self.cfg.missing {
@@ -661,6 +662,10 @@ impl Detector {
         if let Some(f) = self.inc.take() {
             self.merge(f, sink);
         }
+        if matches!(self.cfg.clock, Clock::Timestamps { .. }) {
+            // A new segment may restart its own clock.
+            self.last_t = None;
+        }
         if !self.seg_open {
             return;
         }
@@ -688,10 +693,6 @@ impl Detector {
         self.seg_open = false;
         self.prev = None;
         self.hyst_on = false;
-        if matches!(self.cfg.clock, Clock::Timestamps { .. }) {
-            // A new segment may restart its own clock.
-            self.last_t = None;
-        }
     }
 
     /// Ends the stream (same as [`Detector::end_segment`]).
@@ -909,4 +910,22 @@ impl Detector {
         self.seg_bursts += 1;
         sink.burst(burst);
     }
+}
+
+/// Index of the first sample for which `hit` holds (`xs.len()` if none):
+/// blocks of 32 are tested without early exit, so that the test vectorises.
+#[inline]
+fn first_hit(xs: &[f64], hit: impl Fn(f64) -> bool) -> usize {
+    const B: usize = 32;
+    let mut base = 0;
+    for block in xs.chunks_exact(B) {
+        if block.iter().fold(false, |a, &v| a | hit(v)) {
+            break;
+        }
+        base += B;
+    }
+    xs[base..]
+        .iter()
+        .position(|&v| hit(v))
+        .map_or(xs.len(), |p| base + p)
 }

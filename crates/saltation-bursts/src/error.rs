@@ -44,7 +44,9 @@ pub enum BurstError {
         why: &'static str,
     },
     /// Timestamps that do not strictly increase (duplicates included).
-    #[error("timestamp {time} at sample {index} of segment {segment} does not exceed the previous one {previous}")]
+    #[error(
+        "timestamp {time} at sample {index} of segment {segment} does not exceed the previous one {previous}"
+    )]
     NonMonotone {
         /// Segment number (0-based, counted by the detector).
         segment: usize,
@@ -65,7 +67,9 @@ pub enum BurstError {
     },
     /// A timestamp hole longer than the allowed interval under
     /// [`MissingPolicy::Error`](crate::MissingPolicy::Error).
-    #[error("timestamp hole of {interval} ticks before sample {index} of segment {segment} (allowed {max_interval})")]
+    #[error(
+        "timestamp hole of {interval} ticks before sample {index} of segment {segment} (allowed {max_interval})"
+    )]
     Hole {
         /// Segment number.
         segment: usize,

@@ -48,7 +48,12 @@ fn one_sample_gives_no_increment_event_and_a_censored_level_event() {
 #[test]
 fn constant_series_gives_no_event_below_level_and_in_increment_mode() {
     let x = vec![7.0; 100];
-    assert!(detect_series(&paper(r(1, 30)), &x).unwrap().bursts.is_empty());
+    assert!(
+        detect_series(&paper(r(1, 30)), &x)
+            .unwrap()
+            .bursts
+            .is_empty()
+    );
     let d = detect_series(&Config::new(r(1, 1), Activity::level(7.0)), &x).unwrap();
     assert!(d.bursts.is_empty());
     let h = detect_series(&Config::new(r(1, 1), Activity::hysteresis(8.0, 1.0)), &x).unwrap();
@@ -99,10 +104,16 @@ fn non_monotone_and_duplicate_timestamps_and_bad_parameters_are_errors() {
         Err(BurstError::LengthMismatch { .. })
     ));
     let mut bad = Config::new(Rational::ZERO, Activity::level(0.0));
-    assert!(matches!(bad.validate(), Err(BurstError::NonPositive { .. })));
+    assert!(matches!(
+        bad.validate(),
+        Err(BurstError::NonPositive { .. })
+    ));
     bad.time_base = r(1, 1);
     bad.clock = Clock::Uniform { step: 0 };
-    assert!(matches!(bad.validate(), Err(BurstError::NonPositive { .. })));
+    assert!(matches!(
+        bad.validate(),
+        Err(BurstError::NonPositive { .. })
+    ));
     assert!("-1/30".parse::<Rational>().is_err());
     assert!(Rational::from_decimal_f64(-0.5).is_err());
     for a in [
@@ -129,11 +140,7 @@ fn a_rejected_sample_leaves_the_detector_unchanged() {
     assert!(det.push_at(2, f64::NAN, &mut out).is_err());
     det.push_at(2, 0.0, &mut out).unwrap();
     det.finish(&mut out);
-    let want = detect(
-        &cfg,
-        &[Segment::timestamps(&[0, 1, 2], &[1.0, 1.0, 0.0])],
-    )
-    .unwrap();
+    let want = detect(&cfg, &[Segment::timestamps(&[0, 1, 2], &[1.0, 1.0, 0.0])]).unwrap();
     assert_eq!(out, want);
 }
 
@@ -169,10 +176,18 @@ fn step_plateau_step_is_one_bridged_event() {
 #[test]
 fn ramp_of_30_per_frame_gives_nothing_and_31_gives_one_event() {
     let ramp = |s: f64| (0..=100).map(|k| k as f64 * s).collect::<Vec<_>>();
-    assert!(detect_series(&paper(r(1, 30)), &ramp(30.0)).unwrap().bursts.is_empty());
+    assert!(
+        detect_series(&paper(r(1, 30)), &ramp(30.0))
+            .unwrap()
+            .bursts
+            .is_empty()
+    );
     let d = detect_series(&paper(r(1, 30)), &ramp(31.0)).unwrap();
     assert_eq!(d.bursts.len(), 1);
-    assert_eq!((d.bursts[0].first_sample, d.bursts[0].last_sample), (1, 100));
+    assert_eq!(
+        (d.bursts[0].first_sample, d.bursts[0].last_sample),
+        (1, 100)
+    );
 }
 
 #[test]
@@ -184,10 +199,19 @@ fn slow_decay_ends_at_the_frame_holding_100() {
 
 #[test]
 fn baseline_noise_of_31_is_one_event_and_of_30_is_none() {
-    let noise = |a: f64| (0..200).map(|k| if k % 2 == 0 { 100.0 } else { 100.0 + a }).collect::<Vec<_>>();
+    let noise = |a: f64| {
+        (0..200)
+            .map(|k| if k % 2 == 0 { 100.0 } else { 100.0 + a })
+            .collect::<Vec<_>>()
+    };
     let d = detect_series(&paper(r(1, 30)), &noise(31.0)).unwrap();
     assert_eq!(d.bursts.len(), 1);
-    assert!(detect_series(&paper(r(1, 30)), &noise(30.0)).unwrap().bursts.is_empty());
+    assert!(
+        detect_series(&paper(r(1, 30)), &noise(30.0))
+            .unwrap()
+            .bursts
+            .is_empty()
+    );
 }
 
 /// A burst on frames 10..=20 then a single noise jump after `quiet` inactive frames.
@@ -236,7 +260,10 @@ fn exactly_3s_of_quiet_merges_at_30fps_and_one_more_frame_separates() {
     // Summing 1/30 ninety times is below 3; ticks are exact.
     let summed: f64 = (0..90).map(|_| 1.0 / 30.0).sum();
     assert!(summed < 3.0);
-    assert!(close(d.bursts[1].quiet_before_seconds().unwrap(), 91.0 / 30.0));
+    assert!(close(
+        d.bursts[1].quiet_before_seconds().unwrap(),
+        91.0 / 30.0
+    ));
 }
 
 #[test]
@@ -247,8 +274,14 @@ fn at_29_97_fps_89_quiet_frames_merge_and_90_separate() {
     // Same on a fine time base: 1 tick = 1/30000 s, 1001 ticks per frame.
     let mut fine = level_gap(r(1, 30000), Rational::integer(3));
     fine.clock = Clock::Uniform { step: 1001 };
-    assert_eq!(detect_series(&fine, &two_bursts(89)).unwrap().bursts.len(), 1);
-    assert_eq!(detect_series(&fine, &two_bursts(90)).unwrap().bursts.len(), 2);
+    assert_eq!(
+        detect_series(&fine, &two_bursts(89)).unwrap().bursts.len(),
+        1
+    );
+    assert_eq!(
+        detect_series(&fine, &two_bursts(90)).unwrap().bursts.len(),
+        2
+    );
 }
 
 #[test]
@@ -280,7 +313,11 @@ fn gap_of_0_29_s_at_100_hz_is_29_samples_not_28() {
 fn edge_bursts_are_censored_and_one_sample_from_the_end_is_not() {
     let c = Config::new(r(1, 1), Activity::level(0.5));
     let d = detect_series(&c, &[1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0]).unwrap();
-    let flags: Vec<_> = d.bursts.iter().map(|b| (b.left_censored, b.right_censored)).collect();
+    let flags: Vec<_> = d
+        .bursts
+        .iter()
+        .map(|b| (b.left_censored, b.right_censored))
+        .collect();
     assert_eq!(flags, vec![(true, false), (false, false), (false, true)]);
     let d = detect_series(&c, &[0.0, 1.0, 0.0]).unwrap();
     assert!(!d.bursts[0].censored());
@@ -377,7 +414,10 @@ fn dropped_frame_hole_is_not_an_increment_and_splits_under_split_policy() {
 #[test]
 fn duplicated_frame_inside_a_burst_does_not_split_it() {
     let x = [0.0, 500.0, 500.0, 0.0];
-    assert_eq!(windows(&detect_series(&paper(r(1, 30)), &x).unwrap()), vec![(1, 2)]);
+    assert_eq!(
+        windows(&detect_series(&paper(r(1, 30)), &x).unwrap()),
+        vec![(1, 2)]
+    );
 }
 
 #[test]
@@ -483,5 +523,21 @@ fn profile_covers_the_window_with_bridged_samples() {
 fn same_input_gives_identical_output() {
     let x: Vec<f64> = (0..5000).map(|k| ((k * 7919) % 113) as f64).collect();
     let c = paper(r(1, 30));
-    assert_eq!(detect_series(&c, &x).unwrap(), detect_series(&c, &x).unwrap());
+    assert_eq!(
+        detect_series(&c, &x).unwrap(),
+        detect_series(&c, &x).unwrap()
+    );
+}
+
+#[test]
+fn infinite_samples_are_missing_values_too() {
+    for v in [f64::NEG_INFINITY, f64::INFINITY] {
+        let mut x = vec![0.0; 100];
+        x[70] = v;
+        let c = Config::new(r(1, 1), Activity::level(0.5));
+        assert!(matches!(
+            detect_series(&c, &x),
+            Err(BurstError::MissingValue { index: 70, .. })
+        ));
+    }
 }
