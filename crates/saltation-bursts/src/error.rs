@@ -97,6 +97,24 @@ pub enum BurstError {
     /// A batch detection without a single sample.
     #[error("empty series: no samples to detect bursts in")]
     EmptySeries,
+    /// A frame or mask whose length does not match the frame size.
+    #[error("frame size mismatch: {what} has {got} elements, expected {expected}")]
+    FrameSize {
+        /// What was measured.
+        what: &'static str,
+        /// Its length.
+        got: usize,
+        /// The expected length.
+        expected: usize,
+    },
+    /// Reading frames from disk failed (feature `image`).
+    #[error("{path}: {why}")]
+    Frames {
+        /// The file or folder.
+        path: String,
+        /// What went wrong.
+        why: String,
+    },
     /// Time arithmetic left the range of `i64` ticks.
     #[error("time overflow: {0}")]
     Overflow(&'static str),

@@ -43,6 +43,7 @@ mod config;
 mod detector;
 mod error;
 mod time;
+pub mod video;
 
 pub use config::{
     Activity, Attribution, Baseline, CensoredPolicy, Clock, Comparison, Config, GapConvention,
