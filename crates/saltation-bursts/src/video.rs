@@ -66,7 +66,7 @@ pub fn rgb8_to_grey(
     weights: GreyWeights,
     out: &mut Vec<f32>,
 ) -> Result<(), BurstError> {
-    if rgb.len() % 3 != 0 {
+    if !rgb.len().is_multiple_of(3) {
         return Err(BurstError::FrameSize {
             what: "RGB frame (not a multiple of 3)",
             got: rgb.len(),
@@ -89,7 +89,7 @@ pub fn rgb_f32_to_grey(
     weights: GreyWeights,
     out: &mut Vec<f32>,
 ) -> Result<(), BurstError> {
-    if rgb.len() % 3 != 0 {
+    if !rgb.len().is_multiple_of(3) {
         return Err(BurstError::FrameSize {
             what: "RGB frame (not a multiple of 3)",
             got: rgb.len(),
