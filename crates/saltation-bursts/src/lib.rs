@@ -40,6 +40,7 @@
 //! ```
 
 mod config;
+pub mod crackling;
 mod detector;
 mod error;
 mod time;
