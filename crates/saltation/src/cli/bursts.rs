@@ -1,16 +1,318 @@
-//! `saltation bursts` (scaffolding: the issue that owns this subcommand replaces this file).
+//! `saltation bursts`: detect bursts in a time series (CSV with a header,
+//! or one value per line) and report sizes, durations and waiting times.
+//!
+//! Times are exact: `--dt` and `--gap` are read as decimals or fractions
+//! (`0.01`, `1001/30000`) and compared in integer ticks; `--time-column`
+//! timestamps are read to the nanosecond.
 
-use std::io::Write;
+use std::io::{BufRead, Write};
+
+use saltation_bursts::{
+    Activity, Config, Detection, Merge, MissingPolicy, Rational, Segment, detect,
+};
+use serde_json::json;
 
 use super::CliError;
 
 /// Arguments of `saltation bursts`.
 #[derive(Debug, clap::Args)]
-pub struct BurstsArgs {}
+pub struct BurstsArgs {
+    /// Sampling period in seconds, decimal or fraction (e.g. 1/30,
+    /// 1001/30000, 0.01). Default 1.
+    #[arg(long, value_name = "DT", conflicts_with = "time_column")]
+    pub dt: Option<String>,
+    /// The first column holds timestamps in seconds (strictly increasing);
+    /// the value is the second column.
+    #[arg(long)]
+    pub time_column: bool,
+    /// Level rule: a sample is active when its value is > X (with
+    /// --hysteresis: the entry level).
+    #[arg(long, value_name = "X", conflicts_with = "increment")]
+    pub threshold: Option<f64>,
+    /// Increment rule (the paper's): |x_k − x_(k−1)| > X marks the sample
+    /// with the larger value.
+    #[arg(long, value_name = "X")]
+    pub increment: Option<f64>,
+    /// Hysteresis exit level: active from > --threshold until <= LOW.
+    #[arg(long, value_name = "LOW", requires = "threshold")]
+    pub hysteresis: Option<f64>,
+    /// Merge gap in seconds: two active stretches are separate bursts only
+    /// if the quiet time between them is > S. Default 0 (3 with the preset).
+    #[arg(long, value_name = "S")]
+    pub gap: Option<String>,
+    /// A named analysis: `carneiro2015` = increment > 30, gap > 3 s
+    /// (Carneiro, Rasmussen & Herrmann 2015).
+    #[arg(long, value_name = "NAME", value_parser = ["carneiro2015"], conflicts_with = "threshold")]
+    pub preset: Option<String>,
+    /// What a missing value (empty, nan) does: error, split (ends the
+    /// segment) or inactive.
+    #[arg(long, value_name = "POLICY", default_value = "error", value_parser = ["error", "split", "inactive"])]
+    pub missing: String,
+    /// Also fit power laws to the sizes and the waiting times.
+    #[arg(long)]
+    pub fit: bool,
+    /// Print exactly one JSON object instead of the human summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Input file, `-` for standard input.
+    #[arg(value_name = "FILE")]
+    pub file: String,
+}
+
+/// Nanosecond ticks for `--time-column`.
+const NS: u64 = 1_000_000_000;
 
 /// Runs `saltation bursts`.
-pub fn run(_args: &BurstsArgs, _out: &mut dyn Write) -> Result<(), CliError> {
-    Err(CliError::Input(
-        "`saltation bursts` has not landed yet in this build".to_owned(),
-    ))
+pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    let input = read_input(&args.file)?;
+    let table = parse_table(&input, args.time_column)?;
+    let cfg = build_config(args, &table)?;
+    let detection = match &table.times {
+        Some(t) => detect(&cfg, &[Segment::timestamps(t, &table.values)]),
+        None => detect(&cfg, &[Segment::uniform(0, &table.values)]),
+    }
+    .map_err(|e| CliError::Input(format!("{}: {e}", args.file)))?;
+    let fits = if args.fit {
+        Some(json!({
+            "size": super::fit::fit_json(&detection.sizes(), false)?,
+            "waiting": super::fit::fit_json(&detection.quiet_times(), false)?,
+        }))
+    } else {
+        None
+    };
+    let io = |source| CliError::Io {
+        path: "-".to_owned(),
+        source,
+    };
+    if args.json {
+        let mut v = json!({
+            "bursts": detection.bursts.iter().map(|b| json!({
+                "start": b.start_seconds(),
+                "end": b.end_seconds(),
+                "duration": b.duration_seconds(),
+                "size": b.size,
+                "peak": b.peak,
+                "censored": b.censored(),
+            })).collect::<Vec<_>>(),
+            "waiting_times": detection.quiet_times(),
+        });
+        if let Some(f) = fits {
+            v["fits"] = f;
+        }
+        writeln!(out, "{v}").map_err(io)?;
+    } else {
+        summary(&detection, table.values.len(), fits.as_ref(), out).map_err(io)?;
+    }
+    Ok(())
+}
+
+fn read_input(file: &str) -> Result<String, CliError> {
+    let io = |source| CliError::Io {
+        path: file.to_owned(),
+        source,
+    };
+    let mut s = String::new();
+    if file == "-" {
+        let stdin = std::io::stdin();
+        for line in stdin.lock().lines() {
+            s.push_str(&line.map_err(io)?);
+            s.push('\n');
+        }
+    } else {
+        s = std::fs::read_to_string(file).map_err(io)?;
+    }
+    Ok(s)
+}
+
+struct Table {
+    values: Vec<f64>,
+    times: Option<Vec<i64>>,
+}
+
+fn fields(line: &str) -> Vec<&str> {
+    if line.contains(',') {
+        line.split(',').map(str::trim).collect()
+    } else if line.contains(';') {
+        line.split(';').map(str::trim).collect()
+    } else {
+        line.split_whitespace().collect()
+    }
+}
+
+fn parse_value(s: &str) -> Option<f64> {
+    if s.is_empty() || s.eq_ignore_ascii_case("nan") || s.eq_ignore_ascii_case("na") {
+        return Some(f64::NAN);
+    }
+    s.parse::<f64>().ok()
+}
+
+/// Seconds (decimal, optional sign) → nanosecond ticks, exactly when the
+/// text has at most 9 decimals, else rounded to the nearest nanosecond.
+fn parse_time_ns(s: &str) -> Option<i64> {
+    let (neg, body) = match s.strip_prefix('-') {
+        Some(b) => (true, b),
+        None => (false, s.strip_prefix('+').unwrap_or(s)),
+    };
+    let r: Rational = body.parse().ok()?;
+    let ns = (u128::from(r.num()) * u128::from(NS) * 2 + u128::from(r.den()))
+        / (2 * u128::from(r.den()));
+    let ns = i64::try_from(ns).ok()?;
+    Some(if neg { -ns } else { ns })
+}
+
+fn parse_table(input: &str, time_column: bool) -> Result<Table, CliError> {
+    let mut values = Vec::new();
+    let mut times = Vec::new();
+    let mut first = true;
+    for (no, raw) in input.lines().enumerate() {
+        let line = raw.trim();
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let f = fields(line);
+        let col = usize::from(time_column);
+        let bad = |what: &str| CliError::Input(format!("line {}: {what}: {line:?}", no + 1));
+        if f.len() <= col {
+            return Err(bad(if time_column {
+                "expected a time and a value column"
+            } else {
+                "expected a value"
+            }));
+        }
+        let value = parse_value(f[col]);
+        let time = if time_column {
+            parse_time_ns(f[0])
+        } else {
+            Some(0)
+        };
+        match (value, time) {
+            (Some(v), Some(t)) => {
+                values.push(v);
+                if time_column {
+                    times.push(t);
+                }
+            }
+            _ if first => {} // a header line
+            (None, _) => return Err(bad("not a number")),
+            (_, None) => return Err(bad("not a time in seconds")),
+        }
+        first = false;
+    }
+    if values.is_empty() {
+        return Err(CliError::Input("no samples in the input".to_owned()));
+    }
+    Ok(Table {
+        values,
+        times: time_column.then_some(times),
+    })
+}
+
+fn parse_seconds(flag: &str, s: &str) -> Result<Rational, CliError> {
+    s.parse::<Rational>()
+        .map_err(|e| CliError::Input(format!("{flag}: {e}")))
+}
+
+fn build_config(args: &BurstsArgs, table: &Table) -> Result<Config, CliError> {
+    let preset = args.preset.is_some();
+    let activity = match (args.threshold, args.increment, args.hysteresis) {
+        (Some(high), None, Some(low)) => Activity::hysteresis(high, low),
+        (Some(t), None, None) => Activity::level(t),
+        (None, Some(i), None) => Activity::increment(i),
+        (None, None, None) if preset => Activity::increment(30.0),
+        _ => {
+            return Err(CliError::Input(
+                "give one rule: --threshold X, --increment X or --preset carneiro2015".to_owned(),
+            ));
+        }
+    };
+    let gap = match &args.gap {
+        Some(g) => parse_seconds("--gap", g)?,
+        None if preset => Rational::integer(3),
+        None => Rational::ZERO,
+    };
+    let mut cfg = if let Some(t) = &table.times {
+        let mut iv: Vec<i64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+        iv.sort_unstable();
+        // Nominal period for the last sample: the median interval (1 s for
+        // a single sample); non-positive intervals are rejected later.
+        let period = iv.get(iv.len() / 2).copied().unwrap_or(NS as i64).max(1);
+        Config::with_timestamps(
+            Rational::new(1, NS).expect("non-zero"),
+            period as u64,
+            activity,
+        )
+    } else {
+        let dt = match &args.dt {
+            Some(d) => parse_seconds("--dt", d)?,
+            None => Rational::integer(1),
+        };
+        Config::new(dt, activity)
+    };
+    cfg.merge = Merge::quiet_longer_than(gap);
+    cfg.missing = match args.missing.as_str() {
+        "split" => MissingPolicy::SplitSegment,
+        "inactive" => MissingPolicy::TreatAsInactive,
+        _ => MissingPolicy::Error,
+    };
+    cfg.validate().map_err(|e| CliError::Input(e.to_string()))?;
+    Ok(cfg)
+}
+
+fn stats(xs: &[f64]) -> String {
+    if xs.is_empty() {
+        return "none".to_owned();
+    }
+    let mean = xs.iter().sum::<f64>() / xs.len() as f64;
+    let min = xs.iter().copied().fold(f64::INFINITY, f64::min);
+    let max = xs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    format!(
+        "n = {}, mean = {mean:.6}, min = {min:.6}, max = {max:.6}",
+        xs.len()
+    )
+}
+
+fn summary(
+    d: &Detection,
+    n: usize,
+    fits: Option<&serde_json::Value>,
+    out: &mut dyn Write,
+) -> std::io::Result<()> {
+    let censored = d.bursts.iter().filter(|b| b.censored()).count();
+    writeln!(out, "samples: {n}, segments: {}", d.segments.len())?;
+    writeln!(
+        out,
+        "bursts: {} ({censored} censored, left out of the statistics)",
+        d.bursts.len()
+    )?;
+    writeln!(out, "sizes: {}", stats(&d.sizes()))?;
+    writeln!(out, "durations (s): {}", stats(&d.durations()))?;
+    writeln!(
+        out,
+        "waiting (quiet) times (s): {}",
+        stats(&d.quiet_times())
+    )?;
+    if let Some(f) = fits {
+        writeln!(out, "size fit: {}", f["size"])?;
+        writeln!(out, "waiting-time fit: {}", f["waiting"])?;
+    }
+    if !d.bursts.is_empty() {
+        writeln!(
+            out,
+            "{:>14} {:>14} {:>12} {:>14} {:>12}  censored",
+            "start", "end", "duration", "size", "peak"
+        )?;
+        for b in &d.bursts {
+            writeln!(
+                out,
+                "{:>14.6} {:>14.6} {:>12.6} {:>14.6} {:>12.6}  {}",
+                b.start_seconds(),
+                b.end_seconds(),
+                b.duration_seconds(),
+                b.size,
+                b.peak,
+                if b.censored() { "yes" } else { "no" }
+            )?;
+        }
+    }
+    Ok(())
 }

@@ -1,0 +1,224 @@
+//! `saltation bursts` end to end, through the binary.
+
+use std::io::Write;
+use std::process::{Command, Output, Stdio};
+
+fn run(args: &[&str], stdin: &str) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_saltation"))
+        .arg("bursts")
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn saltation");
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(stdin.as_bytes())
+        .unwrap();
+    child.wait_with_output().unwrap()
+}
+
+fn json(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = String::from_utf8(out.stdout.clone()).unwrap();
+    assert_eq!(s.trim().lines().count(), 1, "exactly one JSON line: {s}");
+    serde_json::from_str(&s).unwrap()
+}
+
+fn lines(xs: &[f64]) -> String {
+    xs.iter().map(|x| format!("{x}\n")).collect()
+}
+
+#[test]
+fn stdin_values_with_level_threshold_give_bursts_and_quiet_times_in_json() {
+    let x = [0.0, 2.0, 3.0, 0.0, 0.0, 5.0, 0.0];
+    let v = json(&run(
+        &["--threshold", "1", "--dt", "0.5", "--json", "-"],
+        &lines(&x),
+    ));
+    let obj = v.as_object().unwrap();
+    let mut keys: Vec<_> = obj.keys().cloned().collect();
+    keys.sort();
+    assert_eq!(keys, ["bursts", "waiting_times"]);
+    let b = v["bursts"].as_array().unwrap();
+    assert_eq!(b.len(), 2);
+    assert_eq!(b[0]["start"], 0.5);
+    assert_eq!(b[0]["end"], 1.5);
+    assert_eq!(b[0]["duration"], 1.0);
+    assert_eq!(b[0]["size"], 2.5);
+    assert_eq!(b[0]["peak"], 3.0);
+    assert_eq!(b[0]["censored"], false);
+    assert_eq!(v["waiting_times"], serde_json::json!([1.0]));
+}
+
+#[test]
+fn paper_preset_at_30_fps_merges_exactly_3s_of_quiet_and_reads_a_csv_file() {
+    // Spike, 90 quiet frames (3 s), spike: one burst; with 91: two.
+    let mk = |quiet: usize| {
+        let mut s = String::from("frame_count\n");
+        s += &"0\n".repeat(100);
+        s += "500\n";
+        s += &"0\n".repeat(quiet);
+        s += "500\n";
+        s += &"0\n".repeat(100);
+        s
+    };
+    let dir = std::env::temp_dir();
+    for (quiet, n) in [(90, 1), (91, 2)] {
+        let path = dir.join(format!(
+            "saltation-cli-bursts-{}-{quiet}.csv",
+            std::process::id()
+        ));
+        std::fs::write(&path, mk(quiet)).unwrap();
+        let v = json(&run(
+            &[
+                "--preset",
+                "carneiro2015",
+                "--dt",
+                "1/30",
+                "--json",
+                path.to_str().unwrap(),
+            ],
+            "",
+        ));
+        std::fs::remove_file(&path).unwrap();
+        assert_eq!(v["bursts"].as_array().unwrap().len(), n, "quiet {quiet}");
+        let size = v["bursts"][0]["size"].as_f64().unwrap();
+        let want = if n == 1 { 1000.0 / 30.0 } else { 500.0 / 30.0 };
+        assert!((size - want).abs() < 1e-9);
+    }
+}
+
+#[test]
+fn time_column_csv_with_increment_rule_and_gap() {
+    let csv = "t,count\n0.0,0\n0.1,0\n0.2,100\n0.3,100\n0.5,0\n0.6,0\n1.0,0\n1.1,0\n";
+    let v = json(&run(
+        &[
+            "--time-column",
+            "--increment",
+            "30",
+            "--gap",
+            "0.1",
+            "--json",
+            "-",
+        ],
+        csv,
+    ));
+    let b = v["bursts"].as_array().unwrap();
+    assert_eq!(b.len(), 1);
+    assert!((b[0]["start"].as_f64().unwrap() - 0.2).abs() < 1e-12);
+    assert!((b[0]["end"].as_f64().unwrap() - 0.5).abs() < 1e-12);
+    assert!((b[0]["size"].as_f64().unwrap() - (100.0 * 0.1 + 100.0 * 0.2)).abs() < 1e-9);
+}
+
+#[test]
+fn hysteresis_flag_keeps_one_burst_where_the_level_flickers() {
+    let x = [0.0, 5.0, 2.0, 4.5, 2.0, 4.5, 0.0, 0.0];
+    let h = json(&run(
+        &["--threshold", "4", "--hysteresis", "1", "--json", "-"],
+        &lines(&x),
+    ));
+    assert_eq!(h["bursts"].as_array().unwrap().len(), 1);
+    let l = json(&run(&["--threshold", "4", "--json", "-"], &lines(&x)));
+    assert_eq!(l["bursts"].as_array().unwrap().len(), 3);
+}
+
+#[test]
+fn human_summary_reports_counts_and_the_burst_table() {
+    let out = run(
+        &["--threshold", "1", "-"],
+        &lines(&[0.0, 2.0, 0.0, 3.0, 0.0]),
+    );
+    assert!(out.status.success());
+    let s = String::from_utf8(out.stdout).unwrap();
+    assert!(s.contains("bursts: 2 (0 censored"), "{s}");
+    assert!(s.contains("waiting (quiet) times (s): n = 1"), "{s}");
+}
+
+#[test]
+fn bad_input_exits_2_and_a_missing_file_exits_1() {
+    let code = |o: &Output| o.status.code().unwrap();
+    assert_eq!(code(&run(&["--json", "-"], "1\n2\n")), 2); // no rule
+    assert_eq!(code(&run(&["--threshold", "1", "-"], "")), 2); // empty
+    assert_eq!(code(&run(&["--threshold", "1", "-"], "1\nx\n")), 2);
+    assert_eq!(code(&run(&["--threshold", "1", "-"], "1\nnan\n")), 2); // missing
+    assert_eq!(
+        code(&run(
+            &["--time-column", "--threshold", "1", "-"],
+            "0,1\n0,2\n"
+        )),
+        2
+    );
+    assert_eq!(
+        code(&run(&["--threshold", "1", "--dt", "0", "-"], "1\n")),
+        2
+    );
+    assert_eq!(
+        code(&run(&["--threshold", "1", "/nonexistent/x.csv"], "")),
+        1
+    );
+    // A missing value under --missing inactive is accepted.
+    let v = json(&run(
+        &["--threshold", "1", "--missing", "inactive", "--json", "-"],
+        "0\nnan\n2\n0\n",
+    ));
+    assert_eq!(v["bursts"].as_array().unwrap().len(), 1);
+}
+
+#[test]
+fn json_output_is_byte_identical_across_runs() {
+    let x: Vec<f64> = (0..3000).map(|k| ((k * 7919) % 97) as f64).collect();
+    let a = run(
+        &[
+            "--increment",
+            "40",
+            "--gap",
+            "0.1",
+            "--dt",
+            "1/100",
+            "--json",
+            "-",
+        ],
+        &lines(&x),
+    );
+    let b = run(
+        &[
+            "--increment",
+            "40",
+            "--gap",
+            "0.1",
+            "--dt",
+            "1/100",
+            "--json",
+            "-",
+        ],
+        &lines(&x),
+    );
+    assert!(a.status.success());
+    assert_eq!(a.stdout, b.stdout);
+}
+
+#[test]
+fn fit_flag_adds_size_and_waiting_fits_or_reports_why_not() {
+    let mut x = Vec::new();
+    for k in 1..200 {
+        x.extend(std::iter::repeat_n(k as f64, 1 + k % 7));
+        x.extend(std::iter::repeat_n(0.0, 1 + (k * 13) % 11));
+    }
+    let out = run(&["--threshold", "0.5", "--fit", "--json", "-"], &lines(&x));
+    if out.status.success() {
+        let v = json(&out);
+        assert!(v["fits"]["size"].is_object() && v["fits"]["waiting"].is_object());
+    } else {
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("fit"), "{err}");
+        assert_eq!(out.status.code(), Some(2));
+    }
+}
