@@ -468,37 +468,17 @@ impl Detector {
             ));
         };
         let step_i = i64::try_from(step).map_err(|_| BurstError::Overflow("step"))?;
-        let fast = match self.cfg.activity {
-            Activity::Level {
-                threshold,
-                comparison,
-            } => Some((threshold, comparison)),
-            Activity::Hysteresis { high, enter, .. } => Some((high, enter)),
-            Activity::Increment { .. } => None,
-        };
         let mut i = 0;
         while i < xs.len() {
-            // Fast path: idle inside an open segment, skip quiet samples.
-            if let Some((lvl, cmp)) = fast
-                && self.seg_open
-                && self.open.is_none()
-                && !self.hyst_on
-            {
-                let rest = &xs[i..];
-                let skip = match cmp {
-                    Comparison::Greater => first_hit(rest, |v| v > lvl || !v.is_finite()),
-                    Comparison::GreaterOrEqual => first_hit(rest, |v| v >= lvl || !v.is_finite()),
+            // Fast paths: idle inside an open segment, skip quiet samples.
+            if self.seg_open {
+                let done = if self.open.is_none() {
+                    self.skip_quiet(&xs[i..], step_i)?
+                } else {
+                    self.extend_active(&xs[i..], step_i)
                 };
-                if skip > 0 {
-                    let adv = (skip as i64)
-                        .checked_mul(step_i)
-                        .and_then(|a| a.checked_add(self.next_t))
-                        .ok_or(BurstError::Overflow("uniform clock"))?;
-                    self.next_t = adv;
-                    self.seg_n += skip as u64;
-                    self.fin_index += skip as u64;
-                    self.seg_last_end = adv;
-                    i += skip;
+                if done > 0 {
+                    i += done;
                     continue;
                 }
             }
@@ -698,6 +678,147 @@ impl Detector {
     /// Ends the stream (same as [`Detector::end_segment`]).
     pub fn finish(&mut self, sink: &mut dyn Sink) {
         self.end_segment(sink);
+    }
+
+    /// Consumes the leading quiet samples of `xs` while no burst is open
+    /// (uniform clock, segment open); returns how many. Same effect as
+    /// feeding them one by one.
+    #[inline]
+    fn skip_quiet(&mut self, xs: &[f64], step: i64) -> Result<usize, BurstError> {
+        let advance = |n: usize, t: i64| {
+            (n as i64)
+                .checked_mul(step)
+                .and_then(|a| a.checked_add(t))
+                .ok_or(BurstError::Overflow("uniform clock"))
+        };
+        const NEG: f64 = f64::NEG_INFINITY;
+        match self.cfg.activity {
+            Activity::Level {
+                threshold: l,
+                comparison: c,
+            }
+            | Activity::Hysteresis {
+                high: l, enter: c, ..
+            } => {
+                if self.hyst_on {
+                    return Ok(0);
+                }
+                let n = match c {
+                    Comparison::Greater => quiet_run(xs, |v| (v <= l) & (v > NEG)),
+                    Comparison::GreaterOrEqual => quiet_run(xs, |v| (v < l) & (v > NEG)),
+                };
+                if n > 0 {
+                    let t = advance(n, self.next_t)?;
+                    self.next_t = t;
+                    self.seg_n += n as u64;
+                    self.fin_index += n as u64;
+                    self.seg_last_end = t;
+                }
+                Ok(n)
+            }
+            Activity::Increment {
+                threshold: th,
+                comparison: c,
+                ..
+            } => {
+                let Some(p) = self.inc else { return Ok(0) };
+                if p.active || p.missing || p.hole_after {
+                    return Ok(0);
+                }
+                // Jumps must be finite and within θ; NaN/∞ fail both tests.
+                let n = match c {
+                    Comparison::Greater => quiet_jump_run(p.x, xs, |d| d.abs() <= th),
+                    Comparison::GreaterOrEqual => quiet_jump_run(p.x, xs, |d| d.abs() < th),
+                };
+                if n > 0 {
+                    // The pending sample and xs[..n-1] are final and quiet;
+                    // xs[n-1] becomes the pending sample.
+                    let t_last = advance(n - 1, self.next_t)?;
+                    let e_last = advance(1, t_last)?;
+                    self.next_t = e_last;
+                    self.seg_n += n as u64;
+                    self.fin_index += n as u64;
+                    self.seg_last_end = t_last;
+                    self.inc = Some(Fin {
+                        t: t_last,
+                        e: e_last,
+                        x: xs[n - 1],
+                        missing: false,
+                        hole_after: false,
+                        active: false,
+                    });
+                }
+                Ok(n)
+            }
+        }
+    }
+
+    /// Level rule with a burst open whose last sample was active: consumes
+    /// the leading active samples of `xs` with exactly the arithmetic of
+    /// the per-sample path; returns how many.
+    #[inline]
+    fn extend_active(&mut self, xs: &[f64], step: i64) -> usize {
+        let Activity::Level {
+            threshold: l,
+            comparison: c,
+        } = self.cfg.activity
+        else {
+            return 0;
+        };
+        let Some(o) = self.open.as_mut() else {
+            return 0;
+        };
+        if o.pending.n != 0 || self.limit < 0 {
+            return 0;
+        }
+        // Stay clear of clock overflow: leave that to the checked path.
+        if (xs.len() as i64)
+            .checked_mul(step)
+            .and_then(|a| a.checked_add(self.next_t))
+            .is_none()
+        {
+            return 0;
+        }
+        let (b, dt) = (self.baseline, step as f64);
+        let keep = self.cfg.keep_profile;
+        let profile = &mut self.profile;
+        let acc = &mut o.acc;
+        let mut t = self.next_t;
+        let mut n = 0usize;
+        for &v in xs {
+            let active = match c {
+                Comparison::Greater => v > l,
+                Comparison::GreaterOrEqual => v >= l,
+            } && v.is_finite();
+            if !active {
+                break;
+            }
+            acc.n += 1;
+            let d = v - b;
+            acc.sum += d;
+            acc.size += d * dt;
+            if v > acc.peak {
+                acc.peak = v;
+                acc.peak_time = t;
+            }
+            if keep {
+                profile.push(v);
+            }
+            t += step;
+            n += 1;
+        }
+        if n > 0 {
+            o.last += n as u64;
+            o.last_start = t - step;
+            o.last_end = t;
+            o.profile_len = profile.len();
+            self.next_t = t;
+            self.seg_n += n as u64;
+            self.fin_index += n as u64;
+            self.seg_active += n as u64;
+            self.seg_last_end = t;
+        }
+        n
     }
 
     fn begin_sample(&mut self, t: i64) {
@@ -912,20 +1033,47 @@ impl Detector {
     }
 }
 
-/// Index of the first sample for which `hit` holds (`xs.len()` if none):
-/// blocks of 32 are tested without early exit, so that the test vectorises.
+/// Length of the leading run of `xs` for which `quiet` holds: blocks of 64
+/// are tested without early exit, so that the test vectorises.
 #[inline]
-fn first_hit(xs: &[f64], hit: impl Fn(f64) -> bool) -> usize {
-    const B: usize = 32;
+fn quiet_run(xs: &[f64], quiet: impl Fn(f64) -> bool) -> usize {
+    const B: usize = 64;
     let mut base = 0;
     for block in xs.chunks_exact(B) {
-        if block.iter().fold(false, |a, &v| a | hit(v)) {
+        if !block.iter().fold(true, |a, &v| a & quiet(v)) {
             break;
         }
         base += B;
     }
     xs[base..]
         .iter()
-        .position(|&v| hit(v))
+        .position(|&v| !quiet(v))
         .map_or(xs.len(), |p| base + p)
+}
+
+/// Length of the leading run of `xs` whose jumps from the previous sample
+/// (`prev` before the first) are quiet.
+#[inline]
+fn quiet_jump_run(prev: f64, xs: &[f64], quiet: impl Fn(f64) -> bool) -> usize {
+    const B: usize = 64;
+    let Some(&first) = xs.first() else { return 0 };
+    if !quiet(first - prev) {
+        return 0;
+    }
+    let mut base = 1;
+    while base + B <= xs.len() {
+        let (prevs, cur) = (&xs[base - 1..base - 1 + B], &xs[base..base + B]);
+        if !cur
+            .iter()
+            .zip(prevs)
+            .fold(true, |a, (&c, &p)| a & quiet(c - p))
+        {
+            break;
+        }
+        base += B;
+    }
+    while base < xs.len() && quiet(xs[base] - xs[base - 1]) {
+        base += 1;
+    }
+    base
 }
