@@ -51,6 +51,18 @@ fn detector_bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("bursts/streaming");
     g.measurement_time(Duration::from_secs(3)).sample_size(10);
     g.throughput(Throughput::Elements(n as u64));
+    // Pure quiet noise: the ceiling of the quiet-run scan.
+    let quiet: Vec<f64> = series(n, 0.01).iter().map(|v| v.min(1.0)).collect();
+    let level = Config::new(Rational::new(1, 1000).unwrap(), Activity::level(5.0));
+    g.bench_function("level_quiet", |b| {
+        b.iter(|| {
+            let mut det = Detector::new(level.clone()).unwrap();
+            let mut out = Count::default();
+            det.push_slice(black_box(&quiet), &mut out).unwrap();
+            det.finish(&mut out);
+            black_box(out.bursts)
+        })
+    });
     for active in [0.01, 0.1] {
         let x = series(n, active);
         let mut cfg = Config::new(Rational::new(1, 1000).unwrap(), Activity::level(5.0));
