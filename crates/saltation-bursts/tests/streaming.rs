@@ -286,3 +286,47 @@ fn batch_equals_a_naive_reference_on_random_uniform_series() {
         }
     }
 }
+
+/// Feeds `x` in chunks cut at `cuts` (sorted sample indices).
+fn chunked(cfg: &Config, x: &[f64], cuts: &[usize]) -> Detection {
+    let mut det = Detector::new(cfg.clone()).unwrap();
+    let mut out = Detection::default();
+    let mut from = 0;
+    for &c in cuts.iter().chain(std::iter::once(&x.len())) {
+        det.push_slice(&x[from..c], &mut out).unwrap();
+        from = c;
+    }
+    det.finish(&mut out);
+    out
+}
+
+#[test]
+fn million_sample_series_gives_identical_bursts_whatever_the_chunk_boundaries() {
+    // 2·10⁶ samples, bursts of 5 samples every ~40 with quiet gaps of 3..=8
+    // samples around a merge gap of 5 samples (QuietDuration, strict).
+    let mut rng = Pcg64::seed_from_u64(39);
+    let mut x = Vec::with_capacity(2_000_000);
+    let mut starts = Vec::new();
+    let mut gap_edges = Vec::new();
+    while x.len() < 2_000_000 - 100 {
+        x.extend((0..rng.random_range(20..40)).map(|_| rng.random_range(0.0..1.0)));
+        starts.push(x.len());
+        x.extend([10.0; 5]);
+        let q = rng.random_range(3..=8);
+        x.extend(std::iter::repeat_n(0.0, q));
+        gap_edges.push(x.len()); // first sample after the bridged/closing gap
+        x.extend([10.0; 5]);
+    }
+    let mut cfg = Config::new(Rational::new(1, 1000).unwrap(), Activity::level(5.0));
+    cfg.merge = Merge::quiet_longer_than(Rational::new(5, 1000).unwrap());
+    let whole = chunked(&cfg, &x, &[]);
+    assert!(whole.bursts.len() > 50_000, "{}", whole.bursts.len());
+    // Cuts inside bursts, inside bridged gaps, and exactly where the quiet
+    // run reaches the merge gap.
+    let inside: Vec<usize> = starts.iter().step_by(7).map(|s| s + 2).collect();
+    let in_gap: Vec<usize> = starts.iter().step_by(5).map(|s| s + 6).collect();
+    let at_gap: Vec<usize> = starts.iter().step_by(3).map(|s| s + 5 + 5).collect();
+    for cuts in [inside, in_gap, at_gap, gap_edges] {
+        assert_eq!(chunked(&cfg, &x, &cuts), whole);
+    }
+}
