@@ -143,8 +143,12 @@ impl AverageShape {
     /// The mean profile on `points` equally spaced values of t/T in (0, 1)
     /// (at (j + ½)/points), linearly interpolated between sample centres
     /// (k + ½)/n and held constant beyond the first and last.
+    /// An empty profile gives an empty vector.
     pub fn resample(&self, points: usize) -> Vec<f64> {
         let n = self.mean.len();
+        if n == 0 {
+            return Vec::new();
+        }
         (0..points)
             .map(|j| {
                 let u = (j as f64 + 0.5) / points as f64;
@@ -200,10 +204,10 @@ pub fn collapse_error(
     gamma: f64,
     points: usize,
 ) -> Result<f64, BurstError> {
-    if shapes.len() < 2 || points < 2 {
+    if shapes.len() < 2 || points < 2 || shapes.iter().any(|s| s.mean.is_empty()) {
         return Err(BurstError::OutOfRange {
             what: "shape collapse",
-            why: "needs at least two shapes and two points".to_owned(),
+            why: "needs at least two non-empty shapes and two points".to_owned(),
         });
     }
     if !gamma.is_finite() {

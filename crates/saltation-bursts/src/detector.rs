@@ -69,7 +69,7 @@ impl Burst {
     }
     /// Duration, ticks.
     pub fn duration_ticks(&self) -> i64 {
-        self.end - self.start
+        self.end.saturating_sub(self.start)
     }
     /// Start, seconds.
     pub fn start_seconds(&self) -> f64 {
@@ -555,7 +555,7 @@ impl Detector {
         }
         let mut hole = false;
         if let (Some(r), Some(m)) = (self.raw, max_interval) {
-            let interval = t - r.t;
+            let interval = t.saturating_sub(r.t);
             if interval as u128 > u128::from(m) {
                 if self.cfg.missing == MissingPolicy::Error {
                     return Err(BurstError::Hole {
@@ -651,8 +651,8 @@ impl Detector {
         }
         if let Some(o) = self.open.take() {
             let trail = match self.cfg.merge.convention {
-                GapConvention::QuietDuration => self.seg_last_end - o.last_end,
-                GapConvention::OnsetDifference => self.seg_last_end - o.last_start,
+                GapConvention::QuietDuration => self.seg_last_end.saturating_sub(o.last_end),
+                GapConvention::OnsetDifference => self.seg_last_end.saturating_sub(o.last_start),
             };
             let right = o.last + 1 == self.fin_index || trail <= self.limit;
             self.close(o, right, sink);
@@ -665,8 +665,10 @@ impl Detector {
             n_missing: self.seg_missing,
             n_active: self.seg_active,
             n_bursts: self.seg_bursts,
-            leading_quiet: self.seg_first_burst_start.map(|s| s - self.seg_start),
-            trailing_quiet: self.prev.map(|p| self.seg_last_end - p.end),
+            leading_quiet: self
+                .seg_first_burst_start
+                .map(|s| s.saturating_sub(self.seg_start)),
+            trailing_quiet: self.prev.map(|p| self.seg_last_end.saturating_sub(p.end)),
         };
         sink.segment(summary);
         self.segment += 1;
@@ -905,9 +907,9 @@ impl Detector {
             self.seg_active += 1;
             if let Some(mut o) = self.open.take() {
                 let q = if onset {
-                    f.t - o.last_start
+                    f.t.saturating_sub(o.last_start)
                 } else {
-                    f.t - o.last_end
+                    f.t.saturating_sub(o.last_end)
                 };
                 if q > self.limit {
                     self.close(o, false, sink);
@@ -929,9 +931,10 @@ impl Detector {
             }
             // Open a new burst.
             let lead = if onset {
-                f.t - self.seg_start + self.period()
+                f.t.saturating_sub(self.seg_start)
+                    .saturating_add(self.period())
             } else {
-                f.t - self.seg_start
+                f.t.saturating_sub(self.seg_start)
             };
             let left = idx == 0 || lead <= self.limit;
             let mut acc = Acc::default();
@@ -957,9 +960,9 @@ impl Detector {
                 self.profile.push(if f.missing { b } else { f.x });
             }
             let q = if onset {
-                f.e - o.last_start
+                f.e.saturating_sub(o.last_start)
             } else {
-                f.e - o.last_end
+                f.e.saturating_sub(o.last_end)
             };
             if q > self.limit {
                 let o = self.open.take().expect("checked above");
@@ -978,7 +981,7 @@ impl Detector {
     fn close(&mut self, o: Open, right_censored: bool, sink: &mut dyn Sink) {
         let tb = self.cfg.time_base;
         let acc = o.acc;
-        let duration = o.last_end - o.start;
+        let duration = o.last_end.saturating_sub(o.start);
         let size = acc.size * tb.num() as f64 / tb.den() as f64;
         let censored = o.left_censored || right_censored;
         let dropped = self.min_duration.is_some_and(|m| duration < m)
@@ -994,9 +997,9 @@ impl Detector {
             return;
         }
         let wait = self.prev.map(|p| Wait {
-            quiet: o.start - p.end,
-            inter_onset: o.start - p.start,
-            peak_to_peak: acc.peak_time - p.peak_time,
+            quiet: o.start.saturating_sub(p.end),
+            inter_onset: o.start.saturating_sub(p.start),
+            peak_to_peak: acc.peak_time.saturating_sub(p.peak_time),
             censored: p.censored || censored,
         });
         let n_valid = acc.n - acc.n_missing;

@@ -193,6 +193,13 @@ impl WhiteCounter {
         if width == 0 || height == 0 {
             return Err(BurstError::NonPositive { what: "frame size" });
         }
+        if width
+            .checked_mul(height)
+            .and_then(|p| p.checked_mul(3))
+            .is_none()
+        {
+            return Err(BurstError::Overflow("frame size"));
+        }
         let cut = (0u16..=255)
             .find(|&g| f32::from(g) / 255.0 > level)
             .unwrap_or(256);
