@@ -770,8 +770,11 @@ impl Detector {
         let Some(o) = self.open.as_mut() else {
             return 0;
         };
-        if o.pending.n != 0 || self.limit < 0 {
+        if self.limit < 0 {
             return 0;
+        }
+        if o.pending.n != 0 {
+            return self.extend_quiet(xs, step, l, c);
         }
         // Stay clear of clock overflow: leave that to the checked path.
         if (xs.len() as i64)
@@ -820,6 +823,57 @@ impl Detector {
             self.seg_active += n as u64;
             self.seg_last_end = t;
         }
+        n
+    }
+
+    /// Level rule with a burst open and bridging: consumes the leading
+    /// quiet samples of `xs` that cannot yet close the burst, with exactly
+    /// the arithmetic of the per-sample path; returns how many.
+    #[inline]
+    fn extend_quiet(&mut self, xs: &[f64], step: i64, l: f64, c: Comparison) -> usize {
+        let Some(o) = self.open.as_mut() else {
+            return 0;
+        };
+        let reference = match self.cfg.merge.convention {
+            GapConvention::QuietDuration => o.last_end,
+            GapConvention::OnsetDifference => o.last_start,
+        };
+        // Sample j (from 0) may be bridged while
+        // next_t + (j + 1)·step − reference <= limit.
+        let room = (i128::from(self.limit) + i128::from(reference) - i128::from(self.next_t))
+            / i128::from(step);
+        let kmax = usize::try_from(room.clamp(0, xs.len() as i128)).unwrap_or(0);
+        const NEG: f64 = f64::NEG_INFINITY;
+        let n = match c {
+            Comparison::Greater => quiet_run(&xs[..kmax], |v| (v <= l) & (v > NEG)),
+            Comparison::GreaterOrEqual => quiet_run(&xs[..kmax], |v| (v < l) & (v > NEG)),
+        };
+        if n == 0 {
+            return 0;
+        }
+        let (b, dt) = (self.baseline, step as f64);
+        let keep = self.cfg.keep_profile;
+        let acc = &mut o.pending;
+        let mut t = self.next_t;
+        for &v in &xs[..n] {
+            acc.n += 1;
+            let d = v - b;
+            acc.sum += d;
+            acc.size += d * dt;
+            if !acc.has_peak || v > acc.peak {
+                acc.peak = v;
+                acc.peak_time = t;
+                acc.has_peak = true;
+            }
+            t += step;
+        }
+        if keep {
+            self.profile.extend_from_slice(&xs[..n]);
+        }
+        self.next_t = t;
+        self.seg_n += n as u64;
+        self.fin_index += n as u64;
+        self.seg_last_end = t;
         n
     }
 
