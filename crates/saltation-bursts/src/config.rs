@@ -175,7 +175,8 @@ pub enum GapConvention {
     /// "transport stops for more than 3 s"; MiV-OS, AE hit definition time.
     #[default]
     QuietDuration,
-    /// `t_next_start − t_prev_start` of the two active samples (edgeofpy
+    /// The inter-onset convention: `t_next_start − t_prev_start` of the two
+    /// active samples (edgeofpy
     /// `max_iei`, Alstott `gap`): one sample longer than `QuietDuration`.
     OnsetDifference,
 }

@@ -222,3 +222,29 @@ fn fit_flag_adds_size_and_waiting_fits_or_reports_why_not() {
         assert_eq!(out.status.code(), Some(2));
     }
 }
+
+#[test]
+fn inter_onset_gap_convention_separates_one_sample_earlier() {
+    // Active, 2 quiet samples, active; gap 2 s at dt 1 s.
+    let x = lines(&[0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]);
+    let q = json(&run(
+        &["--threshold", "0.5", "--gap", "2", "--json", "-"],
+        &x,
+    ));
+    assert_eq!(q["bursts"].as_array().unwrap().len(), 1);
+    let o = json(&run(
+        &[
+            "--threshold",
+            "0.5",
+            "--gap",
+            "2",
+            "--gap-convention",
+            "inter-onset",
+            "--json",
+            "-",
+        ],
+        &x,
+    ));
+    assert_eq!(o["bursts"].as_array().unwrap().len(), 2);
+    assert_eq!(o["waiting_times"], serde_json::json!([2.0]));
+}

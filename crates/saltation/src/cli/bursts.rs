@@ -8,7 +8,7 @@
 use std::io::{BufRead, Write};
 
 use saltation_bursts::{
-    Activity, Config, Detection, Merge, MissingPolicy, Rational, Segment, detect,
+    Activity, Config, Detection, GapConvention, Merge, MissingPolicy, Rational, Segment, detect,
 };
 use serde_json::json;
 
@@ -40,6 +40,11 @@ pub struct BurstsArgs {
     /// if the quiet time between them is > S. Default 0 (3 with the preset).
     #[arg(long, value_name = "S")]
     pub gap: Option<String>,
+    /// How the quiet time compared with --gap is measured: `quiet-duration`
+    /// (next start − previous end, the paper's) or `inter-onset` (difference
+    /// of the two active samples' start times, one sample longer).
+    #[arg(long, value_name = "NAME", default_value = "quiet-duration", value_parser = ["quiet-duration", "inter-onset"])]
+    pub gap_convention: String,
     /// A named analysis: `carneiro2015` = increment > 30, gap > 3 s
     /// (Carneiro, Rasmussen & Herrmann 2015).
     #[arg(long, value_name = "NAME", value_parser = ["carneiro2015"], conflicts_with = "threshold")]
@@ -249,6 +254,9 @@ fn build_config(args: &BurstsArgs, table: &Table) -> Result<Config, CliError> {
         Config::new(dt, activity)
     };
     cfg.merge = Merge::quiet_longer_than(gap);
+    if args.gap_convention == "inter-onset" {
+        cfg.merge.convention = GapConvention::OnsetDifference;
+    }
     cfg.missing = match args.missing.as_str() {
         "split" => MissingPolicy::SplitSegment,
         "inactive" => MissingPolicy::TreatAsInactive,
