@@ -103,6 +103,29 @@ impl Activity {
         }
     }
 
+    /// Level rule at the mean of the finite values of `values` (the wind
+    /// events of the paper: "wind velocity larger than the average"), strict
+    /// `>`. Errors when no value is finite. Crossings of a noisy signal at
+    /// its mean are dominated by sampling-scale flicker: expect many
+    /// one-sample events on white noise, and consider hysteresis or a
+    /// minimum duration.
+    ///
+    /// ```
+    /// use saltation_bursts::Activity;
+    /// let a = Activity::level_at_mean(&[1.0, 3.0, f64::NAN]).unwrap();
+    /// assert_eq!(a, Activity::level(2.0));
+    /// ```
+    pub fn level_at_mean(values: &[f64]) -> Result<Activity, BurstError> {
+        let (sum, n) = values
+            .iter()
+            .filter(|v| v.is_finite())
+            .fold((0.0, 0usize), |(s, n), &v| (s + v, n + 1));
+        if n == 0 {
+            return Err(BurstError::EmptySeries);
+        }
+        Ok(Activity::level(sum / n as f64))
+    }
+
     fn validate(&self) -> Result<(), BurstError> {
         let finite = |what, v: f64| {
             if v.is_finite() {

@@ -541,3 +541,37 @@ fn infinite_samples_are_missing_values_too() {
         ));
     }
 }
+
+#[test]
+fn mean_crossing_rule_keeps_samples_at_the_mean_inactive_and_flickers_on_white_noise() {
+    let x = [1.0, 3.0, 2.0, 2.0, 3.0, 1.0, 2.0];
+    let a = Activity::level_at_mean(&x).unwrap();
+    assert_eq!(a, Activity::level(2.0));
+    let d = detect_series(&Config::new(r(1, 1), a), &x).unwrap();
+    assert_eq!(windows(&d), vec![(1, 1), (4, 4)]);
+    // White noise: about a quarter of the samples start a one-sample event.
+    let mut s = 1u64;
+    let noise: Vec<f64> = (0..10_000)
+        .map(|_| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        })
+        .collect();
+    let d = detect_series(
+        &Config::new(r(1, 1), Activity::level_at_mean(&noise).unwrap()),
+        &noise,
+    )
+    .unwrap();
+    let singles = d.bursts.iter().filter(|b| b.n_samples == 1).count();
+    assert!(
+        d.bursts.len() > 2000 && singles > 1000,
+        "{} {singles}",
+        d.bursts.len()
+    );
+    assert_eq!(
+        Activity::level_at_mean(&[f64::NAN]),
+        Err(BurstError::EmptySeries)
+    );
+}
