@@ -301,6 +301,12 @@ pub struct Config {
     pub min_size: Option<f64>,
     /// Censored bursts: flag or drop.
     pub censored: CensoredPolicy,
+    /// Dead time after a burst closes (acoustic-emission HLT, seconds):
+    /// an active sample starting less than this after the end of the last
+    /// closed burst of the segment neither starts nor extends a burst; such
+    /// samples are counted in [`SegmentSummary::n_locked_out`](crate::SegmentSummary).
+    /// Only a lockout longer than the merge gap has an effect.
+    pub lockout: Option<Rational>,
     /// Keep each burst's profile (the values over its window).
     pub keep_profile: bool,
 }
@@ -319,6 +325,7 @@ impl Config {
             min_duration: None,
             min_size: None,
             censored: CensoredPolicy::Flag,
+            lockout: None,
             keep_profile: false,
         }
     }

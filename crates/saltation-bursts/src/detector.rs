@@ -110,6 +110,8 @@ pub struct SegmentSummary {
     pub n_active: u64,
     /// Bursts emitted in this segment.
     pub n_bursts: u64,
+    /// Active samples ignored because they fell in a lockout.
+    pub n_locked_out: u64,
     /// Start of the first emitted burst − segment start: a censored
     /// (left-truncated) waiting time, not in the default statistics.
     pub leading_quiet: Option<i64>,
@@ -369,6 +371,7 @@ pub struct Detector {
     baseline: f64,
     limit: i64,
     min_duration: Option<i64>,
+    lockout: Option<i64>,
     // Clock.
     next_t: i64,
     last_t: Option<i64>,
@@ -380,6 +383,8 @@ pub struct Detector {
     seg_missing: u64,
     seg_active: u64,
     seg_bursts: u64,
+    seg_locked: u64,
+    last_closed_end: Option<i64>,
     seg_first_burst_start: Option<i64>,
     seg_last_end: i64,
     fin_index: u64,
@@ -401,11 +406,13 @@ impl Detector {
         let baseline = config.baseline_value();
         let limit = config.gap_limit();
         let min_duration = config.min_duration.map(|d| d.ceil_ticks(config.time_base));
+        let lockout = config.lockout.map(|d| d.ceil_ticks(config.time_base));
         Ok(Detector {
             cfg: config,
             baseline,
             limit,
             min_duration,
+            lockout,
             next_t: 0,
             last_t: None,
             segment: 0,
@@ -415,6 +422,8 @@ impl Detector {
             seg_missing: 0,
             seg_active: 0,
             seg_bursts: 0,
+            seg_locked: 0,
+            last_closed_end: None,
             seg_first_burst_start: None,
             seg_last_end: 0,
             fin_index: 0,
@@ -665,6 +674,7 @@ impl Detector {
             n_missing: self.seg_missing,
             n_active: self.seg_active,
             n_bursts: self.seg_bursts,
+            n_locked_out: self.seg_locked,
             leading_quiet: self
                 .seg_first_burst_start
                 .map(|s| s.saturating_sub(self.seg_start)),
@@ -770,7 +780,13 @@ impl Detector {
         let Some(o) = self.open.as_mut() else {
             return 0;
         };
-        if self.limit < 0 {
+        // Consecutive active samples merge iff their separation (0 ticks
+        // quiet, or `step` ticks onset difference) does not exceed the gap.
+        let consecutive = match self.cfg.merge.convention {
+            GapConvention::QuietDuration => 0,
+            GapConvention::OnsetDifference => step,
+        };
+        if consecutive > self.limit {
             return 0;
         }
         if o.pending.n != 0 {
@@ -885,6 +901,8 @@ impl Detector {
             self.seg_missing = 0;
             self.seg_active = 0;
             self.seg_bursts = 0;
+            self.seg_locked = 0;
+            self.last_closed_end = None;
             self.seg_first_burst_start = None;
             self.fin_index = 0;
             self.prev = None;
@@ -947,7 +965,11 @@ impl Detector {
     }
 
     /// Merger: extends, bridges, opens and closes bursts.
-    fn merge(&mut self, f: Fin, sink: &mut dyn Sink) {
+    fn merge(&mut self, mut f: Fin, sink: &mut dyn Sink) {
+        if f.active && self.open.is_none() && self.locked_out(f.t) {
+            f.active = false;
+            self.seg_locked += 1;
+        }
         let idx = self.fin_index;
         self.fin_index += 1;
         self.seg_last_end = f.e;
@@ -967,6 +989,11 @@ impl Detector {
                 };
                 if q > self.limit {
                     self.close(o, false, sink);
+                    if self.locked_out(f.t) {
+                        self.seg_active -= 1;
+                        self.seg_locked += 1;
+                        return;
+                    }
                 } else {
                     let p = o.pending;
                     o.acc.absorb(&p);
@@ -1025,6 +1052,11 @@ impl Detector {
         }
     }
 
+    /// Whether a sample at `t` falls in the lockout after the last closed burst.
+    fn locked_out(&self, t: i64) -> bool {
+        matches!((self.lockout, self.last_closed_end), (Some(l), Some(end)) if t.saturating_sub(end) < l)
+    }
+
     fn period(&self) -> i64 {
         match self.cfg.clock {
             Clock::Uniform { step } => step as i64,
@@ -1033,6 +1065,7 @@ impl Detector {
     }
 
     fn close(&mut self, o: Open, right_censored: bool, sink: &mut dyn Sink) {
+        self.last_closed_end = Some(o.last_end);
         let tb = self.cfg.time_base;
         let acc = o.acc;
         let duration = o.last_end.saturating_sub(o.start);

@@ -575,3 +575,33 @@ fn mean_crossing_rule_keeps_samples_at_the_mean_inactive_and_flickers_on_white_n
         Err(BurstError::EmptySeries)
     );
 }
+
+#[test]
+fn lockout_ignores_and_counts_crossings_shortly_after_a_burst_end() {
+    // Burst 1..=2, closes after 1 quiet sample (gap 0); crossings at 5 and
+    // 7 fall within a lockout of 6 s after its end (3): ignored; 9 is not.
+    let x = [0.0, 1.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0];
+    let mut c = Config::new(r(1, 1), Activity::level(0.5));
+    c.lockout = Some(Rational::integer(6));
+    let d = detect_series(&c, &x).unwrap();
+    assert_eq!(windows(&d), vec![(1, 2), (9, 9)]);
+    assert_eq!(d.segments[0].n_locked_out, 2);
+    assert_eq!(d.segments[0].n_active, 3);
+    // A lockout no longer than the merge gap changes nothing.
+    c.merge = Merge::quiet_longer_than(Rational::integer(6));
+    let d = detect_series(&c, &x).unwrap();
+    assert_eq!(windows(&d), vec![(1, 9)]);
+    assert_eq!(d.segments[0].n_locked_out, 0);
+}
+
+#[test]
+fn inter_onset_convention_with_zero_gap_makes_every_active_sample_a_burst() {
+    let mut c = Config::new(r(1, 1), Activity::level(0.5));
+    c.merge.convention = GapConvention::OnsetDifference;
+    let d = detect_series(&c, &[0.0, 1.0, 1.0, 1.0, 0.0]).unwrap();
+    assert_eq!(windows(&d), vec![(1, 1), (2, 2), (3, 3)]);
+    // A gap of one period merges consecutive samples again.
+    c.merge.gap = Rational::integer(1);
+    let d = detect_series(&c, &[0.0, 1.0, 1.0, 1.0, 0.0]).unwrap();
+    assert_eq!(windows(&d), vec![(1, 3)]);
+}

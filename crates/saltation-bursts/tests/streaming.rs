@@ -91,6 +91,9 @@ fn random_config(rng: &mut Pcg64, timestamps: bool) -> Config {
     if rng.random_bool(0.3) {
         c.min_duration = Some(Rational::new(rng.random_range(0..5), 30).unwrap());
     }
+    if rng.random_bool(0.3) {
+        c.lockout = Some(Rational::new(rng.random_range(0..60), 30).unwrap());
+    }
     c.keep_profile = rng.random_bool(0.5);
     c
 }
@@ -112,7 +115,7 @@ fn random_times(rng: &mut Pcg64, n: usize) -> Vec<i64> {
 #[test]
 fn streaming_with_random_chunks_equals_batch_on_random_series() {
     let mut rng = Pcg64::seed_from_u64(0x5a17);
-    for case in 0..300 {
+    for case in 0..1000 {
         let timestamps = case % 3 == 2;
         let cfg = random_config(&mut rng, timestamps);
         let n_seg = rng.random_range(1..4);
@@ -167,8 +170,8 @@ fn streaming_with_random_chunks_equals_batch_on_random_series() {
     }
 }
 
-/// Naive reference for a uniform grid (step 1, t0 = 0), no missing values,
-/// no filters: mark samples, group by gap, censor by the documented rule.
+/// Naive reference for a uniform grid (step 1, t0 = 0), missing values
+/// treated as inactive, no filters: mark samples, group by gap, censor by the documented rule.
 fn reference(cfg: &Config, x: &[f64]) -> Vec<(u64, u64, bool, bool, f64)> {
     let n = x.len();
     let mut active = vec![false; n];
@@ -189,11 +192,12 @@ fn reference(cfg: &Config, x: &[f64]) -> Vec<(u64, u64, bool, bool, f64)> {
         } => {
             let mut on = false;
             for k in 0..n {
-                on = if on {
-                    stay.holds(x[k], low)
-                } else {
-                    enter.holds(x[k], high)
-                };
+                on = x[k].is_finite()
+                    && if on {
+                        stay.holds(x[k], low)
+                    } else {
+                        enter.holds(x[k], high)
+                    };
                 active[k] = on;
             }
         }
@@ -203,6 +207,9 @@ fn reference(cfg: &Config, x: &[f64]) -> Vec<(u64, u64, bool, bool, f64)> {
             attribution,
         } => {
             for k in 1..n {
+                if !(x[k].is_finite() && x[k - 1].is_finite()) {
+                    continue;
+                }
                 let d = x[k] - x[k - 1];
                 if comparison.holds(d.abs(), threshold) {
                     let (later, earlier) = match attribution {
@@ -242,7 +249,7 @@ fn reference(cfg: &Config, x: &[f64]) -> Vec<(u64, u64, bool, bool, f64)> {
         .map(|(a, b)| {
             let left = a == 0 || !separates((a + onset as usize) as i64);
             let right = b == n - 1 || !separates((n - 1 - b + onset as usize) as i64);
-            let size: f64 = x[a..=b].iter().sum::<f64>() / 30.0;
+            let size: f64 = x[a..=b].iter().filter(|v| v.is_finite()).sum::<f64>() / 30.0;
             (a as u64, b as u64, left, right, size)
         })
         .collect()
@@ -251,12 +258,14 @@ fn reference(cfg: &Config, x: &[f64]) -> Vec<(u64, u64, bool, bool, f64)> {
 #[test]
 fn batch_equals_a_naive_reference_on_random_uniform_series() {
     let mut rng = Pcg64::seed_from_u64(7);
-    for case in 0..400 {
+    for case in 0..3000 {
         let mut cfg = random_config(&mut rng, false);
         cfg.clock = Clock::Uniform { step: 1 };
         cfg.min_duration = None;
+        cfg.lockout = None;
+        cfg.missing = MissingPolicy::TreatAsInactive;
         let n = rng.random_range(1..500);
-        let x = random_series(&mut rng, n, false);
+        let x = random_series(&mut rng, n, case % 2 == 1);
         let got: Vec<_> = detect(&cfg, &[Segment::uniform(0, &x)])
             .unwrap()
             .bursts
