@@ -6,6 +6,18 @@
 //! times on exact integer ticks, segments, censoring, a streaming detector,
 //! and a video front end. Depends on no other crate of this workspace.
 //!
+//! # Pipeline
+//! A [`Detector`] (streaming: push samples or chunks, closed bursts go to a
+//! [`Sink`] as soon as they are known to be closed) runs three stages per
+//! sample: placing it in time ([`Clock`], [`MissingPolicy`]), deciding
+//! whether it is active ([`Activity`]: level, hysteresis, the paper's
+//! increment rule; strict or not via [`Comparison`]), and merging active
+//! samples into bursts ([`Merge`], quiet-duration or inter-onset
+//! [`GapConvention`], optional lockout, minimum duration and size). Batch
+//! [`detect`] is that same detector run over the whole input, so batch and
+//! streaming cannot disagree. The video front end is in [`video`], ⟨S⟩(T)
+//! and shape collapse in [`crackling`].
+//!
 //! # Time
 //! Every time is an integer number of ticks of [`Config::time_base`]
 //! seconds (a [`Rational`]), so that "more than 3 s" at 29.97 fps
