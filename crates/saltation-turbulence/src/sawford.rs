@@ -16,8 +16,8 @@ use crate::error::{TurbulenceError, derived};
 /// (see [`Sawford::noise_covariance`]).
 pub const SERIES_MAX_STEP_RATIO: f64 = 0.25;
 
-/// Relative size at which a Taylor term of Q is negligible.
-const SERIES_TOL: f64 = 1e-17;
+/// Relative size at which a Taylor term of Q is negligible (below half an ulp).
+const SERIES_TOL: f64 = 1e-16;
 
 /// 1/(k + 1) for k = 1, 2, ... (the series terms), enough for h/t ≤ 1/4.
 const INV_K_PLUS_1: [f64; 30] = {
