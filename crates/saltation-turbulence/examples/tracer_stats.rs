@@ -13,6 +13,8 @@
 //! all rayon threads; `tracer_steps_per_cpu_s` divides by the process CPU time
 //! instead (Linux only), which is the per-core figure on a loaded machine.
 
+#![allow(clippy::print_stdout)] // an example reports on stdout
+
 use std::time::Instant;
 
 use saltation_turbulence::stats::Moments;
@@ -60,8 +62,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (mut mu, mut ma) = (Moments::default(), Moments::default());
     for _ in 0..steps {
         batch.step(h)?;
-        for c in 0..3 {
-            batch.velocity(c).iter().for_each(|u| mu.push(u / su[c]));
+        for (c, suc) in su.iter().enumerate() {
+            batch.velocity(c).iter().for_each(|u| mu.push(u / suc));
             batch.acceleration(c).iter().for_each(|a| ma.push(a / sa));
         }
     }

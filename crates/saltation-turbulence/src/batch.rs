@@ -313,3 +313,44 @@ impl TracerBatch {
         (&self.u, &self.a)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Closure, ModelInputs};
+
+    /// Pooled ⟨u²⟩/σ_u² after `t_l` Lagrangian times of steps h = τ_η.
+    fn velocity_variance_ratio(rescaling: bool, n: usize, t_l: f64) -> f64 {
+        let mut model = ModelInputs::new(0.05 / 1.174, 1.5e-5, Closure::ReLambda(970.0))
+            .build()
+            .unwrap();
+        model.rescaling = rescaling;
+        let mut b = TracerBatch::new(model, n, 77);
+        let h = model.kolmogorov_time();
+        let steps = (t_l * model.lagrangian_time() / h) as usize;
+        for _ in 0..steps {
+            b.step(h).unwrap();
+        }
+        let s: f64 = (0..3)
+            .map(|c| b.velocity(c).iter().map(|u| u * u).sum::<f64>())
+            .sum();
+        s / (3.0 * n as f64 * model.sigma_u2())
+    }
+
+    /// Item 7 of turbulence_sde.md §6.2, in variant A: without the well-mixed
+    /// rescaling a ← a e^{(3/4)Δχ} the velocity variance drifts above σ_u²
+    /// (the spec measured +1.3 %); with it, it stays at 1. Same seed for both,
+    /// so the comparison is paired; N = 3·1e5 samples after 4 T_L*.
+    #[test]
+    #[ignore = "statistical, ~15 s in release"]
+    fn dropping_the_well_mixed_rescaling_inflates_the_velocity_variance() {
+        let with = velocity_variance_ratio(true, 100_000, 4.0);
+        let without = velocity_variance_ratio(false, 100_000, 4.0);
+        eprintln!("var u ratio: with rescaling {with}, without {without}");
+        assert!((with - 1.0).abs() < 0.005, "with rescaling: {with}");
+        assert!(
+            without - with > 0.005,
+            "without rescaling: {without}, with: {with}"
+        );
+    }
+}
