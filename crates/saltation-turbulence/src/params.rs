@@ -1,7 +1,7 @@
 //! Physical inputs and the derived, validated model (turbulence_sde.md §2–§4).
 
 use crate::error::{TurbulenceError, derived, non_negative, positive};
-use crate::sawford::Sawford;
+use crate::sawford::{Sawford, ScaledConstants};
 
 /// Kinematic viscosity of air used as the default (m²/s), turbulence_sde.md §4.
 pub const AIR_VISCOSITY: f64 = 1.5e-5;
@@ -195,17 +195,23 @@ impl ModelInputs {
         };
         // Conditional acceleration constant: ⟨a²⟩ = a0c ⟨e^{3χ/2}⟩ ν^{-1/2}⟨ε⟩^{3/2}.
         let a0c = derived("a0c", a0 * (-0.375 * sigma_chi2).exp())?;
-        let mut components = [ComponentScales {
-            sigma2: 0.0,
-            s0: 0.0,
-            p0: 0.0,
-        }; 3];
+        let mut components = [ScaledConstants::new(1.0, 1.0, 1.0); 3];
         for (c, f) in components.iter_mut().zip(self.anisotropy) {
             let sigma2 = derived("sigma_i^2", sigma_u2 * f * f)?;
             // S = T − t = 2σ²/(C0 ε),  P = T t = σ² ν^{1/2}/(a0c ε^{3/2}) = σ² τ_η/(a0c ε).
             let s0 = derived("T - t", 2.0 * sigma2 / (c0 * eps))?;
             let p0 = derived("T t", sigma2 * tau_eta / (a0c * eps))?;
-            *c = ComponentScales { sigma2, s0, p0 };
+            let k = ScaledConstants::new(sigma2, s0, p0);
+            for (name, v) in [
+                ("1/(2 T t)", k.inv_2p0),
+                ("1/(T t)", k.inv_p0),
+                ("(T - t)/(T t)", k.s0_over_p0),
+                ("T t/(T - t)", k.p0_over_s0),
+                ("(T - t)^2", k.s0_sq),
+            ] {
+                derived(name, v)?;
+            }
+            *c = k;
         }
         let model = TracerModel {
             mean_dissipation: eps,
@@ -242,16 +248,6 @@ impl ModelInputs {
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct ComponentScales {
-    /// σ_i² (m²/s²).
-    pub(crate) sigma2: f64,
-    /// T − t at χ = 0 (s).
-    pub(crate) s0: f64,
-    /// T t at χ = 0 (s²).
-    pub(crate) p0: f64,
-}
-
 /// The validated tracer model: variant A of turbulence_sde.md §3.3 (Sawford's
 /// coefficients evaluated with the local ε = ⟨ε⟩e^χ, with the well-mixed
 /// rescaling of a), one χ shared by the three components.
@@ -268,7 +264,7 @@ pub struct TracerModel {
     tau_eta: f64,
     sigma_chi2: f64,
     t_chi: f64,
-    pub(crate) components: [ComponentScales; 3],
+    pub(crate) components: [ScaledConstants; 3],
     pub(crate) isotropic: bool,
     /// Well-mixed rescaling of a (always on outside the crate's own tests).
     pub(crate) rescaling: bool,
@@ -341,18 +337,16 @@ impl TracerModel {
     /// T − t = 2σ²/(C0⟨ε⟩e^χ), T t = σ²ν^{1/2}/(a0c⟨ε⟩^{3/2}e^{3χ/2}).
     pub fn sawford_at(&self, c: usize, chi: f64) -> Sawford {
         let w = (-0.5 * chi).exp();
-        self.sawford_scaled(c % 3, w)
+        self.sawford_scaled(c % 3, w, 1.0 / w)
     }
     /// Conditional acceleration variance σ_a²(χ) of component `c`.
     pub fn conditional_acceleration_variance(&self, c: usize, chi: f64) -> f64 {
         let sc = &self.components[c % 3];
         sc.sigma2 / (sc.p0 * (-1.5 * chi).exp())
     }
-    /// Coefficients with w = e^{−χ/2} already computed.
+    /// Coefficients with w = e^{−χ/2} and v = 1/w already computed.
     #[inline]
-    pub(crate) fn sawford_scaled(&self, c: usize, w: f64) -> Sawford {
-        let sc = &self.components[c];
-        let w2 = w * w;
-        Sawford::from_difference_product_unchecked(sc.s0 * w2, sc.p0 * w2 * w, sc.sigma2)
+    pub(crate) fn sawford_scaled(&self, c: usize, w: f64, v: f64) -> Sawford {
+        Sawford::from_scaled(&self.components[c], w, v)
     }
 }

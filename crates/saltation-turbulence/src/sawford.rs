@@ -68,6 +68,8 @@ pub struct Sawford {
     q: f64,
     /// 1/t − 1/T = (T − t)/(T t), computed without cancellation.
     delta: f64,
+    /// 1/δ = T t/(T − t).
+    inv_delta: f64,
     sigma_u2: f64,
 }
 
@@ -111,7 +113,24 @@ impl Sawford {
             p: q / (1.0 + q * s),
             q,
             delta: s * inv_p,
+            inv_delta: p / s,
             sigma_u2,
+        }
+    }
+
+    /// The hot-loop constructor for S = s0 w², P = p0 w³ (w = e^{−χ/2}, v = 1/w),
+    /// with every constant of the component precomputed: one division.
+    #[inline]
+    pub(crate) fn from_scaled(k: &ScaledConstants, w: f64, v: f64) -> Self {
+        // 1/t = v (s0 + sqrt(s0² + 4 p0 v))/(2 p0); 1/(T t) = v³/p0; δ = (s0/p0) v.
+        let q = v * (k.s0 + (k.s0_sq + 4.0 * k.p0 * v).sqrt()) * k.inv_2p0;
+        let pq = v * v * v * k.inv_p0;
+        Sawford {
+            p: pq / q,
+            q,
+            delta: k.s0_over_p0 * v,
+            inv_delta: k.p0_over_s0 * w,
+            sigma_u2: k.sigma2,
         }
     }
 
@@ -143,7 +162,7 @@ impl Sawford {
     /// g(h) = (1 − e^{−δh})/δ with δ = 1/t − 1/T, cancellation-free for all h ≥ 0.
     #[inline]
     fn g(&self, h: f64) -> f64 {
-        -(-self.delta * h).exp_m1() / self.delta
+        -(-self.delta * h).exp_m1() * self.inv_delta
     }
 
     /// Closed-form propagator Φ(h) = e^{A h} (row-major), for any h ≥ 0.
@@ -291,6 +310,34 @@ impl Sawford {
     pub fn acceleration_zero_crossing(&self) -> f64 {
         // T/t = q/p = 1 + δ/p.
         (self.delta / self.p).ln_1p() / self.delta
+    }
+}
+
+/// Constants of one component for [`Sawford::from_scaled`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct ScaledConstants {
+    pub(crate) sigma2: f64,
+    pub(crate) s0: f64,
+    pub(crate) p0: f64,
+    pub(crate) s0_sq: f64,
+    pub(crate) inv_2p0: f64,
+    pub(crate) inv_p0: f64,
+    pub(crate) s0_over_p0: f64,
+    pub(crate) p0_over_s0: f64,
+}
+
+impl ScaledConstants {
+    pub(crate) fn new(sigma2: f64, s0: f64, p0: f64) -> Self {
+        ScaledConstants {
+            sigma2,
+            s0,
+            p0,
+            s0_sq: s0 * s0,
+            inv_2p0: 0.5 / p0,
+            inv_p0: 1.0 / p0,
+            s0_over_p0: s0 / p0,
+            p0_over_s0: p0 / s0,
+        }
     }
 }
 
