@@ -326,6 +326,7 @@ fn acceleration_flatness_and_pdf_match_superstatistics_and_la_porta() {
         "flatness {f} vs predicted {pred}"
     );
     let total = pool.n;
+    let mut range = (f64::INFINITY, 0.0f64);
     for (k, &count) in hist.iter().enumerate().take((30.0 / W) as usize) {
         let (lo, hi) = (k as f64 * W, (k + 1) as f64 * W);
         // Both signs pooled: density of |x| is 2 P(x). Simpson over the bin.
@@ -333,11 +334,16 @@ fn acceleration_flatness_and_pdf_match_superstatistics_and_la_porta() {
             2.0 * (la_porta_pdf(lo) + 4.0 * la_porta_pdf(0.5 * (lo + hi)) + la_porta_pdf(hi)) / 6.0;
         let got = count as f64 / (total * W);
         let ratio = got / fit;
+        range = (range.0.min(ratio), range.1.max(ratio));
         assert!(
             (1.0 / 1.6..=1.6).contains(&ratio),
             "bin [{lo}, {hi}): simulated {got:e} vs La Porta {fit:e} (ratio {ratio})"
         );
     }
+    eprintln!(
+        "flatness(a) {f:.2} (predicted {pred:.2}); PDF / La Porta in [{:.3}, {:.3}] for |x| <= 30",
+        range.0, range.1
+    );
 }
 
 /// Euler–Maruyama at h = 2.5 t blows up (spectral radius > 1): the regression
