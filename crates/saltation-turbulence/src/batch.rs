@@ -248,6 +248,34 @@ impl TracerBatch {
         Ok(())
     }
 
+    /// Grows or shrinks the batch to `n` tracers (e.g. when grains are fed in).
+    /// Existing tracers keep their state and stream; a new tracer `i` starts in
+    /// the stationary state drawn from [`tracer_rng`]`(seed, i)`, exactly as
+    /// if the batch had been created with `n` tracers and `i` never stepped.
+    pub fn resize(&mut self, n: usize) {
+        let old = self.len();
+        if n <= old {
+            for c in 0..3 {
+                self.u[c].truncate(n);
+                self.a[c].truncate(n);
+            }
+            self.chi.truncate(n);
+            self.rng.truncate(n);
+            return;
+        }
+        for c in 0..3 {
+            self.u[c].resize(n, 0.0);
+            self.a[c].resize(n, 0.0);
+        }
+        self.chi.resize(n, 0.0);
+        self.rng
+            .extend((old as u64..n as u64).map(|i| tracer_rng(self.seed, i)));
+        for i in old..n {
+            let s = self.model.stationary_state(&mut self.rng[i]);
+            self.set_unchecked(i, &s);
+        }
+    }
+
     /// Advances every tracer by an exact step `h ≥ 0` (s), in parallel.
     pub fn step(&mut self, h: f64) -> Result<(), TurbulenceError> {
         let plan = self.model.plan(h)?;

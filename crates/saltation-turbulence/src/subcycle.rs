@@ -33,6 +33,8 @@ pub struct SubcycledBatch {
     batch: TracerBatch,
     prev_u: [Vec<f64>; 3],
     prev_a: [Vec<f64>; 3],
+    /// Tracers not stepped in the current interval: their velocity is held.
+    held: Vec<bool>,
     step: f64,
     origin: f64,
     /// Number of tracer steps taken; the interval is [origin + (k−1) h, origin + k h].
@@ -51,6 +53,7 @@ impl SubcycledBatch {
         let mut s = SubcycledBatch {
             prev_u: u.clone(),
             prev_a: a.clone(),
+            held: vec![false; batch.len()],
             batch,
             step,
             origin: start,
@@ -66,6 +69,21 @@ impl SubcycledBatch {
         &self.batch
     }
 
+    /// Grows or shrinks the batch to `n` tracers ([`TracerBatch::resize`]); a
+    /// new tracer holds its initial velocity until it is next stepped.
+    pub fn resize(&mut self, n: usize) {
+        self.batch.resize(n);
+        let (u, a) = self.batch.arrays();
+        for c in 0..3 {
+            let old = self.prev_u[c].len().min(n);
+            self.prev_u[c].truncate(n);
+            self.prev_a[c].truncate(n);
+            self.prev_u[c].extend_from_slice(&u[c][old..]);
+            self.prev_a[c].extend_from_slice(&a[c][old..]);
+        }
+        self.held.resize(n, true);
+    }
+
     /// The tracer step h_tr (s).
     pub fn tracer_step(&self) -> f64 {
         self.step
@@ -79,8 +97,9 @@ impl SubcycledBatch {
 
     /// Steps the tracers forward until `time` lies in the current interval;
     /// returns the number of tracer steps taken. With `active = Some(indices)`
-    /// (strictly increasing) only those tracers are stepped and the others
-    /// hold their velocity. Times before the interval are left alone.
+    /// (strictly increasing) only those tracers are stepped, and the others
+    /// hold their velocity (exactly) over the new interval. Times before the
+    /// interval are left alone.
     pub fn advance_to(
         &mut self,
         time: f64,
@@ -100,8 +119,17 @@ impl SubcycledBatch {
                 self.prev_a[c].copy_from_slice(&a[c]);
             }
             match active {
-                Some(idx) => self.batch.step_indices(self.step, idx)?,
-                None => self.batch.step(self.step)?,
+                Some(idx) => {
+                    self.batch.step_indices(self.step, idx)?;
+                    self.held.fill(true);
+                    for &i in idx {
+                        self.held[i] = false;
+                    }
+                }
+                None => {
+                    self.batch.step(self.step)?;
+                    self.held.fill(false);
+                }
             }
             self.steps += 1;
             taken += 1;
@@ -135,6 +163,9 @@ impl SubcycledBatch {
         }
         let w = self.weights(time)?;
         let (u, a) = self.batch.arrays();
+        if self.held[i] {
+            return Ok(std::array::from_fn(|c| u[c][i]));
+        }
         Ok(std::array::from_fn(|c| {
             w[0] * self.prev_u[c][i] + w[1] * self.prev_a[c][i] + w[2] * u[c][i] + w[3] * a[c][i]
         }))
@@ -153,10 +184,14 @@ impl SubcycledBatch {
                 });
             }
             for (j, oj) in o.iter_mut().enumerate() {
-                *oj = w[0] * self.prev_u[c][j]
-                    + w[1] * self.prev_a[c][j]
-                    + w[2] * u[c][j]
-                    + w[3] * a[c][j];
+                *oj = if self.held[j] {
+                    u[c][j]
+                } else {
+                    w[0] * self.prev_u[c][j]
+                        + w[1] * self.prev_a[c][j]
+                        + w[2] * u[c][j]
+                        + w[3] * a[c][j]
+                };
             }
         }
         Ok(())

@@ -157,3 +157,58 @@ fn steps_from_1e_minus_9_to_1e3_kolmogorov_times_stay_finite() {
         x *= 10.0;
     }
 }
+
+#[test]
+fn resize_adds_tracers_as_if_the_batch_had_been_created_larger() {
+    let m = model();
+    let mut b = TracerBatch::new(m, 10, 4);
+    b.step(1e-3).unwrap();
+    b.resize(25);
+    let fresh = TracerBatch::new(m, 25, 4);
+    for i in 10..25 {
+        assert_eq!(b.state(i), fresh.state(i));
+    }
+    b.resize(5);
+    assert_eq!(b.len(), 5);
+}
+
+#[test]
+fn subcycled_tracers_interpolate_hold_when_inactive_and_reject_bad_times() {
+    use saltation_turbulence::SubcycledBatch;
+    let m = model();
+    let h = 1e-3;
+    let mut sc = SubcycledBatch::new(TracerBatch::new(m, 50, 9), h, 0.0).unwrap();
+    let start = sc.batch().clone();
+    // Only even tracers are active in the next interval.
+    let active: Vec<usize> = (0..50).step_by(2).collect();
+    assert_eq!(sc.advance_to(1.5 * h, Some(&active)).unwrap(), 1);
+    let (t0, t1) = sc.interval();
+    assert!((t0 - h).abs() < 1e-18 && (t1 - 2.0 * h).abs() < 1e-18);
+    let vb = |v: [f64; 3]| v.map(f64::to_bits);
+    for i in 0..50 {
+        let u0 = vb(sc.velocity_at(i, t0).unwrap());
+        let um = vb(sc.velocity_at(i, 0.5 * (t0 + t1)).unwrap());
+        let u1 = vb(sc.velocity_at(i, t1).unwrap());
+        assert_eq!(u1, vb(sc.batch().state(i).unwrap().u));
+        if i % 2 == 1 {
+            // Held exactly over the interval.
+            assert_eq!(u0, um);
+            assert_eq!(u0, u1);
+        } else {
+            assert_ne!(u0, u1);
+        }
+    }
+    // Odd tracers were held, even ones stepped once more.
+    let mut once = start.clone();
+    once.step(h).unwrap();
+    assert_eq!(sc.batch().state(1), start.state(1));
+    assert_eq!(sc.batch().state(0), once.state(0));
+    assert!(sc.velocity_at(0, 3.0 * h).is_err());
+    assert!(sc.velocity_at(0, 0.5 * h).is_err());
+    assert!(sc.velocity_at(50, t1).is_err());
+    assert!(sc.advance_to(f64::NAN, None).is_err());
+    assert!(SubcycledBatch::new(start, 0.0, 0.0).is_err());
+    sc.resize(60);
+    let u_new = vb(sc.velocity_at(55, t0).unwrap());
+    assert_eq!(u_new, vb(sc.velocity_at(55, t1).unwrap()));
+}

@@ -249,15 +249,15 @@ fn chi_is_the_exact_log_normal_ou_process() {
 // Items 5 and 6: full model, and large steps.
 
 /// ⟨u²⟩/σ_u² = 1 ± 2 %, flat(u) = 3 ± 0.1, ⟨a²⟩ = a0c e^{3σ²/8} ν^{−1/2}⟨ε⟩^{3/2} ± 3 %
-/// at Re_λ = 970, for h = 0.01 τ_η, 10 τ_η and 1000 τ_η alike, with no NaN.
+/// at Re_λ = 970, for h = 1e-9, 0.01, 10 and 1000 τ_η alike, with no NaN.
 /// N = 3·1e5 per case; the ⟨a²⟩ estimator (flatness 55) has a standard error below 1 %.
 #[test]
-fn full_model_moments_are_stationary_for_steps_from_0_01_to_1000_tau_eta() {
+fn full_model_moments_are_stationary_for_steps_from_1e_minus_9_to_1000_tau_eta() {
     let m = full_model();
     let tau = m.kolmogorov_time();
     let su = m.sigma_u2().sqrt();
     let sa = m.acceleration_variance().sqrt();
-    for (x, steps) in [(0.01, 10), (10.0, 10), (1000.0, 10)] {
+    for (x, steps) in [(1e-9, 10), (0.01, 10), (10.0, 10), (1000.0, 10)] {
         let mut b = TracerBatch::new(m, 100_000, 41);
         let (mut pu, mut pa) = (Pool::default(), Pool::default());
         for _ in 0..steps {
