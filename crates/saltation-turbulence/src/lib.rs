@@ -40,6 +40,6 @@ pub use params::{
     A0Law, AIR_VISCOSITY, ChiTime, Closure, DEFAULT_C0, DEFAULT_MU, DEFAULT_SIGMA_CHI2_OFFSET,
     ModelInputs, PAPER_AIR_DENSITY, SigmaChi2Law, TracerModel,
 };
-pub use sawford::{SERIES_MAX_STEP_RATIO, Sawford, Transition};
+pub use sawford::{POLY_MAX_STEP_RATIO, SERIES_MAX_STEP_RATIO, Sawford, Transition};
 pub use subcycle::SubcycledBatch;
 pub use tracer::{TracerRng, TracerState, tracer_rng};

@@ -1,6 +1,6 @@
 //! Exactness of the (u, a) propagator and noise covariance (turbulence_sde.md §6.2, items 1–2).
 
-use saltation_turbulence::{SERIES_MAX_STEP_RATIO, Sawford};
+use saltation_turbulence::{POLY_MAX_STEP_RATIO, SERIES_MAX_STEP_RATIO, Sawford};
 
 const BIG_T: f64 = 41.0;
 const SMALL_T: f64 = 0.25;
@@ -137,8 +137,9 @@ fn noise_covariance_is_positive_semidefinite() {
 #[test]
 fn the_three_covariance_branches_agree_at_their_boundaries() {
     let m = model();
-    // At h = t the quadrature and Σ − ΦΣΦᵀ branches meet; at h = 0.25 t the series and quadrature.
-    for x in [1.0, SERIES_MAX_STEP_RATIO] {
+    // At h = t the quadrature and Σ − ΦΣΦᵀ branches meet, at t/4 the series and the
+    // quadrature, at t/256 the polynomial and the series.
+    for x in [1.0, SERIES_MAX_STEP_RATIO, POLY_MAX_STEP_RATIO] {
         let lo = m.noise_covariance(x * SMALL_T * (1.0 - 1e-15));
         let hi = m.noise_covariance(x * SMALL_T * (1.0 + 1e-15));
         for k in 0..3 {
