@@ -71,8 +71,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             None
         };
         let (ea, eu) = em.unwrap_or(("diverges".into(), "diverges".into()));
-        let phi = saw.propagator(h);
-        let qq = saw.noise_covariance(h);
+        let phi = saw.propagator(h)?;
+        let qq = saw.noise_covariance(h)?;
         let s11 = phi[0][0] * phi[0][0] * su + phi[0][1] * phi[0][1] * sa + qq[0];
         let s22 = phi[1][0] * phi[1][0] * su + phi[1][1] * phi[1][1] * sa + qq[2];
         println!(

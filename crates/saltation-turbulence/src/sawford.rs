@@ -149,12 +149,13 @@ const GL8_WEIGHTS: [f64; 4] = [
 /// ```
 /// use saltation_turbulence::Sawford;
 /// let m = Sawford::new(10.0, 0.5, 2.0).unwrap();
-/// let phi = m.propagator(0.0);
+/// let phi = m.propagator(0.0).unwrap();
 /// assert_eq!(phi, [[1.0, 0.0], [0.0, 1.0]]);
+/// assert!(m.propagator(-1.0).is_err());
 /// // The stationary covariance is preserved exactly: Φ Σ Φᵀ + Q = Σ.
 /// let h = 0.3;
-/// let p = m.propagator(h);
-/// let q = m.noise_covariance(h);
+/// let p = m.propagator(h).unwrap();
+/// let q = m.noise_covariance(h).unwrap();
 /// let s = [m.sigma_u2(), m.sigma_a2()];
 /// let q11 = p[0][0] * p[0][0] * s[0] + p[0][1] * p[0][1] * s[1] + q[0];
 /// assert!((q11 / s[0] - 1.0).abs() < 1e-12);
@@ -271,8 +272,14 @@ impl Sawford {
     /// which equals the spec's (T e₁ − t e₂)/(T − t) form but has no
     /// cancellation even when T − t ≪ T. Φ22 switches to (e₂/t − e₁/T)/(1/t − 1/T)
     /// for h > t, where that form is the accurate one.
+    ///
+    /// `h` must be finite and non-negative, else [`TurbulenceError::InvalidStep`].
+    pub fn propagator(&self, h: f64) -> Result<[[f64; 2]; 2], TurbulenceError> {
+        Ok(self.propagator_unchecked(check_step(h)?))
+    }
+
     #[inline]
-    pub fn propagator(&self, h: f64) -> [[f64; 2]; 2] {
+    pub(crate) fn propagator_unchecked(&self, h: f64) -> [[f64; 2]; 2] {
         let e1 = (-self.p * h).exp();
         if e1 == 0.0 {
             return [[0.0, 0.0], [0.0, 0.0]];
@@ -302,8 +309,11 @@ impl Sawford {
     /// * h/t > 1: Σ − Φ Σ Φᵀ with Σ = diag(σ_u², σ_a²).
     ///
     /// `Σ − Φ Σ Φᵀ` is never used for small h, where it loses all digits.
-    pub fn noise_covariance(&self, h: f64) -> [f64; 3] {
-        self.noise_covariance_with(h, &self.propagator(h))
+    ///
+    /// `h` must be finite and non-negative, else [`TurbulenceError::InvalidStep`].
+    pub fn noise_covariance(&self, h: f64) -> Result<[f64; 3], TurbulenceError> {
+        let h = check_step(h)?;
+        Ok(self.noise_covariance_with(h, &self.propagator_unchecked(h)))
     }
 
     /// [`Sawford::noise_covariance`] reusing an already computed Φ(h).
@@ -398,9 +408,14 @@ impl Sawford {
     }
 
     /// Φ(h) and the lower Cholesky factor of Q(h), ready for stepping.
+    /// `h` must be finite and non-negative, else [`TurbulenceError::InvalidStep`].
+    pub fn transition(&self, h: f64) -> Result<Transition, TurbulenceError> {
+        Ok(self.transition_unchecked(check_step(h)?))
+    }
+
     #[inline]
-    pub fn transition(&self, h: f64) -> Transition {
-        let phi = self.propagator(h);
+    pub(crate) fn transition_unchecked(&self, h: f64) -> Transition {
+        let phi = self.propagator_unchecked(h);
         let [q11, q12, q22] = self.noise_covariance_with(h, &phi);
         let l11 = q11.max(0.0).sqrt();
         let l21 = if l11 > 0.0 { q12 / l11 } else { 0.0 };
@@ -412,19 +427,30 @@ impl Sawford {
     }
 
     /// Analytic velocity autocorrelation R_u(s) = (T e^{−s/T} − t e^{−s/t})/(T − t).
-    pub fn velocity_autocorrelation(&self, lag: f64) -> f64 {
-        self.propagator(lag.abs())[0][0]
+    /// The lag must be finite.
+    pub fn velocity_autocorrelation(&self, lag: f64) -> Result<f64, TurbulenceError> {
+        Ok(self.propagator(lag.abs())?[0][0])
     }
 
     /// Analytic acceleration autocorrelation R_a(s) = (T e^{−s/t} − t e^{−s/T})/(T − t).
-    pub fn acceleration_autocorrelation(&self, lag: f64) -> f64 {
-        self.propagator(lag.abs())[1][1]
+    /// The lag must be finite.
+    pub fn acceleration_autocorrelation(&self, lag: f64) -> Result<f64, TurbulenceError> {
+        Ok(self.propagator(lag.abs())?[1][1])
     }
 
     /// First zero crossing of R_a: s₀ = (T t/(T − t)) ln(T/t).
     pub fn acceleration_zero_crossing(&self) -> f64 {
         // T/t = q/p = 1 + δ/p.
         (self.delta / self.p).ln_1p() / self.delta
+    }
+}
+
+/// `Ok(h)` for a finite, non-negative step.
+fn check_step(h: f64) -> Result<f64, TurbulenceError> {
+    if h.is_finite() && h >= 0.0 {
+        Ok(h)
+    } else {
+        Err(TurbulenceError::InvalidStep(h))
     }
 }
 

@@ -71,7 +71,7 @@ impl TracerModel {
         }
         Ok(StepPlan {
             h,
-            chi: OuStep::new(
+            chi: OuStep::new_unchecked(
                 self.chi_mean(),
                 self.sigma_chi2().sqrt(),
                 self.chi_time(),
@@ -144,7 +144,7 @@ pub(crate) fn advance<R: Rng + ?Sized>(
     let w = (-0.5 * *chi).exp();
     let v = 1.0 / w;
     if model.isotropic {
-        let tr = model.sawford_scaled(0, w, v).transition(plan.h);
+        let tr = model.sawford_scaled(0, w, v).transition_unchecked(plan.h);
         for c in 0..3 {
             let z1 = normal(rng);
             let z2 = normal(rng);
@@ -152,7 +152,7 @@ pub(crate) fn advance<R: Rng + ?Sized>(
         }
     } else {
         for c in 0..3 {
-            let tr = model.sawford_scaled(c, w, v).transition(plan.h);
+            let tr = model.sawford_scaled(c, w, v).transition_unchecked(plan.h);
             let z1 = normal(rng);
             let z2 = normal(rng);
             (u[c], a[c]) = tr.apply(u[c], a[c], z1, z2);

@@ -39,7 +39,7 @@ fn propagator_matches_40_digit_matrix_exponential() {
     let m = model();
     for row in reference() {
         let h = row[0] * SMALL_T;
-        let p = m.propagator(h);
+        let p = m.propagator(h).unwrap();
         let got = [p[0][0], p[0][1], p[1][0], p[1][1]];
         for (k, (&g, &r)) in got.iter().zip(&row[1..5]).enumerate() {
             // Relative to the largest entry of its row of Φ scaled by the time units,
@@ -57,7 +57,7 @@ fn propagator_matches_40_digit_matrix_exponential() {
 #[test]
 fn propagator_is_identity_at_zero_and_a_semigroup() {
     let m = model();
-    assert_eq!(m.propagator(0.0), [[1.0, 0.0], [0.0, 1.0]]);
+    assert_eq!(m.propagator(0.0).unwrap(), [[1.0, 0.0], [0.0, 1.0]]);
     for (h1, h2) in [
         (1e-9, 3e-7),
         (0.01, 0.2),
@@ -65,8 +65,8 @@ fn propagator_is_identity_at_zero_and_a_semigroup() {
         (5.0, 40.0),
         (100.0, 7.0),
     ] {
-        let lhs = mat_mul(m.propagator(h1), m.propagator(h2));
-        let rhs = m.propagator(h1 + h2);
+        let lhs = mat_mul(m.propagator(h1).unwrap(), m.propagator(h2).unwrap());
+        let rhs = m.propagator(h1 + h2).unwrap();
         for i in 0..2 {
             for j in 0..2 {
                 let scale = rhs[i][0]
@@ -87,14 +87,14 @@ fn propagator_is_identity_at_zero_and_a_semigroup() {
 fn propagator_decays_to_zero_without_nan_for_huge_steps() {
     let m = model();
     for h in [1e6 * BIG_T, 1e300, f64::MAX] {
-        let p = m.propagator(h);
+        let p = m.propagator(h).unwrap();
         assert!(
             p.iter()
                 .flatten()
                 .all(|x| x.is_finite() && x.abs() < 1e-300),
             "{p:?}"
         );
-        let q = m.noise_covariance(h);
+        let q = m.noise_covariance(h).unwrap();
         assert!(rel(q[0], m.sigma_u2()) < 1e-15 && rel(q[2], m.sigma_a2()) < 1e-15);
         assert!(q[1].abs() < 1e-300);
     }
@@ -105,7 +105,7 @@ fn noise_covariance_matches_40_digit_quadrature_in_every_branch() {
     let m = model();
     for row in reference() {
         let h = row[0] * SMALL_T;
-        let q = m.noise_covariance(h);
+        let q = m.noise_covariance(h).unwrap();
         for (k, (&g, &r)) in q.iter().zip(&row[5..8]).enumerate() {
             assert!(
                 rel(g, r) < 1e-13,
@@ -121,12 +121,12 @@ fn noise_covariance_is_positive_semidefinite() {
     let m = model();
     let mut h = 1e-12 * SMALL_T;
     while h < 1e5 * BIG_T {
-        let [q11, q12, q22] = m.noise_covariance(h);
+        let [q11, q12, q22] = m.noise_covariance(h).unwrap();
         assert!(q11 > 0.0 && q22 > 0.0, "h = {h}");
         let det = q11 * q22 - q12 * q12;
         assert!(det >= -1e-14 * q11 * q22, "h = {h}: det {det}");
         // The Cholesky factor reproduces Q.
-        let l = m.transition(h).chol;
+        let l = m.transition(h).unwrap().chol;
         assert!(rel(l[0] * l[0], q11) < 1e-13);
         assert!(rel(l[0] * l[1], q12) < 1e-13);
         assert!((l[1] * l[1] + l[2] * l[2] - q22).abs() < 1e-13 * q22);
@@ -140,8 +140,8 @@ fn the_three_covariance_branches_agree_at_their_boundaries() {
     // At h = t the quadrature and Σ − ΦΣΦᵀ branches meet, at t/4 the series and the
     // quadrature, at t/256 the polynomial and the series.
     for x in [1.0, SERIES_MAX_STEP_RATIO, POLY_MAX_STEP_RATIO] {
-        let lo = m.noise_covariance(x * SMALL_T * (1.0 - 1e-15));
-        let hi = m.noise_covariance(x * SMALL_T * (1.0 + 1e-15));
+        let lo = m.noise_covariance(x * SMALL_T * (1.0 - 1e-15)).unwrap();
+        let hi = m.noise_covariance(x * SMALL_T * (1.0 + 1e-15)).unwrap();
         for k in 0..3 {
             assert!(
                 rel(lo[k], hi[k]) < 1e-12,
@@ -158,7 +158,7 @@ fn noise_covariance_has_the_small_step_asymptotics() {
     let m = model();
     let b2 = m.noise_intensity();
     let h = 1e-9 * SMALL_T;
-    let [q11, q12, q22] = m.noise_covariance(h);
+    let [q11, q12, q22] = m.noise_covariance(h).unwrap();
     assert!(rel(q11, b2 * h.powi(3) / 3.0) < 1e-6);
     assert!(rel(q12, b2 * h * h / 2.0) < 1e-6);
     assert!(rel(q22, b2 * h) < 1e-6);
@@ -170,8 +170,8 @@ fn one_step_preserves_the_stationary_covariance_exactly() {
     let (su, sa) = (m.sigma_u2(), m.sigma_a2());
     for x in [1e-8, 1e-3, 0.1, 0.5, 1.0, 3.0, 1e3] {
         let h = x * SMALL_T;
-        let [[p11, p12], [p21, p22]] = m.propagator(h);
-        let [q11, q12, q22] = m.noise_covariance(h);
+        let [[p11, p12], [p21, p22]] = m.propagator(h).unwrap();
+        let [q11, q12, q22] = m.noise_covariance(h).unwrap();
         let s11 = p11 * p11 * su + p12 * p12 * sa + q11;
         let s12 = p11 * p21 * su + p12 * p22 * sa + q12;
         let s22 = p21 * p21 * su + p22 * p22 * sa + q22;
@@ -188,12 +188,12 @@ fn autocorrelations_have_the_analytic_forms_and_zero_crossing() {
     for s in [0.0, 0.1, 1.0, 10.0, 100.0] {
         let ru = (tt * (-s / tt).exp() - t * (-s / t).exp()) / (tt - t);
         let ra = (tt * (-s / t).exp() - t * (-s / tt).exp()) / (tt - t);
-        assert!((m.velocity_autocorrelation(s) - ru).abs() < 1e-14);
-        assert!((m.acceleration_autocorrelation(s) - ra).abs() < 1e-14);
+        assert!((m.velocity_autocorrelation(s).unwrap() - ru).abs() < 1e-14);
+        assert!((m.acceleration_autocorrelation(s).unwrap() - ra).abs() < 1e-14);
     }
     let s0 = m.acceleration_zero_crossing();
     assert!(rel(s0, tt * t / (tt - t) * (tt / t).ln()) < 1e-14);
-    assert!(m.acceleration_autocorrelation(s0).abs() < 1e-14);
+    assert!(m.acceleration_autocorrelation(s0).unwrap().abs() < 1e-14);
 }
 
 #[test]
@@ -206,4 +206,18 @@ fn from_difference_product_solves_for_the_time_scales_without_cancellation() {
     assert!(Sawford::from_difference_product(-1.0, p, 1.0).is_err());
     assert!(Sawford::new(1.0, 2.0, 1.0).is_err());
     assert!(Sawford::new(f64::NAN, 0.1, 1.0).is_err());
+}
+
+#[test]
+fn invalid_steps_and_lags_are_typed_errors() {
+    let m = model();
+    for h in [-1e-3, f64::NAN, f64::INFINITY] {
+        assert!(m.propagator(h).is_err());
+        assert!(m.noise_covariance(h).is_err());
+        assert!(m.transition(h).is_err());
+    }
+    assert!(m.velocity_autocorrelation(f64::NAN).is_err());
+    // Autocorrelations are even in the lag.
+    let r = m.acceleration_autocorrelation(-0.3).unwrap();
+    assert!((r - m.acceleration_autocorrelation(0.3).unwrap()).abs() < 1e-300);
 }

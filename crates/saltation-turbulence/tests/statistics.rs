@@ -97,7 +97,7 @@ fn frozen_chi_statistics_hold_for_steps_from_1e_minus_3_to_100_t() {
         for _ in 0..k {
             b.step(h).unwrap();
         }
-        let q = saw.noise_covariance(k as f64 * h);
+        let q = saw.noise_covariance(k as f64 * h).unwrap();
         for c in 0..3 {
             let (u, a) = (b.velocity(c), b.acceleration(c));
             let vu = mean_product(u, u) / q[0];
@@ -123,7 +123,7 @@ fn frozen_chi_statistics_hold_for_steps_from_1e_minus_3_to_100_t() {
                     .map(|c| mean_product(&u0[c], b.velocity(c)))
                     .sum::<f64>()
                     / (3.0 * saw.sigma_u2());
-                let exact = saw.velocity_autocorrelation(j as f64 * h);
+                let exact = saw.velocity_autocorrelation(j as f64 * h).unwrap();
                 assert!(
                     (r - exact).abs() < 0.02,
                     "h/t = {x}, lag {j}: R_u {r} vs {exact}"
