@@ -10,6 +10,20 @@
 //! with per-tracer reproducible random streams so that a batch stepped with
 //! rayon is bit-identical for any thread count. No Euler–Maruyama anywhere.
 //!
+//! * [`ModelInputs`] → [`TracerModel`]: ⟨ε⟩ (m²/s³, or W/m³ with
+//!   [`ModelInputs::from_volumetric_dissipation`]), ν, one [`Closure`]
+//!   (Re_λ, σ_u or T_L), C0, [`A0Law`] (unconditional a0, converted to a0c),
+//!   [`SigmaChi2Law`], [`ChiTime`]; invalid inputs give [`TurbulenceError`].
+//! * [`TracerBatch`]: N tracers as structs of arrays; [`TracerBatch::step`],
+//!   [`TracerBatch::step_indices`] (only the listed tracers),
+//!   [`TracerBatch::step_with_rng`] (the caller's generator); plain-slice
+//!   accessors [`TracerBatch::velocity`], [`TracerBatch::acceleration`], [`TracerBatch::chi`].
+//! * [`SubcycledBatch`]: tracers on their own clock with cubic-Hermite
+//!   interpolation of u_s at DEM times.
+//! * [`TracerModel::step`] / [`TracerModel::stationary_state`]: one tracer with any `R: rand::Rng + ?Sized`.
+//! * [`Sawford`], [`OuStep`]: the exact building blocks (Φ, Q, Cholesky; χ's OU step).
+//! * [`stats`]: moments, the La Porta fit, the superstatistical PDF.
+//!
 //! ```
 //! use saltation_turbulence::{Closure, ModelInputs, TracerBatch, PAPER_AIR_DENSITY};
 //! // ⟨ε⟩ = 0.05 kg/(m s³) per unit volume as in the seed paper, Re_λ = 970.
