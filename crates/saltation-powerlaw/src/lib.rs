@@ -4,3 +4,39 @@
 //! the Kolmogorov–Smirnov distance, bootstrap goodness of fit, and
 //! likelihood-ratio tests against alternative heavy-tailed distributions.
 //! Depends on no other crate of this workspace: it works on any data.
+//!
+//! ```
+//! use saltation_powerlaw::{fit, FitOptions};
+//! // A deterministic continuous power law with alpha = 2.5 and xmin = 1:
+//! // the quantiles x_i = (1 - u_i)^(-1/(alpha - 1)).
+//! let sample: Vec<f64> = (0..2000)
+//!     .map(|i| (1.0 - (i as f64 + 0.5) / 2000.0).powf(-1.0 / 1.5))
+//!     .collect();
+//! let f = fit(&sample, &FitOptions::continuous()).unwrap();
+//! assert!((f.dist.alpha - 2.5).abs() < 0.05);
+//! ```
+//!
+//! # Exponent conventions
+//!
+//! Every exponent this crate reports is the **density** exponent α of
+//! `p(x) ∝ x^-α` (for the discrete law, the mass `P(X = k) ∝ k^-α`). Published
+//! exponents often mean something else; convert before comparing:
+//!
+//! * the CCDF (survival function) `P(X >= x) ∝ x^(1-α)` has log-log slope
+//!   `1 - α` (so a "CCDF slope of -0.7" means α = 1.7);
+//! * a histogram with **logarithmic bins** counts `N(bin) ∝ x^(1-α)` per bin
+//!   (the bin width grows with x), so its raw count slope is also `1 - α`;
+//!   divided by the bin width (a density, as [`plot::log_binned_density`]
+//!   returns) the slope is `-α`;
+//! * a histogram with linear bins has slope `-α`;
+//! * a rank-frequency (Zipf) plot `x(rank) ∝ rank^(-1/(α-1))` has slope `-1/(α-1)`.
+//!
+//! An exponent α <= 1 only makes sense with an upper cutoff `xmax`
+//! ([`FitOptions::with_xmax`]): without it the law cannot be normalised.
+
+mod error;
+mod fit;
+mod special;
+
+pub use error::FitError;
+pub use fit::{Fit, FitOptions, Fitter, KsConvention, Law, PowerLaw, fit};
