@@ -91,7 +91,7 @@ impl FitOptions {
         self
     }
 
-    fn validate(&self) -> Result<(), FitError> {
+    pub(crate) fn validate(&self) -> Result<(), FitError> {
         if self.min_tail < 2 {
             return Err(FitError::InvalidOption(format!(
                 "min_tail = {} must be at least 2",
@@ -107,19 +107,20 @@ impl FitOptions {
                 && (!v.is_finite()
                     || v <= 0.0
                     || (self.law == Law::Discrete && (v < lo || v.fract() != 0.0)))
-                {
-                    return Err(FitError::InvalidOption(match self.law {
-                        Law::Continuous => format!("{name} = {v} must be finite and > 0"),
-                        Law::Discrete => {
-                            format!("{name} = {v} must be an integer >= 1 for the discrete law")
-                        }
-                    }));
-                }
+            {
+                return Err(FitError::InvalidOption(match self.law {
+                    Law::Continuous => format!("{name} = {v} must be finite and > 0"),
+                    Law::Discrete => {
+                        format!("{name} = {v} must be an integer >= 1 for the discrete law")
+                    }
+                }));
+            }
         }
         if let (Some(xmin), Some(xmax)) = (self.xmin, self.xmax)
-            && xmax <= xmin {
-                return Err(FitError::XmaxNotAboveXmin { xmin, xmax });
-            }
+            && xmax <= xmin
+        {
+            return Err(FitError::XmaxNotAboveXmin { xmin, xmax });
+        }
         Ok(())
     }
 }
@@ -393,12 +394,14 @@ impl Fitter {
             None => n,
         };
         if let Some(xmax) = options.xmax
-            && self.sorted[0] >= xmax && options.xmin.is_none() {
-                return Err(FitError::XmaxNotAboveXmin {
-                    xmin: self.sorted[0],
-                    xmax,
-                });
-            }
+            && self.sorted[0] >= xmax
+            && options.xmin.is_none()
+        {
+            return Err(FitError::XmaxNotAboveXmin {
+                xmin: self.sorted[0],
+                xmax,
+            });
+        }
         let sorted = &self.sorted[..end];
         self.logs.clear();
         self.logs.extend(sorted.iter().map(|x| x.ln()));
@@ -445,9 +448,10 @@ impl Fitter {
                 let bound = best.as_ref().map_or(f64::INFINITY, |b| b.1.ks);
                 if let Ok(alpha) = self.alpha_for(i, end, xmin, options)
                     && let Some(ks) = self.ks_for(i, end, xmin, alpha, options, bound)
-                        && ks < bound {
-                            best = Some((i, Candidate { alpha, ks }));
-                        }
+                    && ks < bound
+                {
+                    best = Some((i, Candidate { alpha, ks }));
+                }
                 // Next distinct value.
                 let mut j = i + 1;
                 while j < end && same(sorted[j], xmin) {

@@ -34,9 +34,14 @@
 //! An exponent α <= 1 only makes sense with an upper cutoff `xmax`
 //! ([`FitOptions::with_xmax`]): without it the law cannot be normalised.
 
+mod bootstrap;
+mod compare;
 mod error;
 mod fit;
+pub mod plot;
 mod special;
 
+pub use bootstrap::{Bootstrap, BootstrapOptions, bootstrap_p, stream};
+pub use compare::{Alternative, Comparison, compare};
 pub use error::FitError;
 pub use fit::{Fit, FitOptions, Fitter, KsConvention, Law, PowerLaw, fit};

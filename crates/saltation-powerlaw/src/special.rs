@@ -91,15 +91,6 @@ pub(crate) fn ln_power_sum(s: f64, a: f64, b: Option<f64>) -> f64 {
     -s * ln_a + bracket.ln()
 }
 
-/// `ln(1 - exp(x))` for `x < 0`, accurately.
-pub(crate) fn ln_1m_exp(x: f64) -> f64 {
-    if x > -std::f64::consts::LN_2 {
-        (-x.exp_m1()).ln()
-    } else {
-        (-x.exp()).ln_1p()
-    }
-}
-
 /// Complementary error function, relative accuracy ~1e-15.
 pub(crate) fn erfc(x: f64) -> f64 {
     if x < 0.0 {
@@ -254,8 +245,8 @@ mod tests {
     fn ln_power_sum_finite_range_matches_direct_sum() {
         for &s in &[-1.5, 0.0, 0.5, 1.0, 1.0 + 1e-9, 2.5, 7.0] {
             for &(a, b) in &[(1.0, 100.0), (5.0, 1000.0), (17.0, 40.0), (3.0, 5.0)] {
-                let mut direct = 0.0;
-                let mut k = a;
+                let mut direct = 0.0_f64;
+                let mut k: f64 = a;
                 while k <= b {
                     direct += k.powf(-s);
                     k += 1.0;
