@@ -96,7 +96,7 @@ fn discrete_fit_recovers_alpha_from_exact_discrete_draws() {
     let xs = draw(&law, 5000, 2);
     assert!(xs.iter().all(|x| x.fract() == 0.0 && *x >= 1.0));
     // Exact generator: the share of ones is 1/ζ(2.3) ≈ 0.7254.
-    let ones = xs.iter().filter(|&&x| x == 1.0).count() as f64 / 5000.0;
+    let ones = xs.iter().filter(|&&x| x < 1.5).count() as f64 / 5000.0;
     assert!(
         (ones - law.ln_pdf(1.0).exp()).abs() < 0.02,
         "share of ones {ones}"
