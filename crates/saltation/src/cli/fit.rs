@@ -1,16 +1,278 @@
-//! `saltation fit` (scaffolding: the issue that owns this subcommand replaces this file).
+//! `saltation fit`: fit a power law (Clauset, Shalizi & Newman 2009) to any sample.
+//!
+//! Input: FILE (or `-` for stdin) with one number per line, or a CSV whose
+//! first numeric column is used; blank lines and `#` comments are skipped;
+//! a non-numeric first line of a CSV is taken as its header; any other bad
+//! line is an error that names the line.
+//!
+//! With `--json`, exactly one JSON object is written, with keys `alpha`,
+//! `xmin`, `xmax`, `n`, `ntail`, `sigma`, `ks`, `loglik`, `p` (null without
+//! `--bootstrap`) and, with `--compare`, `compare` (each alternative with `R`,
+//! `p` and its fitted parameters; `R` is Vuong's normalised ratio for the
+//! non-nested alternatives and the raw log-likelihood ratio for the nested
+//! cutoff, positive favours the power law).
 
-use std::io::Write;
+use std::io::{BufRead, Write};
+
+use saltation_powerlaw::{
+    Alternative, BootstrapOptions, Fit, FitError, FitOptions, bootstrap_p, compare, fit,
+};
+use serde_json::{Map, Value, json};
 
 use super::CliError;
 
 /// Arguments of `saltation fit`.
 #[derive(Debug, clap::Args)]
-pub struct FitArgs {}
+pub struct FitArgs {
+    /// Fit the exact discrete power law (values must be integers >= 1).
+    #[arg(long)]
+    pub discrete: bool,
+    /// Fix xmin instead of choosing it by the KS scan.
+    #[arg(long, value_name = "X")]
+    pub xmin: Option<f64>,
+    /// Truncate the law at xmax (values above it are left out of the tail).
+    #[arg(long, value_name = "X")]
+    pub xmax: Option<f64>,
+    /// Bootstrap goodness-of-fit p-value with N synthetic data sets (CSN: 2500).
+    #[arg(long, value_name = "N")]
+    pub bootstrap: Option<usize>,
+    /// Seed of the bootstrap (the result does not depend on the thread count).
+    #[arg(long, value_name = "S", default_value_t = 0)]
+    pub seed: u64,
+    /// Compare with the exponential, stretched exponential, lognormal and
+    /// power law with cutoff on the same tail (continuous law only).
+    #[arg(long)]
+    pub compare: bool,
+    /// Write one JSON object instead of the human-readable report.
+    #[arg(long)]
+    pub json: bool,
+    /// The sample: one number per line or a CSV; `-` reads stdin.
+    #[arg(value_name = "FILE")]
+    pub file: String,
+}
+
+fn fit_error(e: FitError) -> CliError {
+    match e {
+        FitError::EmptySample
+        | FitError::NonFinite { .. }
+        | FitError::NonPositive { .. }
+        | FitError::NotInteger { .. }
+        | FitError::InvalidOption(_)
+        | FitError::XmaxNotAboveXmin { .. } => CliError::Input(e.to_string()),
+        other => CliError::Library(Box::new(other)),
+    }
+}
+
+/// Reads a sample: one number per line, or the first numeric column of a CSV.
+pub fn read_sample(reader: &mut dyn BufRead, path: &str) -> Result<Vec<f64>, CliError> {
+    let mut out = Vec::new();
+    let mut column: Option<usize> = None;
+    let mut seen_data_line = false;
+    let mut line = String::new();
+    let mut lineno = 0usize;
+    loop {
+        line.clear();
+        let read = reader.read_line(&mut line).map_err(|source| CliError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        if read == 0 {
+            break;
+        }
+        lineno += 1;
+        let text = line.trim();
+        if text.is_empty() || text.starts_with('#') {
+            continue;
+        }
+        let fields: Vec<&str> = text.split([',', ';', '\t']).map(str::trim).collect();
+        let col = match column {
+            Some(c) => c,
+            None => match fields.iter().position(|f| f.parse::<f64>().is_ok()) {
+                Some(c) => {
+                    column = Some(c);
+                    c
+                }
+                None if !seen_data_line && fields.len() > 1 => {
+                    seen_data_line = true; // a CSV header
+                    continue;
+                }
+                None => {
+                    return Err(CliError::Input(format!(
+                        "{path}: line {lineno}: not a number: {text:?}"
+                    )));
+                }
+            },
+        };
+        seen_data_line = true;
+        let field = fields.get(col).copied().unwrap_or("");
+        let value: f64 = field.parse().map_err(|_| {
+            CliError::Input(format!("{path}: line {lineno}: not a number: {field:?}"))
+        })?;
+        if !value.is_finite() {
+            return Err(CliError::Input(format!(
+                "{path}: line {lineno}: value is not finite: {field:?}"
+            )));
+        }
+        out.push(value);
+    }
+    Ok(out)
+}
+
+fn fit_object(f: &Fit) -> Map<String, Value> {
+    let mut m = Map::new();
+    m.insert("alpha".into(), json!(f.dist.alpha));
+    m.insert("xmin".into(), json!(f.dist.xmin));
+    m.insert("xmax".into(), f.dist.xmax.map_or(Value::Null, |x| json!(x)));
+    m.insert("n".into(), json!(f.n));
+    m.insert("ntail".into(), json!(f.ntail));
+    m.insert("sigma".into(), json!(f.sigma));
+    m.insert("ks".into(), json!(f.ks));
+    m.insert("loglik".into(), json!(f.loglik));
+    m.insert("p".into(), Value::Null);
+    m
+}
+
+/// The JSON object that `saltation fit [--discrete] --json` prints for
+/// `sample` with default options (xmin by the exhaustive KS scan, no xmax,
+/// no bootstrap: `p` is null, no `compare`).
+///
+/// ```
+/// let sample: Vec<f64> = (0..500).map(|i| (1.0 - (i as f64 + 0.5) / 500.0).powf(-1.0 / 1.5)).collect();
+/// let v = saltation::cli::fit::fit_json(&sample, false).unwrap();
+/// assert!(v["alpha"].as_f64().unwrap() > 2.0);
+/// assert!(v["p"].is_null());
+/// ```
+pub fn fit_json(sample: &[f64], discrete: bool) -> Result<Value, CliError> {
+    let opts = if discrete {
+        FitOptions::discrete()
+    } else {
+        FitOptions::continuous()
+    };
+    let f = fit(sample, &opts).map_err(fit_error)?;
+    Ok(Value::Object(fit_object(&f)))
+}
 
 /// Runs `saltation fit`.
-pub fn run(_args: &FitArgs, _out: &mut dyn Write) -> Result<(), CliError> {
-    Err(CliError::Input(
-        "`saltation fit` has not landed yet in this build".to_owned(),
-    ))
+pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    let sample = if args.file == "-" {
+        let stdin = std::io::stdin();
+        let mut lock = stdin.lock();
+        read_sample(&mut lock, "-")?
+    } else {
+        let file = std::fs::File::open(&args.file).map_err(|source| CliError::Io {
+            path: args.file.clone(),
+            source,
+        })?;
+        read_sample(&mut std::io::BufReader::new(file), &args.file)?
+    };
+    let mut opts = if args.discrete {
+        FitOptions::discrete()
+    } else {
+        FitOptions::continuous()
+    };
+    opts.xmin = args.xmin;
+    opts.xmax = args.xmax;
+    if args.compare && (args.discrete || args.xmax.is_some()) {
+        return Err(CliError::Input(
+            "--compare is implemented for the continuous law without --xmax only".to_owned(),
+        ));
+    }
+    let f = fit(&sample, &opts).map_err(fit_error)?;
+    let mut obj = fit_object(&f);
+    let mut boot = None;
+    if let Some(reps) = args.bootstrap {
+        let b = bootstrap_p(
+            &sample,
+            &f,
+            &opts,
+            &BootstrapOptions {
+                reps,
+                seed: args.seed,
+            },
+        )
+        .map_err(fit_error)?;
+        obj.insert("p".into(), json!(b.p));
+        boot = Some(b);
+    }
+    let mut comps = Vec::new();
+    if args.compare {
+        let mut cm = Map::new();
+        for alt in Alternative::ALL {
+            let c = compare(&sample, &f, alt).map_err(fit_error)?;
+            let mut o = Map::new();
+            o.insert("R".into(), json!(c.r));
+            o.insert("p".into(), json!(c.p));
+            for (k, v) in &c.params {
+                o.insert((*k).into(), json!(v));
+            }
+            o.insert("loglik".into(), json!(c.loglik));
+            cm.insert(alt.name().into(), Value::Object(o));
+            comps.push(c);
+        }
+        obj.insert("compare".into(), Value::Object(cm));
+    }
+    let io = |source| CliError::Io {
+        path: "-".to_owned(),
+        source,
+    };
+    if args.json {
+        writeln!(out, "{}", Value::Object(obj)).map_err(io)?;
+        return Ok(());
+    }
+    let law = if args.discrete {
+        "discrete"
+    } else {
+        "continuous"
+    };
+    writeln!(out, "power-law fit ({law}, Clauset-Shalizi-Newman 2009)").map_err(io)?;
+    writeln!(
+        out,
+        "  alpha  = {:.6} ± {:.6}  (density exponent; CCDF slope {:.6})",
+        f.dist.alpha,
+        f.sigma,
+        1.0 - f.dist.alpha
+    )
+    .map_err(io)?;
+    writeln!(
+        out,
+        "  xmin   = {}{}",
+        f.dist.xmin,
+        if args.xmin.is_some() {
+            " (fixed)"
+        } else {
+            " (KS scan)"
+        }
+    )
+    .map_err(io)?;
+    if let Some(xmax) = f.dist.xmax {
+        writeln!(out, "  xmax   = {xmax}").map_err(io)?;
+    }
+    writeln!(out, "  n      = {}, ntail = {}", f.n, f.ntail).map_err(io)?;
+    writeln!(out, "  KS D   = {:.6}", f.ks).map_err(io)?;
+    writeln!(out, "  loglik = {:.6}", f.loglik).map_err(io)?;
+    if let Some(b) = boot {
+        writeln!(
+            out,
+            "  p      = {:.4}  ({} of {} replicates with D >= observed, {} failed, seed {})",
+            b.p, b.exceed, b.fitted, b.failed, args.seed
+        )
+        .map_err(io)?;
+    }
+    for c in &comps {
+        let params: Vec<String> = c
+            .params
+            .iter()
+            .map(|(k, v)| format!("{k} = {v:.6}"))
+            .collect();
+        writeln!(
+            out,
+            "  vs {:<22} R = {:>9.4}  p = {:.4}  ({})",
+            c.alternative.name(),
+            c.r,
+            c.p,
+            params.join(", ")
+        )
+        .map_err(io)?;
+    }
+    Ok(())
 }

@@ -1,0 +1,140 @@
+//! `saltation fit` through the built binary: flags, JSON keys, stdin, errors.
+
+use std::io::Write;
+use std::process::{Command, Stdio};
+
+fn sample_text(n: usize) -> String {
+    // Deterministic power-law quantiles, alpha = 2.5, xmin = 1, plus a small body.
+    let mut s = String::from("# a comment\n\n");
+    for i in 0..n {
+        let x = (1.0 - (i as f64 + 0.5) / n as f64).powf(-1.0 / 1.5);
+        s.push_str(&format!("{x}\n"));
+    }
+    for i in 0..50 {
+        s.push_str(&format!("{}\n", 0.2 + i as f64 * 0.01));
+    }
+    s
+}
+
+fn run(args: &[&str], stdin: &str) -> (i32, String, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_saltation"))
+        .arg("fit")
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(stdin.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8(out.stderr).unwrap(),
+    )
+}
+
+#[test]
+fn json_from_stdin_has_exactly_the_contract_keys() {
+    let (code, out, err) = run(&["--json", "-"], &sample_text(500));
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let mut keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+    keys.sort_unstable();
+    assert_eq!(
+        keys,
+        [
+            "alpha", "ks", "loglik", "n", "ntail", "p", "sigma", "xmax", "xmin"
+        ]
+    );
+    assert!(v["p"].is_null() && v["xmax"].is_null());
+    assert_eq!(v["n"], 550);
+    assert!((v["alpha"].as_f64().unwrap() - 2.5).abs() < 0.1);
+    assert_eq!(out.trim().lines().count(), 1);
+}
+
+#[test]
+fn json_output_equals_fit_json_of_the_library() {
+    let text = sample_text(300);
+    let sample: Vec<f64> = text.lines().filter_map(|l| l.trim().parse().ok()).collect();
+    let (code, out, _) = run(&["--json", "-"], &text);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(v, saltation::cli::fit::fit_json(&sample, false).unwrap());
+}
+
+#[test]
+fn bootstrap_and_compare_fill_p_and_compare_keys_reproducibly() {
+    let dir = std::env::temp_dir().join(format!("saltation-cli-fit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("sample.csv");
+    let mut csv = String::from("size,duration\n");
+    for line in sample_text(400)
+        .lines()
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+    {
+        csv.push_str(&format!("{line},7\n"));
+    }
+    std::fs::write(&path, csv).unwrap();
+    let p = path.to_str().unwrap();
+    let args = ["--json", "--bootstrap", "50", "--seed", "3", "--compare", p];
+    let (code, out, err) = run(&args, "");
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let pv = v["p"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&pv));
+    for (alt, params) in [
+        ("exponential", &["lambda"][..]),
+        ("stretched_exponential", &["lambda", "beta"][..]),
+        ("lognormal", &["mu", "sigma"][..]),
+        ("truncated_power_law", &["alpha", "lambda"][..]),
+    ] {
+        let o = &v["compare"][alt];
+        assert!(o["R"].is_f64() && o["p"].is_f64(), "{alt}: {o}");
+        for k in params {
+            assert!(o[*k].is_f64(), "{alt} lacks {k}");
+        }
+    }
+    assert!(v["compare"]["exponential"]["R"].as_f64().unwrap() > 0.0);
+    let (_, again, _) = run(&args, "");
+    assert_eq!(out, again, "same seed, same output");
+    // The human report mentions the same numbers.
+    let (code, human, _) = run(&["--xmin", "1", p], "");
+    assert_eq!(code, 0);
+    assert!(human.contains("alpha") && human.contains("(fixed)"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn discrete_and_xmax_flags_are_honoured() {
+    let text: String = (0..300)
+        .map(|i| format!("{}\n", 1 + (i * i) % 37))
+        .collect();
+    let (code, out, err) = run(&["--json", "--discrete", "--xmax", "30", "-"], &text);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(v["xmax"], 30.0);
+    assert!(v["alpha"].as_f64().unwrap().is_finite());
+}
+
+#[test]
+fn bad_input_is_an_error_that_names_the_line() {
+    let (code, _, err) = run(&["-"], "1.0\n2.0\nbanana\n");
+    assert_eq!(code, 2);
+    assert!(err.contains("line 3"), "{err}");
+    let (code, _, err) = run(&["--discrete", "-"], &"1.5\n".repeat(20));
+    assert_eq!(code, 2);
+    assert!(err.contains("integer"), "{err}");
+    let (code, _, err) = run(&["-"], "");
+    assert_eq!(code, 2, "{err}");
+    let (code, _, err) = run(&["-"], "1\nnan\n");
+    assert_eq!(code, 2);
+    assert!(err.contains("line 2"), "{err}");
+    let (code, _, _) = run(&["/nonexistent/file"], "");
+    assert_eq!(code, 1);
+}
