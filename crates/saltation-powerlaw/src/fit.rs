@@ -172,6 +172,7 @@ pub struct Fitter {
     sorted: Vec<f64>,
     logs: Vec<f64>,
     suffix: Vec<f64>,
+    cands: Vec<usize>,
 }
 
 /// Fits a power law to `sample` (see [`Fitter`] to reuse buffers).
@@ -419,7 +420,7 @@ impl Fitter {
             }
             let alpha = self.alpha_for(start, end, xmin, options)?;
             let ks = self
-                .ks_for(start, end, xmin, alpha, options, f64::INFINITY)
+                .ks_for(start, end, xmin, alpha, options, f64::INFINITY, &mut 0)
                 .unwrap_or(f64::INFINITY);
             (start, Candidate { alpha, ks })
         } else {
@@ -438,27 +439,21 @@ impl Fitter {
                     min_tail,
                 });
             }
-            let mut best: Option<(usize, Candidate)> = None;
+            // Candidate xmins: the first index of every distinct value that
+            // leaves at least min_tail values, some of them above it.
+            let mut cands = std::mem::take(&mut self.cands);
+            cands.clear();
             let mut i = 0;
-            while i < end && end - i >= min_tail {
-                let xmin = sorted[i];
-                if sorted[end - 1] <= xmin {
-                    break;
-                }
-                let bound = best.as_ref().map_or(f64::INFINITY, |b| b.1.ks);
-                if let Ok(alpha) = self.alpha_for(i, end, xmin, options)
-                    && let Some(ks) = self.ks_for(i, end, xmin, alpha, options, bound)
-                    && ks < bound
-                {
-                    best = Some((i, Candidate { alpha, ks }));
-                }
-                // Next distinct value.
+            while i < end && end - i >= min_tail && sorted[end - 1] > sorted[i] {
+                cands.push(i);
                 let mut j = i + 1;
-                while j < end && same(sorted[j], xmin) {
+                while j < end && same(sorted[j], sorted[i]) {
                     j += 1;
                 }
                 i = j;
             }
+            let best = self.scan_candidates(&cands, end, options);
+            self.cands = cands;
             best.ok_or_else(|| {
                 FitError::NoEstimate("no candidate xmin gave a finite exponent".to_owned())
             })?
@@ -486,6 +481,75 @@ impl Fitter {
             ks: cand.ks,
             loglik,
         })
+    }
+
+    /// The candidate with the smallest KS distance (the first on ties).
+    ///
+    /// A pre-pass over a few evenly spaced candidates gives a bound that lets
+    /// the full pass reject most candidates early; the full pass runs in
+    /// parallel for large samples. Both are exact: a candidate is only
+    /// rejected once its distance is known to exceed one actually reached,
+    /// so the result does not depend on the thread count.
+    fn scan_candidates(
+        &self,
+        cands: &[usize],
+        end: usize,
+        options: &FitOptions,
+    ) -> Option<(usize, Candidate)> {
+        let sorted = &self.sorted;
+        let eval = |i: usize, bound: f64, hint: &mut usize| -> Option<Candidate> {
+            let alpha = self.alpha_for(i, end, sorted[i], options).ok()?;
+            let ks = self.ks_for(i, end, sorted[i], alpha, options, bound, hint)?;
+            Some(Candidate { alpha, ks })
+        };
+        let mut bound = f64::INFINITY;
+        let probes = 64.min(cands.len());
+        for p in 0..probes {
+            let i = cands[p * cands.len() / probes];
+            if let Some(c) = eval(i, bound, &mut 0) {
+                bound = bound.min(c.ks);
+            }
+        }
+        let work: usize = cands.iter().map(|&i| end - i).sum();
+        let pick = |acc: Option<(usize, Candidate)>, (i, c): (usize, Candidate)| match acc {
+            Some((bi, bc)) if bc.ks < c.ks || (same(bc.ks, c.ks) && bi < i) => Some((bi, bc)),
+            _ => Some((i, c)),
+        };
+        if work < 2_000_000 || rayon::current_num_threads() < 2 {
+            let mut best: Option<(usize, Candidate)> = None;
+            let mut hint = 0;
+            for &i in cands {
+                let b = best.as_ref().map_or(bound, |b| b.1.ks.min(bound));
+                if let Some(c) = eval(i, b, &mut hint)
+                    && best.as_ref().is_none_or(|b| c.ks < b.1.ks)
+                {
+                    best = Some((i, c));
+                }
+            }
+            return best;
+        }
+        use rayon::prelude::*;
+        use std::sync::atomic::{AtomicU64, Ordering};
+        // Non-negative floats order like their bit patterns.
+        let shared = AtomicU64::new(bound.to_bits());
+        cands
+            .par_chunks(64.max(cands.len() / (4 * rayon::current_num_threads())))
+            .map(|chunk| {
+                let mut local: Option<(usize, Candidate)> = None;
+                let mut hint = 0;
+                for &i in chunk {
+                    let b = f64::from_bits(shared.load(Ordering::Relaxed));
+                    if let Some(c) = eval(i, b, &mut hint) {
+                        shared.fetch_min(c.ks.to_bits(), Ordering::Relaxed);
+                        local = pick(local, (i, c));
+                    }
+                }
+                local
+            })
+            .collect::<Vec<_>>()
+            .into_iter()
+            .flatten()
+            .fold(None, pick)
     }
 
     /// The MLE of α for the tail `sorted[start..end]` above `xmin`.
@@ -540,6 +604,7 @@ impl Fitter {
 
     /// The KS distance for the tail `sorted[start..end]`; `None` as soon as
     /// it exceeds `bound`.
+    #[allow(clippy::too_many_arguments)]
     fn ks_for(
         &self,
         start: usize,
@@ -548,6 +613,7 @@ impl Fitter {
         alpha: f64,
         options: &FitOptions,
         bound: f64,
+        hint: &mut usize,
     ) -> Option<f64> {
         let m = end - start;
         let inv_m = 1.0 / m as f64;
@@ -571,30 +637,19 @@ impl Fitter {
                 };
                 let linear = options.xmax.is_some()
                     && beta.abs() * (options.xmax.unwrap_or(1.0).ln() - ln_xmin) < 1e-9;
-                // Chunks of 64 so that the early exit costs one branch per chunk.
-                let mut j0 = 0usize;
-                for chunk in logs.chunks(64) {
-                    let mut dm = 0.0_f64;
-                    for (k, &lx) in chunk.iter().enumerate() {
-                        let t = lx - ln_xmin;
-                        let f = if linear {
-                            t * scale
-                        } else {
-                            -(-beta * t).exp_m1() * scale
-                        };
-                        let j = (j0 + k) as f64;
-                        let dk = match options.ks {
-                            KsConvention::TwoSided => (f - j * inv_m).max((j + 1.0) * inv_m - f),
-                            KsConvention::Clauset => (f - j * inv_m).abs(),
-                        };
-                        dm = dm.max(dk);
-                    }
-                    d = d.max(dm);
-                    if d > bound {
-                        return None;
-                    }
-                    j0 += chunk.len();
-                }
+                let mut rel = hint.saturating_sub(start).min(m - 1);
+                let out = ks_continuous(
+                    logs,
+                    ln_xmin,
+                    beta,
+                    scale,
+                    linear,
+                    options.ks == KsConvention::TwoSided,
+                    bound,
+                    &mut rel,
+                );
+                *hint = start + rel;
+                return out;
             }
             Law::Discrete => {
                 let dist = PowerLaw {
@@ -707,6 +762,101 @@ fn solve_discrete_alpha(mean_ln: f64, xmin: f64, xmax: Option<f64>) -> Result<f6
         if score(mid) > 0.0 { lo = mid } else { hi = mid }
     }
     Ok(0.5 * (lo + hi))
+}
+
+/// Block size of the bounded KS scan.
+const KS_BLOCK: usize = 32;
+
+/// The continuous KS distance of the tail with log values `logs`, or `None`
+/// as soon as it is known to exceed `bound`.
+///
+/// Exact, but fast: the CDF is first evaluated at every `KS_BLOCK`-th point.
+/// Because both CDFs are monotone, the two ends of a block bound the
+/// distance at every point inside it; a block is scanned point by point
+/// only if that bound exceeds the largest distance found so far.
+#[allow(clippy::too_many_arguments)]
+fn ks_continuous(
+    logs: &[f64],
+    ln_xmin: f64,
+    beta: f64,
+    scale: f64,
+    linear: bool,
+    two_sided: bool,
+    bound: f64,
+    hint: &mut usize,
+) -> Option<f64> {
+    let m = logs.len();
+    let inv_m = 1.0 / m as f64;
+    let cdf = |j: usize| {
+        let t = logs[j] - ln_xmin;
+        if linear {
+            t * scale
+        } else {
+            -(-beta * t).exp_m1() * scale
+        }
+    };
+    let point = |j: usize, f: f64| {
+        let lo = j as f64 * inv_m;
+        if two_sided {
+            (f - lo).max(lo + inv_m - f)
+        } else {
+            (f - lo).abs()
+        }
+    };
+    // Scans [from, to) and raises (theta, argmax); false once theta > bound.
+    let scan = |from: usize, to: usize, theta: &mut f64, arg: &mut usize| {
+        for j in from..to {
+            let d = point(j, cdf(j));
+            if d > *theta {
+                *theta = d;
+                *arg = j;
+            }
+        }
+        *theta <= bound
+    };
+    let mut theta = 0.0_f64;
+    let mut arg = 0usize;
+    if m <= 4 * KS_BLOCK {
+        let ok = scan(0, m, &mut theta, &mut arg);
+        *hint = arg;
+        return if ok { Some(theta) } else { None };
+    }
+    // Neighbouring candidates peak at nearly the same place: look there first.
+    let h = (*hint).min(m - 1);
+    if !scan(h.saturating_sub(8), (h + 8).min(m), &mut theta, &mut arg) {
+        *hint = arg;
+        return None;
+    }
+    // Block ends: 0, B, 2B, ..., and m - 1 (a lower bound, for early rejection).
+    let nb = (m - 1).div_ceil(KS_BLOCK);
+    let end_of = |k: usize| (k * KS_BLOCK).min(m - 1);
+    for k in 0..=nb {
+        let j = end_of(k);
+        let d = point(j, cdf(j));
+        if d > theta {
+            theta = d;
+            arg = j;
+        }
+    }
+    if theta > bound {
+        *hint = arg;
+        return None;
+    }
+    let mut f_prev = cdf(0);
+    for k in 1..=nb {
+        let (ja, jb) = (end_of(k - 1), end_of(k));
+        let f_next = cdf(jb);
+        if jb > ja + 1 {
+            let ub = (f_next - ja as f64 * inv_m).max(jb as f64 * inv_m - f_prev) + 1e-15;
+            if ub > theta && !scan(ja + 1, jb, &mut theta, &mut arg) {
+                *hint = arg;
+                return None;
+            }
+        }
+        f_prev = f_next;
+    }
+    *hint = arg;
+    Some(theta)
 }
 
 /// Exact equality of two floats (ties in a sorted sample).
