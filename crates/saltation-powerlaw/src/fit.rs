@@ -792,7 +792,7 @@ fn ks_continuous(
         if linear {
             t * scale
         } else {
-            -(-beta * t).exp_m1() * scale
+            (1.0 - (-beta * t).exp()) * scale
         }
     };
     let point = |j: usize, f: f64| {
@@ -816,16 +816,22 @@ fn ks_continuous(
     };
     let mut theta = 0.0_f64;
     let mut arg = 0usize;
-    if m <= 4 * KS_BLOCK {
-        let ok = scan(0, m, &mut theta, &mut arg);
-        *hint = arg;
-        return if ok { Some(theta) } else { None };
-    }
     // Neighbouring candidates peak at nearly the same place: look there first.
     let h = (*hint).min(m - 1);
     if !scan(h.saturating_sub(8), (h + 8).min(m), &mut theta, &mut arg) {
         *hint = arg;
         return None;
+    }
+    if m <= 4 * KS_BLOCK {
+        let mut ok = true;
+        let mut from = 0;
+        while ok && from < m {
+            let to = (from + 16).min(m);
+            ok = scan(from, to, &mut theta, &mut arg);
+            from = to;
+        }
+        *hint = arg;
+        return if ok { Some(theta) } else { None };
     }
     // Block ends: 0, B, 2B, ..., and m - 1 (a lower bound, for early rejection).
     let nb = (m - 1).div_ceil(KS_BLOCK);

@@ -378,3 +378,47 @@ fn plot_helpers_return_consistent_data() {
     let dl = plot::fitted_density_line(&f, 100.0, 10);
     assert!((dl[0].1 - (f.dist.alpha - 1.0)).abs() < 1e-12);
 }
+
+#[test]
+fn parallel_xmin_scan_is_bit_identical_to_the_sequential_one() {
+    // Large enough for the parallel candidate scan.
+    let law = PowerLaw::new(Law::Continuous, 2.5, 1.0, None).unwrap();
+    let xs = draw(&law, 6000, 13);
+    for opts in [
+        FitOptions::continuous(),
+        FitOptions::continuous().with_ks(KsConvention::Clauset),
+    ] {
+        let run = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| fit(&xs, &opts).unwrap())
+        };
+        let one = run(1);
+        assert_eq!(one, run(2));
+        assert_eq!(one, run(4));
+    }
+}
+
+#[test]
+fn bounded_ks_scan_equals_the_plain_distance() {
+    // The block-bounded scan must return exactly the plain maximum: compare
+    // with a direct computation at the chosen xmin.
+    let law = PowerLaw::new(Law::Continuous, 2.1, 1.0, None).unwrap();
+    let xs = draw(&law, 3000, 14);
+    let f = fit(&xs, &FitOptions::continuous()).unwrap();
+    let mut tail: Vec<f64> = xs.iter().copied().filter(|&x| x >= f.dist.xmin).collect();
+    tail.sort_by(f64::total_cmp);
+    let m = tail.len() as f64;
+    let ln_xmin = f.dist.xmin.ln();
+    let d = tail
+        .iter()
+        .enumerate()
+        .map(|(j, &x)| {
+            let c = 1.0 - (-(f.dist.alpha - 1.0) * (x.ln() - ln_xmin)).exp();
+            (c - j as f64 / m).max((j as f64 + 1.0) / m - c)
+        })
+        .fold(0.0, f64::max);
+    assert_eq!(d.to_bits(), f.ks.to_bits());
+}
