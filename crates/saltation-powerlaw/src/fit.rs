@@ -818,7 +818,9 @@ fn ks_continuous(
     let mut arg = 0usize;
     // Neighbouring candidates peak at nearly the same place: look there first.
     let h = (*hint).min(m - 1);
-    if !scan(h.saturating_sub(8), (h + 8).min(m), &mut theta, &mut arg) {
+    if !scan(h, h + 1, &mut theta, &mut arg)
+        || !scan(h.saturating_sub(8), (h + 8).min(m), &mut theta, &mut arg)
+    {
         *hint = arg;
         return None;
     }
