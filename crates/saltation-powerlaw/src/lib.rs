@@ -16,6 +16,24 @@
 //! assert!((f.dist.alpha - 2.5).abs() < 0.05);
 //! ```
 //!
+//! # What is here
+//!
+//! * [`fit`] / [`Fitter::fit`]: continuous MLE (closed form) or exact discrete
+//!   MLE (log Hurwitz zeta), optional upper cutoff `xmax` (doubly truncated,
+//!   normalised), xmin by an exhaustive and exact KS scan over every distinct
+//!   value leaving at least [`FitOptions::min_tail`] values; returns α, its
+//!   standard error, xmin, ntail, the KS distance and the log-likelihood.
+//! * [`KsConvention`]: the two-sided supremum (default) or the convention of
+//!   Clauset's code and of the C library plfit.
+//! * [`bootstrap_p`]: the semi-parametric bootstrap p-value (CSN §4.1), seeded,
+//!   parallel, bit-identical for any thread count.
+//! * [`PowerLaw::sample`] and [`stream`]: random draws from a fitted law
+//!   (exact for the discrete law) and the per-item seeded streams.
+//! * [`compare`] with [`Alternative`]: exponential, stretched exponential,
+//!   lognormal and power law with cutoff on the same tail, with Vuong's test
+//!   and the nested test.
+//! * [`plot`]: data for log-binned densities, CCDFs and fitted lines.
+//!
 //! # Exponent conventions
 //!
 //! Every exponent this crate reports is the **density** exponent α of
