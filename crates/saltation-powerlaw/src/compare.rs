@@ -1,5 +1,7 @@
 //! Alternative distributions on the tail and likelihood-ratio tests (CSN §5).
 
+use rand::{Rng, RngExt};
+
 use crate::special::{chi2_1_sf, ln_cutoff_integral, ln_norm_sf, two_sided_normal_p};
 use crate::{Fit, FitError, Law};
 
@@ -59,6 +61,95 @@ pub struct Comparison {
     /// Two-sided Vuong p (non-nested), or the chi-square (1 dof) p of the
     /// nested test. Small p means the sign of `r` is significant.
     pub p: f64,
+    /// The lower end of the tail the alternative was fitted to.
+    pub xmin: f64,
+    /// The parameters in a fixed order (see [`Alternative`]).
+    theta: [f64; 2],
+}
+
+impl Comparison {
+    /// One draw from the fitted alternative on `x >= xmin` (by inversion
+    /// for the exponential and the stretched exponential, by rejection for
+    /// the truncated lognormal and the power law with cutoff).
+    ///
+    /// ```
+    /// use saltation_powerlaw::{compare, fit, stream, Alternative, FitOptions};
+    /// let sample: Vec<f64> = (0..500).map(|i| (1.0 - (i as f64 + 0.5) / 500.0).powf(-1.0 / 1.5)).collect();
+    /// let f = fit(&sample, &FitOptions::continuous().with_xmin(1.0)).unwrap();
+    /// let c = compare(&sample, &f, Alternative::Lognormal).unwrap();
+    /// let x = c.sample(&mut stream(1, 0));
+    /// assert!(x >= 1.0);
+    /// ```
+    pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+        let xmin = self.xmin;
+        let [a, b] = self.theta;
+        let open = |rng: &mut R| 1.0 - rng.random::<f64>();
+        match self.alternative {
+            Alternative::Exponential => xmin - open(rng).ln() / a,
+            Alternative::StretchedExponential => {
+                let (lambda, beta) = (a, b);
+                ((lambda * xmin).powf(beta) - open(rng).ln()).powf(1.0 / beta) / lambda
+            }
+            Alternative::Lognormal => {
+                let (mu, sigma) = (a, b);
+                let z0 = (xmin.ln() - mu) / sigma;
+                let z = if z0 < 0.5 {
+                    loop {
+                        let (u, v) = (open(rng), rng.random::<f64>());
+                        let z = (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos();
+                        if z >= z0 {
+                            break z;
+                        }
+                    }
+                } else {
+                    // Robert (1995): exponential proposal above z0.
+                    let rate = 0.5 * (z0 + (z0 * z0 + 4.0).sqrt());
+                    loop {
+                        let z = z0 - open(rng).ln() / rate;
+                        if rng.random::<f64>() <= (-0.5 * (z - rate).powi(2)).exp() {
+                            break z;
+                        }
+                    }
+                };
+                (mu + sigma * z).exp().max(xmin)
+            }
+            Alternative::TruncatedPowerLaw => {
+                let (alpha, lambda) = (a, b);
+                if lambda <= 0.0 {
+                    // The boundary fit: a pure power law.
+                    return xmin * (-open(rng).ln() / (alpha - 1.0)).exp();
+                }
+                if alpha > 1.0 && lambda * xmin < 1.0 {
+                    // Power-law proposal, accept with e^{-λ(x - xmin)}.
+                    loop {
+                        let x = xmin * (-open(rng).ln() / (alpha - 1.0)).exp();
+                        if rng.random::<f64>() <= (-lambda * (x - xmin)).exp() {
+                            break x;
+                        }
+                    }
+                } else if alpha >= 0.0 {
+                    // Exponential proposal, accept with (x / xmin)^-α.
+                    loop {
+                        let x = xmin - open(rng).ln() / lambda;
+                        if rng.random::<f64>() <= (-alpha * (x / xmin).ln()).exp() {
+                            break x;
+                        }
+                    }
+                } else {
+                    // Rising density: exponential proposal at half the rate.
+                    let k = -alpha;
+                    let ln_ratio = |x: f64| k * (x / xmin).ln() - 0.5 * lambda * (x - xmin);
+                    let ln_max = ln_ratio((2.0 * k / lambda).max(xmin));
+                    loop {
+                        let x = xmin - 2.0 * open(rng).ln() / lambda;
+                        if rng.random::<f64>().ln() <= ln_ratio(x) - ln_max {
+                            break x;
+                        }
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// A deterministic Nelder–Mead minimiser in two dimensions.
@@ -278,6 +369,7 @@ pub fn compare(sample: &[f64], fit: &Fit, alt: Alternative) -> Result<Comparison
         Alternative::Lognormal => ["mu", "sigma"],
         Alternative::TruncatedPowerLaw => ["alpha", "lambda"],
     };
+    let theta = params;
     let params = names
         .iter()
         .zip(params)
@@ -285,6 +377,8 @@ pub fn compare(sample: &[f64], fit: &Fit, alt: Alternative) -> Result<Comparison
         .map(|(k, v)| (*k, v))
         .collect();
     Ok(Comparison {
+        xmin,
+        theta,
         alternative: alt,
         params,
         loglik,

@@ -422,3 +422,42 @@ fn bounded_ks_scan_equals_the_plain_distance() {
         .fold(0.0, f64::max);
     assert_eq!(d.to_bits(), f.ks.to_bits());
 }
+
+#[test]
+fn draws_from_each_fitted_alternative_refit_to_its_parameters() {
+    // Fit each alternative to a power-law sample, draw from the fit, refit
+    // the alternative to the draws: the parameters come back.
+    let law = PowerLaw::new(Law::Continuous, 2.5, 1.0, None).unwrap();
+    let pl = draw(&law, 3000, 15);
+    let f = fit(&pl, &FitOptions::continuous().with_xmin(1.0)).unwrap();
+    // Also a genuinely exponential and lognormal-like sample, so that no fit sits in a corner.
+    let mut rng = stream(16, 0);
+    let ex: Vec<f64> = (0..3000)
+        .map(|_| 1.0 - 0.7 * (1.0 - rng.random::<f64>()).ln())
+        .collect();
+    let fe = fit(&ex, &FitOptions::continuous().with_xmin(1.0)).unwrap();
+    for (xs, fx, alt) in [
+        (&ex, &fe, Alternative::Exponential),
+        (&ex, &fe, Alternative::StretchedExponential),
+        (&ex, &fe, Alternative::Lognormal),
+        (&pl, &f, Alternative::TruncatedPowerLaw),
+    ] {
+        let c = compare(xs, fx, alt).unwrap();
+        let mut r = stream(17, alt as u64);
+        let synth: Vec<f64> = (0..20_000).map(|_| c.sample(&mut r)).collect();
+        assert!(synth.iter().all(|&x| x >= 1.0 && x.is_finite()), "{alt:?}");
+        let fs = fit(&synth, &FitOptions::continuous().with_xmin(1.0)).unwrap();
+        let c2 = compare(&synth, &fs, alt).unwrap();
+        for ((k, v1), (_, v2)) in c.params.iter().zip(&c2.params) {
+            let tol = if *k == "lambda" && alt == Alternative::TruncatedPowerLaw {
+                0.5
+            } else {
+                0.1
+            };
+            assert!(
+                (v1 - v2).abs() <= tol * v1.abs().max(0.5),
+                "{alt:?} {k}: {v1} vs {v2}"
+            );
+        }
+    }
+}
