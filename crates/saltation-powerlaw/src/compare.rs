@@ -2,7 +2,9 @@
 
 use rand::{Rng, RngExt};
 
-use crate::special::{chi2_1_sf, ln_cutoff_integral, ln_norm_sf, two_sided_normal_p};
+use crate::special::{
+    GL16_W, GL16_X, chi2_1_sf, ln_cutoff_integral, ln_norm_sf, two_sided_normal_p,
+};
 use crate::{Fit, FitError, Law};
 
 /// An alternative to the power law, fitted by MLE to the same tail `x >= xmin`.
@@ -65,6 +67,8 @@ pub struct Comparison {
     pub xmin: f64,
     /// The parameters in a fixed order (see [`Alternative`]).
     theta: [f64; 2],
+    /// Whether the alternative lives on the integers `>= xmin`.
+    discrete: bool,
 }
 
 impl Comparison {
@@ -81,6 +85,21 @@ impl Comparison {
     /// assert!(x >= 1.0);
     /// ```
     pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+        if self.discrete {
+            // Exact inversion by summing the mass function upwards.
+            let c = ln_norm_alt(self.alternative, self.theta, self.xmin, true);
+            let u = rng.random::<f64>();
+            let mut acc = 0.0;
+            let mut k = self.xmin;
+            for _ in 0..100_000_000u64 {
+                acc += (c + ln_pdf_alt(self.alternative, self.theta, self.xmin, 0.0, k)).exp();
+                if acc > u {
+                    break;
+                }
+                k += 1.0;
+            }
+            return k;
+        }
         let xmin = self.xmin;
         let [a, b] = self.theta;
         let open = |rng: &mut R| 1.0 - rng.random::<f64>();
@@ -207,7 +226,10 @@ fn nelder_mead(f: &dyn Fn([f64; 2]) -> f64, start: [f64; 2], step: [f64; 2]) -> 
 }
 
 /// The part of the log density that does not depend on x.
-fn ln_norm_alt(alt: Alternative, p: [f64; 2], xmin: f64) -> f64 {
+fn ln_norm_alt(alt: Alternative, p: [f64; 2], xmin: f64, discrete: bool) -> f64 {
+    if discrete {
+        return -ln_sum_shape(|k| ln_pdf_alt(alt, p, xmin, 0.0, k), xmin);
+    }
     match alt {
         Alternative::Exponential => p[0].ln(),
         Alternative::StretchedExponential => {
@@ -222,6 +244,58 @@ fn ln_norm_alt(alt: Alternative, p: [f64; 2], xmin: f64) -> f64 {
         }
         Alternative::TruncatedPowerLaw => -xmin.ln() - ln_cutoff_integral(p[0], p[1] * xmin),
     }
+}
+
+/// `ln Σ_{k >= xmin} e^{h(k)}` over the integers, for a shape `h` that
+/// eventually decreases: direct log-sum-exp over up to 4096 terms (stopping
+/// once the terms fall 40 below the largest one past the peak), then the
+/// Euler–Maclaurin tail `∫_A^∞ e^h + e^{h(A)}/2 - (e^h)'(A)/12`.
+pub(crate) fn ln_sum_shape(h: impl Fn(f64) -> f64, xmin: f64) -> f64 {
+    let mut m = f64::NEG_INFINITY;
+    let mut s = 0.0;
+    let mut prev = f64::NEG_INFINITY;
+    let mut k = xmin;
+    for _ in 0..4096 {
+        let v = h(k);
+        if v.is_nan() {
+            return f64::NAN;
+        }
+        if v > m {
+            s = s * (m - v).exp() + 1.0;
+            m = v;
+        } else {
+            s += (v - m).exp();
+        }
+        if v < prev && v < m - 40.0 {
+            return m + s.ln();
+        }
+        prev = v;
+        k += 1.0;
+    }
+    // Tail from A = k: substitute x = A e^u.
+    let a = k;
+    let g = |u: f64| a.ln() + u + h(a * u.exp());
+    let g0 = g(0.0);
+    let mut u_end = 1.0;
+    while g(u_end) > g0 - 45.0 && u_end < 1e3 {
+        u_end *= 2.0;
+    }
+    let panels = 400usize;
+    let w = u_end / panels as f64;
+    let mut integral = 0.0;
+    for p in 0..panels {
+        let mid = (p as f64 + 0.5) * w;
+        for (x, wt) in GL16_X.iter().zip(GL16_W.iter()) {
+            integral += wt
+                * 0.5
+                * w
+                * ((g(mid - 0.5 * w * x) - m).exp() + (g(mid + 0.5 * w * x) - m).exp());
+        }
+    }
+    let ha = h(a);
+    let dh = (h(a + 1e-3) - h(a - 1e-3)) / 2e-3;
+    let tail = integral + (ha - m).exp() * (0.5 - dh / 12.0);
+    m + (s + tail).ln()
 }
 
 /// Per-point log density of an alternative, given `c = ln_norm_alt(..)`.
@@ -242,18 +316,29 @@ fn ln_pdf_alt(alt: Alternative, p: [f64; 2], xmin: f64, c: f64, x: f64) -> f64 {
 
 /// Fits `alt` by maximum likelihood to `tail` (values `>= xmin`) and returns
 /// its parameters and log-likelihood.
-fn fit_alternative(alt: Alternative, tail: &[f64], xmin: f64, pl_alpha: f64) -> ([f64; 2], f64) {
+fn fit_alternative(
+    alt: Alternative,
+    tail: &[f64],
+    xmin: f64,
+    pl_alpha: f64,
+    discrete: bool,
+) -> ([f64; 2], f64) {
     let n = tail.len() as f64;
     let mean = tail.iter().sum::<f64>() / n;
     let ll = |p: [f64; 2]| {
-        let c = ln_norm_alt(alt, p, xmin);
+        let c = ln_norm_alt(alt, p, xmin, discrete);
         tail.iter()
             .map(|&x| ln_pdf_alt(alt, p, xmin, c, x))
             .sum::<f64>()
     };
     match alt {
         Alternative::Exponential => {
-            let lambda = 1.0 / (mean - xmin);
+            // Discrete: the geometric law, e^{-λ} = m / (1 + m) with m the mean excess.
+            let lambda = if discrete {
+                (1.0 / (mean - xmin)).ln_1p()
+            } else {
+                1.0 / (mean - xmin)
+            };
             ([lambda, 0.0], ll([lambda, 0.0]))
         }
         Alternative::StretchedExponential => {
@@ -298,9 +383,10 @@ fn fit_alternative(alt: Alternative, tail: &[f64], xmin: f64, pl_alpha: f64) -> 
 
 /// Fits `alt` to the tail of `fit` and tests the power law against it.
 ///
-/// Only for continuous fits without `xmax` (the alternatives here are
-/// continuous and untruncated above); other fits give
-/// [`FitError::InvalidOption`].
+/// For a discrete fit, each alternative is the distribution on the integers
+/// `k >= xmin` with mass proportional to its continuous density at `k`
+/// (the exponential is then the geometric law), normalised by summation.
+/// Fits with `xmax` give [`FitError::InvalidOption`].
 ///
 /// ```
 /// use saltation_powerlaw::{compare, fit, Alternative, FitOptions};
@@ -310,12 +396,13 @@ fn fit_alternative(alt: Alternative, tail: &[f64], xmin: f64, pl_alpha: f64) -> 
 /// assert!(c.r > 0.0); // a power law is far better than an exponential here
 /// ```
 pub fn compare(sample: &[f64], fit: &Fit, alt: Alternative) -> Result<Comparison, FitError> {
-    if fit.dist.law != Law::Continuous || fit.dist.xmax.is_some() {
+    if fit.dist.xmax.is_some() {
         return Err(FitError::InvalidOption(
-            "alternatives are implemented for continuous fits without xmax only".to_owned(),
+            "alternatives are implemented for fits without xmax only".to_owned(),
         ));
     }
-    crate::fit::validate_sample(sample, Law::Continuous)?;
+    let discrete = fit.dist.law == Law::Discrete;
+    crate::fit::validate_sample(sample, fit.dist.law)?;
     let xmin = fit.dist.xmin;
     let tail: Vec<f64> = sample.iter().copied().filter(|&x| x >= xmin).collect();
     if tail.len() < 2 {
@@ -324,7 +411,7 @@ pub fn compare(sample: &[f64], fit: &Fit, alt: Alternative) -> Result<Comparison
             min_tail: 2,
         });
     }
-    let (mut params, mut loglik) = fit_alternative(alt, &tail, xmin, fit.dist.alpha);
+    let (mut params, mut loglik) = fit_alternative(alt, &tail, xmin, fit.dist.alpha, discrete);
     let mut at_power_law = false;
     let pl: Vec<f64> = tail.iter().map(|&x| fit.dist.ln_pdf(x)).collect();
     let pl_ll: f64 = pl.iter().sum();
@@ -344,7 +431,7 @@ pub fn compare(sample: &[f64], fit: &Fit, alt: Alternative) -> Result<Comparison
     let diffs: Vec<f64> = if at_power_law {
         vec![0.0; tail.len()]
     } else {
-        let c = ln_norm_alt(alt, params, xmin);
+        let c = ln_norm_alt(alt, params, xmin, discrete);
         tail.iter()
             .zip(&pl)
             .map(|(&x, &l)| l - ln_pdf_alt(alt, params, xmin, c, x))
@@ -379,6 +466,7 @@ pub fn compare(sample: &[f64], fit: &Fit, alt: Alternative) -> Result<Comparison
     Ok(Comparison {
         xmin,
         theta,
+        discrete,
         alternative: alt,
         params,
         loglik,
@@ -386,4 +474,25 @@ pub fn compare(sample: &[f64], fit: &Fit, alt: Alternative) -> Result<Comparison
         r,
         p,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn summed_normaliser_matches_closed_forms() {
+        // Geometric: Σ_{k>=3} e^{-λ(k-3)} = 1 / (1 - e^{-λ}), in both the direct and the tail regimes.
+        for &lambda in &[2.0_f64, 0.1, 1e-3] {
+            let got = ln_sum_shape(|k| -lambda * (k - 3.0), 3.0);
+            let want = -(-(-lambda).exp_m1()).ln();
+            assert!(
+                (got - want).abs() < 1e-9,
+                "lambda {lambda}: {got} vs {want}"
+            );
+        }
+        // Zeta: Σ_{k>=1} k^-2 = π²/6 (needs the Euler–Maclaurin tail).
+        let got = ln_sum_shape(|k| -2.0 * k.ln(), 1.0);
+        assert!((got - (std::f64::consts::PI.powi(2) / 6.0).ln()).abs() < 1e-9);
+    }
 }

@@ -461,3 +461,36 @@ fn draws_from_each_fitted_alternative_refit_to_its_parameters() {
         }
     }
 }
+
+#[test]
+fn discrete_alternatives_are_normalised_and_favour_the_true_law() {
+    let law = PowerLaw::new(Law::Discrete, 2.3, 1.0, None).unwrap();
+    let pl = draw(&law, 3000, 18);
+    let f = fit(&pl, &FitOptions::discrete().with_xmin(1.0)).unwrap();
+    let e = compare(&pl, &f, Alternative::Exponential).unwrap();
+    assert!(e.r > 3.0, "R {}", e.r);
+    let t = compare(&pl, &f, Alternative::TruncatedPowerLaw).unwrap();
+    assert!(t.r <= 1e-9 && t.p > 0.01, "nested {} {}", t.r, t.p);
+    for alt in Alternative::ALL {
+        let c = compare(&pl, &f, alt).unwrap();
+        assert!(c.r.is_finite() && c.loglik.is_finite(), "{alt:?}");
+    }
+    // Geometric data: the exponential (geometric) wins and recovers λ.
+    let mut rng = stream(19, 0);
+    let q: f64 = 0.6; // P(K = k) = (1 - q) q^(k-1)
+    let geo: Vec<f64> = (0..3000)
+        .map(|_| 1.0 + ((1.0 - rng.random::<f64>()).ln() / q.ln()).floor())
+        .collect();
+    let f = fit(&geo, &FitOptions::discrete().with_xmin(1.0)).unwrap();
+    let e = compare(&geo, &f, Alternative::Exponential).unwrap();
+    assert!(e.r < -3.0, "R {}", e.r);
+    assert!(
+        (e.params[0].1 - (-q.ln())).abs() < 0.05,
+        "lambda {}",
+        e.params[0].1
+    );
+    // Draws from the fitted geometric have its mean 1 / (1 - q).
+    let mut r = stream(20, 0);
+    let mean = (0..20_000).map(|_| e.sample(&mut r)).sum::<f64>() / 20_000.0;
+    assert!((mean - 1.0 / (1.0 - q)).abs() < 0.05, "mean {mean}");
+}

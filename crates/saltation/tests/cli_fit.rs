@@ -120,6 +120,12 @@ fn discrete_and_xmax_flags_are_honoured() {
     let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
     assert_eq!(v["xmax"], 30.0);
     assert!(v["alpha"].as_f64().unwrap().is_finite());
+    let (code, out, err) = run(&["--json", "--discrete", "--compare", "-"], &text);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert!(v["compare"]["exponential"]["R"].is_f64());
+    let (code, _, _) = run(&["--compare", "--xmax", "30", "-"], &text);
+    assert_eq!(code, 2);
 }
 
 #[test]

@@ -40,7 +40,7 @@ pub struct FitArgs {
     #[arg(long, value_name = "S", default_value_t = 0)]
     pub seed: u64,
     /// Compare with the exponential, stretched exponential, lognormal and
-    /// power law with cutoff on the same tail (continuous law only).
+    /// power law with cutoff on the same tail (not with --xmax).
     #[arg(long)]
     pub compare: bool,
     /// Write one JSON object instead of the human-readable report.
@@ -172,9 +172,9 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
     };
     opts.xmin = args.xmin;
     opts.xmax = args.xmax;
-    if args.compare && (args.discrete || args.xmax.is_some()) {
+    if args.compare && args.xmax.is_some() {
         return Err(CliError::Input(
-            "--compare is implemented for the continuous law without --xmax only".to_owned(),
+            "--compare is implemented for fits without --xmax only".to_owned(),
         ));
     }
     let f = fit(&sample, &opts).map_err(fit_error)?;
