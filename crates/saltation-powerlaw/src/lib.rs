@@ -30,8 +30,9 @@
 //! * [`PowerLaw::sample`] and [`stream`]: random draws from a fitted law
 //!   (exact for the discrete law) and the per-item seeded streams.
 //! * [`compare`] with [`Alternative`]: exponential, stretched exponential,
-//!   lognormal and power law with cutoff on the same tail, with Vuong's test
-//!   and the nested test.
+//!   lognormal and power law with cutoff on the same tail (continuous or
+//!   discrete), with Vuong's test and the nested test, and
+//!   [`Comparison::sample`] to draw from the fitted alternative.
 //! * [`plot`]: data for log-binned densities, CCDFs and fitted lines.
 //!
 //! # Exponent conventions
