@@ -1,8 +1,30 @@
 //! Soft-sphere discrete element method (DEM) for aeolian saltation.
 //!
-//! Particle state as structs of arrays in `f64`, linear spring–dashpot and
-//! Hertz–Mindlin contact laws with a Cundall–Strack tangential spring, a
-//! parry3d BVH broad phase with a Verlet skin, periodic x and z boundaries,
-//! walls in y, sleeping, bed preparation and bit-identical checkpoints.
-//! Body forces (gravity, and in the facade wind drag and turbulence) come
-//! through one batch-level `Forcing` trait.
+//! Particle state as structs of arrays in `f64` ([`Particles`]), a linear
+//! spring–dashpot contact law with per-pair damping from a target restitution
+//! and a Cundall–Strack tangential spring ([`LinearSpringDashpot`], behind the
+//! [`ContactLaw`] trait), a persistent Verlet pair list fed by a broad phase
+//! ([`CellList`] or parry3d's BVH, [`ParryBvh`]), periodic x and z
+//! boundaries with walls in y ([`SimBox`]), velocity-Verlet integration in
+//! separate public stages ([`Simulation`]), sleeping, and body forces through
+//! one batch-level [`Forcing`] trait ([`Gravity`] is the first one).
+//!
+//! Units are SI; y is vertical (gravity along −y), x streamwise, z spanwise.
+
+mod broad_phase;
+mod contact;
+mod error;
+mod forcing;
+mod particles;
+mod sim_box;
+mod simulation;
+
+pub use broad_phase::{BroadPhase, BroadPhaseKind, CellList, ParryBvh};
+pub use contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
+pub use error::DemError;
+pub use forcing::{Forcing, ForcingContext, Gravity, ParticleView};
+pub use particles::{Particles, Status};
+pub use sim_box::SimBox;
+pub use simulation::{
+    DEFAULT_STEPS_PER_CONTACT, MIN_STEPS_PER_CONTACT, SimConfig, Simulation, SleepConfig,
+};

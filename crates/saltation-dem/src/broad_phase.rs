@@ -1,0 +1,303 @@
+//! Neighbour search: all pairs within `r_i + r_j + skin` (periodic in x and z).
+
+use glam::DVec3;
+use parry3d_f64::bounding_volume::Aabb;
+use parry3d_f64::partitioning::{Bvh, BvhBuildStrategy, BvhWorkspace};
+
+use crate::SimBox;
+
+/// A broad phase finds every pair `(i, j)`, `i < j`, whose minimum-image
+/// centre distance is below `r_i + r_j + skin`.
+///
+/// The engine keeps the result as a persistent Verlet pair list (with the
+/// contact histories) and calls the broad phase again only once some particle
+/// has moved more than `skin / 2` since the last call.
+pub trait BroadPhase: Send + std::fmt::Debug {
+    /// Replaces `pairs` with all pairs within range, sorted ascending by `(i, j)`,
+    /// without duplicates. The box's periodic sides must be at least twice the
+    /// largest range `2 r_max + skin` (the engine checks this).
+    fn find_pairs(
+        &mut self,
+        positions: &[DVec3],
+        radii: &[f64],
+        sim_box: &SimBox,
+        skin: f64,
+        pairs: &mut Vec<[u32; 2]>,
+    );
+}
+
+/// Which broad phase a [`crate::Simulation`] uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BroadPhaseKind {
+    /// [`CellList`] (the default: the faster one in `benches/dem.rs`).
+    #[default]
+    CellList,
+    /// [`ParryBvh`].
+    ParryBvh,
+}
+
+impl BroadPhaseKind {
+    /// A fresh broad phase of this kind.
+    pub fn build(self) -> Box<dyn BroadPhase> {
+        match self {
+            BroadPhaseKind::CellList => Box::new(CellList::new()),
+            BroadPhaseKind::ParryBvh => Box::new(ParryBvh::new()),
+        }
+    }
+}
+
+#[inline(always)]
+fn within(sim_box: &SimBox, xi: DVec3, xj: DVec3, range: f64) -> bool {
+    sim_box.minimum_image(xi - xj).length_squared() < range * range
+}
+
+/// Uniform cell list with particles sorted into cell order (counting sort),
+/// periodic in x and z; the reference broad phase.
+///
+/// ```
+/// use glam::DVec3;
+/// use saltation_dem::{BroadPhase, CellList, SimBox};
+/// let b = SimBox::new(1.0, 1.0, 1.0)?;
+/// let x = [DVec3::new(0.01, 0.5, 0.5), DVec3::new(0.99, 0.5, 0.5), DVec3::new(0.5, 0.5, 0.5)];
+/// let mut pairs = Vec::new();
+/// CellList::new().find_pairs(&x, &[0.01; 3], &b, 0.005, &mut pairs);
+/// assert_eq!(pairs, vec![[0, 1]]); // across the periodic x boundary
+/// # Ok::<(), saltation_dem::DemError>(())
+/// ```
+#[derive(Debug, Default, Clone)]
+pub struct CellList {
+    cell_of: Vec<u32>,
+    cell_start: Vec<u32>,
+    sorted: Vec<u32>,
+    sorted_pos: Vec<DVec3>,
+    sorted_rad: Vec<f64>,
+    neighbours: Vec<u32>,
+    scratch: Vec<u32>,
+}
+
+impl CellList {
+    /// An empty cell list (buffers grow on first use and are reused).
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+impl BroadPhase for CellList {
+    fn find_pairs(
+        &mut self,
+        positions: &[DVec3],
+        radii: &[f64],
+        sim_box: &SimBox,
+        skin: f64,
+        pairs: &mut Vec<[u32; 2]>,
+    ) {
+        pairs.clear();
+        let n = positions.len();
+        if n < 2 {
+            return;
+        }
+        let rmax = radii.iter().copied().fold(0.0, f64::max);
+        let cs = 2.0 * rmax + skin;
+        let nx = ((sim_box.lx() / cs).floor() as usize).max(1);
+        let nz = ((sim_box.lz() / cs).floor() as usize).max(1);
+        let (ymin, ymax) = positions
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.y), b.max(p.y))
+            });
+        let ny = (((ymax - ymin) / cs).floor() as usize + 1).max(1);
+        let csx = sim_box.lx() / nx as f64;
+        let csz = sim_box.lz() / nz as f64;
+        let ncell = nx * ny * nz;
+        let cell_xyz = |p: DVec3| -> (usize, usize, usize) {
+            let ix = ((p.x / csx) as usize).min(nx - 1);
+            let iz = ((p.z / csz) as usize).min(nz - 1);
+            let iy = (((p.y - ymin) / cs) as usize).min(ny - 1);
+            (ix, iy, iz)
+        };
+        let key = |ix: usize, iy: usize, iz: usize| (iy * nz + iz) * nx + ix;
+        // Counting sort of particles into cells.
+        self.cell_of.clear();
+        self.cell_start.clear();
+        self.cell_start.resize(ncell + 1, 0);
+        for p in positions {
+            let (ix, iy, iz) = cell_xyz(*p);
+            let k = key(ix, iy, iz) as u32;
+            self.cell_of.push(k);
+            self.cell_start[k as usize + 1] += 1;
+        }
+        for c in 0..ncell {
+            self.cell_start[c + 1] += self.cell_start[c];
+        }
+        self.sorted.clear();
+        self.sorted.resize(n, 0);
+        self.scratch.clear();
+        self.scratch.extend_from_slice(&self.cell_start[..ncell]);
+        for (i, &k) in self.cell_of.iter().enumerate() {
+            let slot = &mut self.scratch[k as usize];
+            self.sorted[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+        self.sorted_pos.clear();
+        self.sorted_rad.clear();
+        for &i in &self.sorted {
+            self.sorted_pos.push(positions[i as usize]);
+            self.sorted_rad.push(radii[i as usize]);
+        }
+        // Pairs, emitted per particle i in ascending order of i (so the output is sorted).
+        let mut js: Vec<u32> = std::mem::take(&mut self.scratch);
+        for i in 0..n {
+            let xi = positions[i];
+            let ri = radii[i];
+            let (ix, iy, iz) = cell_xyz(xi);
+            self.neighbours.clear();
+            for dy in [-1i64, 0, 1] {
+                let y = iy as i64 + dy;
+                if y < 0 || y >= ny as i64 {
+                    continue;
+                }
+                for dz in [-1i64, 0, 1] {
+                    let z = (iz as i64 + dz).rem_euclid(nz as i64) as usize;
+                    for dx in [-1i64, 0, 1] {
+                        let x = (ix as i64 + dx).rem_euclid(nx as i64) as usize;
+                        let k = key(x, y as usize, z) as u32;
+                        if !self.neighbours.contains(&k) {
+                            self.neighbours.push(k);
+                        }
+                    }
+                }
+            }
+            js.clear();
+            for &k in &self.neighbours {
+                let (a, b) = (
+                    self.cell_start[k as usize] as usize,
+                    self.cell_start[k as usize + 1] as usize,
+                );
+                for s in a..b {
+                    let j = self.sorted[s];
+                    if (j as usize) > i
+                        && within(
+                            sim_box,
+                            xi,
+                            self.sorted_pos[s],
+                            ri + self.sorted_rad[s] + skin,
+                        )
+                    {
+                        js.push(j);
+                    }
+                }
+            }
+            js.sort_unstable();
+            pairs.extend(js.iter().map(|&j| [i as u32, j]));
+        }
+        self.scratch = js;
+    }
+}
+
+/// parry3d-f64's [`Bvh`] over AABBs inflated by half the skin, with periodic
+/// images of the grains near the x and z boundaries added as extra leaves.
+#[derive(Default)]
+pub struct ParryBvh {
+    aabbs: Vec<Aabb>,
+    image_of: Vec<u32>,
+    workspace: BvhWorkspace,
+    raw: Vec<[u32; 2]>,
+}
+
+impl std::fmt::Debug for ParryBvh {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ParryBvh")
+            .field("leaves", &self.aabbs.len())
+            .finish()
+    }
+}
+
+impl ParryBvh {
+    /// An empty BVH broad phase.
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+impl BroadPhase for ParryBvh {
+    fn find_pairs(
+        &mut self,
+        positions: &[DVec3],
+        radii: &[f64],
+        sim_box: &SimBox,
+        skin: f64,
+        pairs: &mut Vec<[u32; 2]>,
+    ) {
+        pairs.clear();
+        let n = positions.len();
+        if n < 2 {
+            return;
+        }
+        self.aabbs.clear();
+        self.image_of.clear();
+        for (p, r) in positions.iter().zip(radii) {
+            self.aabbs
+                .push(Aabb::from_half_extents(*p, DVec3::splat(r + 0.5 * skin)));
+        }
+        let (lx, lz) = (sim_box.lx(), sim_box.lz());
+        for (i, (p, r)) in positions.iter().zip(radii).enumerate() {
+            let h = r + 0.5 * skin;
+            let sx = if p.x - h < 0.0 {
+                Some(lx)
+            } else if p.x + h >= lx {
+                Some(-lx)
+            } else {
+                None
+            };
+            let sz = if p.z - h < 0.0 {
+                Some(lz)
+            } else if p.z + h >= lz {
+                Some(-lz)
+            } else {
+                None
+            };
+            let shifts = [
+                sx.map(|s| DVec3::new(s, 0.0, 0.0)),
+                sz.map(|s| DVec3::new(0.0, 0.0, s)),
+                sx.zip(sz).map(|(a, b)| DVec3::new(a, 0.0, b)),
+            ];
+            for shift in shifts.into_iter().flatten() {
+                self.aabbs
+                    .push(Aabb::from_half_extents(*p + shift, DVec3::splat(h)));
+                self.image_of.push(i as u32);
+            }
+        }
+        let bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &self.aabbs);
+        let raw = &mut self.raw;
+        raw.clear();
+        let image_of = &self.image_of;
+        let n32 = n as u32;
+        bvh.traverse_bvtt_single_tree::<false>(&mut self.workspace, &mut |a: u32, b: u32| {
+            let ia = if a < n32 {
+                a
+            } else {
+                image_of[(a - n32) as usize]
+            };
+            let ib = if b < n32 {
+                b
+            } else {
+                image_of[(b - n32) as usize]
+            };
+            if ia == ib || (a >= n32 && b >= n32) {
+                return;
+            }
+            let (i, j) = if ia < ib { (ia, ib) } else { (ib, ia) };
+            if within(
+                sim_box,
+                positions[i as usize],
+                positions[j as usize],
+                radii[i as usize] + radii[j as usize] + skin,
+            ) {
+                raw.push([i, j]);
+            }
+        });
+        raw.sort_unstable();
+        raw.dedup();
+        pairs.extend_from_slice(raw);
+    }
+}

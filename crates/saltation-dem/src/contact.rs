@@ -1,0 +1,224 @@
+//! Contact laws.
+
+use glam::DVec3;
+
+use crate::DemError;
+use crate::particles::positive;
+
+/// Kinematics of one contact, as seen from particle `i` (normal from `j` to `i`,
+/// or from the wall into the particle).
+#[derive(Debug, Clone, Copy)]
+pub struct ContactKinematics {
+    /// Overlap `r_i + r_j − |x_i − x_j|` (> 0).
+    pub overlap: f64,
+    /// Unit normal from `j` to `i`.
+    pub normal: DVec3,
+    /// Normal relative speed `(v_i,c − v_j,c) · n` (negative while approaching).
+    pub normal_speed: f64,
+    /// Tangential relative velocity of the contact points.
+    pub tangential_velocity: DVec3,
+    /// Effective mass `m_i m_j / (m_i + m_j)` (`m_i` for a wall).
+    pub effective_mass: f64,
+    /// Effective radius `r_i r_j / (r_i + r_j)` (`r_i` for a wall).
+    pub effective_radius: f64,
+    /// Time step.
+    pub dt: f64,
+}
+
+/// A contact law: normal and tangential force of one contact, updating the
+/// contact's tangential history (accumulated tangential spring displacement).
+///
+/// The engine is generic over the law, so the call is inlined in the pair loop.
+pub trait ContactLaw: Send + Sync + Clone + std::fmt::Debug {
+    /// Returns `(F_n, F_t)`: the scalar normal force (≥ 0, along the normal
+    /// towards `i`) and the tangential force vector on `i`, and updates
+    /// `history` (which is zero for a fresh contact).
+    fn force(&self, c: &ContactKinematics, history: &mut DVec3) -> (f64, DVec3);
+
+    /// Duration of a binary normal collision of two bodies of effective mass
+    /// `effective_mass` and effective radius `effective_radius` at impact speed
+    /// `impact_speed` (the linear law ignores the speed and radius).
+    fn contact_time(&self, effective_mass: f64, effective_radius: f64, impact_speed: f64) -> f64;
+
+    /// Elastic energy of the normal spring at overlap `overlap`.
+    fn normal_energy(&self, overlap: f64, effective_radius: f64) -> f64;
+}
+
+/// Linear spring–dashpot in the normal direction with the damping set per pair
+/// from a target restitution coefficient, and a Cundall–Strack tangential
+/// spring with a Coulomb cap (saltation_physics.md §3).
+///
+/// `γn = −2 ln(e) √(m_eff k_n) / √(π² + ln² e)`, normal force
+/// `F_n = max(0, k_n δ − γn v_n)`. Tangential: the history `ξ` is rotated into
+/// the current tangent plane (keeping its length), incremented by `v_t dt`;
+/// `F_t = −k_t ξ − γt v_t`, capped at `μ F_n`, in which case `ξ` is reset to
+/// the capped spring (`ξ = −(F_t + γt v_t)/k_t`).
+///
+/// ```
+/// use saltation_dem::{ContactLaw, LinearSpringDashpot};
+/// let law = LinearSpringDashpot::new(500.0, 0.9, 0.5)?;
+/// let m = 1.11e-8;
+/// let tc = law.contact_time(0.5 * m, 5e-5, 1.0);
+/// assert!((tc - 1.05e-5).abs() < 0.02e-5);
+/// # Ok::<(), saltation_dem::DemError>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinearSpringDashpot {
+    kn: f64,
+    kt: f64,
+    restitution: f64,
+    friction: f64,
+    /// γt / γn.
+    tangential_damping_ratio: f64,
+    gamma_coef: f64,
+}
+
+impl LinearSpringDashpot {
+    /// Normal stiffness `kn` (N/m), restitution `e ∈ (0, 1]`, Coulomb friction `μ ≥ 0`;
+    /// `kt = 2/7 kn` and no tangential dashpot.
+    pub fn new(kn: f64, restitution: f64, friction: f64) -> Result<Self, DemError> {
+        positive("kn", kn)?;
+        if !(restitution > 0.0 && restitution <= 1.0) {
+            return Err(DemError::InvalidParameter {
+                name: "restitution",
+                value: restitution,
+                reason: "must lie in (0, 1]",
+            });
+        }
+        if !(friction.is_finite() && friction >= 0.0) {
+            return Err(DemError::InvalidParameter {
+                name: "friction",
+                value: friction,
+                reason: "must be finite and non-negative",
+            });
+        }
+        let ln_e = restitution.ln();
+        let gamma_coef =
+            -2.0 * ln_e * kn.sqrt() / (std::f64::consts::PI.powi(2) + ln_e * ln_e).sqrt();
+        Ok(Self {
+            kn,
+            kt: 2.0 / 7.0 * kn,
+            restitution,
+            friction,
+            tangential_damping_ratio: 0.0,
+            gamma_coef,
+        })
+    }
+
+    /// Sets the tangential stiffness (default `2/7 kn`).
+    pub fn with_tangential_stiffness(mut self, kt: f64) -> Result<Self, DemError> {
+        positive("kt", kt)?;
+        self.kt = kt;
+        Ok(self)
+    }
+
+    /// Sets a tangential dashpot `γt = ratio · γn` (default 0).
+    pub fn with_tangential_damping_ratio(mut self, ratio: f64) -> Result<Self, DemError> {
+        if !(ratio.is_finite() && ratio >= 0.0) {
+            return Err(DemError::InvalidParameter {
+                name: "tangential_damping_ratio",
+                value: ratio,
+                reason: "must be finite and non-negative",
+            });
+        }
+        self.tangential_damping_ratio = ratio;
+        Ok(self)
+    }
+
+    /// Normal stiffness.
+    pub fn kn(&self) -> f64 {
+        self.kn
+    }
+    /// Tangential stiffness.
+    pub fn kt(&self) -> f64 {
+        self.kt
+    }
+    /// Target restitution coefficient.
+    pub fn restitution(&self) -> f64 {
+        self.restitution
+    }
+    /// Coulomb friction coefficient.
+    pub fn friction(&self) -> f64 {
+        self.friction
+    }
+    /// Normal damping coefficient for effective mass `meff`.
+    pub fn normal_damping(&self, meff: f64) -> f64 {
+        self.gamma_coef * meff.sqrt()
+    }
+}
+
+impl ContactLaw for LinearSpringDashpot {
+    #[inline(always)]
+    fn force(&self, c: &ContactKinematics, history: &mut DVec3) -> (f64, DVec3) {
+        let gn = self.gamma_coef * c.effective_mass.sqrt();
+        let fn_mag = (self.kn * c.overlap - gn * c.normal_speed).max(0.0);
+        // Rotate the history into the current tangent plane, keeping its length.
+        let mut xi = *history;
+        let xi2 = xi.length_squared();
+        if xi2 > 0.0 {
+            let n = c.normal;
+            xi -= n * n.dot(xi);
+            let l2 = xi.length_squared();
+            if l2 > 0.0 {
+                xi *= (xi2 / l2).sqrt();
+            }
+        }
+        xi += c.tangential_velocity * c.dt;
+        let gt = self.tangential_damping_ratio * gn;
+        let mut ft = -self.kt * xi - gt * c.tangential_velocity;
+        let cap = self.friction * fn_mag;
+        let ft2 = ft.length_squared();
+        if ft2 > cap * cap {
+            if ft2 > 0.0 {
+                ft *= cap / ft2.sqrt();
+            }
+            xi = -(ft + gt * c.tangential_velocity) / self.kt;
+        }
+        *history = xi;
+        (fn_mag, ft)
+    }
+
+    fn contact_time(&self, effective_mass: f64, _effective_radius: f64, _impact_speed: f64) -> f64 {
+        let gn = self.normal_damping(effective_mass);
+        let w2 = self.kn / effective_mass - (gn / (2.0 * effective_mass)).powi(2);
+        std::f64::consts::PI / w2.sqrt()
+    }
+
+    fn normal_energy(&self, overlap: f64, _effective_radius: f64) -> f64 {
+        0.5 * self.kn * overlap * overlap
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn invalid_restitution_is_a_typed_error() {
+        assert!(LinearSpringDashpot::new(1.0, 0.0, 0.5).is_err());
+        assert!(LinearSpringDashpot::new(1.0, 1.5, 0.5).is_err());
+        assert!(LinearSpringDashpot::new(-1.0, 0.9, 0.5).is_err());
+        assert!(LinearSpringDashpot::new(1.0, 0.9, f64::NAN).is_err());
+    }
+
+    #[test]
+    fn tangential_force_never_exceeds_coulomb_cap() {
+        let law = LinearSpringDashpot::new(1e4, 0.9, 0.5).unwrap();
+        let mut h = DVec3::ZERO;
+        let c = ContactKinematics {
+            overlap: 1e-6,
+            normal: DVec3::Y,
+            normal_speed: 0.0,
+            tangential_velocity: DVec3::new(10.0, 0.0, 0.0),
+            effective_mass: 1e-8,
+            effective_radius: 1e-4,
+            dt: 1e-6,
+        };
+        for _ in 0..100 {
+            let (fnm, ft) = law.force(&c, &mut h);
+            assert!(ft.length() <= 0.5 * fnm * (1.0 + 1e-12));
+        }
+        // After sliding the spring holds exactly the capped force.
+        assert!((law.kt() * h.length() - 0.5 * 1e4 * 1e-6).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,892 @@
+//! The DEM engine: state, persistent pair list, the staged velocity-Verlet step.
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::broad_phase::{BroadPhase, BroadPhaseKind};
+use crate::contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
+use crate::forcing::{Forcing, ForcingContext, ParticleView};
+use crate::particles::positive;
+use crate::{DemError, Particles, SimBox, Status};
+
+/// Hard lower limit of `tc / dt` (saltation_physics.md §4).
+pub const MIN_STEPS_PER_CONTACT: f64 = 8.0;
+/// Default `tc / dt` when no time step is given.
+pub const DEFAULT_STEPS_PER_CONTACT: f64 = 20.0;
+
+/// Thresholds of the sleeping optimisation.
+///
+/// A particle falls asleep after `steps` consecutive steps with speed below
+/// `speed`, `|ω| r` below `speed` and net acceleration `|F|/m` below
+/// `acceleration`. It is woken when an awake partner in contact moves faster
+/// than `wake_speed`, or when a forcing gives it an acceleration above
+/// `wake_acceleration`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SleepConfig {
+    /// Speed threshold for falling asleep (m/s).
+    pub speed: f64,
+    /// Net-acceleration threshold for falling asleep (m/s²).
+    pub acceleration: f64,
+    /// Consecutive quiet steps before sleeping.
+    pub steps: u32,
+    /// Speed of an awake partner in contact that wakes a sleeper (m/s).
+    pub wake_speed: f64,
+    /// Forcing acceleration that wakes a sleeper (m/s²).
+    pub wake_acceleration: f64,
+}
+
+impl Default for SleepConfig {
+    fn default() -> Self {
+        Self {
+            speed: 1e-4,
+            acceleration: 0.981,
+            steps: 1000,
+            wake_speed: 1e-3,
+            wake_acceleration: 0.981,
+        }
+    }
+}
+
+/// Engine settings.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SimConfig {
+    /// Time step; `None` = reference contact time / 20.
+    pub dt: Option<f64>,
+    /// Verlet skin (m); `None` = 0.1 × mean diameter.
+    pub skin: Option<f64>,
+    /// Neighbour search.
+    pub broad_phase: BroadPhaseKind,
+    /// Sleeping; `None` = off.
+    pub sleep: Option<SleepConfig>,
+}
+
+/// Force of one pair on its first particle, and `n × F_t`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct PairForce {
+    pub f: DVec3,
+    pub c: DVec3,
+}
+
+/// A soft-sphere DEM simulation (velocity Verlet, persistent Verlet pair list).
+///
+/// One step, in the order of decisions.md D8, is
+/// [`drift`](Self::drift) → [`update_broad_phase`](Self::update_broad_phase) →
+/// [`compute_contacts`](Self::compute_contacts) → [`apply_forcing`](Self::apply_forcing)
+/// (once per forcing) → [`kick`](Self::kick); [`step`](Self::step) does all of them.
+/// Before the first staged step call [`prime`](Self::prime) once so that the
+/// first half-kick uses the forces at `t = 0` (`step` does this by itself).
+///
+/// Results are bit-identical for any rayon thread count: pair forces are
+/// computed per pair, then summed per particle in pair-list order.
+///
+/// ```
+/// use glam::DVec3;
+/// use saltation_dem::{Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig, Simulation};
+/// let mut p = Particles::new();
+/// p.push(DVec3::new(5e-4, 2e-4, 5e-4), 1e-4, 2650.0)?;
+/// let law = LinearSpringDashpot::new(500.0, 0.9, 0.5)?;
+/// let mut sim = Simulation::new(p, SimBox::new(1e-3, 1e-2, 1e-3)?, law, SimConfig::default())?;
+/// let mut g = Gravity::earth();
+/// for _ in 0..20_000 {
+///     sim.step(&mut [&mut g]);
+/// }
+/// // The grain bounced and now rests on the bottom wall.
+/// assert!(sim.particles().position()[0].y < 1e-4);
+/// # Ok::<(), saltation_dem::DemError>(())
+/// ```
+#[derive(Debug)]
+pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
+    pub(crate) particles: Particles,
+    pub(crate) sim_box: SimBox,
+    pub(crate) law: L,
+    pub(crate) dt: f64,
+    pub(crate) skin: f64,
+    pub(crate) contact_time: f64,
+    pub(crate) time: f64,
+    pub(crate) step: u64,
+    pub(crate) sleep: Option<SleepConfig>,
+    broad: Box<dyn BroadPhase>,
+    // Persistent pair list (sorted by (i, j)) with tangential histories.
+    pub(crate) pairs: Vec<[u32; 2]>,
+    pub(crate) history: Vec<DVec3>,
+    pair_force: Vec<PairForce>,
+    // Per particle: pairs it belongs to (pair index << 1 | side), in pair order.
+    csr_offset: Vec<u32>,
+    csr_entry: Vec<u32>,
+    /// Tangential histories against the bottom and top walls.
+    pub(crate) wall_history: Vec<[DVec3; 2]>,
+    /// Positions at the last pair-list build.
+    pub(crate) x_ref: Vec<DVec3>,
+    pub(crate) max_disp2: f64,
+    pub(crate) need_rebuild: bool,
+    pub(crate) primed: bool,
+    pub(crate) sleep_count: Vec<u32>,
+    awake: Vec<u32>,
+    active_pairs: Vec<u32>,
+    n_asleep: usize,
+    sets_dirty: bool,
+    rebuilds: u64,
+    new_pairs: Vec<[u32; 2]>,
+    new_history: Vec<DVec3>,
+    wake_list: Vec<u32>,
+}
+
+#[inline(always)]
+fn half_kick(v: &mut DVec3, w: &mut DVec3, f: DVec3, t: DVec3, m: f64, inertia: f64, hdt: f64) {
+    *v += f * (hdt / m);
+    *w += t * (hdt / inertia);
+}
+
+/// Tangential-contact helper: forces of a wall contact on particle `i`.
+#[inline(always)]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "hot inline kernel on plain scalars"
+)]
+fn wall_contact<L: ContactLaw>(
+    law: &L,
+    dt: f64,
+    overlap: f64,
+    normal: DVec3,
+    v: DVec3,
+    w: DVec3,
+    r: f64,
+    m: f64,
+    hist: &mut DVec3,
+) -> (DVec3, DVec3) {
+    let vc = v + w.cross(-r * normal);
+    let vn = vc.dot(normal);
+    let vt = vc - vn * normal;
+    let k = ContactKinematics {
+        overlap,
+        normal,
+        normal_speed: vn,
+        tangential_velocity: vt,
+        effective_mass: m,
+        effective_radius: r,
+        dt,
+    };
+    let (fnm, ft) = law.force(&k, hist);
+    (fnm * normal + ft, -r * normal.cross(ft))
+}
+
+impl<L: ContactLaw> Simulation<L> {
+    /// Builds a simulation. Positions are wrapped into the box; the time step is
+    /// checked against the reference contact time (two grains of the mean radius
+    /// and mean density): `tc / dt < 8` is [`DemError::TimeStepTooLarge`].
+    pub fn new(
+        mut particles: Particles,
+        sim_box: SimBox,
+        law: L,
+        config: SimConfig,
+    ) -> Result<Self, DemError> {
+        let n = particles.len();
+        if n == 0 {
+            return Err(DemError::InconsistentParticles("no particles".into()));
+        }
+        if n >= (u32::MAX >> 2) as usize {
+            return Err(DemError::InconsistentParticles("too many particles".into()));
+        }
+        let r_mean = particles.radius.iter().sum::<f64>() / n as f64;
+        let r3_mean = particles.radius.iter().map(|r| r * r * r).sum::<f64>() / n as f64;
+        let m_mean = particles.mass.iter().sum::<f64>() / n as f64;
+        let m_ref = m_mean * r_mean.powi(3) / r3_mean;
+        let contact_time = law.contact_time(0.5 * m_ref, 0.5 * r_mean, 1.0);
+        let dt = match config.dt {
+            Some(dt) => {
+                positive("dt", dt)?;
+                dt
+            }
+            None => contact_time / DEFAULT_STEPS_PER_CONTACT,
+        };
+        let ratio = contact_time / dt;
+        if ratio.is_nan() || ratio < MIN_STEPS_PER_CONTACT {
+            return Err(DemError::TimeStepTooLarge {
+                dt,
+                contact_time,
+                ratio,
+                min_ratio: MIN_STEPS_PER_CONTACT,
+            });
+        }
+        let skin = match config.skin {
+            Some(s) => {
+                positive("skin", s)?;
+                s
+            }
+            None => 0.2 * r_mean,
+        };
+        let r_max = particles.radius.iter().copied().fold(0.0, f64::max);
+        let range = 2.0 * r_max + skin;
+        for (axis, l) in [("x", sim_box.lx()), ("z", sim_box.lz())] {
+            if l < 2.0 * range {
+                return Err(DemError::BoxTooSmall {
+                    axis,
+                    length: l,
+                    range,
+                });
+            }
+        }
+        if let Some(s) = &config.sleep {
+            for (name, v) in [
+                ("sleep.speed", s.speed),
+                ("sleep.acceleration", s.acceleration),
+                ("sleep.wake_speed", s.wake_speed),
+                ("sleep.wake_acceleration", s.wake_acceleration),
+            ] {
+                positive(name, v)?;
+            }
+        }
+        for p in particles.position.iter_mut() {
+            *p = sim_box.wrap(*p);
+        }
+        for i in 0..n {
+            if !particles.status[i].is_awake() {
+                particles.velocity[i] = DVec3::ZERO;
+                particles.angular_velocity[i] = DVec3::ZERO;
+            }
+        }
+        Ok(Self {
+            x_ref: particles.position.clone(),
+            wall_history: vec![[DVec3::ZERO; 2]; n],
+            sleep_count: vec![0; n],
+            particles,
+            sim_box,
+            law,
+            dt,
+            skin,
+            contact_time,
+            time: 0.0,
+            step: 0,
+            sleep: config.sleep,
+            broad: config.broad_phase.build(),
+            pairs: Vec::new(),
+            history: Vec::new(),
+            pair_force: Vec::new(),
+            csr_offset: Vec::new(),
+            csr_entry: Vec::new(),
+            max_disp2: 0.0,
+            need_rebuild: true,
+            primed: false,
+            awake: Vec::new(),
+            active_pairs: Vec::new(),
+            n_asleep: 0,
+            sets_dirty: true,
+            rebuilds: 0,
+            new_pairs: Vec::new(),
+            new_history: Vec::new(),
+            wake_list: Vec::new(),
+        })
+    }
+
+    /// The particle state.
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+
+    /// Mutable particle state. Any change may move particles or change
+    /// statuses, so the pair list is rebuilt and the awake set recomputed at
+    /// the next stage. Forces are kept; call [`prime`](Self::prime) to
+    /// re-evaluate them if positions changed.
+    pub fn particles_mut(&mut self) -> &mut Particles {
+        self.need_rebuild = true;
+        self.sets_dirty = true;
+        &mut self.particles
+    }
+
+    /// The box.
+    pub fn sim_box(&self) -> &SimBox {
+        &self.sim_box
+    }
+    /// The contact law.
+    pub fn law(&self) -> &L {
+        &self.law
+    }
+    /// Time step.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+    /// Verlet skin.
+    pub fn skin(&self) -> f64 {
+        self.skin
+    }
+    /// Reference contact time used for the time-step check.
+    pub fn contact_time(&self) -> f64 {
+        self.contact_time
+    }
+    /// Simulated time.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    /// Steps taken.
+    pub fn step_count(&self) -> u64 {
+        self.step
+    }
+    /// Number of pair-list builds so far.
+    pub fn rebuild_count(&self) -> u64 {
+        self.rebuilds
+    }
+    /// The sleeping settings, if sleeping is on.
+    pub fn sleep_config(&self) -> Option<&SleepConfig> {
+        self.sleep.as_ref()
+    }
+    /// Switches sleeping on (with these thresholds) or off (waking everyone asleep).
+    pub fn set_sleep(&mut self, sleep: Option<SleepConfig>) {
+        if sleep.is_none() {
+            for s in self.particles.status.iter_mut() {
+                if *s == Status::Asleep {
+                    *s = Status::Awake;
+                }
+            }
+        }
+        self.sleep_count.iter_mut().for_each(|c| *c = 0);
+        self.sleep = sleep;
+        self.sets_dirty = true;
+    }
+    /// Indices of the awake particles (ascending).
+    pub fn awake(&mut self) -> &[u32] {
+        self.refresh_sets();
+        &self.awake
+    }
+    /// The current Verlet pair list (pairs within `r_i + r_j + skin` at the last build).
+    pub fn pairs(&self) -> &[[u32; 2]] {
+        &self.pairs
+    }
+    /// Tangential contact histories, one per entry of [`pairs`](Self::pairs).
+    pub fn contact_histories(&self) -> &[DVec3] {
+        &self.history
+    }
+
+    /// Marks every particle whose centre is below `y` as [`Status::Fixed`]
+    /// (velocities set to zero); returns how many.
+    pub fn fix_below(&mut self, y: f64) -> usize {
+        let mut k = 0;
+        for i in 0..self.particles.len() {
+            if self.particles.position[i].y < y {
+                self.particles.status[i] = Status::Fixed;
+                self.particles.velocity[i] = DVec3::ZERO;
+                self.particles.angular_velocity[i] = DVec3::ZERO;
+                self.particles.force[i] = DVec3::ZERO;
+                self.particles.torque[i] = DVec3::ZERO;
+                k += 1;
+            }
+        }
+        self.sets_dirty = true;
+        k
+    }
+
+    fn refresh_sets(&mut self) {
+        if !self.sets_dirty {
+            return;
+        }
+        self.sets_dirty = false;
+        let st = &self.particles.status;
+        self.awake.clear();
+        self.n_asleep = 0;
+        for (i, s) in st.iter().enumerate() {
+            match s {
+                Status::Awake => self.awake.push(i as u32),
+                Status::Asleep => self.n_asleep += 1,
+                Status::Fixed => {}
+            }
+        }
+        self.active_pairs.clear();
+        if self.awake.len() < st.len() {
+            for (p, [i, j]) in self.pairs.iter().enumerate() {
+                if st[*i as usize].is_awake() || st[*j as usize].is_awake() {
+                    self.active_pairs.push(p as u32);
+                }
+            }
+        }
+    }
+
+    #[inline]
+    fn sparse(&self) -> bool {
+        self.awake.len() * 4 < self.particles.len()
+    }
+
+    /// First half-kick, drift and periodic wrap of the awake particles; advances
+    /// the time by `dt`.
+    pub fn drift(&mut self) {
+        self.refresh_sets();
+        let hdt = 0.5 * self.dt;
+        let dt = self.dt;
+        let b = self.sim_box;
+        let sparse = self.sparse();
+        let p = &mut self.particles;
+        let kernel = |x: &mut DVec3,
+                      v: &mut DVec3,
+                      w: &mut DVec3,
+                      f: DVec3,
+                      t: DVec3,
+                      m: f64,
+                      inertia: f64,
+                      xr: DVec3| {
+            half_kick(v, w, f, t, m, inertia, hdt);
+            *x = b.wrap(*x + *v * dt);
+            b.minimum_image(*x - xr).length_squared()
+        };
+        let d2 = if sparse {
+            let mut d2 = 0.0f64;
+            for &i in &self.awake {
+                let i = i as usize;
+                let d = kernel(
+                    &mut p.position[i],
+                    &mut p.velocity[i],
+                    &mut p.angular_velocity[i],
+                    p.force[i],
+                    p.torque[i],
+                    p.mass[i],
+                    p.inertia[i],
+                    self.x_ref[i],
+                );
+                d2 = d2.max(d);
+            }
+            d2
+        } else {
+            (
+                p.position.par_iter_mut(),
+                p.velocity.par_iter_mut(),
+                p.angular_velocity.par_iter_mut(),
+                p.force.par_iter(),
+                p.torque.par_iter(),
+                p.mass.par_iter(),
+                p.inertia.par_iter(),
+                self.x_ref.par_iter(),
+                p.status.par_iter(),
+            )
+                .into_par_iter()
+                .with_min_len(1024)
+                .map(|(x, v, w, f, t, m, inertia, xr, s)| {
+                    if s.is_awake() {
+                        kernel(x, v, w, *f, *t, *m, *inertia, *xr)
+                    } else {
+                        0.0
+                    }
+                })
+                .reduce(|| 0.0, f64::max)
+        };
+        self.max_disp2 = self.max_disp2.max(d2);
+        self.time += self.dt;
+        self.step += 1;
+    }
+
+    /// Rebuilds the pair list when some particle has moved more than half the
+    /// skin since the last build (or the state was changed from outside);
+    /// returns whether it rebuilt.
+    pub fn update_broad_phase(&mut self) -> bool {
+        let h = 0.5 * self.skin;
+        if !(self.need_rebuild || self.max_disp2 > h * h) {
+            return false;
+        }
+        self.rebuild();
+        true
+    }
+
+    fn rebuild(&mut self) {
+        let p = &self.particles;
+        self.broad.find_pairs(
+            &p.position,
+            &p.radius,
+            &self.sim_box,
+            self.skin,
+            &mut self.new_pairs,
+        );
+        // Carry the tangential histories over (both lists are sorted).
+        self.new_history.clear();
+        self.new_history.resize(self.new_pairs.len(), DVec3::ZERO);
+        let mut k = 0;
+        for (q, pr) in self.new_pairs.iter().enumerate() {
+            while k < self.pairs.len() && self.pairs[k] < *pr {
+                k += 1;
+            }
+            if k < self.pairs.len() && self.pairs[k] == *pr {
+                self.new_history[q] = self.history[k];
+            }
+        }
+        std::mem::swap(&mut self.pairs, &mut self.new_pairs);
+        std::mem::swap(&mut self.history, &mut self.new_history);
+        self.pair_force.clear();
+        self.pair_force
+            .resize(self.pairs.len(), PairForce::default());
+        // Per-particle pair lists in pair order.
+        let n = p.len();
+        self.csr_offset.clear();
+        self.csr_offset.resize(n + 1, 0);
+        for [i, j] in &self.pairs {
+            self.csr_offset[*i as usize + 1] += 1;
+            self.csr_offset[*j as usize + 1] += 1;
+        }
+        for i in 0..n {
+            self.csr_offset[i + 1] += self.csr_offset[i];
+        }
+        self.csr_entry.clear();
+        self.csr_entry.resize(2 * self.pairs.len(), 0);
+        // Reuse `wake_list` as the fill cursor.
+        self.wake_list.clear();
+        self.wake_list.extend_from_slice(&self.csr_offset[..n]);
+        for (q, [i, j]) in self.pairs.iter().enumerate() {
+            let ci = &mut self.wake_list[*i as usize];
+            self.csr_entry[*ci as usize] = (q as u32) << 1;
+            *ci += 1;
+            let cj = &mut self.wake_list[*j as usize];
+            self.csr_entry[*cj as usize] = ((q as u32) << 1) | 1;
+            *cj += 1;
+        }
+        self.wake_list.clear();
+        self.x_ref.clear();
+        self.x_ref.extend_from_slice(&self.particles.position);
+        self.max_disp2 = 0.0;
+        self.need_rebuild = false;
+        self.rebuilds += 1;
+        self.sets_dirty = true;
+    }
+
+    /// Wakes sleepers touched by a moving awake particle.
+    fn wake_by_contacts(&mut self) {
+        let Some(sc) = self.sleep else { return };
+        if self.n_asleep == 0 {
+            return;
+        }
+        let p = &self.particles;
+        let w2 = sc.wake_speed * sc.wake_speed;
+        self.wake_list.clear();
+        for &q in &self.active_pairs {
+            let [i, j] = self.pairs[q as usize];
+            let (i, j) = (i as usize, j as usize);
+            let (si, sj) = (p.status[i], p.status[j]);
+            let (mover, sleeper) = match (si, sj) {
+                (Status::Awake, Status::Asleep) => (i, j),
+                (Status::Asleep, Status::Awake) => (j, i),
+                _ => continue,
+            };
+            let rs = p.radius[i] + p.radius[j];
+            if self
+                .sim_box
+                .minimum_image(p.position[i] - p.position[j])
+                .length_squared()
+                < rs * rs
+                && p.velocity[mover].length_squared() > w2
+            {
+                self.wake_list.push(sleeper as u32);
+            }
+        }
+        if !self.wake_list.is_empty() {
+            for &i in &self.wake_list {
+                self.particles.status[i as usize] = Status::Awake;
+                self.sleep_count[i as usize] = 0;
+            }
+            self.sets_dirty = true;
+            self.refresh_sets();
+        }
+    }
+
+    /// Contact forces and torques (pairs and walls) of the awake particles at
+    /// the current positions. Overwrites `force` and `torque` of awake particles.
+    pub fn compute_contacts(&mut self) {
+        if self.need_rebuild {
+            self.rebuild();
+        }
+        self.refresh_sets();
+        self.wake_by_contacts();
+        let dt = self.dt;
+        let b = self.sim_box;
+        let law = &self.law;
+        let Particles {
+            position,
+            velocity,
+            angular_velocity,
+            radius,
+            mass,
+            status,
+            force,
+            torque,
+            ..
+        } = &mut self.particles;
+        let n_particles = position.len();
+        let (pos, vel, ang, rad, mass, st) = (
+            &*position,
+            &*velocity,
+            &*angular_velocity,
+            &*radius,
+            &*mass,
+            &*status,
+        );
+        let pair_kernel = |pr: &[u32; 2], h: &mut DVec3, out: &mut PairForce| {
+            let (i, j) = (pr[0] as usize, pr[1] as usize);
+            let d = b.minimum_image(pos[i] - pos[j]);
+            let rs = rad[i] + rad[j];
+            let dist2 = d.length_squared();
+            if dist2 >= rs * rs {
+                *h = DVec3::ZERO;
+                *out = PairForce::default();
+                return;
+            }
+            let dist = dist2.sqrt();
+            let n = if dist > 0.0 { d / dist } else { DVec3::Y };
+            let (ri, rj) = (rad[i], rad[j]);
+            let vr = vel[i] - vel[j] + ang[i].cross(-ri * n) - ang[j].cross(rj * n);
+            let vn = vr.dot(n);
+            let (mi, mj) = (mass[i], mass[j]);
+            let k = ContactKinematics {
+                overlap: rs - dist,
+                normal: n,
+                normal_speed: vn,
+                tangential_velocity: vr - vn * n,
+                effective_mass: mi * mj / (mi + mj),
+                effective_radius: ri * rj / rs,
+                dt,
+            };
+            let (fnm, ft) = law.force(&k, h);
+            *out = PairForce {
+                f: fnm * n + ft,
+                c: n.cross(ft),
+            };
+        };
+        let all_awake = self.awake.len() == n_particles;
+        if !all_awake && self.active_pairs.len() * 4 < self.pairs.len() {
+            for &q in &self.active_pairs {
+                let q = q as usize;
+                pair_kernel(
+                    &self.pairs[q],
+                    &mut self.history[q],
+                    &mut self.pair_force[q],
+                );
+            }
+        } else {
+            (
+                self.pairs.par_iter(),
+                self.history.par_iter_mut(),
+                self.pair_force.par_iter_mut(),
+            )
+                .into_par_iter()
+                .with_min_len(512)
+                .for_each(|(pr, h, out)| {
+                    if all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake() {
+                        pair_kernel(pr, h, out);
+                    }
+                });
+        }
+        // Gather per particle: walls first, then pairs in pair-list order.
+        let pf = &self.pair_force;
+        let (off, ent) = (&self.csr_offset, &self.csr_entry);
+        let ly = b.ly();
+        let top = b.top_wall();
+        let gather = |i: usize, wh: &mut [DVec3; 2]| -> (DVec3, DVec3) {
+            let (x, v, w, r, m) = (pos[i], vel[i], ang[i], rad[i], mass[i]);
+            let mut f = DVec3::ZERO;
+            let mut t = DVec3::ZERO;
+            let ob = r - x.y;
+            if ob > 0.0 {
+                let (wf, wt) = wall_contact(law, dt, ob, DVec3::Y, v, w, r, m, &mut wh[0]);
+                f += wf;
+                t += wt;
+            } else {
+                wh[0] = DVec3::ZERO;
+            }
+            if top {
+                let ot = x.y + r - ly;
+                if ot > 0.0 {
+                    let (wf, wt) = wall_contact(law, dt, ot, DVec3::NEG_Y, v, w, r, m, &mut wh[1]);
+                    f += wf;
+                    t += wt;
+                } else {
+                    wh[1] = DVec3::ZERO;
+                }
+            }
+            for &e in &ent[off[i] as usize..off[i + 1] as usize] {
+                let q = &pf[(e >> 1) as usize];
+                if e & 1 == 0 {
+                    f += q.f;
+                } else {
+                    f -= q.f;
+                }
+                t -= r * q.c;
+            }
+            (f, t)
+        };
+        if self.awake.len() * 4 < n_particles {
+            for &i in &self.awake {
+                let i = i as usize;
+                let (f, t) = gather(i, &mut self.wall_history[i]);
+                force[i] = f;
+                torque[i] = t;
+            }
+        } else {
+            (
+                force.par_iter_mut(),
+                torque.par_iter_mut(),
+                self.wall_history.par_iter_mut(),
+            )
+                .into_par_iter()
+                .with_min_len(512)
+                .enumerate()
+                .for_each(|(i, (f, t, wh))| {
+                    if all_awake || st[i].is_awake() {
+                        (*f, *t) = gather(i, wh);
+                    }
+                });
+        }
+    }
+
+    /// Lets one forcing add its force. Forces on asleep particles wake them
+    /// when `|F|/m` exceeds the wake acceleration (and are dropped otherwise);
+    /// forces on fixed particles are dropped.
+    pub fn apply_forcing(&mut self, forcing: &mut dyn Forcing) {
+        self.refresh_sets();
+        let p = &mut self.particles;
+        let ctx = ForcingContext {
+            time: self.time,
+            dt: self.dt,
+            step: self.step,
+            sim_box: &self.sim_box,
+            awake: &self.awake,
+        };
+        let view = ParticleView {
+            position: &p.position,
+            velocity: &p.velocity,
+            angular_velocity: &p.angular_velocity,
+            radius: &p.radius,
+            mass: &p.mass,
+            status: &p.status,
+        };
+        forcing.apply(&ctx, &view, &mut p.force);
+        if self.awake.len() < p.len() {
+            let wake_a = self.sleep.map_or(f64::INFINITY, |s| s.wake_acceleration);
+            for i in 0..p.len() {
+                match p.status[i] {
+                    Status::Awake => {}
+                    Status::Asleep if p.force[i].length() > wake_a * p.mass[i] => {
+                        p.status[i] = Status::Awake;
+                        self.sleep_count[i] = 0;
+                        self.sets_dirty = true;
+                    }
+                    _ => p.force[i] = DVec3::ZERO,
+                }
+            }
+        }
+        self.primed = true;
+    }
+
+    /// Second half-kick of the awake particles, then the sleeping bookkeeping.
+    pub fn kick(&mut self) {
+        self.refresh_sets();
+        let hdt = 0.5 * self.dt;
+        let p = &mut self.particles;
+        let all_awake = self.awake.len() == p.len();
+        if self.awake.len() * 4 < p.len() {
+            for &i in &self.awake {
+                let i = i as usize;
+                half_kick(
+                    &mut p.velocity[i],
+                    &mut p.angular_velocity[i],
+                    p.force[i],
+                    p.torque[i],
+                    p.mass[i],
+                    p.inertia[i],
+                    hdt,
+                );
+            }
+        } else {
+            (
+                p.velocity.par_iter_mut(),
+                p.angular_velocity.par_iter_mut(),
+                p.force.par_iter(),
+                p.torque.par_iter(),
+                p.mass.par_iter(),
+                p.inertia.par_iter(),
+                p.status.par_iter(),
+            )
+                .into_par_iter()
+                .with_min_len(1024)
+                .for_each(|(v, w, f, t, m, inertia, s)| {
+                    if all_awake || s.is_awake() {
+                        half_kick(v, w, *f, *t, *m, *inertia, hdt);
+                    }
+                });
+        }
+        if let Some(sc) = self.sleep {
+            let mut changed = false;
+            let (v2, a2) = (sc.speed * sc.speed, sc.acceleration * sc.acceleration);
+            for &i in &self.awake {
+                let i = i as usize;
+                let r = p.radius[i];
+                let m = p.mass[i];
+                let quiet = p.velocity[i].length_squared() < v2
+                    && p.angular_velocity[i].length_squared() * r * r < v2
+                    && p.force[i].length_squared() < a2 * m * m;
+                if quiet {
+                    self.sleep_count[i] += 1;
+                    if self.sleep_count[i] >= sc.steps {
+                        p.status[i] = Status::Asleep;
+                        p.velocity[i] = DVec3::ZERO;
+                        p.angular_velocity[i] = DVec3::ZERO;
+                        p.force[i] = DVec3::ZERO;
+                        p.torque[i] = DVec3::ZERO;
+                        changed = true;
+                    }
+                } else {
+                    self.sleep_count[i] = 0;
+                }
+            }
+            if changed {
+                self.sets_dirty = true;
+            }
+        }
+    }
+
+    /// Evaluates the forces at the current positions without moving anything
+    /// (needed once before the first staged step).
+    pub fn prime(&mut self, forcings: &mut [&mut dyn Forcing]) {
+        self.update_broad_phase();
+        self.compute_contacts();
+        for f in forcings.iter_mut() {
+            self.apply_forcing(&mut **f);
+        }
+        self.primed = true;
+    }
+
+    /// One full step in the order of decisions.md D8 (primes the forces first if needed).
+    pub fn step(&mut self, forcings: &mut [&mut dyn Forcing]) {
+        if !self.primed {
+            self.prime(forcings);
+        }
+        self.drift();
+        self.update_broad_phase();
+        self.compute_contacts();
+        for f in forcings.iter_mut() {
+            self.apply_forcing(&mut **f);
+        }
+        self.kick();
+    }
+
+    /// Elastic energy stored in the normal springs (pairs and walls) at the
+    /// current positions.
+    pub fn elastic_energy(&self) -> f64 {
+        let p = &self.particles;
+        let mut e = 0.0;
+        for [i, j] in &self.pairs {
+            let (i, j) = (*i as usize, *j as usize);
+            let rs = p.radius[i] + p.radius[j];
+            let d = self
+                .sim_box
+                .minimum_image(p.position[i] - p.position[j])
+                .length();
+            if d < rs {
+                e += self
+                    .law
+                    .normal_energy(rs - d, p.radius[i] * p.radius[j] / rs);
+            }
+        }
+        for i in 0..p.len() {
+            let ob = p.radius[i] - p.position[i].y;
+            if ob > 0.0 {
+                e += self.law.normal_energy(ob, p.radius[i]);
+            }
+            let ot = p.position[i].y + p.radius[i] - self.sim_box.ly();
+            if self.sim_box.top_wall() && ot > 0.0 {
+                e += self.law.normal_energy(ot, p.radius[i]);
+            }
+        }
+        e
+    }
+}

@@ -1,0 +1,99 @@
+//! Both broad phases return the same pair set as brute force, dense and dilute, across periodic sides.
+
+use glam::DVec3;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64;
+use saltation_dem::{BroadPhase, CellList, ParryBvh, SimBox};
+
+fn brute(x: &[DVec3], r: &[f64], b: &SimBox, skin: f64) -> Vec<[u32; 2]> {
+    let mut out = Vec::new();
+    for i in 0..x.len() {
+        for j in i + 1..x.len() {
+            let d = b.minimum_image_any(x[i] - x[j]).length();
+            if d < r[i] + r[j] + skin {
+                out.push([i as u32, j as u32]);
+            }
+        }
+    }
+    out
+}
+
+fn check(x: &[DVec3], r: &[f64], b: &SimBox, skin: f64) -> usize {
+    let reference = brute(x, r, b, skin);
+    let mut cl = Vec::new();
+    CellList::new().find_pairs(x, r, b, skin, &mut cl);
+    let mut bvh = Vec::new();
+    ParryBvh::new().find_pairs(x, r, b, skin, &mut bvh);
+    assert_eq!(cl, reference, "cell list differs from brute force");
+    assert_eq!(bvh, reference, "parry BVH differs from brute force");
+    reference.len()
+}
+
+fn radii(n: usize, rng: &mut Pcg64, d: f64) -> Vec<f64> {
+    (0..n)
+        .map(|_| 0.5 * d * rng.random_range(0.7..1.3))
+        .collect()
+}
+
+#[test]
+fn cell_list_and_bvh_agree_with_brute_force_on_a_dense_periodic_bed() {
+    let d = 2e-4;
+    let b = SimBox::new(12.0 * d, 100.0 * d, 7.5 * d).unwrap();
+    let mut rng = Pcg64::seed_from_u64(1);
+    let mut x = Vec::new();
+    for iy in 0..8 {
+        for iz in 0..7 {
+            for ix in 0..12 {
+                let p = DVec3::new(
+                    ix as f64 + 0.5,
+                    iy as f64 + 0.5,
+                    iz as f64 * 7.5 / 7.0 + 0.5,
+                ) * d
+                    + DVec3::new(
+                        rng.random_range(-0.1..0.1),
+                        rng.random_range(-0.1..0.1),
+                        rng.random_range(-0.1..0.1),
+                    ) * d;
+                x.push(b.wrap(p));
+            }
+        }
+    }
+    let r = radii(x.len(), &mut rng, d);
+    let n = check(&x, &r, &b, 0.1 * d);
+    assert!(n > x.len(), "dense scene must have many pairs, got {n}");
+}
+
+#[test]
+fn cell_list_and_bvh_agree_with_brute_force_on_a_dilute_tall_scene() {
+    let d = 2e-4;
+    let b = SimBox::new(20.0 * d, 700.0 * d, 8.0 * d).unwrap();
+    let mut rng = Pcg64::seed_from_u64(2);
+    let x: Vec<DVec3> = (0..600)
+        .map(|_| {
+            DVec3::new(
+                rng.random_range(0.0..b.lx()),
+                rng.random_range(0.0..60.0 * d),
+                rng.random_range(0.0..b.lz()),
+            )
+        })
+        .collect();
+    let r = radii(x.len(), &mut rng, d);
+    let n = check(&x, &r, &b, 0.1 * d);
+    assert!(
+        n > 10,
+        "dilute scene should still have a few pairs, got {n}"
+    );
+}
+
+#[test]
+fn pairs_across_the_periodic_corner_are_found() {
+    let b = SimBox::new(1.0, 1.0, 1.0).unwrap();
+    let x = [
+        DVec3::new(0.01, 0.5, 0.01),
+        DVec3::new(0.99, 0.5, 0.99),
+        DVec3::new(0.99, 0.5, 0.01),
+        DVec3::new(0.5, 0.5, 0.5),
+    ];
+    let r = [0.02; 4];
+    assert_eq!(check(&x, &r, &b, 0.01), 3);
+}
