@@ -84,14 +84,15 @@ pub(crate) struct PairForce {
 /// use saltation_dem::{Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig, Simulation};
 /// let mut p = Particles::new();
 /// p.push(DVec3::new(5e-4, 2e-4, 5e-4), 1e-4, 2650.0)?;
-/// let law = LinearSpringDashpot::new(500.0, 0.9, 0.5)?;
+/// let law = LinearSpringDashpot::new(500.0, 0.5, 0.5)?;
 /// let mut sim = Simulation::new(p, SimBox::new(1e-3, 1e-2, 1e-3)?, law, SimConfig::default())?;
 /// let mut g = Gravity::earth();
-/// for _ in 0..20_000 {
+/// for _ in 0..100_000 {
 ///     sim.step(&mut [&mut g]);
 /// }
 /// // The grain bounced and now rests on the bottom wall.
-/// assert!(sim.particles().position()[0].y < 1e-4);
+/// assert!((sim.particles().position()[0].y - 1e-4).abs() < 1e-6);
+/// assert!(sim.particles().velocity()[0].length() < 1e-3);
 /// # Ok::<(), saltation_dem::DemError>(())
 /// ```
 #[derive(Debug)]
