@@ -17,10 +17,6 @@ pub struct ContactKinematics {
     pub normal_speed: f64,
     /// Tangential relative velocity of the contact points.
     pub tangential_velocity: DVec3,
-    /// Effective mass `m_i m_j / (m_i + m_j)` (`m_i` for a wall).
-    pub effective_mass: f64,
-    /// Effective radius `r_i r_j / (r_i + r_j)` (`r_i` for a wall).
-    pub effective_radius: f64,
     /// Time step.
     pub dt: f64,
 }
@@ -30,10 +26,18 @@ pub struct ContactKinematics {
 ///
 /// The engine is generic over the law, so the call is inlined in the pair loop.
 pub trait ContactLaw: Send + Sync + Clone + std::fmt::Debug {
+    /// Per-pair constants, computed once per pair-list build (e.g. the damping
+    /// coefficient from the pair's effective mass).
+    type PairConstants: Copy + Default + Send + Sync + std::fmt::Debug;
+
+    /// Constants of a pair with effective mass `m_i m_j / (m_i + m_j)` and effective
+    /// radius `r_i r_j / (r_i + r_j)` (for a wall: `m_i` and `r_i`).
+    fn pair_constants(&self, effective_mass: f64, effective_radius: f64) -> Self::PairConstants;
+
     /// Returns `(F_n, F_t)`: the scalar normal force (≥ 0, along the normal
     /// towards `i`) and the tangential force vector on `i`, and updates
     /// `history` (which is zero for a fresh contact).
-    fn force(&self, c: &ContactKinematics, history: &mut DVec3) -> (f64, DVec3);
+    fn force(&self, c: &ContactKinematics, k: &Self::PairConstants, history: &mut DVec3) -> (f64, DVec3);
 
     /// Duration of a binary normal collision of two bodies of effective mass
     /// `effective_mass` and effective radius `effective_radius` at impact speed
@@ -148,9 +152,16 @@ impl LinearSpringDashpot {
 }
 
 impl ContactLaw for LinearSpringDashpot {
+    /// The normal damping coefficient γn of the pair.
+    type PairConstants = f64;
+
+    fn pair_constants(&self, effective_mass: f64, _effective_radius: f64) -> f64 {
+        self.normal_damping(effective_mass)
+    }
+
     #[inline(always)]
-    fn force(&self, c: &ContactKinematics, history: &mut DVec3) -> (f64, DVec3) {
-        let gn = self.gamma_coef * c.effective_mass.sqrt();
+    fn force(&self, c: &ContactKinematics, gn: &f64, history: &mut DVec3) -> (f64, DVec3) {
+        let gn = *gn;
         let fn_mag = (self.kn * c.overlap - gn * c.normal_speed).max(0.0);
         // Rotate the history into the current tangent plane, keeping its length.
         let mut xi = *history;
@@ -210,12 +221,11 @@ mod tests {
             normal: DVec3::Y,
             normal_speed: 0.0,
             tangential_velocity: DVec3::new(10.0, 0.0, 0.0),
-            effective_mass: 1e-8,
-            effective_radius: 1e-4,
             dt: 1e-6,
         };
+        let gn = law.pair_constants(1e-8, 1e-4);
         for _ in 0..100 {
-            let (fnm, ft) = law.force(&c, &mut h);
+            let (fnm, ft) = law.force(&c, &gn, &mut h);
             assert!(ft.length() <= 0.5 * fnm * (1.0 + 1e-12));
         }
         // After sliding the spring holds exactly the capped force.

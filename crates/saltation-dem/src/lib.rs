@@ -11,6 +11,7 @@
 //!
 //! Units are SI; y is vertical (gravity along −y), x streamwise, z spanwise.
 
+mod bed;
 mod broad_phase;
 mod contact;
 mod error;
@@ -19,6 +20,7 @@ mod particles;
 mod sim_box;
 mod simulation;
 
+pub use bed::BedFile;
 pub use broad_phase::{BroadPhase, BroadPhaseKind, CellList, ParryBvh};
 pub use contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 pub use error::DemError;

@@ -111,6 +111,8 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub(crate) pairs: Vec<[u32; 2]>,
     pub(crate) history: Vec<DVec3>,
     pair_force: Vec<PairForce>,
+    pair_const: Vec<L::PairConstants>,
+    wall_const: Vec<L::PairConstants>,
     // Per particle: pairs it belongs to (pair index << 1 | side), in pair order.
     csr_offset: Vec<u32>,
     csr_entry: Vec<u32>,
@@ -146,28 +148,26 @@ fn half_kick(v: &mut DVec3, w: &mut DVec3, f: DVec3, t: DVec3, m: f64, inertia: 
 )]
 fn wall_contact<L: ContactLaw>(
     law: &L,
+    k: &L::PairConstants,
     dt: f64,
     overlap: f64,
     normal: DVec3,
     v: DVec3,
     w: DVec3,
     r: f64,
-    m: f64,
     hist: &mut DVec3,
 ) -> (DVec3, DVec3) {
     let vc = v + w.cross(-r * normal);
     let vn = vc.dot(normal);
     let vt = vc - vn * normal;
-    let k = ContactKinematics {
+    let c = ContactKinematics {
         overlap,
         normal,
         normal_speed: vn,
         tangential_velocity: vt,
-        effective_mass: m,
-        effective_radius: r,
         dt,
     };
-    let (fnm, ft) = law.force(&k, hist);
+    let (fnm, ft) = law.force(&c, k, hist);
     (fnm * normal + ft, -r * normal.cross(ft))
 }
 
@@ -246,6 +246,9 @@ impl<L: ContactLaw> Simulation<L> {
                 particles.angular_velocity[i] = DVec3::ZERO;
             }
         }
+        let wall_const = (0..n)
+            .map(|i| law.pair_constants(particles.mass[i], particles.radius[i]))
+            .collect();
         Ok(Self {
             x_ref: particles.position.clone(),
             wall_history: vec![[DVec3::ZERO; 2]; n],
@@ -263,6 +266,8 @@ impl<L: ContactLaw> Simulation<L> {
             pairs: Vec::new(),
             history: Vec::new(),
             pair_force: Vec::new(),
+            pair_const: Vec::new(),
+            wall_const,
             csr_offset: Vec::new(),
             csr_entry: Vec::new(),
             max_disp2: 0.0,
@@ -509,6 +514,13 @@ impl<L: ContactLaw> Simulation<L> {
         self.pair_force.clear();
         self.pair_force
             .resize(self.pairs.len(), PairForce::default());
+        self.pair_const.clear();
+        let (m, r) = (&self.particles.mass, &self.particles.radius);
+        self.pair_const.extend(self.pairs.iter().map(|[i, j]| {
+            let (i, j) = (*i as usize, *j as usize);
+            self.law
+                .pair_constants(m[i] * m[j] / (m[i] + m[j]), r[i] * r[j] / (r[i] + r[j]))
+        }));
         // Per-particle pair lists in pair order.
         let n = p.len();
         self.csr_offset.clear();
@@ -597,88 +609,53 @@ impl<L: ContactLaw> Simulation<L> {
             velocity,
             angular_velocity,
             radius,
-            mass,
             status,
             force,
             torque,
             ..
         } = &mut self.particles;
         let n_particles = position.len();
-        let (pos, vel, ang, rad, mass, st) = (
-            &*position,
-            &*velocity,
-            &*angular_velocity,
-            &*radius,
-            &*mass,
-            &*status,
-        );
-        let pair_kernel = |pr: &[u32; 2], h: &mut DVec3, out: &mut PairForce| {
+        let (pos, vel, ang, rad, st) = (&*position, &*velocity, &*angular_velocity, &*radius, &*status);
+        let pair_const = &self.pair_const;
+        let wall_const = &self.wall_const;
+        // Force of pair q on its first particle and n × F_t.
+        let pair_kernel = |q: usize, pr: &[u32; 2], h: &mut DVec3| -> PairForce {
             let (i, j) = (pr[0] as usize, pr[1] as usize);
             let d = b.minimum_image(pos[i] - pos[j]);
-            let rs = rad[i] + rad[j];
+            let (ri, rj) = (rad[i], rad[j]);
+            let rs = ri + rj;
             let dist2 = d.length_squared();
             if dist2 >= rs * rs {
                 *h = DVec3::ZERO;
-                *out = PairForce::default();
-                return;
+                return PairForce::default();
             }
             let dist = dist2.sqrt();
-            let n = if dist > 0.0 { d / dist } else { DVec3::Y };
-            let (ri, rj) = (rad[i], rad[j]);
-            let vr = vel[i] - vel[j] + ang[i].cross(-ri * n) - ang[j].cross(rj * n);
+            let n = if dist > 0.0 { d * (1.0 / dist) } else { DVec3::Y };
+            let vr = vel[i] - vel[j] - (ri * ang[i] + rj * ang[j]).cross(n);
             let vn = vr.dot(n);
-            let (mi, mj) = (mass[i], mass[j]);
             let k = ContactKinematics {
                 overlap: rs - dist,
                 normal: n,
                 normal_speed: vn,
                 tangential_velocity: vr - vn * n,
-                effective_mass: mi * mj / (mi + mj),
-                effective_radius: ri * rj / rs,
                 dt,
             };
-            let (fnm, ft) = law.force(&k, h);
-            *out = PairForce {
+            let (fnm, ft) = law.force(&k, &pair_const[q], h);
+            PairForce {
                 f: fnm * n + ft,
                 c: n.cross(ft),
-            };
-        };
-        let all_awake = self.awake.len() == n_particles;
-        if !all_awake && self.active_pairs.len() * 4 < self.pairs.len() {
-            for &q in &self.active_pairs {
-                let q = q as usize;
-                pair_kernel(
-                    &self.pairs[q],
-                    &mut self.history[q],
-                    &mut self.pair_force[q],
-                );
             }
-        } else {
-            (
-                self.pairs.par_iter(),
-                self.history.par_iter_mut(),
-                self.pair_force.par_iter_mut(),
-            )
-                .into_par_iter()
-                .with_min_len(512)
-                .for_each(|(pr, h, out)| {
-                    if all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake() {
-                        pair_kernel(pr, h, out);
-                    }
-                });
-        }
-        // Gather per particle: walls first, then pairs in pair-list order.
-        let pf = &self.pair_force;
-        let (off, ent) = (&self.csr_offset, &self.csr_entry);
+        };
         let ly = b.ly();
         let top = b.top_wall();
-        let gather = |i: usize, wh: &mut [DVec3; 2]| -> (DVec3, DVec3) {
-            let (x, v, w, r, m) = (pos[i], vel[i], ang[i], rad[i], mass[i]);
+        // Wall forces on particle i.
+        let walls = |i: usize, wh: &mut [DVec3; 2]| -> (DVec3, DVec3) {
+            let (x, v, w, r) = (pos[i], vel[i], ang[i], rad[i]);
             let mut f = DVec3::ZERO;
             let mut t = DVec3::ZERO;
             let ob = r - x.y;
             if ob > 0.0 {
-                let (wf, wt) = wall_contact(law, dt, ob, DVec3::Y, v, w, r, m, &mut wh[0]);
+                let (wf, wt) = wall_contact(law, &wall_const[i], dt, ob, DVec3::Y, v, w, r, &mut wh[0]);
                 f += wf;
                 t += wt;
             } else {
@@ -687,46 +664,80 @@ impl<L: ContactLaw> Simulation<L> {
             if top {
                 let ot = x.y + r - ly;
                 if ot > 0.0 {
-                    let (wf, wt) = wall_contact(law, dt, ot, DVec3::NEG_Y, v, w, r, m, &mut wh[1]);
+                    let (wf, wt) = wall_contact(law, &wall_const[i], dt, ot, DVec3::NEG_Y, v, w, r, &mut wh[1]);
                     f += wf;
                     t += wt;
                 } else {
                     wh[1] = DVec3::ZERO;
                 }
             }
-            for &e in &ent[off[i] as usize..off[i + 1] as usize] {
-                let q = &pf[(e >> 1) as usize];
-                if e & 1 == 0 {
-                    f += q.f;
-                } else {
-                    f -= q.f;
-                }
-                t -= r * q.c;
-            }
             (f, t)
         };
-        if self.awake.len() * 4 < n_particles {
+        let all_awake = self.awake.len() == n_particles;
+        let serial = rayon::current_num_threads() == 1 || self.awake.len() * 4 < n_particles;
+        if serial {
+            // Walls, then pairs in pair-list order, scattered to both particles: per
+            // particle this is the same sequence of additions as the parallel gather.
             for &i in &self.awake {
                 let i = i as usize;
-                let (f, t) = gather(i, &mut self.wall_history[i]);
-                force[i] = f;
-                torque[i] = t;
+                (force[i], torque[i]) = walls(i, &mut self.wall_history[i]);
             }
-        } else {
-            (
-                force.par_iter_mut(),
-                torque.par_iter_mut(),
-                self.wall_history.par_iter_mut(),
-            )
-                .into_par_iter()
-                .with_min_len(512)
-                .enumerate()
-                .for_each(|(i, (f, t, wh))| {
-                    if all_awake || st[i].is_awake() {
-                        (*f, *t) = gather(i, wh);
-                    }
-                });
+            let mut scatter = |q: usize| {
+                let pr = &self.pairs[q];
+                let pf = pair_kernel(q, pr, &mut self.history[q]);
+                let (i, j) = (pr[0] as usize, pr[1] as usize);
+                if all_awake || st[i].is_awake() {
+                    force[i] += pf.f;
+                    torque[i] -= rad[i] * pf.c;
+                }
+                if all_awake || st[j].is_awake() {
+                    force[j] -= pf.f;
+                    torque[j] -= rad[j] * pf.c;
+                }
+            };
+            if all_awake {
+                for q in 0..self.pairs.len() {
+                    scatter(q);
+                }
+            } else {
+                for k in 0..self.active_pairs.len() {
+                    scatter(self.active_pairs[k] as usize);
+                }
+            }
+            return;
         }
+        (self.pairs.par_iter(), self.history.par_iter_mut(), self.pair_force.par_iter_mut())
+            .into_par_iter()
+            .with_min_len(512)
+            .enumerate()
+            .for_each(|(q, (pr, h, out))| {
+                if all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake() {
+                    *out = pair_kernel(q, pr, h);
+                }
+            });
+        // Gather per particle: walls first, then pairs in pair-list order.
+        let pf = &self.pair_force;
+        let (off, ent) = (&self.csr_offset, &self.csr_entry);
+        (force.par_iter_mut(), torque.par_iter_mut(), self.wall_history.par_iter_mut())
+            .into_par_iter()
+            .with_min_len(512)
+            .enumerate()
+            .for_each(|(i, (fo, to, wh))| {
+                if all_awake || st[i].is_awake() {
+                    let (mut f, mut t) = walls(i, wh);
+                    let r = rad[i];
+                    for &e in &ent[off[i] as usize..off[i + 1] as usize] {
+                        let q = &pf[(e >> 1) as usize];
+                        if e & 1 == 0 {
+                            f += q.f;
+                        } else {
+                            f -= q.f;
+                        }
+                        t -= r * q.c;
+                    }
+                    (*fo, *to) = (f, t);
+                }
+            });
     }
 
     /// Lets one forcing add its force. Forces on asleep particles wake them
