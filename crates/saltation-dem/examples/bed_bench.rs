@@ -14,8 +14,8 @@ use std::time::Instant;
 use clap::Parser;
 use glam::DVec3;
 use saltation_dem::{
-    BedFile, BroadPhaseKind, ContactLaw, DemError, Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig,
-    Simulation, SleepConfig,
+    BedFile, BroadPhaseKind, ContactLaw, DemError, Gravity, LinearSpringDashpot, Particles, SimBox,
+    SimConfig, Simulation, SleepConfig,
 };
 
 #[derive(Parser, Debug)]
@@ -54,11 +54,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     });
     let bed = BedFile::read_path(&path)?;
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
-    pool.install(|| run(&args, &bed, threads)).map_err(|e| -> Box<dyn std::error::Error> { e })
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    pool.install(|| run(&args, &bed, threads))
+        .map_err(|e| -> Box<dyn std::error::Error> { e })
 }
 
-fn run(args: &Args, bed: &BedFile, threads: usize) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+fn run(
+    args: &Args,
+    bed: &BedFile,
+    threads: usize,
+) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     let n_file = bed.diameters.len();
     if args.particles == 0 || args.particles > n_file {
         return Err(Box::new(DemError::InconsistentParticles(format!(
@@ -106,11 +113,13 @@ fn run(args: &Args, bed: &BedFile, threads: usize) -> Result<(), Box<dyn std::er
         sim.step(&mut [&mut g]);
     }
     let rebuilds0 = sim.rebuild_count();
+    let cpu0 = process_cpu_seconds();
     let t0 = Instant::now();
     for _ in 0..args.steps {
         sim.step(&mut [&mut g]);
     }
     let wall = t0.elapsed().as_secs_f64();
+    let cpu = process_cpu_seconds().zip(cpu0).map(|(a, b)| a - b);
     let n = sim.particles().len();
     let awake = sim.awake().len();
     let rate = (n as f64) * (args.steps as f64) / wall;
@@ -128,6 +137,8 @@ fn run(args: &Args, bed: &BedFile, threads: usize) -> Result<(), Box<dyn std::er
         "rebuilds": sim.rebuild_count() - rebuilds0,
         "pairs": sim.pairs().len(),
         "max_speed_at_end": sim.particles().max_speed(),
+        "cpu_s": cpu,
+        "particle_steps_per_cpu_s": cpu.map(|c| (n as f64) * (args.steps as f64) / c),
     });
     if args.json {
         println!("{out}");
@@ -135,4 +146,15 @@ fn run(args: &Args, bed: &BedFile, threads: usize) -> Result<(), Box<dyn std::er
         println!("{}", serde_json::to_string_pretty(&out)?);
     }
     Ok(())
+}
+
+/// CPU time of all threads of this process (Linux `schedstat`), if available.
+fn process_cpu_seconds() -> Option<f64> {
+    let mut total = 0u64;
+    for entry in std::fs::read_dir("/proc/self/task").ok()? {
+        let path = entry.ok()?.path().join("schedstat");
+        let text = std::fs::read_to_string(path).ok()?;
+        total += text.split_whitespace().next()?.parse::<u64>().ok()?;
+    }
+    Some(total as f64 * 1e-9)
 }

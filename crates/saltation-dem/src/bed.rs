@@ -60,7 +60,10 @@ impl BedFile {
             }
             if !header_seen {
                 if t.replace(' ', "") != "diameter,x,y,z" {
-                    return Err(DemError::BadFormat(format!("line {}: expected header `diameter,x,y,z`", ln + 1)));
+                    return Err(DemError::BadFormat(format!(
+                        "line {}: expected header `diameter,x,y,z`",
+                        ln + 1
+                    )));
                 }
                 header_seen = true;
                 continue;
@@ -69,22 +72,29 @@ impl BedFile {
             let mut k = 0;
             for field in t.split(',') {
                 if k == 4 {
-                    return Err(DemError::BadFormat(format!("line {}: more than 4 fields", ln + 1)));
+                    return Err(DemError::BadFormat(format!(
+                        "line {}: more than 4 fields",
+                        ln + 1
+                    )));
                 }
-                v[k] = field
-                    .trim()
-                    .parse()
-                    .map_err(|_| DemError::BadFormat(format!("line {}: bad number `{field}`", ln + 1)))?;
+                v[k] = field.trim().parse().map_err(|_| {
+                    DemError::BadFormat(format!("line {}: bad number `{field}`", ln + 1))
+                })?;
                 k += 1;
             }
             if k != 4 || !v.iter().all(|x| x.is_finite()) || v[0] <= 0.0 {
-                return Err(DemError::BadFormat(format!("line {}: need 4 finite fields, diameter > 0", ln + 1)));
+                return Err(DemError::BadFormat(format!(
+                    "line {}: need 4 finite fields, diameter > 0",
+                    ln + 1
+                )));
             }
             bed.diameters.push(v[0]);
             bed.positions.push(DVec3::new(v[1], v[2], v[3]));
         }
         if !header_seen {
-            return Err(DemError::BadFormat("missing header `diameter,x,y,z`".into()));
+            return Err(DemError::BadFormat(
+                "missing header `diameter,x,y,z`".into(),
+            ));
         }
         let all = bed.comments.join(" ");
         bed.lx = box_side(&all, 'x');

@@ -37,7 +37,12 @@ pub trait ContactLaw: Send + Sync + Clone + std::fmt::Debug {
     /// Returns `(F_n, F_t)`: the scalar normal force (≥ 0, along the normal
     /// towards `i`) and the tangential force vector on `i`, and updates
     /// `history` (which is zero for a fresh contact).
-    fn force(&self, c: &ContactKinematics, k: &Self::PairConstants, history: &mut DVec3) -> (f64, DVec3);
+    fn force(
+        &self,
+        c: &ContactKinematics,
+        k: &Self::PairConstants,
+        history: &mut DVec3,
+    ) -> (f64, DVec3);
 
     /// Duration of a binary normal collision of two bodies of effective mass
     /// `effective_mass` and effective radius `effective_radius` at impact speed
@@ -53,8 +58,8 @@ pub trait ContactLaw: Send + Sync + Clone + std::fmt::Debug {
 /// spring with a Coulomb cap (saltation_physics.md §3).
 ///
 /// `γn = −2 ln(e) √(m_eff k_n) / √(π² + ln² e)`, normal force
-/// `F_n = max(0, k_n δ − γn v_n)`. Tangential: the history `ξ` is rotated into
-/// the current tangent plane (keeping its length), incremented by `v_t dt`;
+/// `F_n = max(0, k_n δ − γn v_n)`. Tangential: the history `ξ` is projected onto
+/// the current tangent plane, incremented by `v_t dt`;
 /// `F_t = −k_t ξ − γt v_t`, capped at `μ F_n`, in which case `ξ` is reset to
 /// the capped spring (`ξ = −(F_t + γt v_t)/k_t`).
 ///
@@ -163,17 +168,11 @@ impl ContactLaw for LinearSpringDashpot {
     fn force(&self, c: &ContactKinematics, gn: &f64, history: &mut DVec3) -> (f64, DVec3) {
         let gn = *gn;
         let fn_mag = (self.kn * c.overlap - gn * c.normal_speed).max(0.0);
-        // Rotate the history into the current tangent plane, keeping its length.
+        // Project the history onto the current tangent plane (as LAMMPS'
+        // gran/hooke/history does; the length is not restored).
+        let n = c.normal;
         let mut xi = *history;
-        let xi2 = xi.length_squared();
-        if xi2 > 0.0 {
-            let n = c.normal;
-            xi -= n * n.dot(xi);
-            let l2 = xi.length_squared();
-            if l2 > 0.0 {
-                xi *= (xi2 / l2).sqrt();
-            }
-        }
+        xi -= n * n.dot(xi);
         xi += c.tangential_velocity * c.dt;
         let gt = self.tangential_damping_ratio * gn;
         let mut ft = -self.kt * xi - gt * c.tangential_velocity;

@@ -60,6 +60,15 @@ pub struct SimConfig {
     pub sleep: Option<SleepConfig>,
 }
 
+/// Kinematics of one particle, packed for the pair kernel.
+#[derive(Debug, Clone, Copy, Default)]
+struct Kin {
+    x: DVec3,
+    r: f64,
+    v: DVec3,
+    w: DVec3,
+}
+
 /// Force of one pair on its first particle, and `n × F_t`.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub(crate) struct PairForce {
@@ -112,6 +121,8 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub(crate) history: Vec<DVec3>,
     pair_force: Vec<PairForce>,
     pair_const: Vec<L::PairConstants>,
+    kin: Vec<Kin>,
+    acc: Vec<(DVec3, DVec3)>,
     wall_const: Vec<L::PairConstants>,
     // Per particle: pairs it belongs to (pair index << 1 | side), in pair order.
     csr_offset: Vec<u32>,
@@ -267,6 +278,8 @@ impl<L: ContactLaw> Simulation<L> {
             history: Vec::new(),
             pair_force: Vec::new(),
             pair_const: Vec::new(),
+            kin: Vec::new(),
+            acc: Vec::new(),
             wall_const,
             csr_offset: Vec::new(),
             csr_entry: Vec::new(),
@@ -615,14 +628,42 @@ impl<L: ContactLaw> Simulation<L> {
             ..
         } = &mut self.particles;
         let n_particles = position.len();
-        let (pos, vel, ang, rad, st) = (&*position, &*velocity, &*angular_velocity, &*radius, &*status);
+        let (pos, vel, ang, rad, st) = (
+            &*position,
+            &*velocity,
+            &*angular_velocity,
+            &*radius,
+            &*status,
+        );
         let pair_const = &self.pair_const;
         let wall_const = &self.wall_const;
         // Force of pair q on its first particle and n × F_t.
-        let pair_kernel = |q: usize, pr: &[u32; 2], h: &mut DVec3| -> PairForce {
-            let (i, j) = (pr[0] as usize, pr[1] as usize);
-            let d = b.minimum_image(pos[i] - pos[j]);
-            let (ri, rj) = (rad[i], rad[j]);
+        // Pack the kinematics the pair kernel reads (one cache-friendly record per particle).
+        self.kin.clear();
+        self.kin.extend((0..n_particles).map(|i| Kin {
+            x: pos[i],
+            r: rad[i],
+            v: vel[i],
+            w: ang[i],
+        }));
+        let kin = &self.kin;
+        let (lx, lz) = (b.lx(), b.lz());
+        let (hx, hz) = (0.5 * lx, 0.5 * lz);
+        let pair_kernel = |pr: &[u32; 2], gc: &L::PairConstants, h: &mut DVec3| -> PairForce {
+            let (a, c) = (&kin[pr[0] as usize], &kin[pr[1] as usize]);
+            let mut d = a.x - c.x;
+            // Minimum image (inlined with hoisted constants; same result as SimBox::minimum_image).
+            if d.x > hx {
+                d.x -= lx;
+            } else if d.x < -hx {
+                d.x += lx;
+            }
+            if d.z > hz {
+                d.z -= lz;
+            } else if d.z < -hz {
+                d.z += lz;
+            }
+            let (ri, rj) = (a.r, c.r);
             let rs = ri + rj;
             let dist2 = d.length_squared();
             if dist2 >= rs * rs {
@@ -630,8 +671,12 @@ impl<L: ContactLaw> Simulation<L> {
                 return PairForce::default();
             }
             let dist = dist2.sqrt();
-            let n = if dist > 0.0 { d * (1.0 / dist) } else { DVec3::Y };
-            let vr = vel[i] - vel[j] - (ri * ang[i] + rj * ang[j]).cross(n);
+            let n = if dist > 0.0 {
+                d * (1.0 / dist)
+            } else {
+                DVec3::Y
+            };
+            let vr = a.v - c.v - (ri * a.w + rj * c.w).cross(n);
             let vn = vr.dot(n);
             let k = ContactKinematics {
                 overlap: rs - dist,
@@ -640,7 +685,7 @@ impl<L: ContactLaw> Simulation<L> {
                 tangential_velocity: vr - vn * n,
                 dt,
             };
-            let (fnm, ft) = law.force(&k, &pair_const[q], h);
+            let (fnm, ft) = law.force(&k, gc, h);
             PairForce {
                 f: fnm * n + ft,
                 c: n.cross(ft),
@@ -655,7 +700,8 @@ impl<L: ContactLaw> Simulation<L> {
             let mut t = DVec3::ZERO;
             let ob = r - x.y;
             if ob > 0.0 {
-                let (wf, wt) = wall_contact(law, &wall_const[i], dt, ob, DVec3::Y, v, w, r, &mut wh[0]);
+                let (wf, wt) =
+                    wall_contact(law, &wall_const[i], dt, ob, DVec3::Y, v, w, r, &mut wh[0]);
                 f += wf;
                 t += wt;
             } else {
@@ -664,7 +710,17 @@ impl<L: ContactLaw> Simulation<L> {
             if top {
                 let ot = x.y + r - ly;
                 if ot > 0.0 {
-                    let (wf, wt) = wall_contact(law, &wall_const[i], dt, ot, DVec3::NEG_Y, v, w, r, &mut wh[1]);
+                    let (wf, wt) = wall_contact(
+                        law,
+                        &wall_const[i],
+                        dt,
+                        ot,
+                        DVec3::NEG_Y,
+                        v,
+                        w,
+                        r,
+                        &mut wh[1],
+                    );
                     f += wf;
                     t += wt;
                 } else {
@@ -678,47 +734,76 @@ impl<L: ContactLaw> Simulation<L> {
         if serial {
             // Walls, then pairs in pair-list order, scattered to both particles: per
             // particle this is the same sequence of additions as the parallel gather.
-            for &i in &self.awake {
-                let i = i as usize;
-                (force[i], torque[i]) = walls(i, &mut self.wall_history[i]);
-            }
-            let mut scatter = |q: usize| {
-                let pr = &self.pairs[q];
-                let pf = pair_kernel(q, pr, &mut self.history[q]);
-                let (i, j) = (pr[0] as usize, pr[1] as usize);
-                if all_awake || st[i].is_awake() {
-                    force[i] += pf.f;
-                    torque[i] -= rad[i] * pf.c;
-                }
-                if all_awake || st[j].is_awake() {
-                    force[j] -= pf.f;
-                    torque[j] -= rad[j] * pf.c;
-                }
-            };
             if all_awake {
-                for q in 0..self.pairs.len() {
-                    scatter(q);
+                let acc = &mut self.acc;
+                acc.clear();
+                acc.extend(
+                    self.wall_history
+                        .iter_mut()
+                        .enumerate()
+                        .map(|(i, wh)| walls(i, wh)),
+                );
+                for ((pr, h), gc) in self
+                    .pairs
+                    .iter()
+                    .zip(self.history.iter_mut())
+                    .zip(pair_const.iter())
+                {
+                    let pf = pair_kernel(pr, gc, h);
+                    let (i, j) = (pr[0] as usize, pr[1] as usize);
+                    let ai = &mut acc[i];
+                    ai.0 += pf.f;
+                    ai.1 -= kin[i].r * pf.c;
+                    let aj = &mut acc[j];
+                    aj.0 -= pf.f;
+                    aj.1 -= kin[j].r * pf.c;
+                }
+                for ((f, t), a) in force.iter_mut().zip(torque.iter_mut()).zip(acc.iter()) {
+                    (*f, *t) = *a;
                 }
             } else {
-                for k in 0..self.active_pairs.len() {
-                    scatter(self.active_pairs[k] as usize);
+                for &i in &self.awake {
+                    let i = i as usize;
+                    (force[i], torque[i]) = walls(i, &mut self.wall_history[i]);
+                }
+                for &q in &self.active_pairs {
+                    let q = q as usize;
+                    let pr = &self.pairs[q];
+                    let pf = pair_kernel(pr, &pair_const[q], &mut self.history[q]);
+                    let (i, j) = (pr[0] as usize, pr[1] as usize);
+                    if st[i].is_awake() {
+                        force[i] += pf.f;
+                        torque[i] -= rad[i] * pf.c;
+                    }
+                    if st[j].is_awake() {
+                        force[j] -= pf.f;
+                        torque[j] -= rad[j] * pf.c;
+                    }
                 }
             }
             return;
         }
-        (self.pairs.par_iter(), self.history.par_iter_mut(), self.pair_force.par_iter_mut())
+        (
+            self.pairs.par_iter(),
+            pair_const.par_iter(),
+            self.history.par_iter_mut(),
+            self.pair_force.par_iter_mut(),
+        )
             .into_par_iter()
             .with_min_len(512)
-            .enumerate()
-            .for_each(|(q, (pr, h, out))| {
+            .for_each(|(pr, gc, h, out)| {
                 if all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake() {
-                    *out = pair_kernel(q, pr, h);
+                    *out = pair_kernel(pr, gc, h);
                 }
             });
         // Gather per particle: walls first, then pairs in pair-list order.
         let pf = &self.pair_force;
         let (off, ent) = (&self.csr_offset, &self.csr_entry);
-        (force.par_iter_mut(), torque.par_iter_mut(), self.wall_history.par_iter_mut())
+        (
+            force.par_iter_mut(),
+            torque.par_iter_mut(),
+            self.wall_history.par_iter_mut(),
+        )
             .into_par_iter()
             .with_min_len(512)
             .enumerate()
