@@ -51,6 +51,17 @@ fn within(sim_box: &SimBox, xi: DVec3, xj: DVec3, range: f64) -> bool {
     sim_box.minimum_image(xi - xj).length_squared() < range * range
 }
 
+#[inline(always)]
+fn wrap_cell(c: i64, n: usize) -> usize {
+    if c < 0 {
+        (c + n as i64) as usize
+    } else if c >= n as i64 {
+        (c - n as i64) as usize
+    } else {
+        c as usize
+    }
+}
+
 /// Uniform cell list with particles sorted into cell order (counting sort),
 /// periodic in x and z; the reference broad phase.
 ///
@@ -71,7 +82,6 @@ pub struct CellList {
     sorted: Vec<u32>,
     sorted_pos: Vec<DVec3>,
     sorted_rad: Vec<f64>,
-    neighbours: Vec<u32>,
     scratch: Vec<u32>,
 }
 
@@ -144,46 +154,46 @@ impl BroadPhase for CellList {
             self.sorted_pos.push(positions[i as usize]);
             self.sorted_rad.push(radii[i as usize]);
         }
+        // Distinct neighbour offsets per periodic axis (fewer than 3 cells: no duplicates).
+        let offsets = |n: usize| -> &'static [i64] {
+            match n {
+                1 => &[0],
+                2 => &[0, 1],
+                _ => &[-1, 0, 1],
+            }
+        };
+        let (ox, oz) = (offsets(nx), offsets(nz));
         // Pairs, emitted per particle i in ascending order of i (so the output is sorted).
         let mut js: Vec<u32> = std::mem::take(&mut self.scratch);
         for i in 0..n {
             let xi = positions[i];
             let ri = radii[i];
             let (ix, iy, iz) = cell_xyz(xi);
-            self.neighbours.clear();
+            js.clear();
             for dy in [-1i64, 0, 1] {
                 let y = iy as i64 + dy;
                 if y < 0 || y >= ny as i64 {
                     continue;
                 }
-                for dz in [-1i64, 0, 1] {
-                    let z = (iz as i64 + dz).rem_euclid(nz as i64) as usize;
-                    for dx in [-1i64, 0, 1] {
-                        let x = (ix as i64 + dx).rem_euclid(nx as i64) as usize;
-                        let k = key(x, y as usize, z) as u32;
-                        if !self.neighbours.contains(&k) {
-                            self.neighbours.push(k);
+                for &dz in oz {
+                    let z = wrap_cell(iz as i64 + dz, nz);
+                    for &dx in ox {
+                        let x = wrap_cell(ix as i64 + dx, nx);
+                        let k = key(x, y as usize, z);
+                        let (a, b) = (self.cell_start[k] as usize, self.cell_start[k + 1] as usize);
+                        for s in a..b {
+                            let j = self.sorted[s];
+                            if (j as usize) > i
+                                && within(
+                                    sim_box,
+                                    xi,
+                                    self.sorted_pos[s],
+                                    ri + self.sorted_rad[s] + skin,
+                                )
+                            {
+                                js.push(j);
+                            }
                         }
-                    }
-                }
-            }
-            js.clear();
-            for &k in &self.neighbours {
-                let (a, b) = (
-                    self.cell_start[k as usize] as usize,
-                    self.cell_start[k as usize + 1] as usize,
-                );
-                for s in a..b {
-                    let j = self.sorted[s];
-                    if (j as usize) > i
-                        && within(
-                            sim_box,
-                            xi,
-                            self.sorted_pos[s],
-                            ri + self.sorted_rad[s] + skin,
-                        )
-                    {
-                        js.push(j);
                     }
                 }
             }

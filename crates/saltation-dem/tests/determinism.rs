@@ -3,7 +3,9 @@
 use glam::DVec3;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64;
-use saltation_dem::{Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig, Simulation, SleepConfig};
+use saltation_dem::{
+    Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig, Simulation, SleepConfig,
+};
 
 const D: f64 = 2e-4;
 
@@ -16,8 +18,14 @@ pub fn agitated_scene(sleep: bool) -> Simulation {
         for iz in 0..8 {
             for ix in 0..16 {
                 let x = DVec3::new(ix as f64 + 0.5, iy as f64 * 0.97 + 0.55, iz as f64 + 0.5) * D;
-                let i = p.push(x, 0.5 * D * rng.random_range(0.85..1.0), 2650.0).unwrap();
-                p.velocity_mut()[i] = DVec3::new(rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2), rng.random_range(-0.2..0.2));
+                let i = p
+                    .push(x, 0.5 * D * rng.random_range(0.85..1.0), 2650.0)
+                    .unwrap();
+                p.velocity_mut()[i] = DVec3::new(
+                    rng.random_range(-0.2..0.2),
+                    rng.random_range(-0.2..0.2),
+                    rng.random_range(-0.2..0.2),
+                );
             }
         }
     }
@@ -36,7 +44,10 @@ pub fn agitated_scene(sleep: bool) -> Simulation {
 }
 
 fn run(threads: usize, sleep: bool) -> Vec<u64> {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
     pool.install(|| {
         let mut sim = agitated_scene(sleep);
         let mut g = Gravity::earth();
@@ -47,11 +58,17 @@ fn run(threads: usize, sleep: bool) -> Vec<u64> {
             max_asleep = max_asleep.max(n);
         }
         if sleep {
-            assert!(max_asleep > 0, "nobody fell asleep: the sleeping paths were not exercised");
+            assert!(
+                max_asleep > 0,
+                "nobody fell asleep: the sleeping paths were not exercised"
+            );
         }
         eprintln!("threads {threads}: at most {max_asleep} asleep");
         let p = sim.particles();
-        assert!(sim.pairs().len() > 2000, "scene too small to exercise the parallel paths");
+        assert!(
+            sim.pairs().len() > 2000,
+            "scene too small to exercise the parallel paths"
+        );
         p.position()
             .iter()
             .chain(p.velocity())
