@@ -15,7 +15,7 @@ use clap::Parser;
 use glam::DVec3;
 use saltation_dem::{
     BedFile, BroadPhaseKind, ContactLaw, DemError, Gravity, LinearSpringDashpot, Particles, SimBox,
-    SimConfig, Simulation, SleepConfig,
+    SimConfig, Simulation, SleepConfig, ViscousDamping,
 };
 
 #[derive(Parser, Debug)]
@@ -42,6 +42,12 @@ struct Args {
     /// Switch sleeping on; the warm-up then runs until the bed has fallen asleep.
     #[arg(long)]
     sleep: bool,
+    /// With --sleep: damped settling steps before the warm-up.
+    #[arg(long, default_value_t = 20_000)]
+    settle_steps: u64,
+    /// With --sleep: damping rate (1/s) of the settling phase.
+    #[arg(long, default_value_t = 1e5)]
+    settle_damping: f64,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -105,6 +111,13 @@ fn run(
     };
     let mut sim = Simulation::new(p, sim_box, law, config)?;
     let mut g = Gravity::new(DVec3::new(0.0, -9.81, 0.0));
+    if sleep.is_some() {
+        // Let the bed come to rest first: damped settling, then undamped until it sleeps.
+        let mut damp = ViscousDamping::new(args.settle_damping)?;
+        for _ in 0..args.settle_steps {
+            sim.step(&mut [&mut g, &mut damp]);
+        }
+    }
     let mut warm = args.warmup;
     if let Some(s) = sleep {
         warm = warm.max(u64::from(s.steps) + 2_000);

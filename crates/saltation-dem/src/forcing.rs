@@ -112,3 +112,49 @@ impl Forcing for Gravity {
         }
     }
 }
+
+/// Global viscous damping `F = −c m v` on awake particles (speeds up settling;
+/// switch it off for the last part of a preparation run).
+///
+/// ```
+/// use saltation_dem::ViscousDamping;
+/// let d = ViscousDamping::new(200.0)?;
+/// assert!((d.rate() - 200.0).abs() < 1e-12);
+/// # Ok::<(), saltation_dem::DemError>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ViscousDamping {
+    rate: f64,
+}
+
+impl ViscousDamping {
+    /// Damping rate `c` (1/s, ≥ 0).
+    pub fn new(rate: f64) -> Result<Self, crate::DemError> {
+        if !(rate.is_finite() && rate >= 0.0) {
+            return Err(crate::DemError::InvalidParameter {
+                name: "rate",
+                value: rate,
+                reason: "must be finite and non-negative",
+            });
+        }
+        Ok(Self { rate })
+    }
+    /// The damping rate.
+    pub fn rate(&self) -> f64 {
+        self.rate
+    }
+}
+
+impl Forcing for ViscousDamping {
+    fn apply(
+        &mut self,
+        ctx: &ForcingContext<'_>,
+        particles: &ParticleView<'_>,
+        force: &mut [DVec3],
+    ) {
+        for &i in ctx.awake {
+            let i = i as usize;
+            force[i] -= self.rate * particles.mass[i] * particles.velocity[i];
+        }
+    }
+}

@@ -24,7 +24,7 @@ pub use bed::BedFile;
 pub use broad_phase::{BroadPhase, BroadPhaseKind, CellList, ParryBvh};
 pub use contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 pub use error::DemError;
-pub use forcing::{Forcing, ForcingContext, Gravity, ParticleView};
+pub use forcing::{Forcing, ForcingContext, Gravity, ParticleView, ViscousDamping};
 pub use particles::{Particles, Status};
 pub use sim_box::SimBox;
 pub use simulation::{

@@ -18,7 +18,9 @@ pub const DEFAULT_STEPS_PER_CONTACT: f64 = 20.0;
 ///
 /// A particle falls asleep after `steps` consecutive steps with speed below
 /// `speed`, `|ω| r` below `speed` and net acceleration `|F|/m` below
-/// `acceleration`. It is woken when an awake partner in contact moves faster
+/// `acceleration`. (Stiff contacts vibrate with accelerations of order
+/// `speed · π / tc` while at rest, so the default acceleration threshold is
+/// loose, 100 m/s²; the `steps`-long window of low speed does the main work.) It is woken when an awake partner in contact moves faster
 /// than `wake_speed`, or when a forcing gives it an acceleration above
 /// `wake_acceleration`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,7 +41,7 @@ impl Default for SleepConfig {
     fn default() -> Self {
         Self {
             speed: 1e-4,
-            acceleration: 0.981,
+            acceleration: 100.0,
             steps: 1000,
             wake_speed: 1e-3,
             wake_acceleration: 0.981,
@@ -122,6 +124,7 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pair_force: Vec<PairForce>,
     pair_const: Vec<L::PairConstants>,
     kin: Vec<Kin>,
+    kin_stale: bool,
     acc: Vec<(DVec3, DVec3)>,
     wall_const: Vec<L::PairConstants>,
     // Per particle: pairs it belongs to (pair index << 1 | side), in pair order.
@@ -279,6 +282,7 @@ impl<L: ContactLaw> Simulation<L> {
             pair_force: Vec::new(),
             pair_const: Vec::new(),
             kin: Vec::new(),
+            kin_stale: true,
             acc: Vec::new(),
             wall_const,
             csr_offset: Vec::new(),
@@ -398,6 +402,7 @@ impl<L: ContactLaw> Simulation<L> {
             return;
         }
         self.sets_dirty = false;
+        self.kin_stale = true;
         let st = &self.particles.status;
         self.awake.clear();
         self.n_asleep = 0;
@@ -409,7 +414,19 @@ impl<L: ContactLaw> Simulation<L> {
             }
         }
         self.active_pairs.clear();
-        if self.awake.len() < st.len() {
+        if self.pairs.is_empty() {
+            // No pair list yet.
+        } else if self.awake.len() * 4 < st.len() {
+            // Few awake: collect their pairs from the per-particle lists.
+            for &i in &self.awake {
+                let i = i as usize;
+                let (a, b) = (self.csr_offset[i] as usize, self.csr_offset[i + 1] as usize);
+                self.active_pairs
+                    .extend(self.csr_entry[a..b].iter().map(|e| e >> 1));
+            }
+            self.active_pairs.sort_unstable();
+            self.active_pairs.dedup();
+        } else if self.awake.len() < st.len() {
             for (p, [i, j]) in self.pairs.iter().enumerate() {
                 if st[*i as usize].is_awake() || st[*j as usize].is_awake() {
                     self.active_pairs.push(p as u32);
@@ -639,13 +656,22 @@ impl<L: ContactLaw> Simulation<L> {
         let wall_const = &self.wall_const;
         // Force of pair q on its first particle and n × F_t.
         // Pack the kinematics the pair kernel reads (one cache-friendly record per particle).
-        self.kin.clear();
-        self.kin.extend((0..n_particles).map(|i| Kin {
+        let pack = |i: usize| Kin {
             x: pos[i],
             r: rad[i],
             v: vel[i],
             w: ang[i],
-        }));
+        };
+        if self.kin_stale || self.kin.len() != n_particles || self.awake.len() * 4 >= n_particles {
+            self.kin.clear();
+            self.kin.extend((0..n_particles).map(pack));
+            self.kin_stale = false;
+        } else {
+            // Only awake particles move; the others' records are still current.
+            for &i in &self.awake {
+                self.kin[i as usize] = pack(i as usize);
+            }
+        }
         let kin = &self.kin;
         let (lx, lz) = (b.lx(), b.lz());
         let (hx, hz) = (0.5 * lx, 0.5 * lz);
@@ -849,15 +875,21 @@ impl<L: ContactLaw> Simulation<L> {
         forcing.apply(&ctx, &view, &mut p.force);
         if self.awake.len() < p.len() {
             let wake_a = self.sleep.map_or(f64::INFINITY, |s| s.wake_acceleration);
-            for i in 0..p.len() {
-                match p.status[i] {
+            for (((st, f), m), c) in p
+                .status
+                .iter_mut()
+                .zip(p.force.iter_mut())
+                .zip(&p.mass)
+                .zip(self.sleep_count.iter_mut())
+            {
+                match *st {
                     Status::Awake => {}
-                    Status::Asleep if p.force[i].length() > wake_a * p.mass[i] => {
-                        p.status[i] = Status::Awake;
-                        self.sleep_count[i] = 0;
+                    Status::Asleep if f.length_squared() > (wake_a * m) * (wake_a * m) => {
+                        *st = Status::Awake;
+                        *c = 0;
                         self.sets_dirty = true;
                     }
-                    _ => p.force[i] = DVec3::ZERO,
+                    _ => *f = DVec3::ZERO,
                 }
             }
         }
