@@ -13,6 +13,7 @@
 
 mod bed;
 mod broad_phase;
+mod checkpoint;
 mod contact;
 mod error;
 mod forcing;
@@ -22,6 +23,7 @@ mod simulation;
 
 pub use bed::BedFile;
 pub use broad_phase::{BroadPhase, BroadPhaseKind, CellList, ParryBvh};
+pub use checkpoint::CHECKPOINT_VERSION;
 pub use contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 pub use error::DemError;
 pub use forcing::{Forcing, ForcingContext, Gravity, ParticleView, ViscousDamping};

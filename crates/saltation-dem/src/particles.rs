@@ -25,7 +25,6 @@ impl Status {
     pub fn is_awake(self) -> bool {
         matches!(self, Status::Awake)
     }
-    #[allow(dead_code, reason = "used by checkpoints")]
     pub(crate) fn from_u8(v: u8) -> Option<Self> {
         match v {
             0 => Some(Status::Awake),

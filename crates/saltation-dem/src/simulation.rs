@@ -117,6 +117,7 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub(crate) time: f64,
     pub(crate) step: u64,
     pub(crate) sleep: Option<SleepConfig>,
+    pub(crate) broad_kind: BroadPhaseKind,
     broad: Box<dyn BroadPhase>,
     // Persistent pair list (sorted by (i, j)) with tangential histories.
     pub(crate) pairs: Vec<[u32; 2]>,
@@ -142,7 +143,7 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     active_pairs: Vec<u32>,
     n_asleep: usize,
     sets_dirty: bool,
-    rebuilds: u64,
+    pub(crate) rebuilds: u64,
     new_pairs: Vec<[u32; 2]>,
     new_history: Vec<DVec3>,
     wake_list: Vec<u32>,
@@ -276,6 +277,7 @@ impl<L: ContactLaw> Simulation<L> {
             time: 0.0,
             step: 0,
             sleep: config.sleep,
+            broad_kind: config.broad_phase,
             broad: config.broad_phase.build(),
             pairs: Vec::new(),
             history: Vec::new(),
@@ -541,6 +543,16 @@ impl<L: ContactLaw> Simulation<L> {
         }
         std::mem::swap(&mut self.pairs, &mut self.new_pairs);
         std::mem::swap(&mut self.history, &mut self.new_history);
+        self.derive_pair_data();
+        self.x_ref.clear();
+        self.x_ref.extend_from_slice(&self.particles.position);
+        self.max_disp2 = 0.0;
+        self.need_rebuild = false;
+        self.rebuilds += 1;
+    }
+
+    /// Per-pair constants and per-particle pair lists of the current pair list.
+    pub(crate) fn derive_pair_data(&mut self) {
         self.pair_force.clear();
         self.pair_force
             .resize(self.pairs.len(), PairForce::default());
@@ -552,7 +564,7 @@ impl<L: ContactLaw> Simulation<L> {
                 .pair_constants(m[i] * m[j] / (m[i] + m[j]), r[i] * r[j] / (r[i] + r[j]))
         }));
         // Per-particle pair lists in pair order.
-        let n = p.len();
+        let n = self.particles.len();
         self.csr_offset.clear();
         self.csr_offset.resize(n + 1, 0);
         for [i, j] in &self.pairs {
@@ -576,11 +588,6 @@ impl<L: ContactLaw> Simulation<L> {
             *cj += 1;
         }
         self.wake_list.clear();
-        self.x_ref.clear();
-        self.x_ref.extend_from_slice(&self.particles.position);
-        self.max_disp2 = 0.0;
-        self.need_rebuild = false;
-        self.rebuilds += 1;
         self.sets_dirty = true;
     }
 
