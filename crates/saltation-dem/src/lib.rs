@@ -21,7 +21,7 @@ mod particles;
 mod sim_box;
 mod simulation;
 
-pub use bed::BedFile;
+pub use bed::{BedFile, BedSpec, PreparedBed, draw_diameters, prepare_bed};
 pub use broad_phase::{BroadPhase, BroadPhaseKind, CellList, ParryBvh};
 pub use checkpoint::CHECKPOINT_VERSION;
 pub use contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};

@@ -1,0 +1,56 @@
+//! N5 (settled packing fraction) and bed-file round trip.
+
+use saltation_dem::{BedFile, BedSpec, LinearSpringDashpot, SimConfig, draw_diameters, prepare_bed};
+
+const D: f64 = 2e-4;
+
+#[test]
+fn diameters_are_seeded_truncated_gaussian() {
+    let a = draw_diameters(20_000, D, 0.15, 5).unwrap();
+    assert_eq!(a, draw_diameters(20_000, D, 0.15, 5).unwrap());
+    assert!(a.iter().all(|d| (0.55 * D - 1e-18..=1.45 * D + 1e-18).contains(d)));
+    let mean = a.iter().sum::<f64>() / a.len() as f64;
+    let sd = (a.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / a.len() as f64).sqrt();
+    assert!((mean / D - 1.0).abs() < 0.005, "mean {mean}");
+    // A ±3σ truncation reduces the standard deviation by 1.4 %.
+    assert!((sd / (0.15 * D) - 0.986).abs() < 0.02, "sd {sd}");
+    assert!(draw_diameters(10, D, 0.5, 1).is_err());
+}
+
+#[test]
+#[ignore = "pour and settle, about a minute in release"]
+fn n5_settled_bed_has_packing_fraction_between_058_and_064() {
+    let mut spec = BedSpec::paper(8.0 * D, 8.0 * D, 11);
+    spec.damping = 100.0;
+    spec.undamped_time = 0.02;
+    let law = LinearSpringDashpot::new(500.0, 0.9, 0.5).unwrap();
+    let config = SimConfig {
+        dt: Some(1e-6),
+        ..SimConfig::default()
+    };
+    let bed = prepare_bed(&spec, law, config).unwrap();
+    eprintln!(
+        "N5: phi {:.4}, height {:.2} D, max speed {:e} m/s, KE ratio {:e}, settle time {:.3} s, {} grains",
+        bed.packing_fraction,
+        bed.height / D,
+        bed.max_speed,
+        bed.kinetic_energy_ratio,
+        bed.settle_time,
+        bed.simulation.particles().len()
+    );
+    assert!((0.58..=0.64).contains(&bed.packing_fraction), "phi = {}", bed.packing_fraction);
+    assert!(bed.max_speed < 1e-4);
+    assert!((bed.height / D - 12.0).abs() < 1.5, "height {} D", bed.height / D);
+}
+
+#[test]
+fn bed_file_round_trips() {
+    let text = "# Box: x in [0, 0.01) periodic, z in [0, 0.002) periodic\ndiameter,x,y,z\n0.0002,0.001,0.0001,0.001\n0.00019,0.003,0.0001,0.001\n";
+    let bed = BedFile::read(text.as_bytes()).unwrap();
+    let mut out = Vec::new();
+    bed.write(&mut out).unwrap();
+    assert_eq!(BedFile::read(out.as_slice()).unwrap(), bed);
+    assert!(BedFile::read("diameter,x,y,z\n1,2,3\n".as_bytes()).is_err());
+    assert!(BedFile::read("x,y\n".as_bytes()).is_err());
+    assert!(BedFile::read("diameter,x,y,z\n-1,0,0,0\n".as_bytes()).is_err());
+}
