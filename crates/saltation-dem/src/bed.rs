@@ -202,10 +202,12 @@ pub fn draw_diameters(n: usize, mean: f64, sigma: f64, seed: u64) -> Result<Vec<
         reason: "normal distribution",
     })?;
     Ok((0..n)
-        .map(|_| loop {
-            let z: f64 = normal.sample(&mut rng);
-            if z.abs() <= 3.0 {
-                break mean * (1.0 + sigma * z);
+        .map(|_| {
+            loop {
+                let z: f64 = normal.sample(&mut rng);
+                if z.abs() <= 3.0 {
+                    break mean * (1.0 + sigma * z);
+                }
             }
         })
         .collect())
@@ -240,7 +242,10 @@ pub fn prepare_bed<L: crate::ContactLaw>(
     let diam = draw_diameters(n.max(1), d, spec.sigma, spec.seed)?;
     let dmax = diam.iter().copied().fold(0.0, f64::max);
     let spacing = 1.05 * dmax;
-    let (nx, nz) = ((spec.lx / spacing).floor() as usize, (spec.lz / spacing).floor() as usize);
+    let (nx, nz) = (
+        (spec.lx / spacing).floor() as usize,
+        (spec.lz / spacing).floor() as usize,
+    );
     if nx == 0 || nz == 0 {
         return Err(DemError::BoxTooSmall {
             axis: if nx == 0 { "x" } else { "z" },
@@ -255,9 +260,17 @@ pub fn prepare_bed<L: crate::ContactLaw>(
         let (ix, iz, iy) = (k % nx, (k / nx) % nz, k / (nx * nz));
         let jitter = 0.5 * (spacing - dk);
         let x = glam::DVec3::new(
-            (ix as f64 + 0.5) * sx + rng.random_range(-jitter..=jitter).min(0.5 * (sx - dk)).max(-0.5 * (sx - dk)),
+            (ix as f64 + 0.5) * sx
+                + rng
+                    .random_range(-jitter..=jitter)
+                    .min(0.5 * (sx - dk))
+                    .max(-0.5 * (sx - dk)),
             d + iy as f64 * spacing + 0.5 * dmax,
-            (iz as f64 + 0.5) * sz + rng.random_range(-jitter..=jitter).min(0.5 * (sz - dk)).max(-0.5 * (sz - dk)),
+            (iz as f64 + 0.5) * sz
+                + rng
+                    .random_range(-jitter..=jitter)
+                    .min(0.5 * (sz - dk))
+                    .max(-0.5 * (sz - dk)),
         );
         p.push(x, 0.5 * dk, spec.density)?;
     }
@@ -316,7 +329,12 @@ fn packing<L: crate::ContactLaw>(sim: &crate::Simulation<L>, d: f64) -> (f64, f6
     let vol = |r: f64| 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
     let total: f64 = p.radius().iter().map(|r| vol(*r)).sum();
     let area = sim.sim_box().footprint();
-    let top = p.position().iter().zip(p.radius()).map(|(x, r)| x.y + r).fold(0.0, f64::max);
+    let top = p
+        .position()
+        .iter()
+        .zip(p.radius())
+        .map(|(x, r)| x.y + r)
+        .fold(0.0, f64::max);
     let (lo, hi) = (2.0 * d, top - 2.0 * d);
     if hi <= lo {
         return (f64::NAN, top);

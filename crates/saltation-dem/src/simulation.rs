@@ -995,8 +995,9 @@ impl<L: ContactLaw> Simulation<L> {
         self.kick();
     }
 
-    /// Elastic energy stored in the normal springs (pairs and walls) at the
-    /// current positions.
+    /// Elastic energy stored in the normal springs (walls, and the pairs of the
+    /// current pair list) at the current positions. Before the first
+    /// [`prime`](Self::prime) or step there is no pair list yet.
     pub fn elastic_energy(&self) -> f64 {
         let p = &self.particles;
         let mut e = 0.0;

@@ -1,6 +1,8 @@
 //! N5 (settled packing fraction) and bed-file round trip.
 
-use saltation_dem::{BedFile, BedSpec, LinearSpringDashpot, SimConfig, draw_diameters, prepare_bed};
+use saltation_dem::{
+    BedFile, BedSpec, LinearSpringDashpot, SimConfig, draw_diameters, prepare_bed,
+};
 
 const D: f64 = 2e-4;
 
@@ -8,7 +10,10 @@ const D: f64 = 2e-4;
 fn diameters_are_seeded_truncated_gaussian() {
     let a = draw_diameters(20_000, D, 0.15, 5).unwrap();
     assert_eq!(a, draw_diameters(20_000, D, 0.15, 5).unwrap());
-    assert!(a.iter().all(|d| (0.55 * D - 1e-18..=1.45 * D + 1e-18).contains(d)));
+    assert!(
+        a.iter()
+            .all(|d| (0.55 * D - 1e-18..=1.45 * D + 1e-18).contains(d))
+    );
     let mean = a.iter().sum::<f64>() / a.len() as f64;
     let sd = (a.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / a.len() as f64).sqrt();
     assert!((mean / D - 1.0).abs() < 0.005, "mean {mean}");
@@ -38,9 +43,17 @@ fn n5_settled_bed_has_packing_fraction_between_058_and_064() {
         bed.settle_time,
         bed.simulation.particles().len()
     );
-    assert!((0.58..=0.64).contains(&bed.packing_fraction), "phi = {}", bed.packing_fraction);
+    assert!(
+        (0.58..=0.64).contains(&bed.packing_fraction),
+        "phi = {}",
+        bed.packing_fraction
+    );
     assert!(bed.max_speed < 1e-4);
-    assert!((bed.height / D - 12.0).abs() < 1.5, "height {} D", bed.height / D);
+    assert!(
+        (bed.height / D - 12.0).abs() < 1.5,
+        "height {} D",
+        bed.height / D
+    );
 }
 
 #[test]
