@@ -310,7 +310,8 @@ impl<L: ContactLaw> Simulation<L> {
 
     /// Mutable particle state. Any change may move particles or change
     /// statuses, so the pair list is rebuilt and the awake set recomputed at
-    /// the next stage. Forces are kept; call [`prime`](Self::prime) to
+    /// the next stage (particles pushed here are picked up too, but
+    /// [`add_particle`](Self::add_particle) also checks the box size). Forces are kept; call [`prime`](Self::prime) to
     /// re-evaluate them if positions changed.
     pub fn particles_mut(&mut self) -> &mut Particles {
         self.need_rebuild = true;
@@ -399,10 +400,67 @@ impl<L: ContactLaw> Simulation<L> {
         k
     }
 
+    /// Adds a sphere (status awake) with the given velocity; returns its index.
+    /// The pair list is rebuilt at the next stage.
+    pub fn add_particle(
+        &mut self,
+        position: DVec3,
+        velocity: DVec3,
+        radius: f64,
+        density: f64,
+    ) -> Result<usize, DemError> {
+        if !velocity.is_finite() {
+            return Err(DemError::InvalidParameter {
+                name: "velocity",
+                value: f64::NAN,
+                reason: "velocities must be finite",
+            });
+        }
+        let r_max = self.particles.radius.iter().copied().fold(radius, f64::max);
+        let range = 2.0 * r_max + self.skin;
+        for (axis, l) in [("x", self.sim_box.lx()), ("z", self.sim_box.lz())] {
+            if l < 2.0 * range {
+                return Err(DemError::BoxTooSmall {
+                    axis,
+                    length: l,
+                    range,
+                });
+            }
+        }
+        let i = self
+            .particles
+            .push(self.sim_box.wrap(position), radius, density)?;
+        self.particles.velocity[i] = velocity;
+        self.need_rebuild = true;
+        self.sets_dirty = true;
+        self.sync_particle_count();
+        Ok(i)
+    }
+
+    /// Keeps the engine's per-particle arrays as long as the particle arrays.
+    fn sync_particle_count(&mut self) {
+        let n = self.particles.len();
+        if self.wall_history.len() == n {
+            return;
+        }
+        self.wall_history.resize(n, [DVec3::ZERO; 2]);
+        self.sleep_count.resize(n, 0);
+        let law = &self.law;
+        let p = &self.particles;
+        self.wall_const.truncate(n);
+        let k = self.wall_const.len();
+        self.wall_const
+            .extend((k..n).map(|i| law.pair_constants(p.mass[i], p.radius[i])));
+        self.x_ref.resize(n, DVec3::ZERO);
+        self.need_rebuild = true;
+        self.kin_stale = true;
+    }
+
     fn refresh_sets(&mut self) {
         if !self.sets_dirty {
             return;
         }
+        self.sync_particle_count();
         self.sets_dirty = false;
         self.kin_stale = true;
         let st = &self.particles.status;
@@ -416,8 +474,8 @@ impl<L: ContactLaw> Simulation<L> {
             }
         }
         self.active_pairs.clear();
-        if self.pairs.is_empty() {
-            // No pair list yet.
+        if self.pairs.is_empty() || self.need_rebuild || self.csr_offset.len() != st.len() + 1 {
+            // No (current) pair list yet: the rebuild refreshes the sets again.
         } else if self.awake.len() * 4 < st.len() {
             // Few awake: collect their pairs from the per-particle lists.
             for &i in &self.awake {
