@@ -292,6 +292,7 @@ impl<L: ContactLaw> Simulation<L> {
         sim.rebuilds = rebuilds;
         sim.sleep_count = sleep_count;
         sim.derive_pair_data();
+        sim.mark_wall_candidates();
         Ok(sim)
     }
 

@@ -175,7 +175,10 @@ impl ContactLaw for LinearSpringDashpot {
         xi -= n * n.dot(xi);
         xi += c.tangential_velocity * c.dt;
         let gt = self.tangential_damping_ratio * gn;
-        let mut ft = -self.kt * xi - gt * c.tangential_velocity;
+        let mut ft = -self.kt * xi;
+        if self.tangential_damping_ratio > 0.0 {
+            ft -= gt * c.tangential_velocity;
+        }
         let cap = self.friction * fn_mag;
         let ft2 = ft.length_squared();
         if ft2 > cap * cap {

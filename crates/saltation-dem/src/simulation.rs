@@ -125,6 +125,9 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pair_force: Vec<PairForce>,
     pair_const: Vec<L::PairConstants>,
     kin: Vec<Kin>,
+    /// Particles that may touch a wall before the next pair-list build.
+    wall_candidate: Vec<bool>,
+    wall_candidates: Vec<u32>,
     kin_stale: bool,
     acc: Vec<(DVec3, DVec3)>,
     wall_const: Vec<L::PairConstants>,
@@ -284,6 +287,8 @@ impl<L: ContactLaw> Simulation<L> {
             pair_force: Vec::new(),
             pair_const: Vec::new(),
             kin: Vec::new(),
+            wall_candidate: Vec::new(),
+            wall_candidates: Vec::new(),
             kin_stale: true,
             acc: Vec::new(),
             wall_const,
@@ -538,6 +543,23 @@ impl<L: ContactLaw> Simulation<L> {
                 d2 = d2.max(d);
             }
             d2
+        } else if rayon::current_num_threads() == 1 && self.awake.len() == p.position.len() {
+            // One thread, everyone awake: a plain zipped loop (same arithmetic per particle).
+            let mut d2 = 0.0f64;
+            for (((((((x, v), w), f), t), m), inertia), xr) in p
+                .position
+                .iter_mut()
+                .zip(p.velocity.iter_mut())
+                .zip(p.angular_velocity.iter_mut())
+                .zip(&p.force)
+                .zip(&p.torque)
+                .zip(&p.mass)
+                .zip(&p.inertia)
+                .zip(&self.x_ref)
+            {
+                d2 = d2.max(kernel(x, v, w, *f, *t, *m, *inertia, *xr));
+            }
+            d2
         } else {
             (
                 p.position.par_iter_mut(),
@@ -604,9 +626,26 @@ impl<L: ContactLaw> Simulation<L> {
         self.derive_pair_data();
         self.x_ref.clear();
         self.x_ref.extend_from_slice(&self.particles.position);
+        self.mark_wall_candidates();
         self.max_disp2 = 0.0;
         self.need_rebuild = false;
         self.rebuilds += 1;
+    }
+
+    /// Particles within `r + skin` of a wall (they cannot reach a wall otherwise
+    /// before the next build, which happens once anyone moved `skin / 2`).
+    pub(crate) fn mark_wall_candidates(&mut self) {
+        let p = &self.particles;
+        let (ly, top, skin) = (self.sim_box.ly(), self.sim_box.top_wall(), self.skin);
+        self.wall_candidate.clear();
+        self.wall_candidates.clear();
+        for (i, (x, r)) in p.position.iter().zip(&p.radius).enumerate() {
+            let near = x.y < r + skin || (top && x.y > ly - r - skin);
+            self.wall_candidate.push(near);
+            if near {
+                self.wall_candidates.push(i as u32);
+            }
+        }
     }
 
     /// Per-pair constants and per-particle pair lists of the current pair list.
@@ -728,8 +767,15 @@ impl<L: ContactLaw> Simulation<L> {
             w: ang[i],
         };
         if self.kin_stale || self.kin.len() != n_particles || self.awake.len() * 4 >= n_particles {
-            self.kin.clear();
-            self.kin.extend((0..n_particles).map(pack));
+            self.kin.resize(n_particles, Kin::default());
+            for ((((k, x), r), v), w) in self.kin.iter_mut().zip(pos).zip(rad).zip(vel).zip(ang) {
+                *k = Kin {
+                    x: *x,
+                    r: *r,
+                    v: *v,
+                    w: *w,
+                };
+            }
             self.kin_stale = false;
         } else {
             // Only awake particles move; the others' records are still current.
@@ -855,7 +901,11 @@ impl<L: ContactLaw> Simulation<L> {
             } else {
                 for &i in &self.awake {
                     let i = i as usize;
-                    (force[i], torque[i]) = walls(i, &mut self.wall_history[i]);
+                    (force[i], torque[i]) = if self.wall_candidate[i] {
+                        walls(i, &mut self.wall_history[i])
+                    } else {
+                        (DVec3::ZERO, DVec3::ZERO)
+                    };
                 }
                 for &q in &self.active_pairs {
                     let q = q as usize;
@@ -890,6 +940,7 @@ impl<L: ContactLaw> Simulation<L> {
         // Gather per particle: walls first, then pairs in pair-list order.
         let pf = &self.pair_force;
         let (off, ent) = (&self.csr_offset, &self.csr_entry);
+        let wall_candidate = &self.wall_candidate;
         (
             force.par_iter_mut(),
             torque.par_iter_mut(),
@@ -900,7 +951,11 @@ impl<L: ContactLaw> Simulation<L> {
             .enumerate()
             .for_each(|(i, (fo, to, wh))| {
                 if all_awake || st[i].is_awake() {
-                    let (mut f, mut t) = walls(i, wh);
+                    let (mut f, mut t) = if wall_candidate[i] {
+                        walls(i, wh)
+                    } else {
+                        (DVec3::ZERO, DVec3::ZERO)
+                    };
                     let r = rad[i];
                     for &e in &ent[off[i] as usize..off[i + 1] as usize] {
                         let q = &pf[(e >> 1) as usize];
