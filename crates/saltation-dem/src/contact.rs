@@ -234,3 +234,127 @@ mod tests {
         assert!((law.kt() * h.length() - 0.5 * 1e4 * 1e-6).abs() < 1e-12);
     }
 }
+
+/// Per-pair constants of [`HertzMindlin`].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct HertzPair {
+    /// `√R*` (m^½).
+    sqrt_r: f64,
+    /// `√m*` (kg^½).
+    sqrt_m: f64,
+}
+
+/// Hertz normal force with Mindlin (no-slip) tangential stiffness and the
+/// Tsuji-type damping that gives a velocity-independent restitution (the
+/// LIGGGHTS/LAMMPS `hertz/history` form), with a Coulomb cap.
+///
+/// `F_n = (4/3) E* √R* δ^{3/2} − γ_n v_n` (clipped at 0), `S_n = 2 E* √(R* δ)`,
+/// `S_t = 8 G* √(R* δ)`, `γ_{n,t} = −2 √(5/6) β √(S_{n,t} m*)`,
+/// `β = ln e / √(ln² e + π²)`. The tangential history is handled as in
+/// [`LinearSpringDashpot`] with the current `S_t` as stiffness. Identical
+/// grains: `E* = E / (2 (1 − ν²))`, `G* = E / (4 (2 − ν)(1 + ν))`; walls use
+/// the same values (`R* = r`, `m* = m`).
+///
+/// ```
+/// use saltation_dem::{ContactLaw, HertzMindlin};
+/// let law = HertzMindlin::new(1e8, 0.25, 0.9, 0.5)?;
+/// let tc = law.contact_time(5.5e-9, 5e-5, 1.0);
+/// assert!(tc > 1e-7 && tc < 1e-5);
+/// # Ok::<(), saltation_dem::DemError>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HertzMindlin {
+    e_star: f64,
+    g_star: f64,
+    restitution: f64,
+    friction: f64,
+    beta: f64,
+}
+
+impl HertzMindlin {
+    /// Young's modulus `E` (Pa), Poisson ratio `ν ∈ (−1, 0.5)`, restitution `e ∈ (0, 1]`, friction `μ ≥ 0`.
+    pub fn new(
+        youngs_modulus: f64,
+        poisson: f64,
+        restitution: f64,
+        friction: f64,
+    ) -> Result<Self, DemError> {
+        positive("youngs_modulus", youngs_modulus)?;
+        if !(poisson > -1.0 && poisson < 0.5) {
+            return Err(DemError::InvalidParameter {
+                name: "poisson",
+                value: poisson,
+                reason: "must lie in (-1, 0.5)",
+            });
+        }
+        // Reuse the linear law's checks of e and μ.
+        LinearSpringDashpot::new(1.0, restitution, friction)?;
+        let ln_e = restitution.ln();
+        Ok(Self {
+            e_star: youngs_modulus / (2.0 * (1.0 - poisson * poisson)),
+            g_star: youngs_modulus / (4.0 * (2.0 - poisson) * (1.0 + poisson)),
+            restitution,
+            friction,
+            beta: ln_e / (ln_e * ln_e + std::f64::consts::PI.powi(2)).sqrt(),
+        })
+    }
+    /// Effective Young's modulus `E*` of a grain pair.
+    pub fn effective_modulus(&self) -> f64 {
+        self.e_star
+    }
+    /// Target restitution coefficient.
+    pub fn restitution(&self) -> f64 {
+        self.restitution
+    }
+}
+
+impl ContactLaw for HertzMindlin {
+    type PairConstants = HertzPair;
+
+    fn pair_constants(&self, effective_mass: f64, effective_radius: f64) -> HertzPair {
+        HertzPair {
+            sqrt_r: effective_radius.sqrt(),
+            sqrt_m: effective_mass.sqrt(),
+        }
+    }
+
+    #[inline(always)]
+    fn force(&self, c: &ContactKinematics, k: &HertzPair, history: &mut DVec3) -> (f64, DVec3) {
+        let sd = c.overlap.sqrt();
+        let a = k.sqrt_r * sd; // √(R* δ)
+        let sn = 2.0 * self.e_star * a;
+        let st = 8.0 * self.g_star * a;
+        let damp = -2.0 * (5.0f64 / 6.0).sqrt() * self.beta * k.sqrt_m;
+        let gn = damp * sn.sqrt();
+        let gt = damp * st.sqrt();
+        let fn_mag = (2.0 / 3.0 * sn * c.overlap - gn * c.normal_speed).max(0.0);
+        let n = c.normal;
+        let mut xi = *history;
+        xi -= n * n.dot(xi);
+        xi += c.tangential_velocity * c.dt;
+        let mut ft = -st * xi - gt * c.tangential_velocity;
+        let cap = self.friction * fn_mag;
+        let ft2 = ft.length_squared();
+        if ft2 > cap * cap {
+            if ft2 > 0.0 {
+                ft *= cap / ft2.sqrt();
+            }
+            xi = -(ft + gt * c.tangential_velocity) / st;
+        }
+        *history = xi;
+        (fn_mag, ft)
+    }
+
+    /// Elastic Hertz estimate `2.868 (m*² / (R* E*² v))^{1/5}` at impact speed `v`
+    /// (`E*` in `F = (4/3) E* √R* δ^{3/2}`).
+    fn contact_time(&self, effective_mass: f64, effective_radius: f64, impact_speed: f64) -> f64 {
+        2.868
+            * (effective_mass * effective_mass
+                / (effective_radius * self.e_star * self.e_star * impact_speed))
+                .powf(0.2)
+    }
+
+    fn normal_energy(&self, overlap: f64, effective_radius: f64) -> f64 {
+        8.0 / 15.0 * self.e_star * effective_radius.sqrt() * overlap.powf(2.5)
+    }
+}

@@ -24,7 +24,7 @@ mod simulation;
 pub use bed::{BedFile, BedSpec, PreparedBed, draw_diameters, prepare_bed};
 pub use broad_phase::{BroadPhase, BroadPhaseKind, CellList, ParryBvh};
 pub use checkpoint::CHECKPOINT_VERSION;
-pub use contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
+pub use contact::{ContactKinematics, ContactLaw, HertzMindlin, HertzPair, LinearSpringDashpot};
 pub use error::DemError;
 pub use forcing::{Forcing, ForcingContext, Gravity, ParticleView, ViscousDamping};
 pub use particles::{Particles, Status};

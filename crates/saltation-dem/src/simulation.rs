@@ -192,7 +192,8 @@ fn wall_contact<L: ContactLaw>(
 impl<L: ContactLaw> Simulation<L> {
     /// Builds a simulation. Positions are wrapped into the box; the time step is
     /// checked against the reference contact time (two grains of the mean radius
-    /// and mean density): `tc / dt < 8` is [`DemError::TimeStepTooLarge`].
+    /// and mean density, at 1 m/s impact speed for speed-dependent laws such as
+    /// Hertz): `tc / dt < 8` is [`DemError::TimeStepTooLarge`].
     pub fn new(
         mut particles: Particles,
         sim_box: SimBox,

@@ -228,3 +228,58 @@ fn n6_elastic_frictionless_gas_conserves_energy_to_1e_4_over_1e5_steps() {
         (e1 - e0) / e0
     );
 }
+
+/// Head-on collision of two 200 µm grains under Hertz–Mindlin; returns (e, tc measured, tc formula).
+fn binary_hertz(e: f64, v: f64) -> (f64, f64, f64) {
+    use saltation_dem::HertzMindlin;
+    let law = HertzMindlin::new(1e8, 0.25, e, 0.5).unwrap();
+    let r = 0.5 * D;
+    let mut p = Particles::new();
+    p.push(DVec3::new(10.0 * D, 50.0 * D, 5.0 * D), r, RHO)
+        .unwrap();
+    p.push(DVec3::new(11.001 * D, 50.0 * D, 5.0 * D), r, RHO)
+        .unwrap();
+    p.velocity_mut()[0] = DVec3::new(0.5 * v, 0.0, 0.0);
+    p.velocity_mut()[1] = DVec3::new(-0.5 * v, 0.0, 0.0);
+    let meff = 0.5 * p.mass()[0];
+    let tc = law.contact_time(meff, 0.5 * r, v);
+    let dt = tc / 400.0;
+    let b = SimBox::new(40.0 * D, 100.0 * D, 10.0 * D).unwrap();
+    let mut sim = Simulation::new(p, b, law, config(dt)).unwrap();
+    let overlap = |s: &Simulation<HertzMindlin>| {
+        2.0 * r - (s.particles().position()[1] - s.particles().position()[0]).length()
+    };
+    let (mut t_in, mut t_out) = (None, None);
+    let mut prev = overlap(&sim);
+    while sim.time() < 10.0 * tc + 0.001 * D / v {
+        sim.step(&mut []);
+        let o = overlap(&sim);
+        let t = sim.time();
+        if prev <= 0.0 && o > 0.0 && t_in.is_none() {
+            t_in = Some(t - dt * o / (o - prev));
+        }
+        if prev > 0.0 && o <= 0.0 && t_in.is_some() && t_out.is_none() {
+            t_out = Some(t - dt * o / (o - prev));
+        }
+        prev = o;
+    }
+    let vrel = sim.particles().velocity()[1].x - sim.particles().velocity()[0].x;
+    (vrel / v, t_out.unwrap() - t_in.unwrap(), tc)
+}
+
+#[test]
+fn hertz_mindlin_elastic_collision_matches_hertz_contact_time() {
+    let (e, tc_meas, tc) = binary_hertz(1.0, 1.0);
+    eprintln!("Hertz e=1: e {e}, tc_meas/tc {}", tc_meas / tc);
+    assert!((e - 1.0).abs() < 1e-3);
+    assert!((tc_meas / tc - 1.0).abs() < 0.01);
+}
+
+#[test]
+fn hertz_mindlin_restitution_is_close_to_target_and_speed_independent() {
+    let (e1, _, _) = binary_hertz(0.9, 0.5);
+    let (e2, _, _) = binary_hertz(0.9, 5.0);
+    eprintln!("Hertz e=0.9: e at 0.5 m/s {e1}, at 5 m/s {e2}");
+    assert!((e1 / 0.9 - 1.0).abs() < 0.03 && (e2 / 0.9 - 1.0).abs() < 0.03);
+    assert!((e1 - e2).abs() < 0.005);
+}
