@@ -64,6 +64,13 @@ pub trait Forcing: Send {
         particles: &ParticleView<'_>,
         force: &mut [DVec3],
     );
+
+    /// Whether this forcing may add force to particles outside `ctx.awake`
+    /// (default `true`). Returning `false` lets the engine skip its scan of the
+    /// non-awake particles after the call, which matters when most are asleep.
+    fn touches_non_awake(&self) -> bool {
+        true
+    }
 }
 
 /// Uniform gravitational acceleration (`F = m g`) on awake particles.
@@ -111,6 +118,10 @@ impl Forcing for Gravity {
             }
         }
     }
+
+    fn touches_non_awake(&self) -> bool {
+        false
+    }
 }
 
 /// Global viscous damping `F = −c m v` on awake particles (speeds up settling;
@@ -156,5 +167,9 @@ impl Forcing for ViscousDamping {
             let i = i as usize;
             force[i] -= self.rate * particles.mass[i] * particles.velocity[i];
         }
+    }
+
+    fn touches_non_awake(&self) -> bool {
+        false
     }
 }

@@ -129,6 +129,8 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     wall_candidate: Vec<bool>,
     wall_candidates: Vec<u32>,
     kin_stale: bool,
+    pair_mark: Vec<u32>,
+    mark_epoch: u32,
     acc: Vec<(DVec3, DVec3)>,
     wall_const: Vec<L::PairConstants>,
     // Per particle: pairs it belongs to (pair index << 1 | side), in pair order.
@@ -291,6 +293,8 @@ impl<L: ContactLaw> Simulation<L> {
             wall_candidate: Vec::new(),
             wall_candidates: Vec::new(),
             kin_stale: true,
+            pair_mark: Vec::new(),
+            mark_epoch: 0,
             acc: Vec::new(),
             wall_const,
             csr_offset: Vec::new(),
@@ -322,6 +326,7 @@ impl<L: ContactLaw> Simulation<L> {
     pub fn particles_mut(&mut self) -> &mut Particles {
         self.need_rebuild = true;
         self.sets_dirty = true;
+        self.kin_stale = true;
         &mut self.particles
     }
 
@@ -403,6 +408,7 @@ impl<L: ContactLaw> Simulation<L> {
             }
         }
         self.sets_dirty = true;
+        self.kin_stale = true;
         k
     }
 
@@ -468,7 +474,6 @@ impl<L: ContactLaw> Simulation<L> {
         }
         self.sync_particle_count();
         self.sets_dirty = false;
-        self.kin_stale = true;
         let st = &self.particles.status;
         self.awake.clear();
         self.n_asleep = 0;
@@ -484,14 +489,25 @@ impl<L: ContactLaw> Simulation<L> {
             // No (current) pair list yet: the rebuild refreshes the sets again.
         } else if self.awake.len() * 4 < st.len() {
             // Few awake: collect their pairs from the per-particle lists.
+            // Each pair once, in a deterministic order (awake particles ascending,
+            // then their pair lists); marks use an epoch so they never need clearing.
+            self.pair_mark.resize(self.pairs.len(), 0);
+            self.mark_epoch = self.mark_epoch.wrapping_add(1);
+            if self.mark_epoch == 0 {
+                self.pair_mark.iter_mut().for_each(|m| *m = 0);
+                self.mark_epoch = 1;
+            }
             for &i in &self.awake {
                 let i = i as usize;
                 let (a, b) = (self.csr_offset[i] as usize, self.csr_offset[i + 1] as usize);
-                self.active_pairs
-                    .extend(self.csr_entry[a..b].iter().map(|e| e >> 1));
+                for e in &self.csr_entry[a..b] {
+                    let q = (e >> 1) as usize;
+                    if self.pair_mark[q] != self.mark_epoch {
+                        self.pair_mark[q] = self.mark_epoch;
+                        self.active_pairs.push(q as u32);
+                    }
+                }
             }
-            self.active_pairs.sort_unstable();
-            self.active_pairs.dedup();
         } else if self.awake.len() < st.len() {
             for (p, [i, j]) in self.pairs.iter().enumerate() {
                 if st[*i as usize].is_awake() || st[*j as usize].is_awake() {
@@ -994,7 +1010,7 @@ impl<L: ContactLaw> Simulation<L> {
             status: &p.status,
         };
         forcing.apply(&ctx, &view, &mut p.force);
-        if self.awake.len() < p.len() {
+        if self.awake.len() < p.len() && forcing.touches_non_awake() {
             let wake_a = self.sleep.map_or(f64::INFINITY, |s| s.wake_acceleration);
             for (((st, f), m), c) in p
                 .status
@@ -1070,6 +1086,10 @@ impl<L: ContactLaw> Simulation<L> {
                         p.status[i] = Status::Asleep;
                         p.velocity[i] = DVec3::ZERO;
                         p.angular_velocity[i] = DVec3::ZERO;
+                        if let Some(k) = self.kin.get_mut(i) {
+                            k.v = DVec3::ZERO;
+                            k.w = DVec3::ZERO;
+                        }
                         p.force[i] = DVec3::ZERO;
                         p.torque[i] = DVec3::ZERO;
                         changed = true;
