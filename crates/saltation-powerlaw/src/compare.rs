@@ -53,6 +53,15 @@ pub struct Comparison {
     pub alternative: Alternative,
     /// Its fitted parameters, by name.
     pub params: Vec<(&'static str, f64)>,
+    /// Whether the optimum sits on a bound of [`Comparison::bounds`]
+    /// (for the power law with cutoff this includes λ = 0, the power law
+    /// itself). A stretched exponential or lognormal on a bound is a
+    /// degenerate fit, usually one imitating a power law: do not read its
+    /// parameters as physical, and read `r` with that in mind.
+    pub at_bound: bool,
+    /// The interval each parameter was confined to, by name, in the order
+    /// of `params` (for the lognormal, μ's interval at the fitted σ).
+    pub bounds: Vec<(&'static str, f64, f64)>,
     /// Its log-likelihood on the tail.
     pub loglik: f64,
     /// The raw log-likelihood ratio `Σ ln p_pl - ln p_alt` (positive favours the power law).
@@ -314,15 +323,268 @@ fn ln_pdf_alt(alt: Alternative, p: [f64; 2], xmin: f64, c: f64, x: f64) -> f64 {
     }
 }
 
-/// Fits `alt` by maximum likelihood to `tail` (values `>= xmin`) and returns
-/// its parameters and log-likelihood.
+/// Parameter bounds for the alternatives (closed intervals `(lo, hi)`; an
+/// end may be infinite).
+///
+/// The defaults ([`Bounds::for_tail`]) follow the scale of the tail
+/// `x_min <= x <= x_max` (n values, `R = x_max - x_min`, `ℓ0 = ln x_min`,
+/// `ℓ1 = ln x_max`, log-range `L = ℓ1 - ℓ0`, `s` the sd of `ln x`):
+///
+/// * exponential and stretched-exponential rate λ in `[1e-3 / x_max, 1e6 n / R]`:
+///   the scale `1/λ` lies between a millionth of the mean spacing `R / n` of
+///   the tail values and a thousand times the largest one. The exponential
+///   MLE always lies in `[1/R, n/R]`, so this bound never binds for it; for
+///   the stretched exponential it stops the corner `β → 0`,
+///   `λ = ((α-1)/β)^{1/β} / x_min → ∞` that mimics a power law;
+/// * stretched-exponential β in `[0.05, 20]`: published stretched
+///   exponentials have β around 0.1–1, and at β = 0.05 the stretched
+///   variable `(λx)^β` changes by under 5% per decade, a power law in disguise;
+/// * lognormal σ in `[s / 100, 100 L]` and μ in `[ℓ0 - zσ, ℓ1 + zσ]` with
+///   `z = 8` ([`Bounds::lognormal_z`]), intersected with
+///   [`Bounds::lognormal_mu`] (default unbounded): the median lies at most
+///   8σ below xmin, since a tail that starts further out holds a fraction
+///   below `1e-15` of the distribution. This is what rules out fits such as
+///   μ = −1588, σ = 41 (powerlaw#93), whose xmin sits 39σ above the median;
+/// * power law with cutoff: α within ±10 of the power-law exponent and
+///   λ in `[0, 1e6 n / R]` (λ = 0 is the power law itself, the nested boundary).
+///
+/// [`Comparison::at_bound`] says when a fit ends on one of these limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bounds {
+    /// Exponential rate λ.
+    pub exponential_lambda: (f64, f64),
+    /// Stretched-exponential (Weibull) rate λ.
+    pub weibull_lambda: (f64, f64),
+    /// Stretched-exponential (Weibull) exponent β.
+    pub weibull_beta: (f64, f64),
+    /// Lognormal μ (absolute limits, intersected with the `lognormal_z` range).
+    pub lognormal_mu: (f64, f64),
+    /// Lognormal: μ lies in `[ln x_min - zσ, ln x_max + zσ]` with this `z`
+    /// (`f64::INFINITY` turns the limit off).
+    pub lognormal_z: f64,
+    /// Lognormal σ.
+    pub lognormal_sigma: (f64, f64),
+    /// Power law with cutoff: α.
+    pub cutoff_alpha: (f64, f64),
+    /// Power law with cutoff: λ (the lower end must be `>= 0`).
+    pub cutoff_lambda: (f64, f64),
+}
+
+impl Bounds {
+    /// The default bounds for a tail (values `>= xmin`, at least two distinct)
+    /// fitted by a power law of exponent `pl_alpha` (see [`Bounds`]).
+    ///
+    /// ```
+    /// use saltation_powerlaw::Bounds;
+    /// let b = Bounds::for_tail(&[1.0, 2.0, 4.0, 8.0], 1.0, 2.0).unwrap();
+    /// assert_eq!(b.weibull_beta, (0.05, 20.0));
+    /// assert!(b.lognormal_sigma.1 > 100.0 * 2.0);
+    /// ```
+    pub fn for_tail(tail: &[f64], xmin: f64, pl_alpha: f64) -> Result<Bounds, FitError> {
+        let n = tail.len() as f64;
+        let max = tail.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let range = max - xmin;
+        let ll = max.ln() - xmin.ln();
+        let lm = tail.iter().map(|x| x.ln()).sum::<f64>() / n;
+        let s = (tail.iter().map(|x| (x.ln() - lm).powi(2)).sum::<f64>() / n).sqrt();
+        if !(range > 0.0 && ll > 0.0 && s > 0.0 && range.is_finite() && pl_alpha.is_finite()) {
+            return Err(FitError::NoEstimate(
+                "alternatives need a tail with at least two distinct finite values".to_owned(),
+            ));
+        }
+        let rate = (1e-3 / max, 1e6 * n / range);
+        Ok(Bounds {
+            exponential_lambda: rate,
+            weibull_lambda: rate,
+            weibull_beta: (0.05, 20.0),
+            lognormal_mu: (f64::NEG_INFINITY, f64::INFINITY),
+            lognormal_z: 8.0,
+            lognormal_sigma: (s / 100.0, 100.0 * ll),
+            cutoff_alpha: (pl_alpha - 10.0, pl_alpha + 10.0),
+            cutoff_lambda: (0.0, rate.1),
+        })
+    }
+
+    /// No limits beyond positivity (λ, β, σ > 0; cutoff λ >= 0): the plain
+    /// MLE, which may end in a corner that mimics a power law.
+    pub fn unbounded() -> Bounds {
+        let pos = (0.0, f64::INFINITY);
+        Bounds {
+            exponential_lambda: pos,
+            weibull_lambda: pos,
+            weibull_beta: pos,
+            lognormal_mu: (f64::NEG_INFINITY, f64::INFINITY),
+            lognormal_z: f64::INFINITY,
+            lognormal_sigma: pos,
+            cutoff_alpha: (f64::NEG_INFINITY, f64::INFINITY),
+            cutoff_lambda: pos,
+        }
+    }
+
+    fn validate(&self) -> Result<(), FitError> {
+        let all = [
+            ("exponential_lambda", self.exponential_lambda, true),
+            ("weibull_lambda", self.weibull_lambda, true),
+            ("weibull_beta", self.weibull_beta, true),
+            ("lognormal_mu", self.lognormal_mu, false),
+            ("lognormal_sigma", self.lognormal_sigma, true),
+            ("cutoff_alpha", self.cutoff_alpha, false),
+            ("cutoff_lambda", self.cutoff_lambda, true),
+        ];
+        for (name, (lo, hi), positive) in all {
+            if lo.is_nan()
+                || hi.is_nan()
+                || lo > hi
+                || (positive && lo < 0.0)
+                || hi <= 0.0 && positive
+            {
+                return Err(FitError::InvalidOption(format!(
+                    "bounds {name} = ({lo}, {hi}) are not a valid interval"
+                )));
+            }
+        }
+        if self.lognormal_z.is_nan() || self.lognormal_z <= 0.0 {
+            return Err(FitError::InvalidOption(format!(
+                "bounds lognormal_z = {} must be > 0",
+                self.lognormal_z
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Options of [`compare_with`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CompareOptions {
+    /// Parameter bounds; `None` (the default) takes [`Bounds::for_tail`].
+    pub bounds: Option<Bounds>,
+    /// Points per axis of the coarse grid scanned for a starting value
+    /// (default 9; 0 or 1 skips the scan).
+    pub grid: usize,
+}
+
+impl Default for CompareOptions {
+    fn default() -> Self {
+        CompareOptions {
+            bounds: None,
+            grid: 9,
+        }
+    }
+}
+
+impl CompareOptions {
+    /// The plain MLE, bounded by positivity only ([`Bounds::unbounded`]).
+    pub fn unbounded() -> Self {
+        CompareOptions {
+            bounds: Some(Bounds::unbounded()),
+            ..CompareOptions::default()
+        }
+    }
+}
+
+/// Nelder–Mead on the box `[lo, hi]`: the objective is evaluated at the
+/// projection of each trial point plus the squared distance to it, and the
+/// result is the projection of the best point.
+fn nelder_mead_box(
+    f: &dyn Fn([f64; 2]) -> f64,
+    start: [f64; 2],
+    step: [f64; 2],
+    lo: [f64; 2],
+    hi: [f64; 2],
+) -> ([f64; 2], f64) {
+    let clamp = |q: [f64; 2]| [q[0].clamp(lo[0], hi[0]), q[1].clamp(lo[1], hi[1])];
+    let g = |q: [f64; 2]| {
+        let c = clamp(q);
+        f(c) + (q[0] - c[0]).powi(2) + (q[1] - c[1]).powi(2)
+    };
+    let (q, _) = nelder_mead(&g, clamp(start), step);
+    let c = clamp(q);
+    (c, f(c))
+}
+
+/// Box-bounded fit from several starts plus the best point of a coarse grid.
+fn fit_box(
+    f: &dyn Fn([f64; 2]) -> f64,
+    starts: &[[f64; 2]],
+    step: [f64; 2],
+    lo: [f64; 2],
+    hi: [f64; 2],
+    grid: usize,
+) -> ([f64; 2], f64) {
+    let val = |q: [f64; 2]| {
+        let v = f(q);
+        if v.is_nan() { f64::INFINITY } else { v }
+    };
+    let clamp = |q: [f64; 2]| [q[0].clamp(lo[0], hi[0]), q[1].clamp(lo[1], hi[1])];
+    let mut starts: Vec<[f64; 2]> = starts.iter().map(|&q| clamp(q)).collect();
+    if grid >= 2 {
+        // The grid spans the box, or four steps either side of the first start
+        // along an axis without a finite end.
+        let axis = |k: usize| {
+            let a = if lo[k].is_finite() {
+                lo[k]
+            } else {
+                starts[0][k] - 4.0 * step[k]
+            };
+            let b = if hi[k].is_finite() {
+                hi[k]
+            } else {
+                starts[0][k] + 4.0 * step[k]
+            };
+            (a.max(lo[k]), b.min(hi[k]))
+        };
+        let (a0, a1) = (axis(0), axis(1));
+        let mut best = ([0.0; 2], f64::INFINITY);
+        for i in 0..grid {
+            for j in 0..grid {
+                let t = |k: usize, (a, b): (f64, f64)| a + (b - a) * k as f64 / (grid - 1) as f64;
+                let q = [t(i, a0), t(j, a1)];
+                let v = val(q);
+                if v < best.1 {
+                    best = (q, v);
+                }
+            }
+        }
+        if best.1.is_finite() {
+            starts.push(best.0);
+        }
+    }
+    let mut best = (starts[0], f64::INFINITY);
+    for &s0 in &starts {
+        let (q, v) = nelder_mead_box(&val, s0, step, lo, hi);
+        if v < best.1 {
+            best = (q, v);
+        }
+    }
+    best
+}
+
+/// Whether `q` sits on an end of `[lo, hi]` (relative tolerance 1e-6).
+fn on_bound(q: f64, lo: f64, hi: f64) -> bool {
+    let near = |b: f64| b.is_finite() && (q - b).abs() <= 1e-6 * (1.0 + b.abs());
+    near(lo) || near(hi)
+}
+
+/// The ends of μ for a given σ: `[ln xmin - zσ, ln xmax + zσ] ∩ lognormal_mu`.
+fn mu_range(b: &Bounds, l0: f64, l1: f64, sigma: f64) -> (f64, f64) {
+    (
+        (l0 - b.lognormal_z * sigma).max(b.lognormal_mu.0),
+        (l1 + b.lognormal_z * sigma).min(b.lognormal_mu.1),
+    )
+}
+
+/// Fits `alt` by maximum likelihood to `tail` (values `>= xmin`) within
+/// `bounds` and returns its parameters, log-likelihood, and whether the
+/// optimum sits on a bound.
 fn fit_alternative(
     alt: Alternative,
     tail: &[f64],
     xmin: f64,
     pl_alpha: f64,
     discrete: bool,
-) -> ([f64; 2], f64) {
+    b: &Bounds,
+    grid: usize,
+) -> ([f64; 2], f64, bool) {
     let n = tail.len() as f64;
     let mean = tail.iter().sum::<f64>() / n;
     let ll = |p: [f64; 2]| {
@@ -331,52 +593,97 @@ fn fit_alternative(
             .map(|&x| ln_pdf_alt(alt, p, xmin, c, x))
             .sum::<f64>()
     };
+    let ln2 = |(lo, hi): (f64, f64)| (lo.ln(), hi.ln());
     match alt {
         Alternative::Exponential => {
-            // Discrete: the geometric law, e^{-λ} = m / (1 + m) with m the mean excess.
-            let lambda = if discrete {
+            // The log-likelihood is concave in λ: the bounded MLE is the
+            // clamped closed form. Discrete: the geometric law,
+            // e^{-λ} = m / (1 + m) with m the mean excess.
+            let free = if discrete {
                 (1.0 / (mean - xmin)).ln_1p()
             } else {
                 1.0 / (mean - xmin)
             };
-            ([lambda, 0.0], ll([lambda, 0.0]))
+            let (lo, hi) = b.exponential_lambda;
+            let lambda = free.clamp(lo.max(f64::MIN_POSITIVE), hi);
+            ([lambda, 0.0], ll([lambda, 0.0]), on_bound(lambda, lo, hi))
         }
         Alternative::StretchedExponential => {
+            // Coordinates (ln λ, ln β).
             let neg = |q: [f64; 2]| -ll([q[0].exp(), q[1].exp()]);
+            let (l_lo, l_hi) = ln2(b.weibull_lambda);
+            let (b_lo, b_hi) = ln2(b.weibull_beta);
             let l0 = (1.0 / (mean - xmin)).ln();
-            let mut best = ([0.0, 0.0], f64::INFINITY);
-            for &b0 in &[1.0_f64, 0.5, 0.2] {
-                let (q, v) = nelder_mead(&neg, [l0 / b0.max(0.5), b0.ln()], [0.5, 0.3]);
-                if v < best.1 {
-                    best = (q, v);
-                }
-            }
-            ([best.0[0].exp(), best.0[1].exp()], -best.1)
+            let starts: Vec<[f64; 2]> = [1.0_f64, 0.5, 0.2]
+                .iter()
+                .map(|&b0| [l0 / b0.max(0.5), b0.ln()])
+                .collect();
+            let (q, v) = fit_box(&neg, &starts, [0.5, 0.3], [l_lo, b_lo], [l_hi, b_hi], grid);
+            let edge = on_bound(q[0], l_lo, l_hi) || on_bound(q[1], b_lo, b_hi);
+            ([q[0].exp(), q[1].exp()], -v, edge)
         }
         Alternative::Lognormal => {
+            let (l0, l1) = (xmin.ln(), tail.iter().copied().fold(xmin, f64::max).ln());
             let m = tail.iter().map(|x| x.ln()).sum::<f64>() / n;
-            let var = tail.iter().map(|x| (x.ln() - m).powi(2)).sum::<f64>() / n;
-            let neg = |q: [f64; 2]| -ll([q[0], q[1].exp()]);
-            let mut best = ([0.0, 0.0], f64::INFINITY);
-            for &mu0 in &[m, xmin.ln()] {
-                let (q, v) = nelder_mead(&neg, [mu0, 0.5 * var.max(1e-12).ln()], [0.5, 0.3]);
-                if v < best.1 {
-                    best = (q, v);
-                }
+            let sd = (tail.iter().map(|x| (x.ln() - m).powi(2)).sum::<f64>() / n)
+                .max(1e-24)
+                .sqrt();
+            let (s_lo, s_hi) = ln2(b.lognormal_sigma);
+            let (mu_lo, mu_hi) = mu_range(b, l0, l1, 1.0);
+            if mu_lo.is_finite() && mu_hi.is_finite() {
+                // Coordinates (t, ln σ), μ = lo(σ) + t (hi(σ) - lo(σ)), t in [0, 1].
+                let to_mu = |t: f64, sigma: f64| {
+                    let (a, c) = mu_range(b, l0, l1, sigma);
+                    a + t * (c - a)
+                };
+                let neg = |q: [f64; 2]| {
+                    let sigma = q[1].exp();
+                    let (a, c) = mu_range(b, l0, l1, sigma);
+                    if a > c {
+                        return f64::INFINITY;
+                    }
+                    -ll([to_mu(q[0], sigma), sigma])
+                };
+                let starts: Vec<[f64; 2]> = [m, l0]
+                    .iter()
+                    .map(|&mu0| {
+                        let (a, c) = mu_range(b, l0, l1, sd);
+                        let t = if c > a { (mu0 - a) / (c - a) } else { 0.5 };
+                        [t, sd.ln()]
+                    })
+                    .collect();
+                let (q, v) = fit_box(&neg, &starts, [0.05, 0.3], [0.0, s_lo], [1.0, s_hi], grid);
+                let edge = on_bound(q[0], 0.0, 1.0) || on_bound(q[1], s_lo, s_hi);
+                let sigma = q[1].exp();
+                ([to_mu(q[0], sigma), sigma], -v, edge)
+            } else {
+                // Coordinates (μ, ln σ) on a fixed box.
+                let neg = |q: [f64; 2]| -ll([q[0], q[1].exp()]);
+                let starts = [[m, sd.ln()], [l0, sd.ln()]];
+                let (q, v) = fit_box(
+                    &neg,
+                    &starts,
+                    [0.5, 0.3],
+                    [mu_lo, s_lo],
+                    [mu_hi, s_hi],
+                    grid,
+                );
+                let edge = on_bound(q[0], mu_lo, mu_hi) || on_bound(q[1], s_lo, s_hi);
+                ([q[0], q[1].exp()], -v, edge)
             }
-            ([best.0[0], best.0[1].exp()], -best.1)
         }
         Alternative::TruncatedPowerLaw => {
+            // Coordinates (α, ln λ); λ = 0 (the power law) is handled by the caller.
             let neg = |q: [f64; 2]| -ll([q[0], q[1].exp()]);
-            let mut best = ([pl_alpha, f64::NEG_INFINITY], f64::INFINITY);
-            for &c0 in &[1e-3_f64, 0.1, 1.0] {
-                let l0 = (c0 / (mean.max(xmin))).ln();
-                let (q, v) = nelder_mead(&neg, [pl_alpha, l0], [0.1, 1.0]);
-                if v < best.1 {
-                    best = (q, v);
-                }
-            }
-            ([best.0[0], best.0[1].exp()], -best.1)
+            let (a_lo, a_hi) = b.cutoff_alpha;
+            let (l_lo, l_hi) = ln2(b.cutoff_lambda);
+            let starts: Vec<[f64; 2]> = [1e-3_f64, 0.1, 1.0]
+                .iter()
+                .map(|&c0| [pl_alpha, (c0 / (mean.max(xmin))).ln()])
+                .collect();
+            let (q, v) = fit_box(&neg, &starts, [0.1, 1.0], [a_lo, l_lo], [a_hi, l_hi], grid);
+            let edge = on_bound(q[0], a_lo, a_hi) || on_bound(q[1], l_lo, l_hi);
+            ([q[0], q[1].exp()], -v, edge)
         }
     }
 }
@@ -396,6 +703,32 @@ fn fit_alternative(
 /// assert!(c.r > 0.0); // a power law is far better than an exponential here
 /// ```
 pub fn compare(sample: &[f64], fit: &Fit, alt: Alternative) -> Result<Comparison, FitError> {
+    compare_with(sample, fit, alt, &CompareOptions::default())
+}
+
+/// [`compare`] with explicit options: parameter bounds and the starting grid.
+///
+/// Every two-parameter alternative is fitted by a box-bounded Nelder–Mead
+/// (deterministic) from moment and log-moment starts plus the best point of
+/// a coarse grid over the box; [`Comparison::at_bound`] flags an optimum on
+/// a bound.
+///
+/// ```
+/// use saltation_powerlaw::{compare_with, fit, Alternative, CompareOptions, FitOptions};
+/// // A pure power law: the lognormal can only imitate it in the corner
+/// // mu -> -inf, sigma -> inf, which the default bounds cut off and flag.
+/// let sample: Vec<f64> = (0..2000).map(|i| (1.0 - (i as f64 + 0.5) / 2000.0).powf(-1.0 / 1.5)).collect();
+/// let f = fit(&sample, &FitOptions::continuous().with_xmin(1.0)).unwrap();
+/// let c = compare_with(&sample, &f, Alternative::Lognormal, &CompareOptions::default()).unwrap();
+/// assert!(c.at_bound);
+/// assert!(c.params[0].1 > -100.0);
+/// ```
+pub fn compare_with(
+    sample: &[f64],
+    fit: &Fit,
+    alt: Alternative,
+    opts: &CompareOptions,
+) -> Result<Comparison, FitError> {
     if fit.dist.xmax.is_some() {
         return Err(FitError::InvalidOption(
             "alternatives are implemented for fits without xmax only".to_owned(),
@@ -411,15 +744,35 @@ pub fn compare(sample: &[f64], fit: &Fit, alt: Alternative) -> Result<Comparison
             min_tail: 2,
         });
     }
-    let (mut params, mut loglik) = fit_alternative(alt, &tail, xmin, fit.dist.alpha, discrete);
+    let bounds = match opts.bounds {
+        Some(b) => b,
+        None => Bounds::for_tail(&tail, xmin, fit.dist.alpha)?,
+    };
+    bounds.validate()?;
+    let (mut params, mut loglik, mut at_bound) = fit_alternative(
+        alt,
+        &tail,
+        xmin,
+        fit.dist.alpha,
+        discrete,
+        &bounds,
+        opts.grid,
+    );
     let mut at_power_law = false;
     let pl: Vec<f64> = tail.iter().map(|&x| fit.dist.ln_pdf(x)).collect();
     let pl_ll: f64 = pl.iter().sum();
-    if alt.nests_power_law() && (loglik.is_nan() || loglik < pl_ll) {
-        // The supremum over λ > 0 is the power law itself (λ → 0).
+    let (a_lo, a_hi) = bounds.cutoff_alpha;
+    if alt.nests_power_law()
+        && bounds.cutoff_lambda.0 <= 0.0
+        && (a_lo..=a_hi).contains(&fit.dist.alpha)
+        && (loglik.is_nan() || loglik < pl_ll)
+    {
+        // The supremum over λ > 0 is the power law itself (λ → 0), the
+        // lower bound of λ.
         params = [fit.dist.alpha, 0.0];
         loglik = pl_ll;
         at_power_law = true;
+        at_bound = true;
     }
     if !loglik.is_finite() || params.iter().any(|p| !p.is_finite()) {
         return Err(FitError::NoEstimate(format!(
@@ -456,7 +809,27 @@ pub fn compare(sample: &[f64], fit: &Fit, alt: Alternative) -> Result<Comparison
         Alternative::Lognormal => ["mu", "sigma"],
         Alternative::TruncatedPowerLaw => ["alpha", "lambda"],
     };
-    let theta = params;
+    let (lims, theta) = (
+        match alt {
+            Alternative::Exponential => [bounds.exponential_lambda, (0.0, 0.0)],
+            Alternative::StretchedExponential => [bounds.weibull_lambda, bounds.weibull_beta],
+            Alternative::Lognormal => {
+                let l1 = tail.iter().copied().fold(xmin, f64::max).ln();
+                [
+                    mu_range(&bounds, xmin.ln(), l1, params[1]),
+                    bounds.lognormal_sigma,
+                ]
+            }
+            Alternative::TruncatedPowerLaw => [bounds.cutoff_alpha, bounds.cutoff_lambda],
+        },
+        params,
+    );
+    let bounds = names
+        .iter()
+        .zip(lims)
+        .filter(|(k, _)| !k.is_empty())
+        .map(|(k, (lo, hi))| (*k, lo, hi))
+        .collect();
     let params = names
         .iter()
         .zip(params)
@@ -469,6 +842,8 @@ pub fn compare(sample: &[f64], fit: &Fit, alt: Alternative) -> Result<Comparison
         discrete,
         alternative: alt,
         params,
+        at_bound,
+        bounds,
         loglik,
         loglik_ratio: lr,
         r,

@@ -31,7 +31,9 @@
 //!   (exact for the discrete law) and the per-item seeded streams.
 //! * [`compare`] with [`Alternative`]: exponential, stretched exponential,
 //!   lognormal and power law with cutoff on the same tail (continuous or
-//!   discrete), with Vuong's test and the nested test, and
+//!   discrete), with Vuong's test and the nested test, fitted within
+//!   documented data-scaled [`Bounds`] ([`compare_with`], [`CompareOptions`];
+//!   [`Comparison::at_bound`] flags a degenerate fit), and
 //!   [`Comparison::sample`] to draw from the fitted alternative.
 //! * [`plot`]: data for log-binned densities, CCDFs and fitted lines.
 //!
@@ -61,6 +63,6 @@ pub mod plot;
 mod special;
 
 pub use bootstrap::{Bootstrap, BootstrapOptions, bootstrap_p, stream};
-pub use compare::{Alternative, Comparison, compare};
+pub use compare::{Alternative, Bounds, CompareOptions, Comparison, compare, compare_with};
 pub use error::FitError;
 pub use fit::{Fit, FitOptions, Fitter, KsConvention, Law, PowerLaw, fit};

@@ -1,7 +1,9 @@
 //! Agreement with the peers on fixed fixtures (generated once by
 //! `tests/fixtures/make_fixtures.py`; these tests need neither peer).
 
-use saltation_powerlaw::{Alternative, FitOptions, KsConvention, compare, fit};
+use saltation_powerlaw::{
+    Alternative, Bounds, CompareOptions, FitOptions, KsConvention, compare, compare_with, fit,
+};
 
 fn sample(name: &str) -> Vec<f64> {
     let text = match name {
@@ -201,13 +203,44 @@ fn likelihood_ratios_match_python_powerlaw() {
                 );
             }
             Alternative::StretchedExponential | Alternative::Lognormal => {
-                // powerlaw bounds these parameters; our unbounded MLE reaches a
+                // powerlaw stops early on these; our unbounded MLE reaches a
                 // likelihood at least as high (often in the corner that mimics a power law).
+                let free =
+                    compare_with(&xs, &fitted, alt_kind, &CompareOptions::unbounded()).unwrap();
                 assert!(
-                    ours.loglik_ratio <= raw_py + 1e-6,
+                    free.loglik_ratio <= raw_py + 1e-6,
                     "{name} {alt}: LR {} vs {raw_py}",
-                    ours.loglik_ratio
+                    free.loglik_ratio
                 );
+                // The default bounds can only lower the likelihood, and a free
+                // optimum outside them leaves the bounded fit on a bound.
+                assert!(
+                    ours.loglik_ratio >= free.loglik_ratio - 1e-9,
+                    "{name} {alt}"
+                );
+                let tail: Vec<f64> = xs.iter().copied().filter(|&x| x >= c.xmin).collect();
+                let b = Bounds::for_tail(&tail, c.xmin, fitted.dist.alpha).unwrap();
+                let (p0, p1) = (free.params[0].1, free.params[1].1);
+                let outside = if alt_kind == Alternative::Lognormal {
+                    let l1 = tail.iter().copied().fold(c.xmin, f64::max).ln();
+                    p0 < c.xmin.ln() - b.lognormal_z * p1
+                        || p0 > l1 + b.lognormal_z * p1
+                        || !(b.lognormal_sigma.0..=b.lognormal_sigma.1).contains(&p1)
+                } else {
+                    !(b.weibull_lambda.0..=b.weibull_lambda.1).contains(&p0)
+                        || !(b.weibull_beta.0..=b.weibull_beta.1).contains(&p1)
+                };
+                assert!(!outside || ours.at_bound, "{name} {alt}: {:?}", ours.params);
+                if !outside {
+                    // An interior optimum: both fits find the same point.
+                    for ((_, u), (_, v)) in free.params.iter().zip(&ours.params) {
+                        assert!((u - v).abs() <= 1e-5 * u.abs(), "{name} {alt}: {u} vs {v}");
+                    }
+                    assert!(!ours.at_bound, "{name} {alt}");
+                }
+                if name != "cont_small" {
+                    assert!(outside, "{name} {alt}: the free fit is in the corner");
+                }
             }
         }
     }
