@@ -2,8 +2,8 @@
 
 use rand::RngExt;
 use saltation_powerlaw::{
-    Alternative, BootstrapOptions, FitError, FitOptions, KsConvention, Law, PowerLaw, bootstrap_p,
-    compare, fit, plot, stream,
+    Alternative, BootstrapOptions, Bounds, CompareOptions, FitError, FitOptions, KsConvention, Law,
+    PowerLaw, bootstrap_p, compare, compare_with, fit, plot, stream,
 };
 
 fn draw(law: &PowerLaw, n: usize, seed: u64) -> Vec<f64> {
@@ -493,4 +493,211 @@ fn discrete_alternatives_are_normalised_and_favour_the_true_law() {
     let mut r = stream(20, 0);
     let mean = (0..20_000).map(|_| e.sample(&mut r)).sum::<f64>() / 20_000.0;
     assert!((mean - 1.0 / (1.0 - q)).abs() < 0.05, "mean {mean}");
+}
+
+#[test]
+fn power_law_samples_drive_weibull_and_lognormal_into_flagged_bounds() {
+    // On a pure power law the free MLE of the lognormal and of the stretched
+    // exponential runs into the corner that mimics a power law (mu -> -inf,
+    // beta -> 0, lambda -> inf); the default bounds stop it there and say so.
+    let law = PowerLaw::new(Law::Continuous, 2.5, 1.0, None).unwrap();
+    let pl = draw(&law, 3000, 21);
+    let f = fit(&pl, &FitOptions::continuous().with_xmin(1.0)).unwrap();
+    let max = pl.iter().copied().fold(0.0, f64::max);
+    let free = compare_with(
+        &pl,
+        &f,
+        Alternative::Lognormal,
+        &CompareOptions::unbounded(),
+    )
+    .unwrap();
+    let (mu, sigma) = (free.params[0].1, free.params[1].1);
+    assert!(
+        !free.at_bound && -mu / sigma > 8.0,
+        "free lognormal {mu} {sigma}"
+    );
+    let ln = compare(&pl, &f, Alternative::Lognormal).unwrap();
+    let (mu, sigma) = (ln.params[0].1, ln.params[1].1);
+    assert!(ln.at_bound, "{:?}", ln.params);
+    assert!(
+        (mu - (0.0 - 8.0 * sigma)).abs() < 1e-6 * mu.abs(),
+        "mu {mu} sigma {sigma}"
+    );
+    assert_eq!(ln.bounds[0].0, "mu");
+    assert!(ln.loglik <= free.loglik + 1e-9 && ln.r.is_finite());
+    let free = compare_with(
+        &pl,
+        &f,
+        Alternative::StretchedExponential,
+        &CompareOptions::unbounded(),
+    )
+    .unwrap();
+    assert!(free.params[1].1 < 0.05, "free beta {}", free.params[1].1);
+    let se = compare(&pl, &f, Alternative::StretchedExponential).unwrap();
+    let (lambda, beta) = (se.params[0].1, se.params[1].1);
+    assert!(se.at_bound, "{:?}", se.params);
+    let (l_hi, b_lo) = (se.bounds[0].2, se.bounds[1].1);
+    assert!((l_hi - 1e6 * 3000.0 / (max - 1.0)).abs() < 1e-9 * l_hi);
+    assert!(lambda <= l_hi * (1.0 + 1e-12) && beta >= b_lo);
+    assert!(se.loglik <= free.loglik + 1e-9);
+    // The nested cutoff sits at lambda = 0, the power law itself.
+    let t = compare(&pl, &f, Alternative::TruncatedPowerLaw).unwrap();
+    if t.params[1].1 <= 0.0 {
+        assert!(t.at_bound);
+    }
+}
+
+#[test]
+fn bounded_fits_recover_weibull_lognormal_exponential_and_cutoff_parameters() {
+    let mut rng = stream(22, 0);
+    let e = |rng: &mut rand_pcg::Pcg64Mcg| -(1.0 - rng.random::<f64>()).ln();
+    let opts = FitOptions::continuous().with_xmin(1.0);
+    // Weibull truncated at 1: x = ((λ·1)^β + E)^(1/β) / λ with λ = 0.5, β = 0.6.
+    let (lambda, beta) = (0.5_f64, 0.6_f64);
+    let we: Vec<f64> = (0..4000)
+        .map(|_| (lambda.powf(beta) + e(&mut rng)).powf(1.0 / beta) / lambda)
+        .collect();
+    let c = compare(
+        &we,
+        &fit(&we, &opts).unwrap(),
+        Alternative::StretchedExponential,
+    )
+    .unwrap();
+    assert!(!c.at_bound && c.r < -3.0, "{:?} R {}", c.params, c.r);
+    assert!(
+        (c.params[0].1 - lambda).abs() < 0.1 * lambda,
+        "{:?}",
+        c.params
+    );
+    assert!((c.params[1].1 - beta).abs() < 0.05, "{:?}", c.params);
+    // Lognormal mu = 0.5, sigma = 0.8 truncated at 1.
+    let ln: Vec<f64> = (0..8000)
+        .map(|_| {
+            let (u, v): (f64, f64) = (rng.random(), rng.random());
+            let z = (-2.0 * (1.0 - u).ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos();
+            (0.5 + 0.8 * z).exp()
+        })
+        .filter(|&x| x >= 1.0)
+        .collect();
+    let c = compare(&ln, &fit(&ln, &opts).unwrap(), Alternative::Lognormal).unwrap();
+    assert!(!c.at_bound && c.r < -3.0, "{:?} R {}", c.params, c.r);
+    assert!(
+        (c.params[0].1 - 0.5).abs() < 0.1 && (c.params[1].1 - 0.8).abs() < 0.05,
+        "{:?}",
+        c.params
+    );
+    // Exponential with rate 1.5 above 1.
+    let ex: Vec<f64> = (0..3000).map(|_| 1.0 + e(&mut rng) / 1.5).collect();
+    let c = compare(&ex, &fit(&ex, &opts).unwrap(), Alternative::Exponential).unwrap();
+    assert!(
+        !c.at_bound && (c.params[0].1 - 1.5).abs() < 0.1,
+        "{:?}",
+        c.params
+    );
+    // Power law alpha = 1.5 with cutoff lambda = 0.02, by rejection.
+    let (alpha, cut) = (1.5_f64, 0.02_f64);
+    let mut tp = Vec::new();
+    while tp.len() < 4000 {
+        let x = (e(&mut rng) / (alpha - 1.0)).exp();
+        if rng.random::<f64>() <= (-cut * (x - 1.0)).exp() {
+            tp.push(x);
+        }
+    }
+    let c = compare(
+        &tp,
+        &fit(&tp, &opts).unwrap(),
+        Alternative::TruncatedPowerLaw,
+    )
+    .unwrap();
+    assert!(
+        !c.at_bound && c.r < -10.0 && c.p < 1e-6,
+        "{:?} R {}",
+        c.params,
+        c.r
+    );
+    assert!((c.params[0].1 - alpha).abs() < 0.05, "{:?}", c.params);
+    assert!((c.params[1].1 - cut).abs() < 0.25 * cut, "{:?}", c.params);
+}
+
+#[test]
+fn user_bounds_confine_the_fit_and_bad_bounds_are_typed_errors() {
+    let mut rng = stream(23, 0);
+    let ex: Vec<f64> = (0..2000)
+        .map(|_| 1.0 - 0.5 * (1.0 - rng.random::<f64>()).ln())
+        .collect();
+    let f = fit(&ex, &FitOptions::continuous().with_xmin(1.0)).unwrap();
+    let tail: Vec<f64> = ex.iter().copied().filter(|&x| x >= 1.0).collect();
+    let mut b = Bounds::for_tail(&tail, 1.0, f.dist.alpha).unwrap();
+    // The free rate is about 2: an upper bound of 1 binds (concave likelihood: clamped).
+    b.exponential_lambda = (0.1, 1.0);
+    let o = CompareOptions {
+        bounds: Some(b),
+        ..CompareOptions::default()
+    };
+    let c = compare_with(&ex, &f, Alternative::Exponential, &o).unwrap();
+    assert!(c.at_bound && (c.params[0].1 - 1.0).abs() < 1e-15);
+    assert_eq!(c.bounds, vec![("lambda", 0.1, 1.0)]);
+    // beta forced >= 2 on exponential data: the Weibull ends on beta = 2.
+    b.weibull_beta = (2.0, 20.0);
+    let o = CompareOptions {
+        bounds: Some(b),
+        ..CompareOptions::default()
+    };
+    let c = compare_with(&ex, &f, Alternative::StretchedExponential, &o).unwrap();
+    assert!(
+        c.at_bound && (c.params[1].1 - 2.0).abs() < 1e-9,
+        "{:?}",
+        c.params
+    );
+    for bad in [(2.0, 1.0), (f64::NAN, 1.0), (-1.0, 1.0)] {
+        let mut b2 = b;
+        b2.lognormal_sigma = bad;
+        let o = CompareOptions {
+            bounds: Some(b2),
+            ..CompareOptions::default()
+        };
+        assert!(matches!(
+            compare_with(&ex, &f, Alternative::Lognormal, &o),
+            Err(FitError::InvalidOption(_))
+        ));
+    }
+    b.lognormal_z = 0.0;
+    let o = CompareOptions {
+        bounds: Some(b),
+        ..CompareOptions::default()
+    };
+    assert!(matches!(
+        compare_with(&ex, &f, Alternative::Lognormal, &o),
+        Err(FitError::InvalidOption(_))
+    ));
+}
+
+#[test]
+fn bounded_comparisons_keep_the_signs_of_the_likelihood_ratios() {
+    // The existing decisions do not move: exponential rejected on a power law,
+    // power law rejected on exponential and lognormal data, with and without bounds.
+    let law = PowerLaw::new(Law::Continuous, 2.5, 1.0, None).unwrap();
+    let pl = draw(&law, 2000, 9);
+    let f = fit(&pl, &FitOptions::continuous().with_xmin(1.0)).unwrap();
+    for o in [CompareOptions::default(), CompareOptions::unbounded()] {
+        let e = compare_with(&pl, &f, Alternative::Exponential, &o).unwrap();
+        assert!(e.r > 3.0);
+        let t = compare_with(&pl, &f, Alternative::TruncatedPowerLaw, &o).unwrap();
+        assert!(t.r <= 1e-9);
+    }
+    let mut rng = stream(10, 0);
+    let ex: Vec<f64> = (0..2000)
+        .map(|_| 1.0 - 0.5 * (1.0 - rng.random::<f64>()).ln())
+        .collect();
+    let f = fit(&ex, &FitOptions::continuous().with_xmin(1.0)).unwrap();
+    for alt in [
+        Alternative::Exponential,
+        Alternative::StretchedExponential,
+        Alternative::Lognormal,
+    ] {
+        let b = compare(&ex, &f, alt).unwrap();
+        let u = compare_with(&ex, &f, alt, &CompareOptions::unbounded()).unwrap();
+        assert!(b.r < -3.0 && u.r < -3.0, "{alt:?}: {} {}", b.r, u.r);
+        assert!(!b.at_bound, "{alt:?} {:?}", b.params);
+    }
 }

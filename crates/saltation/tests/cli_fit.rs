@@ -96,11 +96,15 @@ fn bootstrap_and_compare_fill_p_and_compare_keys_reproducibly() {
     ] {
         let o = &v["compare"][alt];
         assert!(o["R"].is_f64() && o["p"].is_f64(), "{alt}: {o}");
+        assert!(o["at_bound"].is_boolean(), "{alt}: {o}");
         for k in params {
             assert!(o[*k].is_f64(), "{alt} lacks {k}");
         }
     }
     assert!(v["compare"]["exponential"]["R"].as_f64().unwrap() > 0.0);
+    // A pure power-law tail: the lognormal can only imitate it on its bounds, and says so.
+    assert_eq!(v["compare"]["lognormal"]["at_bound"], true);
+    assert_eq!(v["compare"]["exponential"]["at_bound"], false);
     let (_, again, _) = run(&args, "");
     assert_eq!(out, again, "same seed, same output");
     // The human report mentions the same numbers.

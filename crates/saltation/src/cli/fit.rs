@@ -8,9 +8,11 @@
 //! With `--json`, exactly one JSON object is written, with keys `alpha`,
 //! `xmin`, `xmax`, `n`, `ntail`, `sigma`, `ks`, `loglik`, `p` (null without
 //! `--bootstrap`) and, with `--compare`, `compare` (each alternative with `R`,
-//! `p` and its fitted parameters; `R` is Vuong's normalised ratio for the
-//! non-nested alternatives and the raw log-likelihood ratio for the nested
-//! cutoff, positive favours the power law).
+//! `p`, its fitted parameters, `loglik` and `at_bound`, true when the fit
+//! ends on one of the default parameter bounds of
+//! [`saltation_powerlaw::Bounds`], a degenerate fit; `R` is Vuong's
+//! normalised ratio for the non-nested alternatives and the raw
+//! log-likelihood ratio for the nested cutoff, positive favours the power law).
 
 use std::io::{BufRead, Write};
 
@@ -206,6 +208,7 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
                 o.insert((*k).into(), json!(v));
             }
             o.insert("loglik".into(), json!(c.loglik));
+            o.insert("at_bound".into(), json!(c.at_bound));
             cm.insert(alt.name().into(), Value::Object(o));
             comps.push(c);
         }
@@ -266,11 +269,12 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
             .collect();
         writeln!(
             out,
-            "  vs {:<22} R = {:>9.4}  p = {:.4}  ({})",
+            "  vs {:<22} R = {:>9.4}  p = {:.4}  ({}){}",
             c.alternative.name(),
             c.r,
             c.p,
-            params.join(", ")
+            params.join(", "),
+            if c.at_bound { "  [at a bound]" } else { "" }
         )
         .map_err(io)?;
     }
