@@ -6,6 +6,12 @@
 //! into a saltation simulator of the numerical study of Carneiro, Rasmussen &
 //! Herrmann, "Bursts in discontinuous Aeolian saltation" (Sci. Rep. 5, 11109,
 //! 2015). It ships the `saltation` command-line tool and the examples.
+//!
+//! * [`SceneConfig`]: every parameter, with the paper's setup as the preset;
+//! * [`Schedule`]: θ/θc and the feed rate as steps and ramps in time;
+//! * [`observe`]: observers on plain slices (flux, airborne count, profiles,
+//!   hops, the virtual camera);
+//! * [`output`]: CSV, metadata JSON, VTK snapshots and SVG plots.
 
 pub use saltation_bursts as bursts;
 pub use saltation_dem as dem;
@@ -14,3 +20,10 @@ pub use saltation_turbulence as turbulence;
 pub use saltation_wind as wind;
 
 pub mod cli;
+pub mod observe;
+pub mod output;
+pub mod scene;
+pub mod schedule;
+
+pub use scene::{ConfigError, SceneConfig, TurbulenceMode};
+pub use schedule::{Schedule, ScheduleError};

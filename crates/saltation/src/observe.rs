@@ -1,0 +1,627 @@
+//! Observers: measurements taken on their own sampling interval, on plain
+//! slices of the particle state (argmin-style monitors).
+//!
+//! The simulator hands every observer a [`Snapshot`] — positions, velocities,
+//! radii, masses, the bed height h0 and (optionally) the wind profile — every
+//! `every` DEM steps. Observers never touch the engine, so a user adds one by
+//! implementing [`Observer`] and registering it with
+//! [`Simulation::add_observer`](crate::Simulation::add_observer).
+//!
+//! Built in: [`TransportSeries`] (flux q, airborne count, h0 as time series),
+//! [`HeightProfiles`] (time-averaged concentration, velocity, mass-flux
+//! density, τg, τa, u), [`HopObserver`] (lift-off → impact statistics) and
+//! [`VirtualCamera`] (a vertical laser sheet counting grains crossing it per
+//! frame: the activity series the burst detector reads as it reads video).
+//!
+//! ```
+//! use glam::DVec3;
+//! use saltation::observe::{airborne_count, flux, Observer, Snapshot, TransportSeries};
+//!
+//! let position = [DVec3::new(0.0, 1e-3, 0.0), DVec3::new(0.0, 5e-3, 0.0)];
+//! let velocity = [DVec3::ZERO, DVec3::new(2.0, 0.0, 0.0)];
+//! let radius = [1e-4, 1e-4];
+//! let mass = [1e-8, 1e-8];
+//! let snap = Snapshot {
+//!     time: 0.0,
+//!     position: &position,
+//!     velocity: &velocity,
+//!     radius: &radius,
+//!     mass: &mass,
+//!     box_size: [0.01, 0.14, 0.0015],
+//!     bed_height: 2e-3,
+//!     diameter: 2e-4,
+//!     shields_ratio: 1.02,
+//!     wind: None,
+//! };
+//! // q = Σ m vx / (Lx Lz)
+//! assert!((flux(&mass, &velocity, 0.01 * 0.0015) - 2e-8 / 1.5e-5).abs() < 1e-15);
+//! assert_eq!(airborne_count(&position, 2e-3 + 2.0 * 2e-4), 1);
+//! let mut series = TransportSeries::new(2.0);
+//! series.observe(&snap);
+//! assert_eq!(series.airborne, vec![1]);
+//! ```
+
+use glam::DVec3;
+
+/// The wind profile as the observers see it: values on a uniform grid of
+/// cells of height `cell` starting at `bottom`.
+#[derive(Debug, Clone, Copy)]
+pub struct WindView<'a> {
+    /// Height of the bottom of the first cell (m).
+    pub bottom: f64,
+    /// Cell height (m).
+    pub cell: f64,
+    /// Mean wind speed u (m/s) at the cell faces `bottom + k cell`.
+    pub speed: &'a [f64],
+    /// Grain-borne shear stress τg (Pa) at the cell faces.
+    pub grain_stress: &'a [f64],
+    /// Total imposed shear stress τ = ρa u*² (Pa); τa = τ − τg.
+    pub total_stress: f64,
+}
+
+impl WindView<'_> {
+    fn sample(values: &[f64], bottom: f64, cell: f64, y: f64) -> f64 {
+        if values.is_empty() {
+            return 0.0;
+        }
+        let s = ((y - bottom) / cell).max(0.0);
+        let i = s.floor() as usize;
+        if i + 1 >= values.len() {
+            return values[values.len() - 1];
+        }
+        let f = s - i as f64;
+        values[i] * (1.0 - f) + values[i + 1] * f
+    }
+
+    /// Wind speed at height `y` (linear between faces, held beyond the grid).
+    pub fn speed_at(&self, y: f64) -> f64 {
+        Self::sample(self.speed, self.bottom, self.cell, y)
+    }
+
+    /// Grain-borne stress at height `y`.
+    pub fn grain_stress_at(&self, y: f64) -> f64 {
+        Self::sample(self.grain_stress, self.bottom, self.cell, y)
+    }
+}
+
+/// What an observer sees at one sampling instant: plain slices, indexed by
+/// particle. Particle indices are stable during a run (new grains, e.g. fed
+/// ones, are appended).
+#[derive(Debug, Clone, Copy)]
+pub struct Snapshot<'a> {
+    /// Simulated time (s).
+    pub time: f64,
+    /// Particle centres (m); x and z wrapped into the periodic box.
+    pub position: &'a [DVec3],
+    /// Particle velocities (m/s).
+    pub velocity: &'a [DVec3],
+    /// Particle radii (m).
+    pub radius: &'a [f64],
+    /// Particle masses (kg).
+    pub mass: &'a [f64],
+    /// Box extents `[Lx, Ly, Lz]` (m).
+    pub box_size: [f64; 3],
+    /// Bed height h0 (m).
+    pub bed_height: f64,
+    /// Mean grain diameter D (m).
+    pub diameter: f64,
+    /// θ/θc at this instant.
+    pub shields_ratio: f64,
+    /// The wind profile, when there is one.
+    pub wind: Option<WindView<'a>>,
+}
+
+impl Snapshot<'_> {
+    /// Footprint A = Lx Lz (m²).
+    pub fn footprint(&self) -> f64 {
+        self.box_size[0] * self.box_size[2]
+    }
+}
+
+/// A measurement taken on its own interval.
+pub trait Observer {
+    /// Called every sampling interval with the current state.
+    fn observe(&mut self, snapshot: &Snapshot<'_>);
+}
+
+/// Streamwise mass flux per unit width q = Σ m vx / A (kg m⁻¹ s⁻¹), summed in
+/// particle order (reproducible).
+pub fn flux(mass: &[f64], velocity: &[DVec3], footprint: f64) -> f64 {
+    mass.iter().zip(velocity).map(|(m, v)| m * v.x).sum::<f64>() / footprint
+}
+
+/// Number of particles whose centre is above `height`.
+pub fn airborne_count(position: &[DVec3], height: f64) -> usize {
+    position.iter().filter(|p| p.y > height).count()
+}
+
+/// Time series of the transport: flux q, airborne count (centre above
+/// h0 + `airborne_height_d` D), bed height h0 and θ/θc, one row per sample.
+#[derive(Debug, Clone, Default)]
+pub struct TransportSeries {
+    /// Airborne threshold above h0, in D.
+    pub airborne_height_d: f64,
+    /// Sample times (s).
+    pub time: Vec<f64>,
+    /// Flux q (kg m⁻¹ s⁻¹).
+    pub flux: Vec<f64>,
+    /// Airborne grains.
+    pub airborne: Vec<usize>,
+    /// Bed height h0 (m).
+    pub bed_height: Vec<f64>,
+    /// θ/θc.
+    pub shields_ratio: Vec<f64>,
+}
+
+impl TransportSeries {
+    /// An empty series; grains above h0 + `airborne_height_d` D are airborne.
+    pub fn new(airborne_height_d: f64) -> Self {
+        TransportSeries {
+            airborne_height_d,
+            ..Default::default()
+        }
+    }
+
+    /// Mean flux over the samples at or after `from` (s); `None` if none.
+    pub fn mean_flux(&self, from: f64) -> Option<f64> {
+        mean_after(&self.time, from, self.flux.iter().copied())
+    }
+
+    /// Mean airborne count over the samples at or after `from` (s).
+    pub fn mean_airborne(&self, from: f64) -> Option<f64> {
+        mean_after(&self.time, from, self.airborne.iter().map(|&a| a as f64))
+    }
+}
+
+fn mean_after(time: &[f64], from: f64, values: impl Iterator<Item = f64>) -> Option<f64> {
+    let (sum, n) = time
+        .iter()
+        .zip(values)
+        .filter(|(t, _)| **t >= from)
+        .fold((0.0, 0usize), |(s, n), (_, v)| (s + v, n + 1));
+    (n > 0).then(|| sum / n as f64)
+}
+
+impl Observer for TransportSeries {
+    fn observe(&mut self, s: &Snapshot<'_>) {
+        self.time.push(s.time);
+        self.flux.push(flux(s.mass, s.velocity, s.footprint()));
+        self.airborne.push(airborne_count(
+            s.position,
+            s.bed_height + self.airborne_height_d * s.diameter,
+        ));
+        self.bed_height.push(s.bed_height);
+        self.shields_ratio.push(s.shields_ratio);
+    }
+}
+
+/// Time-averaged vertical profiles on a uniform grid of cells of height
+/// `cell` from y = 0: solid volume fraction (grain volumes binned by centre),
+/// mass-weighted mean vx, mass-flux density, and — when the snapshot carries
+/// the wind — u, τg and τa at the cell centres.
+#[derive(Debug, Clone)]
+pub struct HeightProfiles {
+    cell: f64,
+    samples: u64,
+    volume: Vec<f64>,
+    mass: Vec<f64>,
+    momentum: Vec<f64>,
+    speed: Vec<f64>,
+    grain_stress: Vec<f64>,
+    air_stress: Vec<f64>,
+    wind_samples: u64,
+    footprint: f64,
+}
+
+/// One row of [`HeightProfiles::rows`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProfileRow {
+    /// Cell centre height (m).
+    pub y: f64,
+    /// Mean solid volume fraction.
+    pub concentration: f64,
+    /// Mass-weighted mean streamwise velocity (m/s); 0 in empty cells.
+    pub velocity: f64,
+    /// Mass-flux density Σ m vx / (A Δy) (kg m⁻² s⁻¹).
+    pub mass_flux: f64,
+    /// Mean wind speed u (m/s).
+    pub wind_speed: f64,
+    /// Mean grain-borne stress τg (Pa).
+    pub grain_stress: f64,
+    /// Mean air-borne stress τa = τ − τg (Pa).
+    pub air_stress: f64,
+}
+
+impl HeightProfiles {
+    /// Profiles on `cells` cells of height `cell` (m) from y = 0.
+    pub fn new(cell: f64, cells: usize) -> Self {
+        HeightProfiles {
+            cell,
+            samples: 0,
+            volume: vec![0.0; cells],
+            mass: vec![0.0; cells],
+            momentum: vec![0.0; cells],
+            speed: vec![0.0; cells],
+            grain_stress: vec![0.0; cells],
+            air_stress: vec![0.0; cells],
+            wind_samples: 0,
+            footprint: 1.0,
+        }
+    }
+
+    /// Number of samples averaged so far.
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// The time-averaged profiles, bottom to top.
+    pub fn rows(&self) -> Vec<ProfileRow> {
+        let n = self.samples.max(1) as f64;
+        let nw = self.wind_samples.max(1) as f64;
+        let cell_volume = self.footprint * self.cell;
+        (0..self.volume.len())
+            .map(|k| ProfileRow {
+                y: (k as f64 + 0.5) * self.cell,
+                concentration: self.volume[k] / n / cell_volume,
+                velocity: if self.mass[k] > 0.0 {
+                    self.momentum[k] / self.mass[k]
+                } else {
+                    0.0
+                },
+                mass_flux: self.momentum[k] / n / cell_volume,
+                wind_speed: self.speed[k] / nw,
+                grain_stress: self.grain_stress[k] / nw,
+                air_stress: self.air_stress[k] / nw,
+            })
+            .collect()
+    }
+}
+
+impl Observer for HeightProfiles {
+    fn observe(&mut self, s: &Snapshot<'_>) {
+        self.samples += 1;
+        self.footprint = s.footprint();
+        let cells = self.volume.len();
+        for i in 0..s.position.len() {
+            let k = (s.position[i].y / self.cell).floor();
+            if k < 0.0 || k >= cells as f64 {
+                continue;
+            }
+            let k = k as usize;
+            let r = s.radius[i];
+            self.volume[k] += 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+            self.mass[k] += s.mass[i];
+            self.momentum[k] += s.mass[i] * s.velocity[i].x;
+        }
+        if let Some(w) = s.wind {
+            self.wind_samples += 1;
+            for k in 0..cells {
+                let y = (k as f64 + 0.5) * self.cell;
+                let tg = w.grain_stress_at(y);
+                self.speed[k] += if y > w.bottom { w.speed_at(y) } else { 0.0 };
+                self.grain_stress[k] += tg;
+                self.air_stress[k] += w.total_stress - tg;
+            }
+        }
+    }
+}
+
+/// One hop: from an upward crossing of h0 + D to the next downward crossing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Hop {
+    /// Particle index.
+    pub particle: usize,
+    /// Time of lift-off (s).
+    pub lift_off_time: f64,
+    /// Hop duration (s).
+    pub duration: f64,
+    /// Streamwise hop length, unwrapped across the periodic box (m).
+    pub length: f64,
+    /// Maximum height of the centre above h0 (m).
+    pub max_height: f64,
+    /// Speed at lift-off (m/s).
+    pub lift_off_speed: f64,
+    /// Lift-off angle above the horizontal (degrees).
+    pub lift_off_angle: f64,
+    /// Speed at impact (m/s).
+    pub impact_speed: f64,
+    /// Impact angle below the horizontal (degrees).
+    pub impact_angle: f64,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct HopState {
+    seen: bool,
+    flying: bool,
+    last_x: f64,
+    travelled: f64,
+    start: f64,
+    max_y: f64,
+    lift_speed: f64,
+    lift_angle: f64,
+}
+
+/// Hop statistics (saltation_physics.md §9): lift-off = upward crossing of
+/// h0 + D, impact = the next downward crossing. Streamwise lengths are
+/// unwrapped with the minimal image between samples, so the sampling interval
+/// must keep |vx| Δt below Lx/2 (10 DEM steps is ample).
+#[derive(Debug, Clone, Default)]
+pub struct HopObserver {
+    state: Vec<HopState>,
+    /// Completed hops, in the order they ended.
+    pub hops: Vec<Hop>,
+}
+
+impl HopObserver {
+    /// An observer with no hops yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+fn angle_deg(v: DVec3) -> f64 {
+    let h = (v.x * v.x + v.z * v.z).sqrt();
+    v.y.abs().atan2(h).to_degrees()
+}
+
+fn minimal_image(d: f64, l: f64) -> f64 {
+    d - l * (d / l).round()
+}
+
+impl Observer for HopObserver {
+    fn observe(&mut self, s: &Snapshot<'_>) {
+        if self.state.len() < s.position.len() {
+            self.state.resize(s.position.len(), HopState::default());
+        }
+        let level = s.bed_height + s.diameter;
+        let lx = s.box_size[0];
+        for (i, st) in self.state.iter_mut().enumerate().take(s.position.len()) {
+            let p = s.position[i];
+            let v = s.velocity[i];
+            if !st.seen {
+                *st = HopState {
+                    seen: true,
+                    last_x: p.x,
+                    ..HopState::default()
+                };
+                continue;
+            }
+            let dx = minimal_image(p.x - st.last_x, lx);
+            st.last_x = p.x;
+            let above = p.y > level;
+            if st.flying {
+                st.travelled += dx;
+                st.max_y = st.max_y.max(p.y);
+                if !above {
+                    st.flying = false;
+                    self.hops.push(Hop {
+                        particle: i,
+                        lift_off_time: st.start,
+                        duration: s.time - st.start,
+                        length: st.travelled,
+                        max_height: st.max_y - s.bed_height,
+                        lift_off_speed: st.lift_speed,
+                        lift_off_angle: st.lift_angle,
+                        impact_speed: v.length(),
+                        impact_angle: angle_deg(v),
+                    });
+                }
+            } else if above && v.y > 0.0 {
+                st.flying = true;
+                st.travelled = 0.0;
+                st.start = s.time;
+                st.max_y = p.y;
+                st.lift_speed = v.length();
+                st.lift_angle = angle_deg(v);
+            }
+        }
+    }
+}
+
+/// A vertical laser sheet at x = `x` spanning heights h0 + `window_d[0]` D to
+/// h0 + `window_d[1]` D across the whole span. Each sample, grains whose
+/// centre went through the sheet (either way, periodic images included) inside
+/// the window are counted; counts are binned into frames of `frame` seconds.
+/// The per-frame counts are the activity series the burst detector reads.
+///
+/// Crossings are found with the minimal image between samples, so the
+/// sampling interval must keep |vx| Δt below Lx/2.
+#[derive(Debug, Clone)]
+pub struct VirtualCamera {
+    x: f64,
+    window_d: [f64; 2],
+    frame: f64,
+    last_x: Vec<f64>,
+    seen: Vec<bool>,
+    frame_index: u64,
+    current: u64,
+    /// Frame start times (s).
+    pub frame_time: Vec<f64>,
+    /// Crossings per frame.
+    pub counts: Vec<u64>,
+}
+
+impl VirtualCamera {
+    /// A camera with its sheet at x = `x` (m), window in D above h0, frame
+    /// period `frame` (s).
+    pub fn new(x: f64, window_d: [f64; 2], frame: f64) -> Self {
+        VirtualCamera {
+            x,
+            window_d,
+            frame,
+            last_x: Vec::new(),
+            seen: Vec::new(),
+            frame_index: 0,
+            current: 0,
+            frame_time: Vec::new(),
+            counts: Vec::new(),
+        }
+    }
+
+    /// Frame period (s).
+    pub fn frame(&self) -> f64 {
+        self.frame
+    }
+
+    /// Closes the frame in progress (call at the end of a run); a partial
+    /// frame is dropped.
+    pub fn finish(&mut self) {
+        self.current = 0;
+    }
+
+    fn advance_frames(&mut self, t: f64) {
+        // Frames [k f, (k+1) f); close every frame that ended before t.
+        while (self.frame_index as f64 + 1.0) * self.frame <= t {
+            self.frame_time.push(self.frame_index as f64 * self.frame);
+            self.counts.push(self.current);
+            self.current = 0;
+            self.frame_index += 1;
+        }
+    }
+}
+
+impl Observer for VirtualCamera {
+    fn observe(&mut self, s: &Snapshot<'_>) {
+        self.advance_frames(s.time);
+        let n = s.position.len();
+        if self.last_x.len() < n {
+            self.last_x.resize(n, 0.0);
+            self.seen.resize(n, false);
+        }
+        let lx = s.box_size[0];
+        let lo = s.bed_height + self.window_d[0] * s.diameter;
+        let hi = s.bed_height + self.window_d[1] * s.diameter;
+        for i in 0..n {
+            let p = s.position[i];
+            let prev = self.last_x[i];
+            self.last_x[i] = p.x;
+            if !self.seen[i] {
+                self.seen[i] = true;
+                continue;
+            }
+            if p.y <= lo || p.y > hi {
+                continue;
+            }
+            let dx = minimal_image(p.x - prev, lx);
+            let s0 = (prev - self.x).rem_euclid(lx);
+            let crossed = if dx > 0.0 {
+                s0 + dx >= lx
+            } else {
+                s0 + dx < 0.0
+            };
+            if crossed {
+                self.current += 1;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn snap<'a>(
+        t: f64,
+        p: &'a [DVec3],
+        v: &'a [DVec3],
+        r: &'a [f64],
+        m: &'a [f64],
+    ) -> Snapshot<'a> {
+        Snapshot {
+            time: t,
+            position: p,
+            velocity: v,
+            radius: r,
+            mass: m,
+            box_size: [1.0, 10.0, 1.0],
+            bed_height: 1.0,
+            diameter: 0.1,
+            shields_ratio: 1.0,
+            wind: None,
+        }
+    }
+
+    #[test]
+    fn flux_is_mass_times_velocity_over_footprint() {
+        let m = [1.0, 2.0];
+        let v = [DVec3::new(1.0, 5.0, 0.0), DVec3::new(-0.5, 0.0, 3.0)];
+        assert_relative_eq!(flux(&m, &v, 4.0), 0.0);
+        let v = [DVec3::new(1.0, 0.0, 0.0), DVec3::new(2.0, 0.0, 0.0)];
+        assert_relative_eq!(flux(&m, &v, 2.0), 2.5);
+    }
+
+    #[test]
+    fn transport_series_means_skip_the_transient() {
+        let mut s = TransportSeries::new(2.0);
+        let r = [0.05];
+        let m = [1.0];
+        for (t, vx, y) in [(0.0, 10.0, 5.0), (1.0, 1.0, 0.5), (2.0, 3.0, 5.0)] {
+            let p = [DVec3::new(0.0, y, 0.0)];
+            let v = [DVec3::new(vx, 0.0, 0.0)];
+            s.observe(&snap(t, &p, &v, &r, &m));
+        }
+        assert_relative_eq!(s.mean_flux(0.5).unwrap(), 2.0);
+        assert_relative_eq!(s.mean_airborne(0.5).unwrap(), 0.5);
+        assert!(s.mean_flux(5.0).is_none());
+    }
+
+    #[test]
+    fn hop_observer_measures_length_across_the_periodic_boundary() {
+        let mut h = HopObserver::new();
+        let r = [0.05];
+        let m = [1.0];
+        // Rise at x = 0.8, fly 1.5 box lengths downwind, land.
+        let path = [
+            (0.0, 0.8, 1.0, 1.0),
+            (0.1, 0.9, 1.5, 1.0),
+            (0.2, 0.2, 2.5, 0.0),
+            (0.3, 0.6, 2.0, -1.0),
+            (0.4, 0.0, 1.6, -1.0),
+            (0.5, 0.3, 1.05, -1.0),
+        ];
+        for (t, x, y, vy) in path {
+            let p = [DVec3::new(x, y, 0.0)];
+            let v = [DVec3::new(3.0, vy, 0.0)];
+            h.observe(&snap(t, &p, &v, &r, &m));
+        }
+        assert_eq!(h.hops.len(), 1);
+        let hop = h.hops[0];
+        assert_relative_eq!(hop.length, 1.4, epsilon = 1e-12);
+        assert_relative_eq!(hop.duration, 0.4, epsilon = 1e-12);
+        assert_relative_eq!(hop.max_height, 1.5, epsilon = 1e-12);
+        assert_relative_eq!(
+            hop.impact_angle,
+            (1.0_f64 / 3.0).atan().to_degrees(),
+            epsilon = 1e-9
+        );
+    }
+
+    #[test]
+    fn camera_counts_each_crossing_inside_the_window_once() {
+        let mut c = VirtualCamera::new(0.5, [0.0, 50.0], 1.0);
+        let r = [0.05, 0.05];
+        let m = [1.0, 1.0];
+        let v = [DVec3::ZERO; 2];
+        // grain 0 flies and crosses x = 0.5 twice per second (three samples per
+        // crossing); grain 1 sits in the bed at x = 0.5 and never counts.
+        let mut t = 0.0;
+        let mut x: f64 = 0.0;
+        while t < 3.0 - 1e-9 {
+            let p = [
+                DVec3::new(x.rem_euclid(1.0), 2.0, 0.0),
+                DVec3::new(0.5, 0.5, 0.0),
+            ];
+            c.observe(&snap(t, &p, &v, &r, &m));
+            t += 0.1;
+            x += 0.2;
+        }
+        let p = [
+            DVec3::new(x.rem_euclid(1.0), 2.0, 0.0),
+            DVec3::new(0.5, 0.5, 0.0),
+        ];
+        c.observe(&snap(3.0 + 1e-9, &p, &v, &r, &m));
+        assert_eq!(c.counts, vec![2, 2, 2]);
+        assert_eq!(c.frame_time.len(), 3);
+    }
+}

@@ -1,0 +1,424 @@
+//! Outputs of a run: CSV time series, VTK particle snapshots for ParaView,
+//! and SVG plots (flux series, CCDFs with their power-law fits).
+//!
+//! Every writer takes a path and returns an [`OutputError`] naming it.
+//!
+//! ```
+//! use saltation::output::write_columns_csv;
+//!
+//! let dir = std::env::temp_dir().join("saltation-doc-output");
+//! std::fs::create_dir_all(&dir).unwrap();
+//! let path = dir.join("series.csv");
+//! write_columns_csv(&path, &["time", "flux"], &[&[0.0, 0.001], &[0.0, 0.5]]).unwrap();
+//! let text = std::fs::read_to_string(&path).unwrap();
+//! assert_eq!(text.lines().next(), Some("time,flux"));
+//! assert_eq!(text.lines().count(), 3);
+//! ```
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use glam::DVec3;
+use plotters::prelude::*;
+
+use crate::observe::{Hop, ProfileRow};
+
+/// Writing an output file failed.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// The file could not be created or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The plot could not be drawn.
+    #[error("{path}: plotting failed: {message}")]
+    Plot {
+        /// The file.
+        path: PathBuf,
+        /// What the plotting library said.
+        message: String,
+    },
+    /// The columns given have different lengths or names.
+    #[error("{path}: {message}")]
+    Shape {
+        /// The file.
+        path: PathBuf,
+        /// What is inconsistent.
+        message: String,
+    },
+}
+
+fn io_err(path: &Path) -> impl Fn(std::io::Error) -> OutputError + '_ {
+    move |source| OutputError::Io {
+        path: path.to_owned(),
+        source,
+    }
+}
+
+fn create(path: &Path) -> Result<BufWriter<File>, OutputError> {
+    File::create(path).map(BufWriter::new).map_err(io_err(path))
+}
+
+/// Writes equally long columns as CSV with a header row. Values are written
+/// with Rust's shortest round-trip formatting.
+pub fn write_columns_csv(
+    path: &Path,
+    names: &[&str],
+    columns: &[&[f64]],
+) -> Result<(), OutputError> {
+    if names.len() != columns.len() {
+        return Err(OutputError::Shape {
+            path: path.to_owned(),
+            message: format!("{} names for {} columns", names.len(), columns.len()),
+        });
+    }
+    let rows = columns.first().map_or(0, |c| c.len());
+    if columns.iter().any(|c| c.len() != rows) {
+        return Err(OutputError::Shape {
+            path: path.to_owned(),
+            message: "columns of different lengths".to_owned(),
+        });
+    }
+    let mut w = create(path)?;
+    let e = io_err(path);
+    writeln!(w, "{}", names.join(",")).map_err(&e)?;
+    let mut line = String::new();
+    for r in 0..rows {
+        line.clear();
+        for (c, col) in columns.iter().enumerate() {
+            if c > 0 {
+                line.push(',');
+            }
+            line.push_str(&col[r].to_string());
+        }
+        writeln!(w, "{line}").map_err(&e)?;
+    }
+    w.flush().map_err(&e)
+}
+
+/// Writes the time-averaged height profiles as CSV.
+pub fn write_profiles_csv(path: &Path, rows: &[ProfileRow]) -> Result<(), OutputError> {
+    let col = |f: fn(&ProfileRow) -> f64| rows.iter().map(f).collect::<Vec<_>>();
+    let cols = [
+        col(|r| r.y),
+        col(|r| r.concentration),
+        col(|r| r.velocity),
+        col(|r| r.mass_flux),
+        col(|r| r.wind_speed),
+        col(|r| r.grain_stress),
+        col(|r| r.air_stress),
+    ];
+    let refs: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
+    write_columns_csv(
+        path,
+        &[
+            "y",
+            "concentration",
+            "velocity",
+            "mass_flux",
+            "wind_speed",
+            "grain_stress",
+            "air_stress",
+        ],
+        &refs,
+    )
+}
+
+/// Writes the hops as CSV, one row per hop.
+pub fn write_hops_csv(path: &Path, hops: &[Hop]) -> Result<(), OutputError> {
+    let mut w = create(path)?;
+    let e = io_err(path);
+    writeln!(
+        w,
+        "particle,lift_off_time,duration,length,max_height,lift_off_speed,lift_off_angle,impact_speed,impact_angle"
+    )
+    .map_err(&e)?;
+    for h in hops {
+        writeln!(
+            w,
+            "{},{},{},{},{},{},{},{},{}",
+            h.particle,
+            h.lift_off_time,
+            h.duration,
+            h.length,
+            h.max_height,
+            h.lift_off_speed,
+            h.lift_off_angle,
+            h.impact_speed,
+            h.impact_angle
+        )
+        .map_err(&e)?;
+    }
+    w.flush().map_err(&e)
+}
+
+/// Writes particles as a legacy ASCII VTK poly-data file (points with
+/// `radius`, `velocity` and an integer `status` per point) that ParaView
+/// opens directly (use the "Point Gaussian" or glyph representation with the
+/// radius array).
+pub fn write_vtk(
+    path: &Path,
+    time: f64,
+    position: &[DVec3],
+    velocity: &[DVec3],
+    radius: &[f64],
+    status: &[u8],
+) -> Result<(), OutputError> {
+    let n = position.len();
+    if velocity.len() != n || radius.len() != n || status.len() != n {
+        return Err(OutputError::Shape {
+            path: path.to_owned(),
+            message: "position, velocity, radius and status differ in length".to_owned(),
+        });
+    }
+    let mut w = create(path)?;
+    let e = io_err(path);
+    writeln!(w, "# vtk DataFile Version 3.0").map_err(&e)?;
+    writeln!(w, "saltation particles at t = {time} s").map_err(&e)?;
+    writeln!(w, "ASCII\nDATASET POLYDATA\nPOINTS {n} double").map_err(&e)?;
+    for p in position {
+        writeln!(w, "{} {} {}", p.x, p.y, p.z).map_err(&e)?;
+    }
+    writeln!(w, "VERTICES {n} {}", 2 * n).map_err(&e)?;
+    for i in 0..n {
+        writeln!(w, "1 {i}").map_err(&e)?;
+    }
+    writeln!(
+        w,
+        "POINT_DATA {n}\nSCALARS radius double 1\nLOOKUP_TABLE default"
+    )
+    .map_err(&e)?;
+    for r in radius {
+        writeln!(w, "{r}").map_err(&e)?;
+    }
+    writeln!(w, "SCALARS status int 1\nLOOKUP_TABLE default").map_err(&e)?;
+    for s in status {
+        writeln!(w, "{s}").map_err(&e)?;
+    }
+    writeln!(w, "VECTORS velocity double").map_err(&e)?;
+    for v in velocity {
+        writeln!(w, "{} {} {}", v.x, v.y, v.z).map_err(&e)?;
+    }
+    w.flush().map_err(&e)
+}
+
+fn plot_err(path: &Path) -> impl Fn(String) -> OutputError + '_ {
+    move |message| OutputError::Plot {
+        path: path.to_owned(),
+        message,
+    }
+}
+
+fn padded(lo: f64, hi: f64) -> (f64, f64) {
+    if hi > lo {
+        let pad = 0.05 * (hi - lo);
+        (lo - pad, hi + pad)
+    } else {
+        (lo - 1.0, hi + 1.0)
+    }
+}
+
+/// Plots a time series (e.g. the flux) as an SVG line chart.
+pub fn plot_series_svg(
+    path: &Path,
+    title: &str,
+    y_label: &str,
+    time: &[f64],
+    values: &[f64],
+) -> Result<(), OutputError> {
+    let perr = plot_err(path);
+    let root = SVGBackend::new(path, (900, 400)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| perr(e.to_string()))?;
+    let (t0, t1) = padded(
+        time.first().copied().unwrap_or(0.0),
+        time.last().copied().unwrap_or(1.0),
+    );
+    let (lo, hi) = values
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    let (lo, hi) = if lo.is_finite() {
+        padded(lo, hi)
+    } else {
+        (0.0, 1.0)
+    };
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(t0..t1, lo..hi)
+        .map_err(|e| perr(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .y_desc(y_label)
+        .draw()
+        .map_err(|e| perr(e.to_string()))?;
+    chart
+        .draw_series(LineSeries::new(
+            time.iter().copied().zip(values.iter().copied()),
+            &BLUE,
+        ))
+        .map_err(|e| perr(e.to_string()))?;
+    root.present().map_err(|e| perr(e.to_string()))
+}
+
+/// Empirical complementary CDF P(X ≥ x) of the positive values of a sample,
+/// as sorted `(x, P)` pairs.
+pub fn ccdf(sample: &[f64]) -> Vec<(f64, f64)> {
+    let mut xs: Vec<f64> = sample
+        .iter()
+        .copied()
+        .filter(|x| x.is_finite() && *x > 0.0)
+        .collect();
+    xs.sort_by(f64::total_cmp);
+    let n = xs.len() as f64;
+    xs.iter()
+        .enumerate()
+        .map(|(i, &x)| (x, (n - i as f64) / n))
+        .collect()
+}
+
+/// A continuous power-law fit to draw over a CCDF: P(X ≥ x) ∝ x^(1 − α)
+/// for x ≥ `xmin`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CcdfFit {
+    /// Lower bound of the power-law tail.
+    pub xmin: f64,
+    /// Density exponent α (CCDF slope 1 − α).
+    pub alpha: f64,
+}
+
+/// Plots the CCDF of a sample on log–log axes as SVG, with an optional
+/// power-law fit (anchored at the empirical CCDF value at `xmin`).
+pub fn plot_ccdf_svg(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    sample: &[f64],
+    fit: Option<CcdfFit>,
+) -> Result<(), OutputError> {
+    let perr = plot_err(path);
+    let points = ccdf(sample);
+    let root = SVGBackend::new(path, (600, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| perr(e.to_string()))?;
+    let (xlo, xhi) = match (points.first(), points.last()) {
+        (Some(a), Some(b)) if b.0 > a.0 => (a.0 * 0.8, b.0 * 1.25),
+        (Some(a), _) => (a.0 * 0.5, a.0 * 2.0),
+        _ => (1.0, 10.0),
+    };
+    let ylo = points.last().map_or(0.1, |p| p.1 * 0.5);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d((xlo..xhi).log_scale(), (ylo..1.2).log_scale())
+        .map_err(|e| perr(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_label)
+        .y_desc("P(X ≥ x)")
+        .draw()
+        .map_err(|e| perr(e.to_string()))?;
+    chart
+        .draw_series(
+            points
+                .iter()
+                .map(|&(x, p)| Circle::new((x, p), 3, BLUE.filled())),
+        )
+        .map_err(|e| perr(e.to_string()))?;
+    if let Some(f) = fit {
+        let anchor = points
+            .iter()
+            .find(|p| p.0 >= f.xmin)
+            .map(|p| p.1)
+            .unwrap_or(1.0);
+        let xmax = points.last().map_or(f.xmin, |p| p.0);
+        let line = (0..=50).map(|k| {
+            let x = f.xmin * (xmax / f.xmin).powf(k as f64 / 50.0);
+            (x, anchor * (x / f.xmin).powf(1.0 - f.alpha))
+        });
+        chart
+            .draw_series(LineSeries::new(line, RED.stroke_width(2)))
+            .map_err(|e| perr(e.to_string()))?
+            .label(format!("α = {:.2}, xmin = {:.3}", f.alpha, f.xmin))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE)
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| perr(e.to_string()))?;
+    }
+    root.present().map_err(|e| perr(e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    fn tmp(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("saltation-output-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir.join(name)
+    }
+
+    #[test]
+    fn ccdf_starts_at_one_and_ignores_non_positive_values() {
+        let c = ccdf(&[3.0, 1.0, 2.0, 0.0, -1.0, f64::NAN]);
+        assert_eq!(c.len(), 3);
+        assert_relative_eq!(c[0].0, 1.0);
+        assert_relative_eq!(c[0].1, 1.0);
+        assert_relative_eq!(c[2].1, 1.0 / 3.0);
+    }
+
+    #[test]
+    fn vtk_file_lists_every_particle_with_its_arrays() {
+        let p = tmp("snap.vtk");
+        let pos = [DVec3::new(0.0, 1.0, 2.0), DVec3::new(3.0, 4.0, 5.0)];
+        let vel = [DVec3::X, DVec3::Y];
+        write_vtk(&p, 0.5, &pos, &vel, &[1e-4, 2e-4], &[0, 1]).unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert!(text.contains("POINTS 2 double"));
+        assert!(text.contains("SCALARS radius double 1"));
+        assert!(text.contains("VECTORS velocity double"));
+        assert!(write_vtk(&p, 0.5, &pos, &vel, &[1e-4], &[0, 1]).is_err());
+    }
+
+    #[test]
+    fn plots_are_written_as_svg() {
+        let p = tmp("flux.svg");
+        plot_series_svg(&p, "flux", "q", &[0.0, 1.0, 2.0], &[0.0, 1.0, 0.5]).unwrap();
+        assert!(std::fs::read_to_string(&p).unwrap().contains("<svg"));
+        let p = tmp("ccdf.svg");
+        let sample: Vec<f64> = (1..100).map(|k| 1.0 / (k as f64 / 100.0)).collect();
+        plot_ccdf_svg(
+            &p,
+            "sizes",
+            "size",
+            &sample,
+            Some(CcdfFit {
+                xmin: 1.5,
+                alpha: 2.0,
+            }),
+        )
+        .unwrap();
+        assert!(std::fs::read_to_string(&p).unwrap().contains("<svg"));
+    }
+
+    #[test]
+    fn unwritable_path_names_the_file() {
+        let bad = Path::new("/nonexistent-dir-saltation/x.csv");
+        let e = write_columns_csv(bad, &["a"], &[&[1.0]]).unwrap_err();
+        assert!(e.to_string().contains("nonexistent-dir-saltation"));
+    }
+}

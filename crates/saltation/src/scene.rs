@@ -1,0 +1,503 @@
+//! The scene: every physical and numerical parameter of a saltation run, with
+//! the paper's numerical setup as the default preset.
+//!
+//! Coordinates: x streamwise (wind), y vertical (gravity along −y), z spanwise.
+//! SI units, except the box, which is given in mean grain diameters D.
+//!
+//! # The paper's box (decision D1)
+//! The paper gives the box as "(700 × 50 × 7.5) D³" without an axis order and
+//! calls A = (50 × 7.5) D² "the area of the bottom of the channel". The only
+//! reading in which A is the bottom area is **height Ly = 700 D, streamwise
+//! Lx = 50 D, spanwise Lz = 7.5 D** (periodic in x and z); read as (x, y, z) the
+//! box would be 50 D tall — too low for centimetre hops above a 12 D bed — and
+//! A would overstate the flux 14×. [`SceneConfig::paper`] uses that reading.
+//!
+//! ```
+//! use saltation::SceneConfig;
+//!
+//! let scene = SceneConfig::paper();
+//! assert_eq!(scene.box_d, [50.0, 700.0, 7.5]);
+//! // u* at θ/θc = 1.02 with θc = 0.0072 and D = 200 µm
+//! assert!((scene.shear_velocity(1.02) - 0.1803).abs() < 1e-3);
+//! // the paper's ⟨ε⟩ is per volume (kg m⁻¹ s⁻³); the tracers get it per mass
+//! assert!((scene.dissipation_per_mass() - scene.dissipation / 1.174).abs() < 1e-15);
+//! scene.validate().unwrap();
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+use crate::schedule::Schedule;
+
+/// How the tracer velocity acts on a grain (saltation_physics.md §7).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TurbulenceMode {
+    /// The seed's u = u(y) + u_s: the tracer velocity enters the relative
+    /// velocity of drag (and lift). The default.
+    RelativeVelocity,
+    /// The tracer acceleration is added as a direct force m a_s (the seed also
+    /// speaks of "stochastic turbulent forces"); drag sees the mean wind only.
+    DirectForce,
+    /// No turbulence: the deterministic case.
+    Off,
+}
+
+/// Which rule gives the bed height h0 (saltation_physics.md §6.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BedHeightRule {
+    /// Height where the horizontally averaged solid fraction first drops below
+    /// `bed_fraction_drop` × the bulk bed value. The default.
+    SolidFraction,
+}
+
+/// Every parameter of a run. [`SceneConfig::paper`] (= `Default`) is the
+/// paper's numerical setup with the defaults of `saltation_physics.md`; each
+/// field is recorded in the run's metadata JSON.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SceneConfig {
+    // --- geometry -------------------------------------------------------
+    /// Box extents `[Lx, Ly, Lz]` (streamwise, height, spanwise) in mean
+    /// diameters D. Paper: `[50, 700, 7.5]` (see the module docs, D1).
+    pub box_d: [f64; 3],
+    /// Number of grain layers of the settled bed (paper: 12).
+    pub bed_layers: f64,
+
+    // --- grains ---------------------------------------------------------
+    /// Mean grain diameter D (m). Paper: 200 µm.
+    pub diameter: f64,
+    /// Standard deviation of the Gaussian diameter distribution, relative to D
+    /// (paper: 0.15).
+    pub diameter_sigma: f64,
+    /// Diameters are redrawn outside ± this many σ (default 3).
+    pub diameter_truncation: f64,
+    /// Grain density ρs (kg/m³). Paper: 2650.
+    pub grain_density: f64,
+
+    // --- contacts (D5) --------------------------------------------------
+    /// Normal spring stiffness kn (N/m), grain–grain and grain–wall. Default 500.
+    pub stiffness: f64,
+    /// Tangential / normal stiffness ratio kt/kn (default 2/7).
+    pub stiffness_ratio: f64,
+    /// Normal restitution coefficient e (default 0.9).
+    pub restitution: f64,
+    /// Coulomb friction coefficient μ (default 0.5).
+    pub friction: f64,
+    /// DEM time step (s). Default 1e-6.
+    pub dt: f64,
+    /// Gravitational acceleration (m/s²).
+    pub gravity: f64,
+
+    // --- air and wind (§5, §6) ------------------------------------------
+    /// Air density ρa (kg/m³). Paper: 1.174.
+    pub air_density: f64,
+    /// Air dynamic viscosity μa (Pa s). Default 1.87e-5.
+    pub air_viscosity: f64,
+    /// von Kármán constant κ (paper: 0.4).
+    pub von_karman: f64,
+    /// Roughness length y0 relative to D (paper: 1/30).
+    pub roughness_d: f64,
+    /// Threshold Shields number θc (D4: the tunnel value 0.0072).
+    pub shields_threshold: f64,
+    /// θ/θc, possibly following a schedule (paper: 1.02).
+    pub shields_ratio: Schedule,
+    /// Profile cell height Δy relative to D (default 0.5).
+    pub wind_cell_d: f64,
+    /// Grain-borne stress is accumulated over this many DEM steps before the
+    /// profile is re-solved (default 100).
+    pub wind_window_steps: u64,
+    /// Under-relaxation factor of the profile update (default 0.1).
+    pub wind_relaxation: f64,
+    /// Rule for the bed height h0.
+    pub bed_height_rule: BedHeightRule,
+    /// h0 is where the solid fraction first drops below this fraction of the
+    /// bulk bed value (default 0.5).
+    pub bed_fraction_drop: f64,
+    /// Pressure-difference lift (Kok & Renno 2009), off by default.
+    pub lift: bool,
+    /// Lift coefficient relative to the drag coefficient (default 0.85).
+    pub lift_ratio: f64,
+
+    // --- turbulence (§7, D2, D3) ------------------------------------------
+    /// Mean dissipation ⟨ε⟩ **per unit volume** in the paper's unit
+    /// kg m⁻¹ s⁻³ (= W/m³; D3). Divide by ρa for m²/s³.
+    pub dissipation: f64,
+    /// Reference Lagrangian time T_L0 (s): σu² = C0 (⟨ε⟩/ρa) T_L0 / 2. The
+    /// single calibration knob of the paper scene (D2); default 0.1 s.
+    pub lagrangian_time: f64,
+    /// Lagrangian structure-function constant C0 (default 6).
+    pub c0: f64,
+    /// Kolmogorov acceleration constant a0 (default 6).
+    pub a0: f64,
+    /// Variance of χ = ln(ε/⟨ε⟩) (default 1.0).
+    pub chi_variance: f64,
+    /// Correlation time of χ (s); `None` (the default) means T_L0.
+    pub chi_time: Option<f64>,
+    /// Vertical / streamwise velocity-fluctuation ratio (default 1: isotropic).
+    pub vertical_sigma_ratio: f64,
+    /// How the tracer velocity acts on the grains.
+    pub turbulence_mode: TurbulenceMode,
+    /// Tracers advance every this many DEM steps (default 10).
+    pub tracer_every: u64,
+
+    // --- feeding ------------------------------------------------------------
+    /// Feed rate (kg m⁻¹ s⁻¹: mass per unit width and time, like q), possibly
+    /// scheduled. Default 0 (no feeding).
+    pub feed_rate: Schedule,
+    /// Height above h0 (in D) at which fed grains are injected (default 10).
+    pub feed_height_d: f64,
+
+    // --- observation ------------------------------------------------------------
+    /// Sampling interval of the time series (s). Default 1 ms.
+    pub sample_interval: f64,
+    /// Grains whose centre is this many D above h0 count as airborne (default 2).
+    pub airborne_height_d: f64,
+    /// Frame period of the virtual camera (s). Default 1/30 s.
+    pub camera_frame: f64,
+    /// Bottom and top of the camera window, in D above h0 (default 2 and 700).
+    pub camera_window_d: [f64; 2],
+    /// Minimum crossings per frame for a frame to be active (default 1).
+    pub camera_threshold: f64,
+    /// Bursts closer than this quiet time (s) merge (the seed's 3 s rule scaled
+    /// to simulated durations; default 0.25 s).
+    pub burst_quiescence: f64,
+    /// Initial transient excluded from means (s). Default 0.
+    pub transient: f64,
+    /// Interval of VTK snapshots (s); 0 = none. Default 0.
+    pub snapshot_interval: f64,
+}
+
+impl Default for SceneConfig {
+    fn default() -> Self {
+        SceneConfig::paper()
+    }
+}
+
+impl SceneConfig {
+    /// The paper's numerical setup (Carneiro, Rasmussen & Herrmann 2015) with
+    /// the defaults of saltation_physics.md and decisions.md.
+    pub fn paper() -> Self {
+        SceneConfig {
+            box_d: [50.0, 700.0, 7.5],
+            bed_layers: 12.0,
+            diameter: 200e-6,
+            diameter_sigma: 0.15,
+            diameter_truncation: 3.0,
+            grain_density: 2650.0,
+            stiffness: 500.0,
+            stiffness_ratio: 2.0 / 7.0,
+            restitution: 0.9,
+            friction: 0.5,
+            dt: 1e-6,
+            gravity: 9.81,
+            air_density: 1.174,
+            air_viscosity: 1.87e-5,
+            von_karman: 0.4,
+            roughness_d: 1.0 / 30.0,
+            shields_threshold: 0.0072,
+            shields_ratio: Schedule::constant(1.02),
+            wind_cell_d: 0.5,
+            wind_window_steps: 100,
+            wind_relaxation: 0.1,
+            bed_height_rule: BedHeightRule::SolidFraction,
+            bed_fraction_drop: 0.5,
+            lift: false,
+            lift_ratio: 0.85,
+            dissipation: 0.02,
+            lagrangian_time: 0.1,
+            c0: 6.0,
+            a0: 6.0,
+            chi_variance: 1.0,
+            chi_time: None,
+            vertical_sigma_ratio: 1.0,
+            turbulence_mode: TurbulenceMode::RelativeVelocity,
+            tracer_every: 10,
+            feed_rate: Schedule::constant(0.0),
+            feed_height_d: 10.0,
+            sample_interval: 1e-3,
+            airborne_height_d: 2.0,
+            camera_frame: 1.0 / 30.0,
+            camera_window_d: [2.0, 700.0],
+            camera_threshold: 1.0,
+            burst_quiescence: 0.25,
+            transient: 0.0,
+            snapshot_interval: 0.0,
+        }
+    }
+
+    /// A smaller scene for quick runs and tests: the paper's physics in a box
+    /// of `lx_d × 150 D × lz_d` with `layers` bed layers.
+    pub fn small(lx_d: f64, lz_d: f64, layers: f64) -> Self {
+        SceneConfig {
+            box_d: [lx_d, 150.0, lz_d],
+            bed_layers: layers,
+            camera_window_d: [2.0, 150.0],
+            ..SceneConfig::paper()
+        }
+    }
+
+    /// Box extents in metres `[Lx, Ly, Lz]`.
+    pub fn box_size(&self) -> [f64; 3] {
+        self.box_d.map(|l| l * self.diameter)
+    }
+
+    /// Footprint A = Lx Lz (m²), the area that normalises the flux.
+    pub fn footprint(&self) -> f64 {
+        let [lx, _, lz] = self.box_size();
+        lx * lz
+    }
+
+    /// Roughness length y0 (m).
+    pub fn roughness(&self) -> f64 {
+        self.roughness_d * self.diameter
+    }
+
+    /// Shear velocity u* (m/s) at the given θ/θc:
+    /// u* = √(θ (ρs/ρa − 1) g D).
+    pub fn shear_velocity(&self, shields_ratio: f64) -> f64 {
+        let s = self.grain_density / self.air_density;
+        (shields_ratio * self.shields_threshold * (s - 1.0) * self.gravity * self.diameter).sqrt()
+    }
+
+    /// Flux scale ρs √((s−1) g D³) (kg m⁻¹ s⁻¹) that makes Q* = q / scale.
+    pub fn flux_scale(&self) -> f64 {
+        let s = self.grain_density / self.air_density;
+        self.grain_density * ((s - 1.0) * self.gravity * self.diameter.powi(3)).sqrt()
+    }
+
+    /// Mass of a grain of the mean diameter (kg).
+    pub fn mean_grain_mass(&self) -> f64 {
+        self.grain_density * std::f64::consts::PI / 6.0 * self.diameter.powi(3)
+    }
+
+    /// ⟨ε⟩ per unit mass (m²/s³) = `dissipation` / ρa (D3).
+    pub fn dissipation_per_mass(&self) -> f64 {
+        self.dissipation / self.air_density
+    }
+
+    /// Tracer velocity standard deviation σu = √(C0 (⟨ε⟩/ρa) T_L0 / 2) (m/s).
+    pub fn tracer_sigma(&self) -> f64 {
+        (self.c0 * self.dissipation_per_mass() * self.lagrangian_time / 2.0).sqrt()
+    }
+
+    /// Expected number of grains of the bed: layers × Lx Lz / D² × φ / ((π/6)
+    /// (1 + 3σ²)) with φ = 0.6 (saltation_physics.md §1).
+    pub fn expected_grain_count(&self) -> f64 {
+        let [lx, _, lz] = self.box_d;
+        let s2 = self.diameter_sigma * self.diameter_sigma;
+        self.bed_layers * lx * lz * 0.6 / (std::f64::consts::PI / 6.0 * (1.0 + 3.0 * s2))
+    }
+
+    /// Correlation time of χ (s): `chi_time`, or T_L0 when unset.
+    pub fn chi_time(&self) -> f64 {
+        self.chi_time.unwrap_or(self.lagrangian_time)
+    }
+
+    /// Number of DEM steps in `seconds`, rounded to the nearest step (at least 1).
+    pub fn steps_in(&self, seconds: f64) -> u64 {
+        ((seconds / self.dt).round() as u64).max(1)
+    }
+
+    /// Checks every parameter; the error names the field and says why.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let positive = [
+            ("box_d[0]", self.box_d[0]),
+            ("box_d[1]", self.box_d[1]),
+            ("box_d[2]", self.box_d[2]),
+            ("bed_layers", self.bed_layers),
+            ("diameter", self.diameter),
+            ("diameter_truncation", self.diameter_truncation),
+            ("grain_density", self.grain_density),
+            ("stiffness", self.stiffness),
+            ("stiffness_ratio", self.stiffness_ratio),
+            ("dt", self.dt),
+            ("gravity", self.gravity),
+            ("air_density", self.air_density),
+            ("air_viscosity", self.air_viscosity),
+            ("von_karman", self.von_karman),
+            ("roughness_d", self.roughness_d),
+            ("shields_threshold", self.shields_threshold),
+            ("wind_cell_d", self.wind_cell_d),
+            ("lagrangian_time", self.lagrangian_time),
+            ("c0", self.c0),
+            ("a0", self.a0),
+            ("chi_time", self.chi_time()),
+            ("vertical_sigma_ratio", self.vertical_sigma_ratio),
+            ("feed_height_d", self.feed_height_d),
+            ("sample_interval", self.sample_interval),
+            ("camera_frame", self.camera_frame),
+            ("burst_quiescence", self.burst_quiescence),
+        ];
+        for (field, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ConfigError::new(field, v, "must be finite and > 0"));
+            }
+        }
+        let non_negative = [
+            ("diameter_sigma", self.diameter_sigma),
+            ("friction", self.friction),
+            ("dissipation", self.dissipation),
+            ("chi_variance", self.chi_variance),
+            ("lift_ratio", self.lift_ratio),
+            ("airborne_height_d", self.airborne_height_d),
+            ("camera_threshold", self.camera_threshold),
+            ("transient", self.transient),
+            ("snapshot_interval", self.snapshot_interval),
+        ];
+        for (field, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ConfigError::new(field, v, "must be finite and >= 0"));
+            }
+        }
+        if !(self.restitution > 0.0 && self.restitution <= 1.0) {
+            return Err(ConfigError::new(
+                "restitution",
+                self.restitution,
+                "must be in (0, 1]",
+            ));
+        }
+        if !(self.wind_relaxation > 0.0 && self.wind_relaxation <= 1.0) {
+            return Err(ConfigError::new(
+                "wind_relaxation",
+                self.wind_relaxation,
+                "must be in (0, 1]",
+            ));
+        }
+        if !(self.bed_fraction_drop > 0.0 && self.bed_fraction_drop < 1.0) {
+            return Err(ConfigError::new(
+                "bed_fraction_drop",
+                self.bed_fraction_drop,
+                "must be in (0, 1)",
+            ));
+        }
+        if self.diameter_sigma * self.diameter_truncation >= 1.0 {
+            return Err(ConfigError::new(
+                "diameter_sigma",
+                self.diameter_sigma,
+                "σ × truncation must stay below 1 (no non-positive diameters)",
+            ));
+        }
+        if self.wind_window_steps == 0 {
+            return Err(ConfigError::new("wind_window_steps", 0.0, "must be >= 1"));
+        }
+        if self.tracer_every == 0 {
+            return Err(ConfigError::new("tracer_every", 0.0, "must be >= 1"));
+        }
+        let [lo, hi] = self.camera_window_d;
+        if !(lo.is_finite() && hi.is_finite() && hi > lo) {
+            return Err(ConfigError::new(
+                "camera_window_d",
+                lo,
+                "needs finite bottom < top",
+            ));
+        }
+        if self.bed_layers + 2.0 >= self.box_d[1] {
+            return Err(ConfigError::new(
+                "box_d[1]",
+                self.box_d[1],
+                "the box must be taller than the bed",
+            ));
+        }
+        let (rlo, _) = self.shields_ratio.range();
+        if rlo < 0.0 {
+            return Err(ConfigError::new(
+                "shields_ratio",
+                rlo,
+                "θ/θc must be >= 0 at all times",
+            ));
+        }
+        let (flo, _) = self.feed_rate.range();
+        if flo < 0.0 {
+            return Err(ConfigError::new(
+                "feed_rate",
+                flo,
+                "the feed rate must be >= 0 at all times",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// A parameter of the scene is invalid.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("scene parameter `{field}` = {value}: {reason}")]
+pub struct ConfigError {
+    /// The field of [`SceneConfig`].
+    pub field: &'static str,
+    /// The value given.
+    pub value: f64,
+    /// What is wrong with it.
+    pub reason: &'static str,
+}
+
+impl ConfigError {
+    fn new(field: &'static str, value: f64, reason: &'static str) -> Self {
+        ConfigError {
+            field,
+            value,
+            reason,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn paper_preset_has_the_papers_numbers() {
+        let s = SceneConfig::paper();
+        assert_relative_eq!(
+            s.footprint(),
+            50.0 * 7.5 * 200e-6 * 200e-6,
+            max_relative = 1e-12
+        );
+        assert_relative_eq!(s.roughness(), 200e-6 / 30.0, max_relative = 1e-12);
+        // saltation_physics.md §2: u* = 2.104 √θ, flux scale 1.115 kg/(m s)
+        assert_relative_eq!(
+            s.shear_velocity(1.0),
+            2.104 * 0.0072_f64.sqrt(),
+            max_relative = 1e-3
+        );
+        assert_relative_eq!(s.flux_scale(), 1.115, max_relative = 1e-3);
+        assert_relative_eq!(s.mean_grain_mass(), 1.110e-8, max_relative = 1e-3);
+        // ≈ 4.8e3 grains
+        assert!((4500.0..5100.0).contains(&s.expected_grain_count()));
+        s.validate().unwrap();
+    }
+
+    #[test]
+    fn tracer_sigma_spans_the_specs_range() {
+        // §7: σu ≈ 0.05–0.12 m/s over ⟨ε⟩ = 0.01–0.06 at T_L0 = 0.1 s
+        let mut s = SceneConfig::paper();
+        s.dissipation = 0.01;
+        assert!((0.04..0.06).contains(&s.tracer_sigma()));
+        s.dissipation = 0.06;
+        assert!((0.10..0.13).contains(&s.tracer_sigma()));
+    }
+
+    #[test]
+    fn invalid_parameters_name_their_field() {
+        let mut s = SceneConfig::paper();
+        s.dissipation = f64::NAN;
+        assert_eq!(s.validate().unwrap_err().field, "dissipation");
+        let mut s = SceneConfig::paper();
+        s.restitution = 1.5;
+        assert_eq!(s.validate().unwrap_err().field, "restitution");
+        let mut s = SceneConfig::paper();
+        s.shields_ratio = Schedule::constant(-1.0);
+        assert_eq!(s.validate().unwrap_err().field, "shields_ratio");
+        let mut s = SceneConfig::paper();
+        s.dt = -1.0;
+        assert_eq!(s.validate().unwrap_err().field, "dt");
+    }
+
+    #[test]
+    fn config_round_trips_through_json() {
+        let s = SceneConfig::paper();
+        let text = serde_json::to_string(&s).unwrap();
+        let back: SceneConfig = serde_json::from_str(&text).unwrap();
+        assert_eq!(s, back);
+    }
+}
