@@ -263,6 +263,17 @@ impl WindProfile {
         Ok(())
     }
 
+    /// Changes the imposed shear velocity u* (m/s), e.g. to follow a schedule of θ, keeping
+    /// the relaxed profile and the feedback window: the new τ = ρa u*² enters the re-solve at
+    /// the next [`Self::update`], and the unladen log law above the grid at once.
+    pub fn set_shear_velocity(&mut self, shear_velocity: f64) -> Result<(), WindError> {
+        positive("shear velocity", shear_velocity)?;
+        self.cfg.shear_velocity = shear_velocity;
+        self.tau = self.cfg.air.density * shear_velocity * shear_velocity;
+        self.rebuild();
+        Ok(())
+    }
+
     /// Imposed total shear stress τ = ρa u*² (Pa).
     pub fn shear_stress(&self) -> f64 {
         self.tau

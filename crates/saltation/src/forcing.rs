@@ -1,0 +1,297 @@
+//! The scene's forcings, all through the DEM crate's batch
+//! [`Forcing`](saltation_dem::Forcing) trait (decisions.md D7): gravity (the
+//! DEM crate's [`Gravity`]), the fluid force of the wind profile plus each
+//! grain's tracer velocity ([`FluidForce`], with optional lift), and grain
+//! feeding ([`Feed`]). [`SceneForcing`] composes them, plus any forcing a
+//! user adds, into the one forcing the engine applies per step.
+//!
+//! A user forcing is any `Forcing`:
+//!
+//! ```
+//! use glam::DVec3;
+//! use saltation::dem::{Forcing, ForcingContext, ParticleView};
+//!
+//! /// A spanwise push on every awake grain (e.g. a cross wind).
+//! struct CrossWind(f64);
+//! impl Forcing for CrossWind {
+//!     fn apply(&mut self, ctx: &ForcingContext<'_>, p: &ParticleView<'_>, force: &mut [DVec3]) {
+//!         for &i in ctx.awake {
+//!             force[i as usize].z += self.0 * p.mass[i as usize];
+//!         }
+//!     }
+//! }
+//! let _boxed: Box<dyn Forcing> = Box::new(CrossWind(0.1));
+//! ```
+
+use glam::DVec3;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64;
+use saltation_dem::{Forcing, ForcingContext, Gravity, ParticleView, Status};
+use saltation_wind::{DragModel, GrainStressBins, Lift, WindProfile};
+
+use crate::scene::TurbulenceMode;
+
+/// The fluid force on every grain whose centre is above the bed height h0
+/// (saltation_physics.md §5, D6): drag from u_r = u(y) ex + u_s − v with the
+/// Cheng law (and the optional lift), where u_s is the grain's tracer velocity
+/// in [`TurbulenceMode::RelativeVelocity`] mode, or drag with u_s = 0 plus
+/// the direct force m a_s in [`TurbulenceMode::DirectForce`] mode.
+///
+/// Awake grains are visited every step through the engine's awake list.
+/// Asleep grains above h0 (the exposed bed surface) are visited only on the
+/// steps flagged by [`FluidForce::set_check_asleep`] (the tracer clock, as
+/// D6 allows), from a list the simulation refreshes then; a force above the
+/// engine's wake threshold wakes them.
+///
+/// The streamwise force of every grain above h0 is accumulated, scaled by
+/// 1/Nw, into the wind-feedback window ([`FluidForce::window`]), so that one
+/// recorded step of the window is the window average.
+#[derive(Debug)]
+pub struct FluidForce {
+    /// The mean wind profile.
+    pub wind: WindProfile,
+    /// Drag law (Cheng 1997 by default).
+    pub drag: DragModel,
+    /// Lift (off by default).
+    pub lift: Lift,
+    /// How the tracer acts.
+    pub mode: TurbulenceMode,
+    /// Tracer velocity u_s per particle (m/s).
+    pub tracer_velocity: Vec<DVec3>,
+    /// Tracer acceleration a_s per particle (m/s²), used in direct-force mode.
+    pub tracer_acceleration: Vec<DVec3>,
+    /// The feedback window: Σ Fx / Nw binned by grain height.
+    pub window: GrainStressBins,
+    window_scale: f64,
+    exposed_asleep: Vec<u32>,
+    check_asleep: bool,
+    overflow: bool,
+}
+
+impl FluidForce {
+    /// A fluid forcing on `wind` for `particles` grains, averaging the
+    /// feedback over windows of `window_steps` steps.
+    pub fn new(wind: WindProfile, particles: usize, mode: TurbulenceMode, lift: Lift) -> Self {
+        let window = wind.new_stress_bins();
+        let window_scale = 1.0 / f64::from(wind.config().window_steps);
+        FluidForce {
+            wind,
+            drag: DragModel::Cheng,
+            lift,
+            mode,
+            tracer_velocity: vec![DVec3::ZERO; particles],
+            tracer_acceleration: vec![DVec3::ZERO; particles],
+            window,
+            window_scale,
+            exposed_asleep: Vec::new(),
+            check_asleep: true,
+            overflow: false,
+        }
+    }
+
+    /// Whether the next application also visits the asleep grains above h0.
+    pub fn set_check_asleep(&mut self, on: bool) {
+        self.check_asleep = on;
+    }
+
+    /// Refreshes the list of asleep grains whose centre is above h0.
+    pub fn refresh_exposed(&mut self, position: &[DVec3], status: &[Status]) {
+        let h0 = self.wind.bed_height();
+        self.exposed_asleep.clear();
+        for (i, (p, s)) in position.iter().zip(status).enumerate() {
+            if *s == Status::Asleep && p.y > h0 {
+                self.exposed_asleep.push(i as u32);
+            }
+        }
+    }
+
+    /// Whether a force too large for the feedback accumulator was dropped
+    /// from the window since the last call (and clears the flag).
+    pub fn take_overflow(&mut self) -> bool {
+        std::mem::take(&mut self.overflow)
+    }
+
+    #[inline]
+    fn one(&mut self, i: usize, p: &ParticleView<'_>, force: &mut [DVec3]) {
+        let x = p.position[i];
+        if x.y <= self.wind.bed_height() {
+            return;
+        }
+        let v = p.velocity[i];
+        let us = match self.mode {
+            TurbulenceMode::RelativeVelocity => self.tracer_velocity[i],
+            TurbulenceMode::DirectForce | TurbulenceMode::Off => DVec3::ZERO,
+        };
+        let f = self.wind.fluid_force(
+            &self.drag,
+            self.lift,
+            x.y,
+            2.0 * p.radius[i],
+            v.to_array(),
+            us.to_array(),
+        );
+        let mut f = DVec3::from_array(f);
+        if self.mode == TurbulenceMode::DirectForce {
+            f += p.mass[i] * self.tracer_acceleration[i];
+        }
+        force[i] += f;
+        if self.window.add(x.y, f.x * self.window_scale).is_err() {
+            self.overflow = true;
+        }
+    }
+}
+
+impl Forcing for FluidForce {
+    fn apply(&mut self, ctx: &ForcingContext<'_>, p: &ParticleView<'_>, force: &mut [DVec3]) {
+        for &i in ctx.awake {
+            self.one(i as usize, p, force);
+        }
+        if self.check_asleep {
+            let list = std::mem::take(&mut self.exposed_asleep);
+            for &i in &list {
+                if p.status[i as usize] == Status::Asleep {
+                    self.one(i as usize, p, force);
+                }
+            }
+            self.exposed_asleep = list;
+        }
+    }
+}
+
+/// Grain feeding (the tunnel's upwind supply, for the hysteresis runs): at a
+/// rate of `rate` kg m⁻¹ s⁻¹ (mass per unit span and time), surface grains
+/// are launched straight up with the speed that takes their centre to
+/// `height` above h0; the wind then carries them. In a periodic box this
+/// re-injects bed grains instead of adding new ones, so the grain count stays
+/// fixed (documented in docs/architecture.md).
+///
+/// Each launch is one step's force m Δv / dt on the top grain nearest a
+/// random point of the footprint (seeded, reproducible).
+#[derive(Debug, Clone)]
+pub struct Feed {
+    /// Feed rate (kg m⁻¹ s⁻¹); change it between steps to follow a schedule.
+    pub rate: f64,
+    /// Launch apex above h0 (m).
+    pub height: f64,
+    /// Current bed height h0 (m), set by the simulation.
+    pub bed_height: f64,
+    /// Gravity (m/s², positive).
+    pub gravity: f64,
+    /// Mean grain mass (kg).
+    pub grain_mass: f64,
+    /// Mean grain diameter (m): the search radius for the launched grain.
+    pub diameter: f64,
+    pending: f64,
+    launched: u64,
+    rng: Pcg64,
+}
+
+impl Feed {
+    /// A feeder with no rate yet.
+    pub fn new(height: f64, gravity: f64, grain_mass: f64, diameter: f64, seed: u64) -> Self {
+        Feed {
+            rate: 0.0,
+            height,
+            bed_height: 0.0,
+            gravity,
+            grain_mass,
+            diameter,
+            pending: 0.0,
+            launched: 0,
+            rng: Pcg64::seed_from_u64(seed ^ 0xFEED_F00D_u64),
+        }
+    }
+
+    /// Grains launched so far.
+    pub fn launched(&self) -> u64 {
+        self.launched
+    }
+
+    fn launch_one(&mut self, ctx: &ForcingContext<'_>, p: &ParticleView<'_>, force: &mut [DVec3]) {
+        let b = ctx.sim_box;
+        let target = DVec3::new(
+            self.rng.random::<f64>() * b.lx(),
+            0.0,
+            self.rng.random::<f64>() * b.lz(),
+        );
+        // The grain with the highest top within one mean diameter (horizontal,
+        // periodic) of the target point, not already flying.
+        let reach = self.diameter;
+        let mut best: Option<(usize, f64)> = None;
+        for i in 0..p.position.len() {
+            if p.status[i] == Status::Fixed {
+                continue;
+            }
+            let x = p.position[i];
+            if x.y > self.bed_height + 2.0 * p.radius[i] + reach {
+                continue; // airborne already
+            }
+            let mut d = b.minimum_image(x - target);
+            d.y = 0.0;
+            if d.length_squared() > reach * reach {
+                continue;
+            }
+            let top = x.y + p.radius[i];
+            if best.is_none_or(|(_, t)| top > t) {
+                best = Some((i, top));
+            }
+        }
+        if let Some((i, _)) = best {
+            let rise = (self.bed_height + self.height - p.position[i].y).max(0.0);
+            let vy = (2.0 * self.gravity * rise).sqrt();
+            let dv = DVec3::new(0.0, vy, 0.0) - p.velocity[i];
+            force[i] += p.mass[i] * dv / ctx.dt;
+            self.launched += 1;
+        }
+    }
+}
+
+impl Forcing for Feed {
+    fn apply(&mut self, ctx: &ForcingContext<'_>, p: &ParticleView<'_>, force: &mut [DVec3]) {
+        if self.rate <= 0.0 || ctx.step == 0 {
+            return;
+        }
+        // grains per second = rate × Lz / m
+        self.pending += self.rate * ctx.sim_box.lz() / self.grain_mass * ctx.dt;
+        while self.pending >= 1.0 {
+            self.pending -= 1.0;
+            self.launch_one(ctx, p, force);
+        }
+    }
+}
+
+/// The composed forcing of a scene, applied once per step in this order:
+/// gravity, fluid force (drag with tracer velocities, optional lift), feed,
+/// then the user's forcings in the order they were added.
+pub struct SceneForcing {
+    /// Gravity.
+    pub gravity: Gravity,
+    /// The fluid force and the wind it reads.
+    pub fluid: FluidForce,
+    /// Grain feeding.
+    pub feed: Feed,
+    /// User forcings.
+    pub user: Vec<Box<dyn Forcing>>,
+}
+
+impl std::fmt::Debug for SceneForcing {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SceneForcing")
+            .field("gravity", &self.gravity)
+            .field("fluid", &self.fluid)
+            .field("feed", &self.feed)
+            .field("user", &self.user.len())
+            .finish()
+    }
+}
+
+impl Forcing for SceneForcing {
+    fn apply(&mut self, ctx: &ForcingContext<'_>, p: &ParticleView<'_>, force: &mut [DVec3]) {
+        self.gravity.apply(ctx, p, force);
+        self.fluid.apply(ctx, p, force);
+        self.feed.apply(ctx, p, force);
+        for f in &mut self.user {
+            f.apply(ctx, p, force);
+        }
+    }
+}

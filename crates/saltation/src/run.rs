@@ -1,0 +1,438 @@
+//! The run driver: prepares (or reuses) the settled bed, advances a
+//! [`Simulation`] for a duration, shows progress, stops cleanly on request
+//! (Ctrl-C), detects bursts in the virtual camera's activity and writes every
+//! output.
+//!
+//! ```no_run
+//! use saltation::run::{run_scene, RunOptions};
+//! use saltation::SceneConfig;
+//!
+//! let mut scene = SceneConfig::paper();
+//! scene.dissipation = 0.03; // kg m⁻¹ s⁻³
+//! let report = run_scene(&scene, &RunOptions::new(2.0)).unwrap();
+//! println!("{} bursts, mean flux {}", report.summary.bursts, report.summary.mean_flux);
+//! ```
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use saltation_bursts::{Activity, Config as BurstConfig, Merge, Rational, detect_series};
+use serde::Serialize;
+
+use crate::bed::{BedError, settled_bed};
+use crate::observe::TransportSeries;
+use crate::output::{self, CcdfFit, OutputError};
+use crate::scene::{ConfigError, SceneConfig};
+use crate::sim::{SimError, Simulation};
+
+/// How to run a scene.
+#[derive(Debug, Clone)]
+pub struct RunOptions {
+    /// Simulated duration (s).
+    pub duration: f64,
+    /// Seed of the bed packing and the tracer streams.
+    pub seed: u64,
+    /// Folder for the outputs; `None` writes nothing.
+    pub out_dir: Option<PathBuf>,
+    /// Folder of cached settled beds; `None` = `saltation-beds` in the
+    /// system temporary directory.
+    pub bed_cache: Option<PathBuf>,
+    /// Show a progress bar on stderr.
+    pub progress: bool,
+    /// Set to `true` (e.g. from a Ctrl-C handler) to end the run at the next
+    /// step; everything observed so far is kept and written.
+    pub stop: Option<Arc<AtomicBool>>,
+}
+
+impl RunOptions {
+    /// Defaults: seed 1, no outputs, the default bed cache, no progress bar.
+    pub fn new(duration: f64) -> Self {
+        RunOptions {
+            duration,
+            seed: 1,
+            out_dir: None,
+            bed_cache: None,
+            progress: false,
+            stop: None,
+        }
+    }
+
+    fn cache_dir(&self) -> PathBuf {
+        self.bed_cache
+            .clone()
+            .unwrap_or_else(|| std::env::temp_dir().join("saltation-beds"))
+    }
+}
+
+/// Why a run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// The scene is invalid.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The duration is not a positive finite number of seconds.
+    #[error("duration must be finite and > 0 s, got {0}")]
+    Duration(f64),
+    /// Preparing or loading the bed failed.
+    #[error(transparent)]
+    Bed(#[from] BedError),
+    /// The simulation failed (outputs up to that point were written).
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// Writing an output failed.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// Burst detection rejected the activity series.
+    #[error("burst detection: {0}")]
+    Bursts(String),
+}
+
+impl OutputError {
+    /// The file the error is about.
+    pub fn path(&self) -> &Path {
+        match self {
+            OutputError::Io { path, .. }
+            | OutputError::Plot { path, .. }
+            | OutputError::Shape { path, .. } => path,
+        }
+    }
+}
+
+/// Burst statistics of the virtual camera's activity series.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct BurstStats {
+    /// Number of bursts (censored ones included).
+    pub count: usize,
+    /// Sizes (crossings) of the uncensored bursts.
+    pub sizes: Vec<f64>,
+    /// Durations (s) of the uncensored bursts.
+    pub durations: Vec<f64>,
+    /// Quiet times (s) between consecutive bursts.
+    pub waiting_times: Vec<f64>,
+}
+
+impl BurstStats {
+    /// Mean waiting time (s); `None` with fewer than two bursts.
+    pub fn mean_waiting_time(&self) -> Option<f64> {
+        (!self.waiting_times.is_empty())
+            .then(|| self.waiting_times.iter().sum::<f64>() / self.waiting_times.len() as f64)
+    }
+}
+
+/// Detects bursts in a per-frame activity series: a frame is active when its
+/// count exceeds `threshold`; bursts separated by a quiet time of at most
+/// `quiescence` seconds merge (the seed's 3 s rule, scaled).
+pub fn detect_bursts(
+    counts: &[f64],
+    frame: f64,
+    threshold: f64,
+    quiescence: f64,
+) -> Result<BurstStats, RunError> {
+    if counts.is_empty() {
+        return Ok(BurstStats::default());
+    }
+    let err = |e: saltation_bursts::BurstError| RunError::Bursts(e.to_string());
+    let dt = Rational::from_decimal_f64(frame).map_err(err)?;
+    let mut cfg = BurstConfig::new(dt, Activity::level(threshold));
+    cfg.merge = Merge::quiet_longer_than(Rational::from_decimal_f64(quiescence).map_err(err)?);
+    let d = detect_series(&cfg, counts).map_err(err)?;
+    Ok(BurstStats {
+        count: d.bursts.len(),
+        sizes: d.sizes(),
+        durations: d.durations(),
+        waiting_times: d.quiet_times(),
+    })
+}
+
+/// The headline numbers of a run (what `saltation simulate --json` prints).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunSummary {
+    /// Simulated time actually run (s).
+    pub duration: f64,
+    /// Mean flux q after the transient (kg m⁻¹ s⁻¹).
+    pub mean_flux: f64,
+    /// Mean number of airborne grains after the transient.
+    pub airborne_mean: f64,
+    /// Number of bursts in the camera activity.
+    pub bursts: usize,
+    /// Mean waiting time between bursts (s); `None` with fewer than two.
+    pub mean_waiting_time: Option<f64>,
+    /// Wall time of the stepping loop (s).
+    pub wall_s: f64,
+    /// Σ over steps of the number of awake particles integrated.
+    pub particle_steps: u64,
+    /// Rayon threads available.
+    pub threads: usize,
+    /// DEM steps taken.
+    pub steps: u64,
+    /// Grains at the end of the run.
+    pub grains: usize,
+    /// Whether the run was stopped before its duration.
+    pub stopped_early: bool,
+    /// θ/θc at the end.
+    pub shields_ratio_end: f64,
+    /// ⟨ε⟩ (kg m⁻¹ s⁻³).
+    pub dissipation: f64,
+    /// T_L0 (s), the calibration knob.
+    pub lagrangian_time: f64,
+    /// Whether the settled bed came from the cache.
+    pub bed_from_cache: bool,
+}
+
+/// Everything a run measured.
+#[derive(Debug, Clone)]
+pub struct RunReport {
+    /// The headline numbers.
+    pub summary: RunSummary,
+    /// The time series (flux, airborne, h0, θ/θc).
+    pub series: TransportSeries,
+    /// Frame start times (s) and crossings per frame of the virtual camera.
+    pub camera: (Vec<f64>, Vec<u64>),
+    /// Burst statistics of the camera activity.
+    pub bursts: BurstStats,
+    /// The simulation at the end (state, observers).
+    pub simulation: Simulation,
+}
+
+/// Runs `scene` for `options.duration` seconds (see the module docs).
+pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport, RunError> {
+    scene.validate()?;
+    if !(options.duration.is_finite() && options.duration > 0.0) {
+        return Err(RunError::Duration(options.duration));
+    }
+    if let Some(dir) = &options.out_dir {
+        prepare_out_dir(dir)?;
+        write_metadata(dir, scene, options, None)?;
+    }
+    let (bed, from_cache) = settled_bed(scene, options.seed, &options.cache_dir())?;
+    let mut sim = Simulation::new(scene.clone(), &bed, options.seed)?;
+
+    let steps = scene.steps_in(options.duration);
+    let bar = options.progress.then(|| {
+        let bar = indicatif::ProgressBar::new(steps);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{bar:40} {percent:>3}% {msg} [{elapsed_precise} < {eta_precise}]",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        bar
+    });
+    let snapshot_every = (scene.snapshot_interval > 0.0 && options.out_dir.is_some())
+        .then(|| scene.steps_in(scene.snapshot_interval));
+    let mut snapshot_index = 0usize;
+    let wall = Instant::now();
+    let mut stopped_early = false;
+    let mut failure = None;
+    for k in 0..steps {
+        if let Some(stop) = &options.stop
+            && stop.load(Ordering::Relaxed)
+        {
+            stopped_early = true;
+            break;
+        }
+        if let Err(e) = sim.step() {
+            failure = Some(e);
+            break;
+        }
+        if let (Some(every), Some(dir)) = (snapshot_every, &options.out_dir)
+            && (k + 1) % every == 0
+        {
+            let path = dir.join("snapshots").join(format!("particles_{snapshot_index:05}.vtk"));
+            sim.write_vtk(&path)?;
+            snapshot_index += 1;
+        }
+        if let Some(bar) = &bar
+            && (k + 1) % 1000 == 0
+        {
+            bar.set_position(k + 1);
+            let speed = sim.time() / wall.elapsed().as_secs_f64().max(1e-9);
+            bar.set_message(format!(
+                "t = {:.3} s, {:.3} sim-s/wall-s, {} awake",
+                sim.time(),
+                speed,
+                sim.awake_count()
+            ));
+        }
+    }
+    let wall_s = wall.elapsed().as_secs_f64();
+    if let Some(bar) = &bar {
+        bar.finish_and_clear();
+    }
+    sim.finish_observers();
+
+    let obs = sim.observers();
+    let series = obs.series.clone();
+    let counts: Vec<f64> = obs.camera.counts.iter().map(|&c| c as f64).collect();
+    let bursts = detect_bursts(
+        &counts,
+        scene.camera_frame,
+        scene.camera_threshold,
+        scene.burst_quiescence,
+    )?;
+    let summary = RunSummary {
+        duration: sim.time(),
+        mean_flux: series.mean_flux(scene.transient).unwrap_or(0.0),
+        airborne_mean: series.mean_airborne(scene.transient).unwrap_or(0.0),
+        bursts: bursts.count,
+        mean_waiting_time: bursts.mean_waiting_time(),
+        wall_s,
+        particle_steps: sim.particle_steps(),
+        threads: rayon::current_num_threads(),
+        steps: sim.steps(),
+        grains: sim.grain_count(),
+        stopped_early,
+        shields_ratio_end: scene.shields_ratio.value(sim.time()),
+        dissipation: scene.dissipation,
+        lagrangian_time: scene.lagrangian_time,
+        bed_from_cache: from_cache,
+    };
+    let report = RunReport {
+        summary,
+        series,
+        camera: (obs.camera.frame_time.clone(), obs.camera.counts.clone()),
+        bursts,
+        simulation: sim,
+    };
+    if let Some(dir) = &options.out_dir {
+        write_outputs(dir, scene, options, &report)?;
+    }
+    match failure {
+        Some(e) => Err(RunError::Sim(e)),
+        None => Ok(report),
+    }
+}
+
+fn prepare_out_dir(dir: &Path) -> Result<(), RunError> {
+    let io = |source| {
+        RunError::Output(OutputError::Io {
+            path: dir.to_owned(),
+            source,
+        })
+    };
+    std::fs::create_dir_all(dir).map_err(io)?;
+    std::fs::create_dir_all(dir.join("snapshots")).map_err(io)?;
+    Ok(())
+}
+
+fn write_metadata(
+    dir: &Path,
+    scene: &SceneConfig,
+    options: &RunOptions,
+    report: Option<&RunReport>,
+) -> Result<(), RunError> {
+    let path = dir.join("metadata.json");
+    let u_star = scene.shear_velocity(scene.shields_ratio.value(0.0));
+    let meta = serde_json::json!({
+        "program": "saltation",
+        "version": env!("CARGO_PKG_VERSION"),
+        "model": "Carneiro, Rasmussen & Herrmann 2015 paper scene (saltation_physics.md defaults)",
+        "seed": options.seed,
+        "duration_requested": options.duration,
+        "scene": scene,
+        "derived": {
+            "box_m": scene.box_size(),
+            "footprint_m2": scene.footprint(),
+            "shear_velocity_at_start": u_star,
+            "flux_scale": scene.flux_scale(),
+            "dissipation_per_mass": scene.dissipation_per_mass(),
+            "tracer_sigma_u": scene.tracer_sigma(),
+            "chi_time": scene.chi_time(),
+        },
+        "summary": report.map(|r| &r.summary),
+        "bursts": report.map(|r| serde_json::json!({
+            "count": r.bursts.count,
+            "mean_waiting_time": r.bursts.mean_waiting_time(),
+            "sizes": r.bursts.sizes,
+            "waiting_times": r.bursts.waiting_times,
+        })),
+        "files": {
+            "series": "series.csv",
+            "camera": "camera.csv",
+            "bursts": "bursts.csv",
+            "profiles": "profiles.csv",
+            "hops": "hops.csv",
+            "plots": ["flux.svg", "airborne.svg", "burst_sizes.svg", "waiting_times.svg"],
+            "snapshots": "snapshots/particles_NNNNN.vtk",
+        },
+    });
+    let text = serde_json::to_string_pretty(&meta).map_err(|e| {
+        RunError::Output(OutputError::Io {
+            path: path.clone(),
+            source: std::io::Error::other(e),
+        })
+    })?;
+    std::fs::write(&path, text).map_err(|source| RunError::Output(OutputError::Io { path, source }))
+}
+
+/// The power-law fit drawn over a CCDF: the CSN fit when the sample allows it.
+fn fit_for_plot(sample: &[f64]) -> Option<CcdfFit> {
+    crate::fit::fit_power_law(sample)
+}
+
+fn write_outputs(
+    dir: &Path,
+    scene: &SceneConfig,
+    options: &RunOptions,
+    r: &RunReport,
+) -> Result<(), RunError> {
+    let s = &r.series;
+    let scale = scene.flux_scale();
+    let q_star: Vec<f64> = s.flux.iter().map(|q| q / scale).collect();
+    let airborne: Vec<f64> = s.airborne.iter().map(|&a| a as f64).collect();
+    output::write_columns_csv(
+        &dir.join("series.csv"),
+        &["time", "shields_ratio", "flux", "q_star", "airborne", "bed_height"],
+        &[&s.time, &s.shields_ratio, &s.flux, &q_star, &airborne, &s.bed_height],
+    )?;
+    let counts: Vec<f64> = r.camera.1.iter().map(|&c| c as f64).collect();
+    output::write_columns_csv(
+        &dir.join("camera.csv"),
+        &["time", "crossings"],
+        &[&r.camera.0, &counts],
+    )?;
+    output::write_columns_csv(
+        &dir.join("bursts.csv"),
+        &["size", "duration"],
+        &[&r.bursts.sizes, &r.bursts.durations],
+    )?;
+    output::write_columns_csv(
+        &dir.join("waiting_times.csv"),
+        &["waiting_time"],
+        &[&r.bursts.waiting_times],
+    )?;
+    let obs = r.simulation.observers();
+    output::write_profiles_csv(&dir.join("profiles.csv"), &obs.profiles.rows())?;
+    output::write_hops_csv(&dir.join("hops.csv"), &obs.hops.hops)?;
+    output::plot_series_svg(
+        &dir.join("flux.svg"),
+        "flux q(t)",
+        "q (kg/(m s))",
+        &s.time,
+        &s.flux,
+    )?;
+    output::plot_series_svg(
+        &dir.join("airborne.svg"),
+        "airborne grains",
+        "grains above h0 + 2D",
+        &s.time,
+        &airborne,
+    )?;
+    output::plot_ccdf_svg(
+        &dir.join("burst_sizes.svg"),
+        "burst sizes",
+        "size (crossings)",
+        &r.bursts.sizes,
+        fit_for_plot(&r.bursts.sizes),
+    )?;
+    output::plot_ccdf_svg(
+        &dir.join("waiting_times.svg"),
+        "waiting times",
+        "waiting time (s)",
+        &r.bursts.waiting_times,
+        fit_for_plot(&r.bursts.waiting_times),
+    )?;
+    write_metadata(dir, scene, options, Some(r))
+}

@@ -1,0 +1,531 @@
+//! The saltation simulator: the DEM engine, the wind with its grain feedback,
+//! one turbulent tracer per grain, and the observers, advanced by one step
+//! function that reads in the order of decisions.md D8 ([`Simulation::step`]).
+//!
+//! ```no_run
+//! use saltation::bed::settled_bed;
+//! use saltation::{SceneConfig, Simulation};
+//!
+//! let scene = SceneConfig::small(20.0, 6.0, 4.0);
+//! let (bed, _) = settled_bed(&scene, 1, &std::env::temp_dir().join("saltation-beds")).unwrap();
+//! let mut sim = Simulation::new(scene, &bed, 1).unwrap();
+//! for _ in 0..1000 {
+//!     sim.step().unwrap();
+//! }
+//! assert!(sim.time() > 0.0);
+//! ```
+
+use std::path::Path;
+
+use glam::DVec3;
+use saltation_dem::{
+    DemError, Forcing, Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig, SleepConfig,
+    Simulation as Dem, Status,
+};
+use saltation_turbulence::{
+    A0Law, ChiTime, Closure, ModelInputs, SigmaChi2Law, TracerBatch, TurbulenceError,
+};
+use saltation_wind::{Air, BedRule, Lift, SolidBins, WindConfig, WindError, WindProfile};
+
+use crate::bed::Bed;
+use crate::forcing::{Feed, FluidForce, SceneForcing};
+use crate::observe::{
+    HeightProfiles, HopObserver, Observer, Snapshot, TransportSeries, VirtualCamera, WindView,
+};
+use crate::output::{self, OutputError};
+use crate::scene::{ConfigError, SceneConfig, TurbulenceMode};
+
+/// Why the simulation failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// The scene is invalid.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The DEM engine rejected the setup.
+    #[error("DEM: {0}")]
+    Dem(#[from] DemError),
+    /// The wind profile rejected an input.
+    #[error("wind: {0}")]
+    Wind(#[from] WindError),
+    /// The tracer model rejected an input.
+    #[error("turbulence: {0}")]
+    Turbulence(#[from] TurbulenceError),
+    /// A grain left the box or a state became non-finite.
+    #[error("non-finite particle state at t = {time} s (particle {particle})")]
+    NonFinite {
+        /// Simulated time.
+        time: f64,
+        /// The first bad particle.
+        particle: usize,
+    },
+}
+
+/// The built-in observers of a run, sampled on their own intervals.
+#[derive(Debug, Clone)]
+pub struct Observers {
+    /// Flux, airborne count, h0, θ/θc every `sample_interval`.
+    pub series: TransportSeries,
+    /// Time-averaged height profiles every `sample_interval`.
+    pub profiles: HeightProfiles,
+    /// Hops, every `tracer_every` steps (fine enough to unwrap x).
+    pub hops: HopObserver,
+    /// The virtual camera, every `tracer_every` steps.
+    pub camera: VirtualCamera,
+}
+
+/// The saltation simulator of one scene (see the module docs).
+pub struct Simulation {
+    scene: SceneConfig,
+    dem: Dem<LinearSpringDashpot>,
+    forcing: SceneForcing,
+    tracers: Option<TracerBatch>,
+    tracer_subset: Vec<usize>,
+    solid: SolidBins,
+    observers: Observers,
+    extra: Vec<(Box<dyn Observer>, u64)>,
+    sample_every: u64,
+    fine_every: u64,
+    window_steps: u64,
+    particle_steps: u64,
+    shields_ratio: f64,
+    feed_rate: f64,
+}
+
+impl std::fmt::Debug for Simulation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Simulation")
+            .field("time", &self.dem.time())
+            .field("steps", &self.dem.step_count())
+            .field("grains", &self.dem.particles().len())
+            .field("bed_height", &self.bed_height())
+            .field("extra_observers", &self.extra.len())
+            .finish_non_exhaustive()
+    }
+}
+
+impl Simulation {
+    /// A simulation of `scene` starting from the settled `bed`; `seed` seeds
+    /// the tracer streams and the feeder.
+    pub fn new(scene: SceneConfig, bed: &Bed, seed: u64) -> Result<Self, SimError> {
+        scene.validate()?;
+        let [lx, ly, lz] = scene.box_size();
+        let particles = Particles::from_spheres(&bed.position, &bed.radius, scene.grain_density)?;
+        let n = particles.len();
+        let law = LinearSpringDashpot::new(scene.stiffness, scene.restitution, scene.friction)?
+            .with_tangential_stiffness(scene.stiffness_ratio * scene.stiffness)?;
+        let config = SimConfig {
+            dt: Some(scene.dt),
+            sleep: scene.sleep.then(SleepConfig::default),
+            ..SimConfig::default()
+        };
+        let mut dem = Dem::new(particles, SimBox::new(lx, ly, lz)?, law, config)?;
+        if let Some(status) = &bed.status {
+            dem.particles_mut().status_mut().copy_from_slice(status);
+        }
+
+        // The wind over the bed: h0 from the solid fraction of the packing.
+        let t0 = 0.0;
+        let shields_ratio = scene.shields_ratio.value(t0);
+        let mut wind_cfg = WindConfig::new(
+            scene.shear_velocity(shields_ratio).max(f64::MIN_POSITIVE),
+            scene.diameter,
+            ly,
+            scene.footprint(),
+        )?;
+        wind_cfg.air = Air {
+            density: scene.air_density,
+            viscosity: scene.air_viscosity,
+        };
+        wind_cfg.kappa = scene.von_karman;
+        wind_cfg.roughness = scene.roughness();
+        wind_cfg.grid = saltation_wind::Grid::new(
+            0.0,
+            scene.wind_cell_d * scene.diameter,
+            (ly / (scene.wind_cell_d * scene.diameter)).ceil() as usize,
+        )?;
+        wind_cfg.window_steps = u32::try_from(scene.wind_window_steps).unwrap_or(u32::MAX);
+        wind_cfg.relaxation = scene.wind_relaxation;
+        wind_cfg.bed = BedRule::SolidFraction {
+            fraction: scene.bed_fraction_drop,
+            bulk_window: 2.0 * scene.diameter,
+        };
+        let mut wind = WindProfile::new(wind_cfg)?;
+        let mut solid = wind.new_solid_bins();
+        fill_solid(&mut solid, dem.particles().position(), dem.particles().radius())?;
+        // One empty window to let the bed rule place h0, then the unladen log law over it.
+        wind.record_step(&wind.new_stress_bins())?;
+        let report = wind.update(Some(&solid))?;
+        wind.set_bed_height(report.bed_height)?;
+        wind.reset_to_log_law();
+
+        let lift = if scene.lift {
+            Lift::PressureDifference {
+                ratio: scene.lift_ratio,
+            }
+        } else {
+            Lift::Off
+        };
+        let mode = if scene.dissipation > 0.0 {
+            scene.turbulence_mode
+        } else {
+            TurbulenceMode::Off
+        };
+        let mut fluid = FluidForce::new(wind, n, mode, lift);
+        let tracers = if mode == TurbulenceMode::Off {
+            None
+        } else {
+            let mut inputs = ModelInputs::from_volumetric_dissipation(
+                scene.dissipation,
+                scene.air_density,
+                scene.air_viscosity / scene.air_density,
+                Closure::LagrangianTime(scene.lagrangian_time),
+            )?;
+            inputs.c0 = scene.c0;
+            inputs.a0 = A0Law::Fixed(scene.a0);
+            inputs.sigma_chi2 = SigmaChi2Law::Fixed(scene.chi_variance);
+            inputs.chi_time = ChiTime::Seconds(scene.chi_time());
+            inputs.anisotropy = [1.0, scene.vertical_sigma_ratio, 1.0];
+            let batch = TracerBatch::new(inputs.build()?, n, seed);
+            copy_tracers(&batch, &mut fluid, None);
+            Some(batch)
+        };
+        let mut feed = Feed::new(
+            scene.feed_height_d * scene.diameter,
+            scene.gravity,
+            scene.mean_grain_mass(),
+            scene.diameter,
+            seed,
+        );
+        feed.bed_height = fluid.wind.bed_height();
+        feed.rate = scene.feed_rate.value(t0);
+        let forcing = SceneForcing {
+            gravity: Gravity::new(DVec3::new(0.0, -scene.gravity, 0.0)),
+            fluid,
+            feed,
+            user: Vec::new(),
+        };
+        let cell = scene.wind_cell_d * scene.diameter;
+        let observers = Observers {
+            series: TransportSeries::new(scene.airborne_height_d),
+            profiles: HeightProfiles::new(cell, (ly / cell).ceil() as usize),
+            hops: HopObserver::new(),
+            camera: VirtualCamera::new(0.5 * lx, scene.camera_window_d, scene.camera_frame),
+        };
+        let mut sim = Simulation {
+            sample_every: scene.steps_in(scene.sample_interval),
+            fine_every: scene.tracer_every,
+            window_steps: scene.wind_window_steps,
+            scene,
+            dem,
+            forcing,
+            tracers,
+            tracer_subset: Vec::new(),
+            solid,
+            observers,
+            extra: Vec::new(),
+            particle_steps: 0,
+            shields_ratio,
+            feed_rate: 0.0,
+        };
+        sim.refresh_tracer_subset();
+        {
+            let mut f: [&mut dyn Forcing; 1] = [&mut sim.forcing];
+            sim.dem.prime(&mut f);
+        }
+        sim.observe_all(true);
+        Ok(sim)
+    }
+
+    /// One DEM step with everything it drives, in the order of decisions.md
+    /// D8. Allocation-free (outside the observers' growing series).
+    pub fn step(&mut self) -> Result<(), SimError> {
+        let step = self.dem.step_count() + 1; // the step being taken
+        // Controls (θ/θc, feed rate) follow their schedules.
+        self.apply_schedules()?;
+
+        // 1. Drift: first half-kick and positions (periodic x and z wrapped).
+        self.dem.drift();
+        // 2. Broad phase, only when some grain moved more than half the skin.
+        self.dem.update_broad_phase();
+        // 3. Contact forces and torques (pairs and walls).
+        self.dem.compute_contacts();
+        // 4. Forcings: gravity, fluid drag with the tracer velocities (and
+        //    lift), feed, user forcings — one batch call.
+        self.dem.apply_forcing(&mut self.forcing);
+        self.forcing.fluid.set_check_asleep(false);
+        // 5. Second half-kick (and the engine's sleeping bookkeeping).
+        self.dem.kick();
+        self.particle_steps += self.dem.awake().len() as u64;
+
+        // 6. Observers on their own intervals.
+        self.observe_all(step % self.sample_every == 0);
+        if step % self.fine_every == 0 {
+            self.observe_fine();
+        }
+        // 7. Wind feedback: re-solve the profile (and h0) every window.
+        if step % self.window_steps == 0 {
+            self.update_wind()?;
+        }
+        // 8. Tracers on their own clock, for the grains above h0.
+        if step % self.scene.tracer_every == 0 {
+            self.advance_tracers()?;
+        }
+        Ok(())
+    }
+
+    fn apply_schedules(&mut self) -> Result<(), SimError> {
+        let t = self.dem.time();
+        let r = self.scene.shields_ratio.value(t);
+        if (r - self.shields_ratio).abs() > 0.0 {
+            self.shields_ratio = r;
+            let u = self.scene.shear_velocity(r).max(f64::MIN_POSITIVE);
+            self.forcing.fluid.wind.set_shear_velocity(u)?;
+        }
+        let q = self.scene.feed_rate.value(t);
+        if (q - self.feed_rate).abs() > 0.0 {
+            self.feed_rate = q;
+            self.forcing.feed.rate = q;
+        }
+        Ok(())
+    }
+
+    fn update_wind(&mut self) -> Result<(), SimError> {
+        let fluid = &mut self.forcing.fluid;
+        fluid.wind.record_step(&fluid.window)?;
+        fluid.window.clear();
+        let p = self.dem.particles();
+        fill_solid(&mut self.solid, p.position(), p.radius())?;
+        fluid.wind.update(Some(&self.solid))?;
+        self.forcing.feed.bed_height = fluid.wind.bed_height();
+        Ok(())
+    }
+
+    fn refresh_tracer_subset(&mut self) {
+        let p = self.dem.particles();
+        let h0 = self.forcing.fluid.wind.bed_height();
+        self.tracer_subset.clear();
+        for (i, (x, s)) in p.position().iter().zip(p.status()).enumerate() {
+            if *s != Status::Fixed && x.y > h0 {
+                self.tracer_subset.push(i);
+            }
+        }
+        self.forcing
+            .fluid
+            .refresh_exposed(p.position(), p.status());
+        self.forcing.fluid.set_check_asleep(true);
+    }
+
+    fn advance_tracers(&mut self) -> Result<(), SimError> {
+        self.refresh_tracer_subset();
+        if let Some(batch) = &mut self.tracers {
+            let h = self.scene.tracer_every as f64 * self.scene.dt;
+            batch.step_indices(h, &self.tracer_subset)?;
+            copy_tracers(batch, &mut self.forcing.fluid, Some(&self.tracer_subset));
+        }
+        Ok(())
+    }
+
+    fn observe_all(&mut self, coarse: bool) {
+        let step = self.dem.step_count();
+        let snap = {
+            // Split borrows: the snapshot reads the engine and the wind, the
+            // observers are written.
+            let p = self.dem.particles();
+            let wind = &self.forcing.fluid.wind;
+            let grid = wind.grid();
+            Snapshot {
+                time: self.dem.time(),
+                position: p.position(),
+                velocity: p.velocity(),
+                radius: p.radius(),
+                mass: p.mass(),
+                box_size: self.scene.box_size(),
+                bed_height: wind.bed_height(),
+                diameter: self.scene.diameter,
+                shields_ratio: self.shields_ratio,
+                wind: Some(WindView {
+                    bottom: grid.bottom(),
+                    cell: grid.dy(),
+                    speed: wind.node_speeds(),
+                    grain_stress: wind.grain_stress(),
+                    total_stress: wind.shear_stress(),
+                }),
+            }
+        };
+        if coarse {
+            self.observers.series.observe(&snap);
+            self.observers.profiles.observe(&snap);
+        }
+        for (obs, every) in &mut self.extra {
+            if step % *every == 0 {
+                obs.observe(&snap);
+            }
+        }
+    }
+
+    fn observe_fine(&mut self) {
+        let p = self.dem.particles();
+        let wind = &self.forcing.fluid.wind;
+        let snap = Snapshot {
+            time: self.dem.time(),
+            position: p.position(),
+            velocity: p.velocity(),
+            radius: p.radius(),
+            mass: p.mass(),
+            box_size: self.scene.box_size(),
+            bed_height: wind.bed_height(),
+            diameter: self.scene.diameter,
+            shields_ratio: self.shields_ratio,
+            wind: None,
+        };
+        self.observers.hops.observe(&snap);
+        self.observers.camera.observe(&snap);
+    }
+
+    /// Registers a user observer, called every `every_steps` DEM steps (≥ 1).
+    pub fn add_observer(&mut self, observer: Box<dyn Observer>, every_steps: u64) {
+        self.extra.push((observer, every_steps.max(1)));
+    }
+
+    /// Adds a user forcing, applied after gravity, the fluid force and the feed.
+    pub fn add_forcing(&mut self, forcing: Box<dyn Forcing>) {
+        self.forcing.user.push(forcing);
+    }
+
+    /// Closes the observers' partial intervals (the camera's last frame).
+    pub fn finish_observers(&mut self) {
+        self.observers.camera.finish();
+    }
+
+    /// The built-in observers.
+    pub fn observers(&self) -> &Observers {
+        &self.observers
+    }
+
+    /// The scene.
+    pub fn scene(&self) -> &SceneConfig {
+        &self.scene
+    }
+
+    /// The DEM engine (state, pair list, statuses).
+    pub fn dem(&self) -> &Dem<LinearSpringDashpot> {
+        &self.dem
+    }
+
+    /// The wind profile.
+    pub fn wind(&self) -> &WindProfile {
+        &self.forcing.fluid.wind
+    }
+
+    /// The composed forcing (gravity, fluid, feed, user).
+    pub fn forcing(&self) -> &SceneForcing {
+        &self.forcing
+    }
+
+    /// The tracers, when turbulence is on.
+    pub fn tracers(&self) -> Option<&TracerBatch> {
+        self.tracers.as_ref()
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.dem.time()
+    }
+
+    /// DEM steps taken.
+    pub fn steps(&self) -> u64 {
+        self.dem.step_count()
+    }
+
+    /// Current bed height h0 (m).
+    pub fn bed_height(&self) -> f64 {
+        self.forcing.fluid.wind.bed_height()
+    }
+
+    /// Number of grains.
+    pub fn grain_count(&self) -> usize {
+        self.dem.particles().len()
+    }
+
+    /// Number of awake grains now.
+    pub fn awake_count(&self) -> usize {
+        self.dem
+            .particles()
+            .status()
+            .iter()
+            .filter(|s| s.is_awake())
+            .count()
+    }
+
+    /// Σ over steps of the awake grains integrated.
+    pub fn particle_steps(&self) -> u64 {
+        self.particle_steps
+    }
+
+    /// θ/θc now.
+    pub fn shields_ratio(&self) -> f64 {
+        self.shields_ratio
+    }
+
+    /// Current flux q (kg m⁻¹ s⁻¹).
+    pub fn flux(&self) -> f64 {
+        let p = self.dem.particles();
+        crate::observe::flux(p.mass(), p.velocity(), self.scene.footprint())
+    }
+
+    /// Checks that every particle state is finite.
+    pub fn check_finite(&self) -> Result<(), SimError> {
+        let p = self.dem.particles();
+        match p
+            .position()
+            .iter()
+            .zip(p.velocity())
+            .position(|(x, v)| !(x.is_finite() && v.is_finite()))
+        {
+            Some(i) => Err(SimError::NonFinite {
+                time: self.time(),
+                particle: i,
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// Writes the particles as a VTK file (see [`output::write_vtk`]).
+    pub fn write_vtk(&self, path: &Path) -> Result<(), OutputError> {
+        let p = self.dem.particles();
+        let status: Vec<u8> = p.status().iter().map(|s| *s as u8).collect();
+        output::write_vtk(
+            path,
+            self.time(),
+            p.position(),
+            p.velocity(),
+            p.radius(),
+            &status,
+        )
+    }
+}
+
+fn fill_solid(solid: &mut SolidBins, position: &[DVec3], radius: &[f64]) -> Result<(), WindError> {
+    solid.clear();
+    for (p, r) in position.iter().zip(radius) {
+        solid.add_sphere(p.y, *r)?;
+    }
+    Ok(())
+}
+
+fn copy_tracers(batch: &TracerBatch, fluid: &mut FluidForce, subset: Option<&[usize]>) {
+    let (ux, uy, uz) = (batch.velocity(0), batch.velocity(1), batch.velocity(2));
+    let (ax, ay, az) = (
+        batch.acceleration(0),
+        batch.acceleration(1),
+        batch.acceleration(2),
+    );
+    let mut put = |i: usize| {
+        fluid.tracer_velocity[i] = DVec3::new(ux[i], uy[i], uz[i]);
+        fluid.tracer_acceleration[i] = DVec3::new(ax[i], ay[i], az[i]);
+    };
+    match subset {
+        Some(s) => s.iter().for_each(|&i| put(i)),
+        None => (0..ux.len()).for_each(put),
+    }
+}
