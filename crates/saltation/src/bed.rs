@@ -22,7 +22,7 @@ use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64;
 use saltation_dem::{
     DemError, Forcing, ForcingContext, Gravity, LinearSpringDashpot, ParticleView, Particles,
-    SimBox, SimConfig, SleepConfig, Simulation as Dem, Status,
+    SimBox, SimConfig, Simulation as Dem, SleepConfig, Status,
 };
 
 use crate::scene::SceneConfig;
@@ -70,10 +70,12 @@ pub fn draw_diameters(scene: &SceneConfig, n: usize, rng: &mut Pcg64) -> Vec<f64
     let lim = scene.diameter_truncation * sd;
     match Normal::new(d, sd) {
         Ok(normal) if sd > 0.0 => (0..n)
-            .map(|_| loop {
-                let x: f64 = normal.sample(rng);
-                if (x - d).abs() <= lim {
-                    break x;
+            .map(|_| {
+                loop {
+                    let x: f64 = normal.sample(rng);
+                    if (x - d).abs() <= lim {
+                        break x;
+                    }
                 }
             })
             .collect(),
@@ -180,11 +182,7 @@ pub fn prepare_bed(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
                 }
             }
             Some(start) => {
-                let vmax = p
-                    .velocity()
-                    .iter()
-                    .map(|v| v.length())
-                    .fold(0.0, f64::max);
+                let vmax = p.velocity().iter().map(|v| v.length()).fold(0.0, f64::max);
                 if k - start >= undamped && vmax < 1e-4 {
                     settled = true;
                     break;
@@ -252,12 +250,7 @@ pub fn save_bed(bed: &Bed, key: &str, path: &Path) -> Result<(), BedError> {
     {
         let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(err)?);
         writeln!(w, "# saltation settled bed; key {key}").map_err(err)?;
-        writeln!(
-            w,
-            "# settled {} after {} s",
-            bed.settled, bed.settling_time
-        )
-        .map_err(err)?;
+        writeln!(w, "# settled {} after {} s", bed.settled, bed.settling_time).map_err(err)?;
         writeln!(w, "diameter,x,y,z,status").map_err(err)?;
         for (i, (p, r)) in bed.position.iter().zip(&bed.radius).enumerate() {
             let s = bed.status.as_ref().map_or(0, |s| s[i] as u8);
@@ -324,7 +317,11 @@ pub fn load_bed(key: &str, path: &Path) -> Result<Bed, BedError> {
 /// The settled bed of `scene` for `seed`: loaded from `cache_dir` when a
 /// matching file exists, else prepared and saved there. Returns whether it
 /// came from the cache.
-pub fn settled_bed(scene: &SceneConfig, seed: u64, cache_dir: &Path) -> Result<(Bed, bool), BedError> {
+pub fn settled_bed(
+    scene: &SceneConfig,
+    seed: u64,
+    cache_dir: &Path,
+) -> Result<(Bed, bool), BedError> {
     let key = cache_key(scene, seed);
     let path = cache_path(scene, seed, cache_dir);
     if path.exists()

@@ -11,7 +11,11 @@
 //! * [`Schedule`]: θ/θc and the feed rate as steps and ramps in time;
 //! * [`observe`]: observers on plain slices (flux, airborne count, profiles,
 //!   hops, the virtual camera);
-//! * [`output`]: CSV, metadata JSON, VTK snapshots and SVG plots.
+//! * [`output`]: CSV, metadata JSON, VTK snapshots and SVG plots;
+//! * [`forcing`]: gravity, fluid drag with tracer velocities, lift, feed;
+//! * [`sim::Simulation`]: the coupled step (decisions.md D8, in one place);
+//! * [`bed`]: settled beds, cached per scene and seed;
+//! * [`run`]: the run driver (progress, Ctrl-C, bursts, outputs).
 
 pub use saltation_bursts as bursts;
 pub use saltation_dem as dem;
@@ -19,11 +23,18 @@ pub use saltation_powerlaw as powerlaw;
 pub use saltation_turbulence as turbulence;
 pub use saltation_wind as wind;
 
+pub mod bed;
 pub mod cli;
+pub mod fitting;
+pub mod forcing;
 pub mod observe;
 pub mod output;
+pub mod run;
 pub mod scene;
 pub mod schedule;
+pub mod sim;
 
+pub use run::{RunOptions, RunReport, RunSummary, run_scene};
 pub use scene::{ConfigError, SceneConfig, TurbulenceMode};
 pub use schedule::{Schedule, ScheduleError};
+pub use sim::{SimError, Simulation};

@@ -182,7 +182,7 @@ pub struct RunSummary {
 }
 
 /// Everything a run measured.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct RunReport {
     /// The headline numbers.
     pub summary: RunSummary,
@@ -240,7 +240,9 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
         if let (Some(every), Some(dir)) = (snapshot_every, &options.out_dir)
             && (k + 1) % every == 0
         {
-            let path = dir.join("snapshots").join(format!("particles_{snapshot_index:05}.vtk"));
+            let path = dir
+                .join("snapshots")
+                .join(format!("particles_{snapshot_index:05}.vtk"));
             sim.write_vtk(&path)?;
             snapshot_index += 1;
         }
@@ -369,7 +371,7 @@ fn write_metadata(
 
 /// The power-law fit drawn over a CCDF: the CSN fit when the sample allows it.
 fn fit_for_plot(sample: &[f64]) -> Option<CcdfFit> {
-    crate::fit::fit_power_law(sample)
+    crate::fitting::fit_power_law(sample)
 }
 
 fn write_outputs(
@@ -384,8 +386,22 @@ fn write_outputs(
     let airborne: Vec<f64> = s.airborne.iter().map(|&a| a as f64).collect();
     output::write_columns_csv(
         &dir.join("series.csv"),
-        &["time", "shields_ratio", "flux", "q_star", "airborne", "bed_height"],
-        &[&s.time, &s.shields_ratio, &s.flux, &q_star, &airborne, &s.bed_height],
+        &[
+            "time",
+            "shields_ratio",
+            "flux",
+            "q_star",
+            "airborne",
+            "bed_height",
+        ],
+        &[
+            &s.time,
+            &s.shields_ratio,
+            &s.flux,
+            &q_star,
+            &airborne,
+            &s.bed_height,
+        ],
     )?;
     let counts: Vec<f64> = r.camera.1.iter().map(|&c| c as f64).collect();
     output::write_columns_csv(

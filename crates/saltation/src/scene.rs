@@ -55,6 +55,7 @@ pub enum BedHeightRule {
 /// paper's numerical setup with the defaults of `saltation_physics.md`; each
 /// field is recorded in the run's metadata JSON.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct SceneConfig {
     // --- geometry -------------------------------------------------------
     /// Box extents `[Lx, Ly, Lz]` (streamwise, height, spanwise) in mean
@@ -87,6 +88,9 @@ pub struct SceneConfig {
     pub dt: f64,
     /// Gravitational acceleration (m/s²).
     pub gravity: f64,
+    /// Sleeping of grains at rest (the DEM crate's default thresholds:
+    /// speed 1e-4 m/s, acceleration 0.1 g, 1000 quiet steps). Default on.
+    pub sleep: bool,
 
     // --- air and wind (§5, §6) ------------------------------------------
     /// Air density ρa (kg/m³). Paper: 1.174.
@@ -190,6 +194,7 @@ impl SceneConfig {
             friction: 0.5,
             dt: 1e-6,
             gravity: 9.81,
+            sleep: true,
             air_density: 1.174,
             air_viscosity: 1.87e-5,
             von_karman: 0.4,

@@ -19,8 +19,8 @@ use std::path::Path;
 
 use glam::DVec3;
 use saltation_dem::{
-    DemError, Forcing, Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig, SleepConfig,
-    Simulation as Dem, Status,
+    DemError, Forcing, Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig,
+    Simulation as Dem, SleepConfig, Status,
 };
 use saltation_turbulence::{
     A0Law, ChiTime, Closure, ModelInputs, SigmaChi2Law, TracerBatch, TurbulenceError,
@@ -151,7 +151,11 @@ impl Simulation {
         };
         let mut wind = WindProfile::new(wind_cfg)?;
         let mut solid = wind.new_solid_bins();
-        fill_solid(&mut solid, dem.particles().position(), dem.particles().radius())?;
+        fill_solid(
+            &mut solid,
+            dem.particles().position(),
+            dem.particles().radius(),
+        )?;
         // One empty window to let the bed rule place h0, then the unladen log law over it.
         wind.record_step(&wind.new_stress_bins())?;
         let report = wind.update(Some(&solid))?;
@@ -309,9 +313,7 @@ impl Simulation {
                 self.tracer_subset.push(i);
             }
         }
-        self.forcing
-            .fluid
-            .refresh_exposed(p.position(), p.status());
+        self.forcing.fluid.refresh_exposed(p.position(), p.status());
         self.forcing.fluid.set_check_asleep(true);
     }
 

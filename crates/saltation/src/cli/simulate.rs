@@ -1,16 +1,256 @@
-//! `saltation simulate` (scaffolding: the issue that owns this subcommand replaces this file).
+//! `saltation simulate`: runs the paper's scene and reports the transport and
+//! burst statistics.
+//!
+//! With `--json` it prints one JSON object with the keys `duration`,
+//! `mean_flux`, `airborne_mean`, `bursts`, `mean_waiting_time`, `wall_s`,
+//! `particle_steps` and `threads` (a fixed contract; more keys may follow).
+//! With `--out DIR` it writes the time series, profiles, hops, camera
+//! activity, bursts, metadata, plots and snapshots there.
 
 use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 
 use super::CliError;
+use crate::run::{RunOptions, RunSummary, run_scene};
+use crate::scene::{SceneConfig, TurbulenceMode};
+use crate::schedule::Schedule;
 
 /// Arguments of `saltation simulate`.
-#[derive(Debug, clap::Args)]
-pub struct SimulateArgs {}
+#[derive(Debug, Clone, clap::Args)]
+pub struct SimulateArgs {
+    /// θ/θc, the Shields number over the threshold 0.0072 (paper: 1.02).
+    #[arg(
+        long,
+        value_name = "R",
+        default_value_t = 1.02,
+        allow_negative_numbers = true
+    )]
+    pub shields_ratio: f64,
+    /// θ/θc as a schedule `t:v,t:v,...` (steps and ramps; overrides
+    /// --shields-ratio), e.g. `0:1.02,5:1.02,5:0.94,10:0.94,10:1.0`.
+    #[arg(long, value_name = "KNOTS")]
+    pub shields_schedule: Option<Schedule>,
+    /// Mean dissipation ⟨ε⟩ per unit volume, in the paper's unit kg m⁻¹ s⁻³.
+    #[arg(
+        long,
+        value_name = "EPS",
+        default_value_t = 0.02,
+        allow_negative_numbers = true
+    )]
+    pub dissipation: f64,
+    /// Simulated duration (s).
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 1.0,
+        allow_negative_numbers = true
+    )]
+    pub duration: f64,
+    /// Seed of the random streams (bed packing and tracers).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub seed: u64,
+    /// Feed rate in kg m⁻¹ s⁻¹ (grains injected above the bed); 0 = none.
+    #[arg(
+        long,
+        value_name = "RATE",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    pub feed: f64,
+    /// Reference Lagrangian time T_L0 (s) of the tracers: the calibration knob.
+    #[arg(long, value_name = "S")]
+    pub lagrangian_time: Option<f64>,
+    /// How the tracer velocity acts: relative-velocity (default), direct-force, off.
+    #[arg(long, value_name = "MODE")]
+    pub turbulence: Option<String>,
+    /// A scene as JSON (fields of `SceneConfig`; missing fields keep the
+    /// paper's defaults). Flags given on the command line override it.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Folder for the outputs (created if missing).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Folder where settled beds are cached per seed (default: a
+    /// `saltation-beds` folder in the system temporary directory).
+    #[arg(long, value_name = "DIR")]
+    pub bed_cache: Option<PathBuf>,
+    /// Interval of VTK snapshots in seconds (needs --out); 0 = none.
+    #[arg(long, value_name = "S", default_value_t = 0.0)]
+    pub snapshot_interval: f64,
+    /// Print one JSON object instead of the text report.
+    #[arg(long)]
+    pub json: bool,
+    /// Show a progress bar on stderr.
+    #[arg(long)]
+    pub progress: bool,
+}
+
+impl SimulateArgs {
+    /// The scene these arguments describe, validated.
+    pub fn scene(&self) -> Result<SceneConfig, CliError> {
+        let mut scene = match &self.config {
+            Some(path) => {
+                let text = std::fs::read_to_string(path).map_err(|source| CliError::Io {
+                    path: path.display().to_string(),
+                    source,
+                })?;
+                serde_json::from_str::<SceneConfig>(&text).map_err(|e| {
+                    CliError::Input(format!(
+                        "{}: not a scene configuration: {e}",
+                        path.display()
+                    ))
+                })?
+            }
+            None => SceneConfig::paper(),
+        };
+        if !self.shields_ratio.is_finite() || self.shields_ratio < 0.0 {
+            return Err(CliError::Input(format!(
+                "--shields-ratio must be a finite number >= 0, got {}",
+                self.shields_ratio
+            )));
+        }
+        if !self.dissipation.is_finite() || self.dissipation < 0.0 {
+            return Err(CliError::Input(format!(
+                "--dissipation must be a finite number >= 0 (kg m⁻¹ s⁻³), got {}",
+                self.dissipation
+            )));
+        }
+        if !self.duration.is_finite() || self.duration <= 0.0 {
+            return Err(CliError::Input(format!(
+                "--duration must be a finite number of seconds > 0, got {}",
+                self.duration
+            )));
+        }
+        if !self.feed.is_finite() || self.feed < 0.0 {
+            return Err(CliError::Input(format!(
+                "--feed must be a finite rate >= 0 (kg m⁻¹ s⁻¹), got {}",
+                self.feed
+            )));
+        }
+        if !self.snapshot_interval.is_finite() || self.snapshot_interval < 0.0 {
+            return Err(CliError::Input(format!(
+                "--snapshot-interval must be >= 0 s, got {}",
+                self.snapshot_interval
+            )));
+        }
+        scene.shields_ratio = match &self.shields_schedule {
+            Some(s) => s.clone(),
+            None => Schedule::constant(self.shields_ratio),
+        };
+        scene.dissipation = self.dissipation;
+        scene.feed_rate = Schedule::constant(self.feed);
+        scene.snapshot_interval = self.snapshot_interval;
+        if let Some(tl) = self.lagrangian_time {
+            scene.lagrangian_time = tl;
+        }
+        if let Some(mode) = &self.turbulence {
+            scene.turbulence_mode = match mode.as_str() {
+                "relative-velocity" => TurbulenceMode::RelativeVelocity,
+                "direct-force" => TurbulenceMode::DirectForce,
+                "off" => TurbulenceMode::Off,
+                other => {
+                    return Err(CliError::Input(format!(
+                        "--turbulence must be relative-velocity, direct-force or off, got {other:?}"
+                    )));
+                }
+            };
+        }
+        scene
+            .validate()
+            .map_err(|e| CliError::Input(e.to_string()))?;
+        Ok(scene)
+    }
+}
+
+/// The JSON object printed by `--json` (the fixed keys first).
+pub fn summary_json(s: &RunSummary) -> serde_json::Value {
+    serde_json::json!({
+        "duration": s.duration,
+        "mean_flux": s.mean_flux,
+        "airborne_mean": s.airborne_mean,
+        "bursts": s.bursts,
+        "mean_waiting_time": s.mean_waiting_time,
+        "wall_s": s.wall_s,
+        "particle_steps": s.particle_steps,
+        "threads": s.threads,
+        "steps": s.steps,
+        "grains": s.grains,
+        "stopped_early": s.stopped_early,
+        "shields_ratio_end": s.shields_ratio_end,
+        "dissipation": s.dissipation,
+        "lagrangian_time": s.lagrangian_time,
+        "bed_from_cache": s.bed_from_cache,
+    })
+}
 
 /// Runs `saltation simulate`.
-pub fn run(_args: &SimulateArgs, _out: &mut dyn Write) -> Result<(), CliError> {
-    Err(CliError::Input(
-        "`saltation simulate` has not landed yet in this build".to_owned(),
-    ))
+pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    let scene = args.scene()?;
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        // Ctrl-C ends the run cleanly: the loop sees the flag, stops at the
+        // next step and everything is written. A second handler (tests
+        // calling `run` twice in one process) is not an error.
+        let stop = Arc::clone(&stop);
+        let _ = ctrlc::set_handler(move || stop.store(true, std::sync::atomic::Ordering::SeqCst));
+    }
+    let options = RunOptions {
+        duration: args.duration,
+        seed: args.seed,
+        out_dir: args.out.clone(),
+        bed_cache: args.bed_cache.clone(),
+        progress: args.progress,
+        stop: Some(stop),
+    };
+    let report = run_scene(&scene, &options).map_err(|e| match e {
+        crate::run::RunError::Output(o) => CliError::Io {
+            path: o.path().display().to_string(),
+            source: std::io::Error::other(o.to_string()),
+        },
+        other => CliError::Library(Box::new(other)),
+    })?;
+    let s = &report.summary;
+    let io = |source| CliError::Io {
+        path: "-".to_owned(),
+        source,
+    };
+    if args.json {
+        writeln!(out, "{}", summary_json(s)).map_err(io)?;
+    } else {
+        writeln!(
+            out,
+            "simulated {:.3} s of the paper scene ({} grains, θ/θc = {}, ⟨ε⟩ = {} kg m⁻¹ s⁻³){}",
+            s.duration,
+            s.grains,
+            scene.shields_ratio,
+            scene.dissipation,
+            if s.stopped_early {
+                ", stopped early"
+            } else {
+                ""
+            }
+        )
+        .map_err(io)?;
+        writeln!(out, "mean flux        {:.4e} kg m⁻¹ s⁻¹", s.mean_flux).map_err(io)?;
+        writeln!(out, "mean airborne    {:.3} grains", s.airborne_mean).map_err(io)?;
+        writeln!(out, "bursts           {}", s.bursts).map_err(io)?;
+        match s.mean_waiting_time {
+            Some(w) => writeln!(out, "mean waiting     {w:.3} s").map_err(io)?,
+            None => writeln!(out, "mean waiting     - (fewer than two bursts)").map_err(io)?,
+        }
+        writeln!(
+            out,
+            "wall             {:.2} s ({:.2} s per simulated second, {} threads)",
+            s.wall_s,
+            s.wall_s / s.duration.max(1e-12),
+            s.threads
+        )
+        .map_err(io)?;
+        if let Some(dir) = &args.out {
+            writeln!(out, "outputs in       {}", dir.display()).map_err(io)?;
+        }
+    }
+    Ok(())
 }
