@@ -171,7 +171,7 @@ pub fn prepare_bed(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
             dem.step(&mut [&mut gravity]);
         }
         k += 1;
-        if k % check != 0 {
+        if !k.is_multiple_of(check) {
             continue;
         }
         let p = dem.particles();

@@ -119,7 +119,7 @@ impl Snapshot<'_> {
 }
 
 /// A measurement taken on its own interval.
-pub trait Observer {
+pub trait Observer: Send {
     /// Called every sampling interval with the current state.
     fn observe(&mut self, snapshot: &Snapshot<'_>);
 }

@@ -238,7 +238,7 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
             break;
         }
         if let (Some(every), Some(dir)) = (snapshot_every, &options.out_dir)
-            && (k + 1) % every == 0
+            && (k + 1).is_multiple_of(every)
         {
             let path = dir
                 .join("snapshots")
@@ -247,7 +247,7 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
             snapshot_index += 1;
         }
         if let Some(bar) = &bar
-            && (k + 1) % 1000 == 0
+            && (k + 1).is_multiple_of(1000)
         {
             bar.set_position(k + 1);
             let speed = sim.time() / wall.elapsed().as_secs_f64().max(1e-9);

@@ -262,16 +262,16 @@ impl Simulation {
         self.particle_steps += self.dem.awake().len() as u64;
 
         // 6. Observers on their own intervals.
-        self.observe_all(step % self.sample_every == 0);
-        if step % self.fine_every == 0 {
+        self.observe_all(step.is_multiple_of(self.sample_every));
+        if step.is_multiple_of(self.fine_every) {
             self.observe_fine();
         }
         // 7. Wind feedback: re-solve the profile (and h0) every window.
-        if step % self.window_steps == 0 {
+        if step.is_multiple_of(self.window_steps) {
             self.update_wind()?;
         }
         // 8. Tracers on their own clock, for the grains above h0.
-        if step % self.scene.tracer_every == 0 {
+        if step.is_multiple_of(self.scene.tracer_every) {
             self.advance_tracers()?;
         }
         Ok(())
@@ -359,7 +359,7 @@ impl Simulation {
             self.observers.profiles.observe(&snap);
         }
         for (obs, every) in &mut self.extra {
-            if step % *every == 0 {
+            if step.is_multiple_of(*every) {
                 obs.observe(&snap);
             }
         }
