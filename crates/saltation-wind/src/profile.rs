@@ -216,7 +216,7 @@ pub struct WindProfile {
     cutoff: f64,
     /// u at faces 0..=n (relaxed).
     nodes: Vec<f64>,
-    /// Per cell (and one above the grid): u = u_lo + b ln((y − h0) · inv), inv = 1/(y_lo − h0).
+    /// Per cell (and one above the grid): u = a + b ln((y − h0) · c), see [`coefficients`].
     coef: Vec<[f64; 3]>,
     /// Scratch: the fresh solution.
     fresh: Vec<f64>,
@@ -356,8 +356,8 @@ impl WindProfile {
         if y <= self.cutoff {
             return 0.0;
         }
-        let [u_lo, b, inv] = self.coef[self.cfg.grid.cell_unchecked(y)];
-        let u = u_lo + b * ((y - self.h0) * inv).ln();
+        let [a, b, c] = self.coef[self.cfg.grid.cell_unchecked(y)];
+        let u = a + b * ((y - self.h0) * c).ln();
         if u < 0.0 { 0.0 } else { u }
     }
 
@@ -415,9 +415,35 @@ impl WindProfile {
     /// Adds one DEM step's binned grain forces to the window. Returns `true` once the window
     /// holds [`WindConfig::window_steps`] steps (time to call [`Self::update`]).
     pub fn record_step(&mut self, step: &GrainStressBins) -> Result<bool, WindError> {
-        self.window.merge(step)?;
-        self.steps = self.steps.saturating_add(1);
+        self.record_steps(step, 1)
+    }
+
+    /// Adds bins that hold the forces of `steps` DEM steps at once (a caller may keep one
+    /// buffer per thread over the whole window and record it once). `steps = 0` adds forces
+    /// without advancing the window. Returns `true` once the window is full.
+    pub fn record_steps(&mut self, bins: &GrainStressBins, steps: u32) -> Result<bool, WindError> {
+        self.window.merge(bins)?;
+        self.steps = self.steps.saturating_add(steps);
         Ok(self.steps >= self.cfg.window_steps)
+    }
+
+    /// Changes the relaxation factor α ∈ (0, 1] from the next update on (e.g. 0.3 for the
+    /// iterated start of saltation_physics.md §6.4, then back to the default).
+    pub fn set_relaxation(&mut self, relaxation: f64) -> Result<(), WindError> {
+        if !(relaxation > 0.0 && relaxation <= 1.0) {
+            return Err(WindError::BadRelaxation(relaxation));
+        }
+        self.cfg.relaxation = relaxation;
+        Ok(())
+    }
+
+    /// Changes the window length Nw ≥ 1 (steps already recorded are kept).
+    pub fn set_window_steps(&mut self, steps: u32) -> Result<(), WindError> {
+        if steps == 0 {
+            return Err(WindError::EmptyWindow);
+        }
+        self.cfg.window_steps = steps;
+        Ok(())
     }
 
     /// Re-solves the profile from the window-averaged grain-borne stress, relaxes the nodes
@@ -561,7 +587,7 @@ impl WindProfile {
             };
             let l = ((y_hi - h0) / dist).ln();
             let b = (self.nodes[k + 1] - u_lo) / l;
-            self.coef[k] = [u_lo, b, 1.0 / dist];
+            self.coef[k] = coefficients(u_lo, b, dist);
         }
         // Above the grid: the unladen log law continued from the top node.
         let b = self.cfg.shear_velocity / self.cfg.kappa;
@@ -571,7 +597,23 @@ impl WindProfile {
         } else {
             (top - h0, self.nodes[n])
         };
-        self.coef[n] = [u_lo, b, 1.0 / dist];
+        self.coef[n] = coefficients(u_lo, b, dist);
+    }
+}
+
+/// Lookup coefficients [a, b, c] of a cell, u = a + b ln((y − h0) c), for a cell that starts
+/// `dist` above h0 with speed `u_lo` and log slope `b`.
+///
+/// Where u_lo ≥ |b| the absolute form (a = u_lo − b ln dist, c = 1) is used: its rounding error
+/// is a few ulps of u there, and libm's ln is about twice as fast far from 1 as near 1. Near
+/// the bed or in choked cells (u_lo < |b|) the ratio form (a = u_lo, c = 1/dist) keeps full
+/// relative precision of the small speeds.
+#[inline]
+fn coefficients(u_lo: f64, b: f64, dist: f64) -> [f64; 3] {
+    if u_lo > 0.0 && u_lo >= b.abs() {
+        [u_lo - b * dist.ln(), b, 1.0]
+    } else {
+        [u_lo, b, 1.0 / dist]
     }
 }
 
