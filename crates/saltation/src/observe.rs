@@ -55,7 +55,11 @@ pub struct WindView<'a> {
     pub speed: &'a [f64],
     /// Grain-borne shear stress τg (Pa) at the cell faces.
     pub grain_stress: &'a [f64],
-    /// Total imposed shear stress τ = ρa u*² (Pa); τa = τ − τg.
+    /// Air-borne shear stress τa (Pa) of the current profile per cell (the
+    /// mixing-length stress ρa (κ (y − h0) du/dy)², constant in a cell);
+    /// empty when unknown (then τa = τ − τg is reported).
+    pub air_stress: &'a [f64],
+    /// Total imposed shear stress τ = ρa u*² (Pa).
     pub total_stress: f64,
 }
 
@@ -81,6 +85,16 @@ impl WindView<'_> {
     /// Grain-borne stress at height `y`.
     pub fn grain_stress_at(&self, y: f64) -> f64 {
         Self::sample(self.grain_stress, self.bottom, self.cell, y)
+    }
+
+    /// Air-borne stress of the profile at height `y` (the cell's value);
+    /// τ − τg when the view carries no air stress.
+    pub fn air_stress_at(&self, y: f64) -> f64 {
+        if self.air_stress.is_empty() {
+            return self.total_stress - self.grain_stress_at(y);
+        }
+        let k = ((y - self.bottom) / self.cell).max(0.0).floor() as usize;
+        self.air_stress[k.min(self.air_stress.len() - 1)]
     }
 }
 
@@ -228,7 +242,7 @@ pub struct ProfileRow {
     pub wind_speed: f64,
     /// Mean grain-borne stress τg (Pa).
     pub grain_stress: f64,
-    /// Mean air-borne stress τa = τ − τg (Pa).
+    /// Mean air-borne stress τa of the wind profile (Pa).
     pub air_stress: f64,
 }
 
@@ -300,7 +314,7 @@ impl Observer for HeightProfiles {
                 let tg = w.grain_stress_at(y);
                 self.speed[k] += if y > w.bottom { w.speed_at(y) } else { 0.0 };
                 self.grain_stress[k] += tg;
-                self.air_stress[k] += w.total_stress - tg;
+                self.air_stress[k] += w.air_stress_at(y);
             }
         }
     }

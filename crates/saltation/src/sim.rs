@@ -89,6 +89,7 @@ pub struct Simulation {
     particle_steps: u64,
     shields_ratio: f64,
     feed_rate: f64,
+    air_stress: Vec<f64>,
 }
 
 impl std::fmt::Debug for Simulation {
@@ -230,7 +231,9 @@ impl Simulation {
             particle_steps: 0,
             shields_ratio,
             feed_rate: 0.0,
+            air_stress: Vec::new(),
         };
+        sim.air_stress = vec![0.0; sim.forcing.fluid.wind.grid().cells() + 1];
         sim.refresh_tracer_subset();
         {
             let mut f: [&mut dyn Forcing; 1] = [&mut sim.forcing];
@@ -329,6 +332,12 @@ impl Simulation {
 
     fn observe_all(&mut self, coarse: bool) {
         let step = self.dem.step_count();
+        if coarse {
+            let wind = &self.forcing.fluid.wind;
+            for (k, a) in self.air_stress.iter_mut().enumerate() {
+                *a = wind.air_stress(k);
+            }
+        }
         let snap = {
             // Split borrows: the snapshot reads the engine and the wind, the
             // observers are written.
@@ -350,6 +359,7 @@ impl Simulation {
                     cell: grid.dy(),
                     speed: wind.node_speeds(),
                     grain_stress: wind.grain_stress(),
+                    air_stress: &self.air_stress,
                     total_stress: wind.shear_stress(),
                 }),
             }
@@ -382,6 +392,37 @@ impl Simulation {
         };
         self.observers.hops.observe(&snap);
         self.observers.camera.observe(&snap);
+    }
+
+    /// Hands `observer` the current state (with the wind profile) once, now.
+    /// Useful to observe a stretch of a run chosen by the caller.
+    pub fn observe_now(&mut self, observer: &mut dyn Observer) {
+        let wind = &self.forcing.fluid.wind;
+        for (k, a) in self.air_stress.iter_mut().enumerate() {
+            *a = wind.air_stress(k);
+        }
+        let p = self.dem.particles();
+        let grid = wind.grid();
+        let snap = Snapshot {
+            time: self.dem.time(),
+            position: p.position(),
+            velocity: p.velocity(),
+            radius: p.radius(),
+            mass: p.mass(),
+            box_size: self.scene.box_size(),
+            bed_height: wind.bed_height(),
+            diameter: self.scene.diameter,
+            shields_ratio: self.shields_ratio,
+            wind: Some(WindView {
+                bottom: grid.bottom(),
+                cell: grid.dy(),
+                speed: wind.node_speeds(),
+                grain_stress: wind.grain_stress(),
+                air_stress: &self.air_stress,
+                total_stress: wind.shear_stress(),
+            }),
+        };
+        observer.observe(&snap);
     }
 
     /// Registers a user observer, called every `every_steps` DEM steps (≥ 1).

@@ -1,0 +1,222 @@
+//! Integration tests of the facade: the `saltation simulate` contract, bad
+//! input, clean stops, the bed cache, reproducibility and the couplings.
+
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use clap::Parser;
+use saltation::bed::settled_bed;
+use saltation::cli::{Cli, CliError};
+use saltation::{RunOptions, Schedule, Simulation, TurbulenceMode, run_scene};
+use saltation_tests::{bed_cache, out_dir, tiny_scene};
+
+fn simulate(args: &[&str]) -> (Result<(), CliError>, String) {
+    let mut argv = vec!["saltation", "simulate"];
+    argv.extend_from_slice(args);
+    let cli = Cli::try_parse_from(argv).expect("flags parse");
+    let mut out = Vec::new();
+    let r = cli.run(&mut out);
+    (r, String::from_utf8(out).unwrap())
+}
+
+fn tiny_config_file(name: &str) -> String {
+    let dir = out_dir(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("scene.json");
+    std::fs::write(&path, serde_json::to_string(&tiny_scene()).unwrap()).unwrap();
+    path.display().to_string()
+}
+
+#[test]
+fn negative_duration_is_a_clear_input_error_with_exit_code_2() {
+    let (r, _) = simulate(&["--duration", "-1"]);
+    let e = r.unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("--duration"), "{e}");
+}
+
+#[test]
+fn nan_shields_ratio_is_rejected() {
+    let (r, _) = simulate(&["--shields-ratio", "NaN"]);
+    let e = r.unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("--shields-ratio"), "{e}");
+}
+
+#[test]
+fn unknown_flag_is_rejected_by_the_parser() {
+    assert!(Cli::try_parse_from(["saltation", "simulate", "--no-such-flag"]).is_err());
+}
+
+#[test]
+fn unwritable_output_folder_fails_with_its_path() {
+    let (r, _) = simulate(&[
+        "--duration",
+        "0.001",
+        "--out",
+        "/proc/saltation-cannot-write-here",
+    ]);
+    let e = r.unwrap_err();
+    assert_ne!(e.exit_code(), 0);
+    assert!(
+        e.to_string().contains("/proc/saltation-cannot-write-here"),
+        "{e}"
+    );
+}
+
+#[test]
+fn simulate_json_has_the_contract_keys() {
+    let cfg = tiny_config_file("json_contract");
+    let cache = bed_cache().display().to_string();
+    let (r, text) = simulate(&[
+        "--config",
+        &cfg,
+        "--duration",
+        "0.002",
+        "--seed",
+        "3",
+        "--bed-cache",
+        &cache,
+        "--json",
+    ]);
+    r.unwrap();
+    let v: serde_json::Value = serde_json::from_str(text.trim()).unwrap();
+    for key in [
+        "duration",
+        "mean_flux",
+        "airborne_mean",
+        "bursts",
+        "mean_waiting_time",
+        "wall_s",
+        "particle_steps",
+        "threads",
+    ] {
+        assert!(v.get(key).is_some(), "missing key {key} in {text}");
+    }
+    assert!((v["duration"].as_f64().unwrap() - 0.002).abs() < 1e-9);
+    assert!(v["particle_steps"].as_u64().unwrap() > 0);
+    assert!(v["threads"].as_u64().unwrap() >= 1);
+}
+
+#[test]
+fn a_stopped_run_still_writes_every_output() {
+    let scene = tiny_scene();
+    let dir = out_dir("stopped");
+    let options = RunOptions {
+        duration: 10.0,
+        seed: 3,
+        out_dir: Some(dir.clone()),
+        bed_cache: Some(bed_cache()),
+        progress: false,
+        stop: Some(Arc::new(AtomicBool::new(true))),
+    };
+    let report = run_scene(&scene, &options).unwrap();
+    assert!(report.summary.stopped_early);
+    for f in [
+        "metadata.json",
+        "series.csv",
+        "camera.csv",
+        "bursts.csv",
+        "profiles.csv",
+        "hops.csv",
+        "flux.svg",
+        "burst_sizes.svg",
+        "waiting_times.svg",
+    ] {
+        assert!(dir.join(f).exists(), "{f} missing");
+    }
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("metadata.json")).unwrap()).unwrap();
+    // every default of the scene is recorded, T_L0 included
+    assert!((meta["scene"]["lagrangian_time"].as_f64().unwrap() - 0.1).abs() < 1e-15);
+    assert_eq!(meta["scene"]["box_d"][1].as_f64().unwrap(), 60.0);
+    assert!(meta["summary"]["stopped_early"].as_bool().unwrap());
+}
+
+#[test]
+fn the_settled_bed_is_cached_per_seed() {
+    let scene = tiny_scene();
+    let (a, _) = settled_bed(&scene, 3, &bed_cache()).unwrap();
+    let (b, from_cache) = settled_bed(&scene, 3, &bed_cache()).unwrap();
+    assert!(from_cache);
+    assert_eq!(a, b);
+    assert!(a.settled, "the tiny bed settles within the time cap");
+}
+
+#[test]
+fn runs_are_bit_identical_for_a_seed_and_for_any_thread_count() {
+    let scene = tiny_scene();
+    let (bed, _) = settled_bed(&scene, 3, &bed_cache()).unwrap();
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut sim = Simulation::new(scene.clone(), &bed, 11).unwrap();
+                for _ in 0..3000 {
+                    sim.step().unwrap();
+                }
+                sim.dem().particles().position().to_vec()
+            })
+    };
+    let one = run(1);
+    assert_eq!(one, run(1));
+    assert_eq!(one, run(2));
+}
+
+#[test]
+fn without_turbulence_the_tracers_play_no_part() {
+    // turbulence_sde.md §6.3: with u_s off the simulator is the deterministic case.
+    let mut scene = tiny_scene();
+    scene.turbulence_mode = TurbulenceMode::Off;
+    let (bed, _) = settled_bed(&scene, 3, &bed_cache()).unwrap();
+    let run = |seed: u64| {
+        let mut sim = Simulation::new(scene.clone(), &bed, seed).unwrap();
+        assert!(sim.tracers().is_none());
+        for _ in 0..2000 {
+            sim.step().unwrap();
+        }
+        sim.dem().particles().velocity().to_vec()
+    };
+    // the tracer seed changes nothing
+    assert_eq!(run(1), run(2));
+}
+
+#[test]
+fn a_shields_schedule_changes_the_imposed_stress() {
+    let mut scene = tiny_scene();
+    scene.shields_ratio = Schedule::constant(1.0).step(0.001, 0.5).unwrap();
+    let (bed, _) = settled_bed(&scene, 3, &bed_cache()).unwrap();
+    let mut sim = Simulation::new(scene.clone(), &bed, 1).unwrap();
+    let tau0 = sim.wind().shear_stress();
+    for _ in 0..1500 {
+        sim.step().unwrap();
+    }
+    let tau1 = sim.wind().shear_stress();
+    assert!((tau1 / tau0 - 0.5).abs() < 1e-12, "τ ∝ θ: {tau0} → {tau1}");
+    assert!((sim.shields_ratio() - 0.5).abs() < 1e-15);
+}
+
+#[test]
+fn feeding_launches_grains_into_the_air() {
+    let mut scene = tiny_scene();
+    scene.shields_ratio = Schedule::constant(0.0);
+    scene.turbulence_mode = TurbulenceMode::Off;
+    scene.feed_rate = Schedule::constant(0.01);
+    let (bed, _) = settled_bed(&scene, 3, &bed_cache()).unwrap();
+    let mut sim = Simulation::new(scene.clone(), &bed, 1).unwrap();
+    let mut max_air = 0;
+    for k in 0..20_000 {
+        sim.step().unwrap();
+        if k % 100 == 0 {
+            let h = sim.bed_height() + 2.0 * scene.diameter;
+            let air = saltation::observe::airborne_count(sim.dem().particles().position(), h);
+            max_air = max_air.max(air);
+        }
+    }
+    let launched = sim.forcing().feed.launched();
+    // 0.01 kg/(m s) × Lz / m ≈ 0.9 grains per ms
+    assert!(launched >= 10, "{launched} grains launched");
+    assert!(max_air >= 1, "no fed grain got above h0 + 2D");
+}
