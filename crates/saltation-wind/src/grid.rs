@@ -114,11 +114,21 @@ pub const MAX_GRAIN_VOLUME: f64 = 1.0;
 /// assert!((a.force_above(0.0) - 4e-7).abs() < 1e-20);
 /// # Ok::<(), saltation_wind::WindError>(())
 /// ```
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct GrainStressBins {
     grid: Grid,
     /// `cells + 1` bins, the last is "above the grid".
     bins: Vec<i128>,
+    /// Bins outside `lo..hi` are zero (so that merge and clear touch only the loaded range).
+    lo: usize,
+    hi: usize,
+}
+
+impl PartialEq for GrainStressBins {
+    /// Same grid and same sums (the tracked loaded range does not matter).
+    fn eq(&self, other: &Self) -> bool {
+        self.grid == other.grid && self.bins == other.bins
+    }
 }
 
 impl GrainStressBins {
@@ -127,6 +137,8 @@ impl GrainStressBins {
         Self {
             grid,
             bins: vec![0; grid.cells + 1],
+            lo: 0,
+            hi: 0,
         }
     }
 
@@ -135,12 +147,23 @@ impl GrainStressBins {
         &self.grid
     }
 
+    #[inline]
+    fn touch(&mut self, k: usize) {
+        if self.lo == self.hi {
+            self.lo = k;
+            self.hi = k + 1;
+        } else {
+            self.lo = self.lo.min(k);
+            self.hi = self.hi.max(k + 1);
+        }
+    }
+
     /// Adds a grain's streamwise fluid force `fx` (N, positive downwind) at its centre height
     /// `y` (m). Grains below the grid carry stress on no face and are ignored.
     /// Errors: non-finite `y` or `fx`, |fx| > [`MAX_GRAIN_FORCE`].
     #[inline]
     pub fn add(&mut self, y: f64, fx: f64) -> Result<(), WindError> {
-        if y.is_nan() {
+        if !y.is_finite() {
             return Err(WindError::NotFinite {
                 name: "grain height",
                 value: y,
@@ -160,26 +183,36 @@ impl GrainStressBins {
             });
         }
         if let Some(k) = self.grid.cell_of(y) {
-            let q = (fx * FORCE_SCALE) as i128;
-            self.bins[k] = self.bins[k].wrapping_add(q);
+            self.bins[k] = self.bins[k].wrapping_add(force_to_fixed(fx));
+            self.touch(k);
         }
         Ok(())
     }
 
-    /// Adds another accumulator's bins (same grid). Exact: order does not matter.
+    /// Adds another accumulator's bins (same grid). Exact: order does not matter. Costs in
+    /// proportion to the range of cells `other` was loaded in, not to the grid size.
     pub fn merge(&mut self, other: &Self) -> Result<(), WindError> {
         if self.grid != other.grid {
             return Err(WindError::GridMismatch);
         }
-        for (a, b) in self.bins.iter_mut().zip(&other.bins) {
+        if other.lo == other.hi {
+            return Ok(());
+        }
+        let (lo, hi) = (other.lo, other.hi);
+        for (a, b) in self.bins[lo..hi].iter_mut().zip(&other.bins[lo..hi]) {
             *a = a.wrapping_add(*b);
         }
+        self.touch(lo);
+        self.touch(hi - 1);
         Ok(())
     }
 
-    /// Resets every bin to zero (no allocation).
+    /// Resets every bin to zero (no allocation; touches only the loaded range).
     pub fn clear(&mut self) {
-        self.bins.fill(0);
+        let (lo, hi) = (self.lo, self.hi);
+        self.bins[lo..hi].fill(0);
+        self.lo = 0;
+        self.hi = 0;
     }
 
     /// Total force binned in cell `k` (N); `k = cells` is the open bin above the grid.
@@ -322,8 +355,44 @@ impl SolidBins {
     }
 }
 
+/// A force (|fx| ≤ [`MAX_GRAIN_FORCE`]) in units of 2⁻⁸⁰ N, truncated toward zero.
+///
+/// Split in two 40-bit halves so that both conversions are native f64 → i64 ones (a direct
+/// f64 → i128 cast is a slow library call). Both products by powers of two and the
+/// subtraction are exact.
+#[inline]
+pub(crate) fn force_to_fixed(fx: f64) -> i128 {
+    const HALF: f64 = 1_099_511_627_776.0; // 2⁴⁰
+    let hi = (fx * HALF).trunc();
+    let lo = ((fx * HALF - hi) * HALF) as i64;
+    ((hi as i64 as i128) << 40) + lo as i128
+}
+
 /// Converts a fixed-point force sum to newtons.
 #[inline]
 pub(crate) fn force_from_fixed(q: i128) -> f64 {
     q as f64 / FORCE_SCALE
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn split_conversion_equals_the_direct_i128_cast() {
+        let mut x = 1e-30_f64;
+        while x < MAX_GRAIN_FORCE {
+            for v in [x, -x, x * 1.234_567_89, -x * 7.654_321] {
+                if v.abs() <= MAX_GRAIN_FORCE {
+                    assert_eq!(force_to_fixed(v), (v * FORCE_SCALE) as i128, "{v}");
+                }
+            }
+            x *= 1.37;
+        }
+        assert_eq!(force_to_fixed(0.0), 0);
+        assert_eq!(
+            force_to_fixed(MAX_GRAIN_FORCE),
+            (MAX_GRAIN_FORCE * FORCE_SCALE) as i128
+        );
+    }
 }

@@ -542,3 +542,172 @@ fn hard_case_hundred_times_threshold_stays_finite_and_non_negative() {
     assert!(wind.speed_at(top) <= law * (1.0 + 1e-12));
     assert!(wind.speed_at(top) > 0.5 * law);
 }
+
+/// A settled-looking bed: grains on a jittered simple-cubic lattice, 12 layers, spacing 0.95 D
+/// (φ ≈ 0.61 for spheres of diameter D).
+fn lattice_bed(lx: f64, lz: f64, rng: &mut Pcg64) -> Vec<f64> {
+    let a = 0.95 * D;
+    let (nx, nz) = ((lx / a) as usize, (lz / a) as usize);
+    let mut ys = vec![];
+    for layer in 0..12 {
+        for _ in 0..nx * nz {
+            ys.push(0.5 * D + layer as f64 * a + 0.1 * D * (rng.random::<f64>() - 0.5));
+        }
+    }
+    ys
+}
+
+#[test]
+fn wind_speed_bed_rule_agrees_with_solid_fraction_rule_within_half_a_diameter() {
+    let (lx, lz) = (20.0 * D, 7.5 * D);
+    let mut rng = Pcg64::seed_from_u64(21);
+    let bed = lattice_bed(lx, lz, &mut rng);
+    let top = bed.iter().cloned().fold(0.0, f64::max);
+    let mut cfg = WindConfig::new(0.25, D, 200.0 * D, lx * lz).unwrap();
+    cfg.bed = BedRule::WindSpeed { fraction: 0.1 };
+    cfg.window_steps = 10;
+    // start 3 D above the bed: the rule must walk down (one cell per update) and stop there
+    cfg.initial_bed_height = top + 3.0 * D;
+    let mut wind = WindProfile::new(cfg).unwrap();
+    let mut bins = wind.new_stress_bins();
+    let mut solid = wind.new_solid_bins();
+    for &y in &bed {
+        solid.add_sphere(y, 0.5 * D).unwrap();
+    }
+    let mut reports = vec![];
+    for _ in 0..150 {
+        loop {
+            bins.clear();
+            for &y in &bed {
+                let f = wind.fluid_force(&Cheng, Lift::Off, y, D, [0.0; 3], [0.0; 3]);
+                bins.add(y, f[0]).unwrap();
+            }
+            if wind.record_step(&bins).unwrap() {
+                break;
+            }
+        }
+        reports.push(wind.update(Some(&solid)).unwrap());
+    }
+    let last = reports.last().unwrap();
+    let sf = last.solid_fraction_bed_height.unwrap();
+    assert!((sf - top).abs() < 0.6 * D, "solid-fraction h0 {} D", sf / D);
+    // The rule flickers between two neighbouring faces: at the upper one the top layer sits
+    // below h0, carries no stress, and the rule steps down one cell; there the exposed layer
+    // chokes the wind and the rule steps back up. The upper face (where the lineage, whose bed
+    // grains always carry stress, would stay) agrees with the solid-fraction rule within half
+    // a diameter; the time mean, within 0.75 D (measured 0.68 D for this bed).
+    let tail = &reports[100..];
+    let (lo, hi) = tail.iter().fold((f64::MAX, f64::MIN), |(a, b), r| {
+        (a.min(r.bed_height), b.max(r.bed_height))
+    });
+    assert!(
+        hi - lo <= cfg.grid.dy() * 1.000_001,
+        "range {} D",
+        (hi - lo) / D
+    );
+    assert!(
+        (hi - sf).abs() <= 0.5 * D,
+        "upper h0 {} D vs {} D",
+        hi / D,
+        sf / D
+    );
+    let mean = tail.iter().map(|r| r.bed_height).sum::<f64>() / tail.len() as f64;
+    assert!(
+        (mean - sf).abs() <= 0.75 * D,
+        "mean wind-speed h0 {} D vs solid-fraction {} D",
+        mean / D,
+        sf / D
+    );
+    // the wind over the bed is the grains' business: it is choked just above h0 and
+    // log-like well above
+    assert!(wind.speed_at(wind.bed_height() + 40.0 * D) > 3.0);
+}
+
+#[test]
+fn many_threads_give_the_bit_identical_profile_of_one_thread() {
+    fn assert_sync<T: Send + Sync>() {}
+    assert_sync::<WindProfile>();
+    let mut rng = Pcg64::seed_from_u64(9);
+    let ys: Vec<f64> = (0..3000).map(|_| draw_height(&mut rng, 12.0 * D)).collect();
+    let run = |threads: usize| {
+        let mut cfg = paper_config(0.3);
+        cfg.bed = BedRule::Fixed;
+        cfg.initial_bed_height = 12.0 * D;
+        cfg.window_steps = 5;
+        let mut wind = WindProfile::new(cfg).unwrap();
+        let mut per_thread = vec![wind.new_stress_bins(); threads];
+        for _ in 0..20 {
+            for _ in 0..cfg.window_steps {
+                let chunk = ys.len().div_ceil(threads);
+                std::thread::scope(|s| {
+                    for (bins, part) in per_thread.iter_mut().zip(ys.chunks(chunk)) {
+                        let w = &wind;
+                        s.spawn(move || {
+                            bins.clear();
+                            for &y in part {
+                                let f = w.fluid_force(
+                                    &Cheng,
+                                    Lift::Off,
+                                    y,
+                                    D,
+                                    [0.3, 0.0, 0.0],
+                                    [0.0; 3],
+                                );
+                                bins.add(y, 1e-2 * f[0]).unwrap();
+                            }
+                        });
+                    }
+                });
+                let mut step = wind.new_stress_bins();
+                // merge in reverse thread order: exactness makes the order irrelevant
+                for b in per_thread.iter().rev() {
+                    step.merge(b).unwrap();
+                }
+                wind.record_step(&step).unwrap();
+            }
+            wind.update(None).unwrap();
+        }
+        wind.node_speeds()
+            .iter()
+            .map(|u| u.to_bits())
+            .collect::<Vec<u64>>()
+    };
+    let one = run(1);
+    for threads in [2, 3, 8] {
+        assert!(run(threads) == one, "{threads} threads differ");
+    }
+}
+
+#[test]
+fn recording_a_whole_window_at_once_equals_recording_each_step() {
+    let mut cfg = paper_config(0.3);
+    cfg.bed = BedRule::Fixed;
+    cfg.initial_bed_height = 12.0 * D;
+    cfg.window_steps = 7;
+    let mut a = WindProfile::new(cfg).unwrap();
+    let mut b = WindProfile::new(cfg).unwrap();
+    let mut rng = Pcg64::seed_from_u64(4);
+    let mut step = a.new_stress_bins();
+    let mut whole = b.new_stress_bins();
+    for _ in 0..cfg.window_steps {
+        step.clear();
+        // ranges that move from step to step exercise the partial clear and merge
+        let base = 12.0 * D + rng.random::<f64>() * 40.0 * D;
+        for _ in 0..50 {
+            let y = base + rng.random::<f64>() * 5.0 * D;
+            let f = rng.random::<f64>() * 1e-6;
+            step.add(y, f).unwrap();
+            whole.add(y, f).unwrap();
+        }
+        a.record_step(&step).unwrap();
+    }
+    assert!(b.record_steps(&whole, cfg.window_steps).unwrap());
+    a.update(None).unwrap();
+    b.update(None).unwrap();
+    assert!(a.node_speeds() == b.node_speeds());
+    assert!(a.grain_stress() == b.grain_stress());
+    assert_eq!(a.set_relaxation(1.5), Err(WindError::BadRelaxation(1.5)));
+    assert_eq!(a.set_window_steps(0), Err(WindError::EmptyWindow));
+    assert!(a.set_relaxation(0.3).is_ok() && a.set_window_steps(10).is_ok());
+    assert!(a.set_shear_velocity(0.0).is_err());
+}
