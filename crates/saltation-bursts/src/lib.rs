@@ -40,9 +40,11 @@
 //! ```
 
 mod config;
+pub mod crackling;
 mod detector;
 mod error;
 mod time;
+pub mod video;
 
 pub use config::{
     Activity, Attribution, Baseline, CensoredPolicy, Clock, Comparison, Config, GapConvention,
