@@ -276,11 +276,3 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
     }
     Ok(())
 }
-
-/// Power-law fit of a sample as the JSON object `saltation fit --json`
-/// prints (temporary stand-in until `saltation fit` lands: always an error).
-pub fn fit_json(_sample: &[f64], _discrete: bool) -> Result<serde_json::Value, CliError> {
-    Err(CliError::Input(
-        "power-law fitting not available in this build".into(),
-    ))
-}
