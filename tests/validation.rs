@@ -3,9 +3,9 @@
 //! (`cargo test -p saltation-tests --release -- --ignored`). docs/validation.md
 //! says what each shows and what it does not.
 
+use saltation::Simulation;
 use saltation::bed::settled_bed;
 use saltation::observe::HeightProfiles;
-use saltation::{RunOptions, SceneConfig, Schedule, Simulation, run_scene};
 use saltation_tests::bed_cache;
 
 /// N4: in a run, the time-averaged air-borne stress of the wind profile plus
@@ -17,7 +17,7 @@ fn n4_air_plus_grain_stress_balances_the_imposed_stress() {
     let mut scene = saltation_tests::tiny_scene();
     scene.dissipation = 0.06;
     scene.lagrangian_time = 1.0; // grains move: the balance is tested under transport
-    let (bed, _) = settled_bed(&scene, 2, &bed_cache()).unwrap();
+    let (bed, _) = settled_bed(&scene, 3, &bed_cache()).unwrap();
     let mut sim = Simulation::new(scene.clone(), &bed, 2).unwrap();
     let cell = scene.wind_cell_d * scene.diameter;
     let cells = (scene.box_size()[1] / cell).ceil() as usize;
