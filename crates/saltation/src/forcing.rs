@@ -1,5 +1,5 @@
 //! The scene's forcings, all through the DEM crate's batch
-//! [`Forcing`](saltation_dem::Forcing) trait (decisions.md D7): gravity (the
+//! [`Forcing`] trait (decisions.md D7): gravity (the
 //! DEM crate's [`Gravity`]), the fluid force of the wind profile plus each
 //! grain's tracer velocity ([`FluidForce`], with optional lift), and grain
 //! feeding ([`Feed`]). [`SceneForcing`] composes them, plus any forcing a
