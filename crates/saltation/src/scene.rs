@@ -91,6 +91,10 @@ pub struct SceneConfig {
     /// Sleeping of grains at rest (the DEM crate's default thresholds:
     /// speed 1e-4 m/s, acceleration 0.1 g, 1000 quiet steps). Default on.
     pub sleep: bool,
+    /// Speed knob, off by default: grains whose centre lies deeper than this
+    /// many D below the initial h0 are fixed (never move). Saves the cost of
+    /// waking the whole packing under transport; see docs/performance.md.
+    pub fixed_depth_d: Option<f64>,
 
     // --- air and wind (§5, §6) ------------------------------------------
     /// Air density ρa (kg/m³). Paper: 1.174.
@@ -195,6 +199,7 @@ impl SceneConfig {
             dt: 1e-6,
             gravity: 9.81,
             sleep: true,
+            fixed_depth_d: None,
             air_density: 1.174,
             air_viscosity: 1.87e-5,
             von_karman: 0.4,
@@ -387,6 +392,11 @@ impl SceneConfig {
         }
         if self.tracer_every == 0 {
             return Err(ConfigError::new("tracer_every", 0.0, "must be >= 1"));
+        }
+        if let Some(d) = self.fixed_depth_d
+            && !(d.is_finite() && d >= 0.0)
+        {
+            return Err(ConfigError::new("fixed_depth_d", d, "must be finite and >= 0"));
         }
         let [lo, hi] = self.camera_window_d;
         if !(lo.is_finite() && hi.is_finite() && hi > lo) {

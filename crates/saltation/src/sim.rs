@@ -162,6 +162,9 @@ impl Simulation {
         let report = wind.update(Some(&solid))?;
         wind.set_bed_height(report.bed_height)?;
         wind.reset_to_log_law();
+        if let Some(depth) = scene.fixed_depth_d {
+            dem.fix_below(report.bed_height - depth * scene.diameter);
+        }
 
         let lift = if scene.lift {
             Lift::PressureDifference {
