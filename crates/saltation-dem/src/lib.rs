@@ -13,6 +13,7 @@
 
 mod bed;
 mod broad_phase;
+mod checkpoint;
 mod contact;
 mod error;
 mod forcing;
@@ -20,11 +21,12 @@ mod particles;
 mod sim_box;
 mod simulation;
 
-pub use bed::BedFile;
+pub use bed::{BedFile, BedSpec, PreparedBed, draw_diameters, prepare_bed};
 pub use broad_phase::{BroadPhase, BroadPhaseKind, CellList, ParryBvh};
+pub use checkpoint::CHECKPOINT_VERSION;
 pub use contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 pub use error::DemError;
-pub use forcing::{Forcing, ForcingContext, Gravity, ParticleView};
+pub use forcing::{Forcing, ForcingContext, Gravity, ParticleView, ViscousDamping};
 pub use particles::{Particles, Status};
 pub use sim_box::SimBox;
 pub use simulation::{
