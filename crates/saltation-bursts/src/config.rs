@@ -103,6 +103,29 @@ impl Activity {
         }
     }
 
+    /// Level rule at the mean of the finite values of `values` (the wind
+    /// events of the paper: "wind velocity larger than the average"), strict
+    /// `>`. Errors when no value is finite. Crossings of a noisy signal at
+    /// its mean are dominated by sampling-scale flicker: expect many
+    /// one-sample events on white noise, and consider hysteresis or a
+    /// minimum duration.
+    ///
+    /// ```
+    /// use saltation_bursts::Activity;
+    /// let a = Activity::level_at_mean(&[1.0, 3.0, f64::NAN]).unwrap();
+    /// assert_eq!(a, Activity::level(2.0));
+    /// ```
+    pub fn level_at_mean(values: &[f64]) -> Result<Activity, BurstError> {
+        let (sum, n) = values
+            .iter()
+            .filter(|v| v.is_finite())
+            .fold((0.0, 0usize), |(s, n), &v| (s + v, n + 1));
+        if n == 0 {
+            return Err(BurstError::EmptySeries);
+        }
+        Ok(Activity::level(sum / n as f64))
+    }
+
     fn validate(&self) -> Result<(), BurstError> {
         let finite = |what, v: f64| {
             if v.is_finite() {
@@ -175,7 +198,8 @@ pub enum GapConvention {
     /// "transport stops for more than 3 s"; MiV-OS, AE hit definition time.
     #[default]
     QuietDuration,
-    /// `t_next_start − t_prev_start` of the two active samples (edgeofpy
+    /// The inter-onset convention: `t_next_start − t_prev_start` of the two
+    /// active samples (edgeofpy
     /// `max_iei`, Alstott `gap`): one sample longer than `QuietDuration`.
     OnsetDifference,
 }
@@ -277,6 +301,12 @@ pub struct Config {
     pub min_size: Option<f64>,
     /// Censored bursts: flag or drop.
     pub censored: CensoredPolicy,
+    /// Dead time after a burst closes (acoustic-emission HLT, seconds):
+    /// an active sample starting less than this after the end of the last
+    /// closed burst of the segment neither starts nor extends a burst; such
+    /// samples are counted in [`SegmentSummary::n_locked_out`](crate::SegmentSummary).
+    /// Only a lockout longer than the merge gap has an effect.
+    pub lockout: Option<Rational>,
     /// Keep each burst's profile (the values over its window).
     pub keep_profile: bool,
 }
@@ -295,6 +325,7 @@ impl Config {
             min_duration: None,
             min_size: None,
             censored: CensoredPolicy::Flag,
+            lockout: None,
             keep_profile: false,
         }
     }

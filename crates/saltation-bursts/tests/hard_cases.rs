@@ -541,3 +541,67 @@ fn infinite_samples_are_missing_values_too() {
         ));
     }
 }
+
+#[test]
+fn mean_crossing_rule_keeps_samples_at_the_mean_inactive_and_flickers_on_white_noise() {
+    let x = [1.0, 3.0, 2.0, 2.0, 3.0, 1.0, 2.0];
+    let a = Activity::level_at_mean(&x).unwrap();
+    assert_eq!(a, Activity::level(2.0));
+    let d = detect_series(&Config::new(r(1, 1), a), &x).unwrap();
+    assert_eq!(windows(&d), vec![(1, 1), (4, 4)]);
+    // White noise: about a quarter of the samples start a one-sample event.
+    let mut s = 1u64;
+    let noise: Vec<f64> = (0..10_000)
+        .map(|_| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        })
+        .collect();
+    let d = detect_series(
+        &Config::new(r(1, 1), Activity::level_at_mean(&noise).unwrap()),
+        &noise,
+    )
+    .unwrap();
+    let singles = d.bursts.iter().filter(|b| b.n_samples == 1).count();
+    assert!(
+        d.bursts.len() > 2000 && singles > 1000,
+        "{} {singles}",
+        d.bursts.len()
+    );
+    assert_eq!(
+        Activity::level_at_mean(&[f64::NAN]),
+        Err(BurstError::EmptySeries)
+    );
+}
+
+#[test]
+fn lockout_ignores_and_counts_crossings_shortly_after_a_burst_end() {
+    // Burst 1..=2, closes after 1 quiet sample (gap 0); crossings at 5 and
+    // 7 fall within a lockout of 6 s after its end (3): ignored; 9 is not.
+    let x = [0.0, 1.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0];
+    let mut c = Config::new(r(1, 1), Activity::level(0.5));
+    c.lockout = Some(Rational::integer(6));
+    let d = detect_series(&c, &x).unwrap();
+    assert_eq!(windows(&d), vec![(1, 2), (9, 9)]);
+    assert_eq!(d.segments[0].n_locked_out, 2);
+    assert_eq!(d.segments[0].n_active, 3);
+    // A lockout no longer than the merge gap changes nothing.
+    c.merge = Merge::quiet_longer_than(Rational::integer(6));
+    let d = detect_series(&c, &x).unwrap();
+    assert_eq!(windows(&d), vec![(1, 9)]);
+    assert_eq!(d.segments[0].n_locked_out, 0);
+}
+
+#[test]
+fn inter_onset_convention_with_zero_gap_makes_every_active_sample_a_burst() {
+    let mut c = Config::new(r(1, 1), Activity::level(0.5));
+    c.merge.convention = GapConvention::OnsetDifference;
+    let d = detect_series(&c, &[0.0, 1.0, 1.0, 1.0, 0.0]).unwrap();
+    assert_eq!(windows(&d), vec![(1, 1), (2, 2), (3, 3)]);
+    // A gap of one period merges consecutive samples again.
+    c.merge.gap = Rational::integer(1);
+    let d = detect_series(&c, &[0.0, 1.0, 1.0, 1.0, 0.0]).unwrap();
+    assert_eq!(windows(&d), vec![(1, 3)]);
+}
