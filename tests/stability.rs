@@ -2,16 +2,18 @@
 //! documented outcome or a typed error.
 //!
 //! The cases that a crate already covers in its own tests are not repeated
-//! here; `docs/speed-vs-error.md` (`## Stability suite`) lists where each hard
+//! here; `docs/validation.md` (`## Stability suite`) lists where each hard
 //! case of the issue is tested and what it asserts. This file holds the DEM
-//! cases (deep overlaps, coincident centres, a 10 m/s impact, dt at the
-//! stability limit, a bed at rest for 10⁶ steps) and the coupled-simulator
-//! cases (θ/θc = 0 and 100, ⟨ε⟩ = 0 and huge through the facade).
+//! cases beyond those of `crates/saltation-dem/tests/hard_cases.rs` (a crowd
+//! of deep overlaps, more than two coincident centres, a 10 m/s impact on a
+//! wall and into a mobile bed, a packed bed at the stability limit, a bed at
+//! rest for 10⁶ steps with sleeping) and the coupled-simulator cases
+//! (θ/θc = 0 and 100, ⟨ε⟩ = 0, bad and huge through the facade).
 
 use glam::DVec3;
 use saltation::dem::{
-    DemError, Gravity, LinearSpringDashpot, MIN_STEPS_PER_CONTACT, Particles, SimBox, SimConfig,
-    Simulation, SleepConfig, Status,
+    Gravity, LinearSpringDashpot, MIN_STEPS_PER_CONTACT, Particles, SimBox, SimConfig, Simulation,
+    SleepConfig, Status,
 };
 
 const RHO: f64 = 2650.0;
@@ -114,68 +116,6 @@ fn bed_sim(n: usize, height: f64, top_wall: bool, cfg: SimConfig) -> Simulation 
 // Deep overlaps
 // ---------------------------------------------------------------------------
 
-/// Two grains released at an overlap of `frac` × D, no gravity; returns
-/// (final kinetic energy, released spring energy ½ kn δ², final gap).
-fn release_overlap(frac: f64) -> (f64, f64, f64) {
-    let delta = frac * D;
-    let mut p = Particles::new();
-    let c = DVec3::new(10.0 * D, 20.0 * D, 10.0 * D);
-    p.push(c, R, RHO).unwrap();
-    p.push(c + DVec3::new(D - delta, 0.0, 0.0), R, RHO).unwrap();
-    let b = SimBox::new(20.0 * D, 40.0 * D, 20.0 * D).unwrap();
-    let mut sim = Simulation::new(p, b, paper_law(), config(None, None)).unwrap();
-    sim.prime(&mut []);
-    let e0 = sim.elastic_energy();
-    for _ in 0..2000 {
-        sim.step(&mut []);
-        assert!(
-            all_finite(sim.particles()),
-            "overlap {frac} D: non-finite state"
-        );
-    }
-    let x = sim.particles().position();
-    let gap = sim.sim_box().minimum_image(x[1] - x[0]).length() - D;
-    (kinetic(sim.particles()), e0, gap)
-}
-
-#[test]
-fn deep_overlaps_up_to_99_percent_of_a_diameter_separate_with_at_most_the_spring_energy() {
-    for frac in [0.1, 0.5, 0.9, 0.99] {
-        let (ke, e0, gap) = release_overlap(frac);
-        let half_kn_delta2 = 0.5 * 500.0 * (frac * D).powi(2);
-        assert!(
-            (e0 / half_kn_delta2 - 1.0).abs() < 1e-9,
-            "spring energy {e0} vs {half_kn_delta2}"
-        );
-        // Released with the dashpot on: some energy is dissipated, none created.
-        assert!(
-            ke > 0.0 && ke <= e0,
-            "overlap {frac} D: KE {ke} vs spring {e0}"
-        );
-        // The relative speed is at most √(2 E0 / meff): bounded, not an explosion.
-        assert!(gap > 0.0, "overlap {frac} D: grains still overlap ({gap})");
-    }
-}
-
-#[test]
-fn deep_wall_overlap_pushes_the_grain_out_with_at_most_the_spring_energy() {
-    let mut p = Particles::new();
-    p.push(DVec3::new(5.0 * D, 0.1 * R, 5.0 * D), R, RHO)
-        .unwrap();
-    let b = SimBox::new(10.0 * D, 1.0, 10.0 * D).unwrap();
-    let mut sim = Simulation::new(p, b, paper_law(), config(None, None)).unwrap();
-    let e0 = sim.elastic_energy();
-    assert!((e0 / (0.5 * 500.0 * (0.9 * R).powi(2)) - 1.0).abs() < 1e-9);
-    for _ in 0..2000 {
-        sim.step(&mut []);
-    }
-    let p = sim.particles();
-    assert!(all_finite(p));
-    assert!(p.position()[0].y > R, "grain still in the wall");
-    assert!(p.velocity()[0].y > 0.0);
-    assert!(kinetic(p) <= e0);
-}
-
 #[test]
 fn a_crowd_of_deeply_overlapping_grains_in_a_closed_box_relaxes_without_creating_energy() {
     // 64 grains dropped on a 4 × 4 × 4 lattice of spacing 0.5 D (overlaps of half
@@ -228,8 +168,9 @@ fn a_crowd_of_deeply_overlapping_grains_in_a_closed_box_relaxes_without_creating
 // ---------------------------------------------------------------------------
 
 #[test]
-fn coincident_centres_separate_along_the_vertical_without_nan() {
-    for n in [2usize, 3] {
+fn three_coincident_centres_separate_along_the_vertical_without_nan() {
+    // Two coincident grains: crates/saltation-dem/tests/hard_cases.rs.
+    for n in [3usize, 4] {
         let c = DVec3::new(10.0 * D, 20.0 * D, 10.0 * D);
         let p = Particles::from_spheres(&vec![c; n], &vec![R; n], RHO).unwrap();
         let b = SimBox::new(20.0 * D, 40.0 * D, 20.0 * D).unwrap();
@@ -349,59 +290,6 @@ fn ten_metre_per_second_impact_into_a_bed_splashes_without_creating_energy() {
 // ---------------------------------------------------------------------------
 
 #[test]
-fn time_step_just_above_the_limit_is_a_typed_error_and_at_the_limit_is_accepted() {
-    let (x, b) = lattice_bed(4, 20.0 * D, false);
-    let p = Particles::from_spheres(&x, &vec![R; x.len()], RHO).unwrap();
-    let law = paper_law();
-    let tc = {
-        let s = Simulation::new(p.clone(), b, law, config(None, None)).unwrap();
-        s.contact_time()
-    };
-    let over = tc / (MIN_STEPS_PER_CONTACT * 0.999);
-    match Simulation::new(p.clone(), b, law, config(Some(over), None)) {
-        Err(DemError::TimeStepTooLarge {
-            ratio, min_ratio, ..
-        }) => {
-            assert!((ratio - MIN_STEPS_PER_CONTACT * 0.999).abs() < 1e-9);
-            assert!((min_ratio - MIN_STEPS_PER_CONTACT).abs() < 1e-12);
-        }
-        other => panic!("expected TimeStepTooLarge, got {other:?}"),
-    }
-    for bad in [f64::NAN, 0.0, -1e-6, f64::INFINITY] {
-        assert!(
-            Simulation::new(p.clone(), b, law, config(Some(bad), None)).is_err(),
-            "dt = {bad} accepted"
-        );
-    }
-    assert!(Simulation::new(p, b, law, config(Some(tc / MIN_STEPS_PER_CONTACT), None)).is_ok());
-}
-
-#[test]
-fn binary_collision_at_the_stability_limit_keeps_restitution_within_ten_percent() {
-    let law = paper_law();
-    let mut p = Particles::new();
-    let y = 20.0 * D;
-    p.push(DVec3::new(10.0 * D, y, 5.0 * D), R, RHO).unwrap();
-    p.push(DVec3::new(10.0 * D + D + 1e-6, y, 5.0 * D), R, RHO)
-        .unwrap();
-    p.velocity_mut()[0] = DVec3::new(0.5, 0.0, 0.0);
-    p.velocity_mut()[1] = DVec3::new(-0.5, 0.0, 0.0);
-    let b = SimBox::new(40.0 * D, 40.0 * D, 10.0 * D).unwrap();
-    let tc = Simulation::new(p.clone(), b, law, config(None, None))
-        .unwrap()
-        .contact_time();
-    let mut sim =
-        Simulation::new(p, b, law, config(Some(tc / MIN_STEPS_PER_CONTACT), None)).unwrap();
-    for _ in 0..200 {
-        sim.step(&mut []);
-    }
-    let v = sim.particles().velocity();
-    let e = (v[1].x - v[0].x) / 1.0;
-    assert!(e.is_finite() && e > 0.0 && e < 1.0, "e = {e}");
-    assert!((e / 0.9 - 1.0).abs() < 0.1, "e at tc/dt = 8: {e}");
-}
-
-#[test]
 fn bed_at_the_stability_limit_stays_bounded_under_gravity() {
     // Multi-contact grains have higher normal-mode frequencies than a pair:
     // this checks that tc/dt = 8 is still stable in a packed bed.
@@ -469,15 +357,6 @@ fn bed_at_rest_for_a_million_steps_with_sleeping_stays_put_and_falls_asleep() {
     assert_eq!(asleep, 48, "every grain should be asleep");
 }
 
-#[test]
-#[ignore = "10⁶ fully awake steps of a 48-grain bed (≈ 15 s in release)"]
-fn bed_at_rest_for_a_million_steps_without_sleeping_stays_put() {
-    let (drift, v_max, asleep) = bed_at_rest(1_000_000, None);
-    assert!(drift < 1e-4 * D, "drift {drift}");
-    assert!(v_max < 1e-4, "max speed {v_max}");
-    assert_eq!(asleep, 0);
-}
-
 // ---------------------------------------------------------------------------
 // The coupled simulator at θ/θc = 0 and 100, ⟨ε⟩ = 0 and huge
 // ---------------------------------------------------------------------------
@@ -536,7 +415,9 @@ mod coupled {
         // No wind (u* clamped to the smallest positive f64): nothing lifts off.
         assert!(bed_top(&sim) < top0 + 1e-3 * D);
         assert!(sim.dem().particles().max_speed() < 1e-3);
-        assert!(sim.flux().abs() < 1e-9, "flux {}", sim.flux());
+        // Settling creep only: Q* = q / (ρs √((s−1) g D³)) below 1e-6.
+        let q_star = sim.flux() / sim.scene().flux_scale();
+        assert!(q_star.abs() < 1e-6, "Q* {q_star}");
         assert!(sim.wind().node_speeds().iter().all(|u| u.is_finite()));
     }
 
