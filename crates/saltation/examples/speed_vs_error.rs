@@ -1180,7 +1180,12 @@ fn section_sleep(c: &Ctx) -> Res<Section> {
     let mut md = String::new();
     writeln!(
         md,
-        "Knob: `SimConfig::sleep` (`SleepConfig`: a grain sleeps after `steps` quiet steps with speed and |ω| r below `speed` and |F|/m below `acceleration`; it wakes when an awake partner in contact moves faster than `wake_speed` or a forcing exceeds `wake_acceleration`; the scene's `sleep = true` uses the defaults speed 1e-4 m/s, acceleration 0.981 m/s², 1000 steps, wake speed 1e-3 m/s, wake acceleration 0.981 m/s²). Workload: a sparse rain of {RAIN_IMPACTORS} grains at (1.5, −0.8) m/s, landing one by one {:.0} ms apart, onto a resting {}-grain lattice bed ({RAIN_N} × {RAIN_N} × {RAIN_LAYERS}), {:.0} ms at dt = 1e-6 s, one thread, one run each. Quantities that feed the flux: the number of bed grains **ejected** above the bed top + D (the splash that sustains transport) and the **mobile grain-time** (grain·ms of bed grains faster than 1 cm/s). Reference: sleeping off ({ej_ref} ejected, {mob_ref:.1} grain·ms). The impacts are chaotic: moving every impactor by 1e-9 m with sleeping off gives {ej_pert} ejected and {mob_pert:.1} grain·ms, the noise floor below which differences mean nothing.\n",
+        "Knob: `SimConfig::sleep` (`SleepConfig`: a grain sleeps after `steps` quiet steps with speed and |ω| r below `speed` and |F|/m below `acceleration`; it wakes when an awake partner in contact moves faster than `wake_speed` or a forcing exceeds `wake_acceleration`; the scene's `sleep = true` uses the defaults speed {:e} m/s, acceleration {} m/s², {} steps, wake speed {:e} m/s, wake acceleration {} m/s²). Workload: a sparse rain of {RAIN_IMPACTORS} grains at (1.5, −0.8) m/s, landing one by one {:.0} ms apart, onto a resting {}-grain lattice bed ({RAIN_N} × {RAIN_N} × {RAIN_LAYERS}), {:.0} ms at dt = 1e-6 s, one thread, one run each. Quantities that feed the flux: the number of bed grains **ejected** above the bed top + D (the splash that sustains transport) and the **mobile grain-time** (grain·ms of bed grains faster than 1 cm/s). Reference: sleeping off ({ej_ref} ejected, {mob_ref:.1} grain·ms). The impacts are chaotic: moving every impactor by 1e-9 m with sleeping off gives {ej_pert} ejected and {mob_pert:.1} grain·ms, the noise floor below which differences mean nothing.\n",
+        def.speed,
+        def.acceleration,
+        def.steps,
+        def.wake_speed,
+        def.wake_acceleration,
         1e3 * RAIN_GAP,
         RAIN_N * RAIN_N * RAIN_LAYERS,
         1e3 * t
