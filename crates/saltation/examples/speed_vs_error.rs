@@ -464,11 +464,13 @@ fn dt_why(rows: &[DtRow], e_ref: f64, _tc_ref: f64, l_ref: f64, h_ref: f64) -> S
         |q: f64| find(q).map_or(f64::NAN, |r| rel_err(r.4, l_ref).max(rel_err(r.5, h_ref)));
     let c20 = cost(20.0);
     let mut w = format!(
-        "**Why the default sits at tc/dt = 20.** The binary-collision error falls with dt ({} in e at the hard limit tc/dt = 8, {} at 20), while the hop error, a scattering off a rough bed that shifts at the per-cent level with any change of the impact, stays near {} at tc/dt ≤ 30 and falls only as dt approaches the reference; the cost grows as tc/dt ({:.2}× the default at tc/dt = 8, {:.2}× at 50). tc/dt = 20 keeps e and tc well inside the 1 % of criterion N1, and no smaller dt changes a hop by more than that rough-bed noise.",
+        "**Why the default sits at tc/dt = 20.** The binary-collision error falls with dt ({} in e at the hard limit tc/dt = 8, {} at 20), while the hop error stays near {} from tc/dt = 8 to 30 — a systematic shift of the rebound of this one impact on a rough bed, whose outcome is sensitive to any change of the contact — and drops to {} from tc/dt = 50 on; the cost grows as tc/dt ({:.2}× the default at tc/dt = 8, {:.2}× at 50; single timings carry the machine's noise). tc/dt = 20 keeps e and tc well inside the 1 % of criterion N1 and one hop within about a per cent; tc/dt = 50 buys the last per cent of a single hop at {:.1}× the cost, which statistics over many hops, each with its own scattering, do not need.",
         pct(e_at(8.0)),
         pct(e_at(20.0)),
         pct(hop_at(20.0)),
+        pct(hop_at(50.0)),
         cost(8.0) / c20,
+        cost(50.0) / c20,
         cost(50.0) / c20
     );
     if find(10.5).is_some() {
@@ -605,12 +607,13 @@ fn kn_why(rows: &[KnRow], l_ref: f64, h_ref: f64, kn_ref: f64) -> String {
     let per_doubling = find(2.0 * KN).map_or(f64::NAN, |r| r.8 / d.8);
     let per_doubling2 = find(4.0 * KN).map_or(f64::NAN, |r| (r.8 / d.8).sqrt());
     format!(
-        "With dt scaled, tc/dt is the same in every row, so the restitution error stays at the sub-per-cent level of the tc/20 row of the time-step table (the differences between rows are the force clip and round-off, not kn); what kn buys is smaller overlaps (∝ v/√kn) and contacts shorter against the flight, and the hop converges to the stiff limit as kn grows (soft contacts last longer and let the tangential spring and friction act longer on an oblique impact). The cost grows as √kn: ×{per_doubling:.2} for the first doubling and ×{per_doubling2:.2} per doubling from 500 to 2000 N/m here (√2 = 1.41 expected; shared-machine noise). **Why the default is kn = 500 N/m** (D5, the lineage's and the paper's value): overlaps of {:.3} D at 2 m/s and {:.3} D at 10 m/s, and a hop within {} (length) and {} (height) of a {:.0}× stiffer contact. It is *not* the cheapest point of the front — softer contacts are cheaper and still have overlaps below 0.1 D at 2 m/s — nor the most accurate; it is kept for fidelity to the paper, and a study of hop statistics that needs them to better than a few per cent should use kn = 2000 N/m (2× the cost). The saturated flux of a small box against kn (criterion N8) needs seconds of simulated coupled time per kn and is not in this table (left out).",
+        "With dt scaled, tc/dt is the same in every row, so the restitution error stays at the sub-per-cent level of the tc/20 row of the time-step table (the differences between rows are the force clip and round-off, not kn); what kn buys is smaller overlaps (∝ v/√kn) and contacts shorter against the flight, and the hop converges to the stiff limit as kn grows (soft contacts last longer and let the tangential spring and friction act longer on an oblique impact). The cost grows as √kn: ×{per_doubling:.2} for the first doubling and ×{per_doubling2:.2} per doubling from 500 to 2000 N/m here (√2 = 1.41 expected; shared-machine noise). **Why the default is kn = 500 N/m** (D5, the lineage's and the paper's value): overlaps of {:.3} D at 2 m/s and {:.3} D at 10 m/s, and a hop within {} (length) and {} (height) of a {:.0}× stiffer contact. It is *not* the cheapest point of the front — softer contacts are cheaper and still have overlaps below 0.1 D at 2 m/s — nor the most accurate; it is kept for fidelity to the paper, and a study of hop statistics that needs them to better than a few per cent should use kn = 2000 N/m ({:.1}× the cost here). The saturated flux of a small box against kn (criterion N8) needs seconds of simulated coupled time per kn and is not in this table (left out).",
         d.4 / D,
         d.5 / D,
         pct(rel_err(d.6, l_ref)),
         pct(rel_err(d.7, h_ref)),
-        kn_ref / KN
+        kn_ref / KN,
+        find(4.0 * KN).map_or(f64::NAN, |r| r.8 / d.8)
     )
 }
 
@@ -808,6 +811,12 @@ fn section_skin(c: &Ctx) -> Res<Section> {
         .iter()
         .find(|r| r.1 == BroadPhaseKind::ParryBvh)
         .map_or(f64::NAN, |r| r.2.0);
+    let near = rows
+        .iter()
+        .filter(|r| r.1 == BroadPhaseKind::CellList && r.2.0 <= 1.1 * min_cost)
+        .map(|r| format!("{}", r.0))
+        .collect::<Vec<_>>()
+        .join(", ");
     let mut cost_curve = Vec::new();
     let mut rebuild_curve = Vec::new();
     for (s, kind, (wall, rb, np, x, ps)) in &rows {
@@ -851,10 +860,9 @@ fn section_skin(c: &Ctx) -> Res<Section> {
     writeln!(md, "\n![skin cost](figures/skin.svg)\n")?;
     writeln!(
         md,
-        "There is no error axis: the last column shows that every skin gives the same trajectories to the bit, so the front is one-dimensional and the optimum is the minimum of the cost curve. A thin skin rebuilds almost every step (the cell-list sort and the re-matching of tangential histories); a thick one carries many non-touching pairs through the force loop. Here the minimum is at {min_skin} D, {:.0} % cheaper than the default 0.1 D; the CellList beats parry's BVH ({:.2}× at the default skin). **Why the default is 0.1 D**: the minimum is broad and moves with the mix — thicker skins pay off when most grains move fast (as here, a fully awake splash), thinner ones when most of the bed is asleep or at rest and the list is long — so 0.1 D, within {:.0} % of the minimum here, is a safe middle; a flux-law run with a mobile bed may set 0.2 D.",
-        100.0 * (1.0 - min_cost / base),
-        bvh / base,
-        100.0 * (base / min_cost - 1.0)
+        "There is no error axis: the last column shows that every skin gives the same trajectories to the bit, so the front is one-dimensional and the optimum is the minimum of the cost curve. A thin skin rebuilds almost every step (the cell-list sort and the re-matching of tangential histories); a thick one carries many non-touching pairs through the force loop. Here the minimum is at {min_skin} D; the skins within 10 % of it are {near} D; the default costs {:.2}× the minimum; the CellList beats parry's BVH ({:.2}× its cost at the default skin). **Why the default is 0.1 D**: it sits at or next to the bottom of a broad minimum, which moves with the mix — thicker skins pay off when most grains move fast, thinner ones when most of the bed is at rest and the list is long — so no scene needs to tune it.",
+        base / min_cost,
+        bvh / base
     )?;
     Ok(Section {
         heading: "## Broad-phase skin",
@@ -1052,7 +1060,7 @@ fn section_tracer(c: &Ctx) -> Res<Section> {
     )?;
     writeln!(
         md,
-        "**Why the default is k = 10 with hold.** At the paper's ⟨ε⟩ the Kolmogorov time is ~3·10⁴ DEM steps, so h = 10 dt = 3·10⁻⁴ τ_η: the felt velocity is indistinguishable from the exact path and the tracer work is a tenth of a tracer step per grain and DEM step. Errors reach the per-cent level only near h ≈ 0.01–0.1 τ_η (k ≳ 300–3000), where holding lags u (its u error grows as √h) while Hermite interpolation keeps u accurate but its derivative smooths the intermittent acceleration (variance and flatness fall); the held accelerations are exact samples, so their statistics are only as noisy as the thinner sample. The default could be raised to k = 100 at no visible error; it is kept at 10 so that ⟨ε⟩ up to 100× the paper's (τ_η 10× shorter) stays on the flat part of the front."
+        "**Why the default is k = 10 with hold.** At the paper's ⟨ε⟩ the Kolmogorov time is ~3·10⁴ DEM steps, so h = 10 dt = 3·10⁻⁴ τ_η: the felt velocity is indistinguishable from the exact path and the tracer work is a tenth of a tracer step per grain and DEM step. Errors reach the per-cent level only near h ≈ 0.01–0.1 τ_η (k ≳ 300–3000), where holding lags u (u is differentiable, so its error grows in proportion to h, ≈ |a| h/2) while Hermite interpolation keeps u accurate but its derivative smooths the intermittent acceleration (variance and flatness fall); the held accelerations are exact samples, so their statistics are only as noisy as the thinner sample. The default could be raised to k = 100 at no visible error; it is kept at 10 so that ⟨ε⟩ up to 100× the paper's (τ_η 10× shorter) stays on the flat part of the front."
     )?;
     Ok(Section {
         heading: "## Tracer sub-cycling",
@@ -1126,15 +1134,6 @@ fn section_sleep(c: &Ctx) -> Res<Section> {
     // The last impact plus RAIN_GAP of relaxation.
     let t = 2e-3 + RAIN_IMPACTORS as f64 * RAIN_GAP;
     let def = SleepConfig::default();
-    // Runs of tens of seconds each: one repetition.
-    let reps = 1;
-    let (w_ref, ej_ref, mob_ref, ps_ref) = rain(RAIN_IMPACTORS, None, 0.0, t, reps)?;
-    let (_, ej_pert, mob_pert, _) = rain(RAIN_IMPACTORS, None, 1e-9, t, 1)?;
-    // The same bed with no impacts at all, for 20 ms.
-    let (w_rest_off, _, _, _) = rain(0, None, 0.0, RAIN_GAP, reps)?;
-    let (w_rest_on, _, _, ps_rest) = rain(0, Some(def), 0.0, RAIN_GAP, reps)?;
-    let rest_frac =
-        ps_rest as f64 / ((RAIN_N * RAIN_N * RAIN_LAYERS) as f64 * (RAIN_GAP / 1e-6).round());
     let mut cases: Vec<(String, SleepConfig, bool)> = vec![
         ("defaults".into(), def, true),
         (
@@ -1177,17 +1176,38 @@ fn section_sleep(c: &Ctx) -> Res<Section> {
     if c.quick {
         cases.truncate(3);
     }
+    // Runs of seconds each: one repetition, except the reference, timed
+    // before and after the others (the minimum is kept).
+    let (w_ref0, ej_ref, mob_ref, ps_ref) = rain(RAIN_IMPACTORS, None, 0.0, t, 1)?;
+    let (_, ej_pert, mob_pert, _) = rain(RAIN_IMPACTORS, None, 1e-9, t, 1)?;
+    let (w_rest_off, _, _, _) = rain(0, None, 0.0, RAIN_GAP, 2)?;
+    let (w_rest_on, _, _, ps_rest) = rain(0, Some(def), 0.0, RAIN_GAP, 2)?;
+    let nbed = (RAIN_N * RAIN_N * RAIN_LAYERS) as f64;
+    let rest_frac = ps_rest as f64 / (nbed * (RAIN_GAP / 1e-6).round());
+    let mut res = Vec::new();
+    for (name, cfg, default) in &cases {
+        let (w, ej, mob, ps) = rain(RAIN_IMPACTORS, Some(*cfg), 0.0, t, 1)?;
+        res.push((name.clone(), *default, w, ej, mob, ps));
+    }
+    let (w_ref1, _, _, _) = rain(RAIN_IMPACTORS, None, 0.0, t, 1)?;
+    let w_ref = w_ref0.min(w_ref1);
+    let total = (x_len_rain() as f64) * (t / 1e-6).round();
+    let floor = (
+        rel_err(ej_pert as f64, ej_ref as f64),
+        rel_err(mob_pert, mob_ref),
+    );
+
     let mut md = String::new();
     writeln!(
         md,
-        "Knob: `SimConfig::sleep` (`SleepConfig`: a grain sleeps after `steps` quiet steps with speed and |ω| r below `speed` and |F|/m below `acceleration`; it wakes when an awake partner in contact moves faster than `wake_speed` or a forcing exceeds `wake_acceleration`; the scene's `sleep = true` uses the defaults speed {:e} m/s, acceleration {} m/s², {} steps, wake speed {:e} m/s, wake acceleration {} m/s²). Workload: a sparse rain of {RAIN_IMPACTORS} grains at (1.5, −0.8) m/s, landing one by one {:.0} ms apart, onto a resting {}-grain lattice bed ({RAIN_N} × {RAIN_N} × {RAIN_LAYERS}), {:.0} ms at dt = 1e-6 s, one thread, one run each. Quantities that feed the flux: the number of bed grains **ejected** above the bed top + D (the splash that sustains transport) and the **mobile grain-time** (grain·ms of bed grains faster than 1 cm/s). Reference: sleeping off ({ej_ref} ejected, {mob_ref:.1} grain·ms). The impacts are chaotic: moving every impactor by 1e-9 m with sleeping off gives {ej_pert} ejected and {mob_pert:.1} grain·ms, the noise floor below which differences mean nothing.\n",
+        "Knob: `SimConfig::sleep` (`SleepConfig`: a grain sleeps after `steps` quiet steps with speed and |ω| r below `speed` and |F|/m below `acceleration`; it wakes when an awake partner in contact moves faster than `wake_speed` or a forcing exceeds `wake_acceleration`; the scene's `sleep = true` uses the defaults speed {:e} m/s, acceleration {} m/s², {} steps, wake speed {:e} m/s, wake acceleration {} m/s²). Workload: a sparse rain of {RAIN_IMPACTORS} grains at (1.5, −0.8) m/s, landing one by one {:.0} ms apart, onto a resting {}-grain lattice bed ({RAIN_N} × {RAIN_N} × {RAIN_LAYERS}), {:.0} ms at dt = 1e-6 s, one thread, one run each (the reference twice, before and after the others, and the faster kept). Quantities that feed the flux: the number of bed grains **ejected** above the bed top + D (the splash that sustains transport) and the **mobile grain-time** (grain·ms of bed grains faster than 1 cm/s). Reference: sleeping off ({ej_ref} ejected, {mob_ref:.1} grain·ms). The impacts are chaotic: moving every impactor by 1e-9 m with sleeping off gives {ej_pert} ejected and {mob_pert:.1} grain·ms, the noise floor below which differences mean nothing.\n",
         def.speed,
         def.acceleration,
         def.steps,
         def.wake_speed,
         def.wake_acceleration,
         1e3 * RAIN_GAP,
-        RAIN_N * RAIN_N * RAIN_LAYERS,
+        nbed,
         1e3 * t
     )?;
     writeln!(
@@ -1195,7 +1215,6 @@ fn section_sleep(c: &Ctx) -> Res<Section> {
         "| thresholds | ejected | ejection error | mobile grain·ms | mobile error | awake fraction | wall (s) | speed-up |"
     )?;
     writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|")?;
-    let total = (x_len_rain() as f64) * (t / 1e-6).round();
     writeln!(
         md,
         "| off (reference) | {ej_ref} | — | {mob_ref:.1} | — | {:.3} | {w_ref:.2} | 1.00 |",
@@ -1204,36 +1223,37 @@ fn section_sleep(c: &Ctx) -> Res<Section> {
     writeln!(
         md,
         "| off, impactors moved 1e-9 m (noise floor) | {ej_pert} | {} | {mob_pert:.1} | {} | 1.000 | — | — |",
-        pct(rel_err(ej_pert as f64, ej_ref as f64)),
-        pct(rel_err(mob_pert, mob_ref))
+        pct(floor.0),
+        pct(floor.1)
     )?;
     let mut pts = vec![Point {
         cost: w_ref,
-        error: 0.0,
-        label: "off".into(),
+        error: floor.0.max(floor.1).max(1e-3),
+        label: "off (noise floor)".into(),
         default: false,
     }];
-    let mut def_speedup = f64::NAN;
-    let mut def_err = (f64::NAN, f64::NAN);
-    for (name, cfg, default) in &cases {
-        let (w, ej, mob, ps) = rain(RAIN_IMPACTORS, Some(*cfg), 0.0, t, reps)?;
-        let (ee, me) = (rel_err(ej as f64, ej_ref as f64), rel_err(mob, mob_ref));
-        if *default {
-            def_speedup = w_ref / w;
-            def_err = (ee, me);
-        }
+    let mut within = Vec::new();
+    let mut def_row = None;
+    for (name, default, w, ej, mob, ps) in &res {
+        let (ee, me) = (rel_err(*ej as f64, ej_ref as f64), rel_err(*mob, mob_ref));
         writeln!(
             md,
             "| {name}{} | {ej} | {} | {mob:.1} | {} | {:.3} | {w:.2} | {:.2} |",
             if *default { " **(default)**" } else { "" },
             pct(ee),
             pct(me),
-            ps as f64 / total,
+            *ps as f64 / total,
             w_ref / w
         )?;
+        if ee <= floor.0 && me <= floor.1 {
+            within.push((name.clone(), w_ref / w));
+        }
+        if *default {
+            def_row = Some((w_ref / w, ee, me));
+        }
         pts.push(Point {
-            cost: w,
-            error: ee.max(me),
+            cost: *w,
+            error: ee.max(me).max(1e-3),
             label: name.clone(),
             default: *default,
         });
@@ -1244,25 +1264,41 @@ fn section_sleep(c: &Ctx) -> Res<Section> {
         1e3 * RAIN_GAP,
         w_rest_off / w_rest_on
     )?;
-    let floor = rel_err(ej_pert as f64, ej_ref as f64).max(rel_err(mob_pert, mob_ref));
-    pts[0].error = floor.max(1e-3);
-    pts[0].label = "off (noise floor)".into();
     pareto_svg(
         &c.fig("sleep_pareto.svg"),
-        "Sleeping thresholds: worst of ejection and mobile-time errors",
+        "Sleeping thresholds: worst of ejection and mobile-time errors (0 shown as 1e-3)",
         "wall s (sparse rain on a 768-grain bed)",
         "relative error",
         &pts,
     )?;
     writeln!(md, "\n![sleeping Pareto front](figures/sleep_pareto.svg)\n")?;
+    let (ds, de, dm) = def_row.unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+    let fastest_within = within
+        .iter()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|w| w.0.clone())
+        .unwrap_or_else(|| "none".into());
     writeln!(
         md,
-        "**Why the defaults sit where they do.** A resting bed is where saltation near the threshold spends most of its time, and the speed-up is the fraction of the bed asleep. The default speed threshold (1e-4 m/s, the residual-speed criterion of a settled bed, N5) and 1000 quiet steps (1 ms, about a hundred contact times) put grains to sleep only once they are at rest, so they cost nothing where the physics is active: under this rain the default gives a speed-up of {def_speedup:.2}× (one run each: ±10–20 % is machine noise) with errors of {} (ejections) and {} (mobile time), against a chaotic noise floor of {} and {}; a bed at rest falls asleep within the quiet-step count and then runs {:.1}× faster. Between impacts 20 ms apart the bed's ringing, and grains that roll after a splash waking their neighbours, keep almost every grain above the thresholds, so under steady transport the saving comes from the parts of the bed (and the times) without impacts, which a larger footprint than this 16 × 16 D one has more of. A shorter quiet count (100 steps) lets grains fall asleep between impacts, with errors at the level of the noise floor; looser speed thresholds change nothing here. Burst-rate errors need seconds-long coupled runs per threshold and are not measured here (left out); the flux-level effect is bounded by the ejection and mobile-time errors of this table.",
-        pct(def_err.0),
-        pct(def_err.1),
-        pct(rel_err(ej_pert as f64, ej_ref as f64)),
-        pct(rel_err(mob_pert, mob_ref)),
-        w_rest_off / w_rest_on
+        "Rows within the noise floor in both errors: {}; the fastest of them: {fastest_within}.\n",
+        if within.is_empty() {
+            "none".to_string()
+        } else {
+            within
+                .iter()
+                .map(|w| w.0.clone())
+                .collect::<Vec<_>>()
+                .join(", ")
+        }
+    )?;
+    writeln!(
+        md,
+        "**Why the defaults sit where they do.** A resting bed is where saltation near the threshold spends most of its time, and the speed-up is the fraction of the bed asleep: a bed at rest falls asleep within the quiet-step count and then runs {:.1}× faster. The defaults — speed 1e-4 m/s (the residual-speed criterion of a settled bed, N5) and 1000 quiet steps (1 ms, about a hundred contact times) — put grains to sleep only once they are at rest: under the rain they give {ds:.2}× with errors of {} (ejections) and {} (mobile time), against the chaotic noise floor of {} and {}. Looser thresholds sleep more of the bed and run faster, but they put grains to sleep that are still moving (or let them doze through the ringing that follows an impact), and the mobile grain-time, the part of the splash that feeds the flux, drifts beyond the noise floor. The speed-ups have the machine noise of single runs (±10–20 %). Burst-rate errors need seconds-long coupled runs per threshold and are not measured here (left out); the flux-level effect is bounded by the ejection and mobile-time errors of this table.",
+        w_rest_off / w_rest_on,
+        pct(de),
+        pct(dm),
+        pct(floor.0),
+        pct(floor.1)
     )?;
     Ok(Section {
         heading: "## Sleeping thresholds",
