@@ -128,7 +128,9 @@ fn a_stopped_run_still_writes_every_output() {
     let meta: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("metadata.json")).unwrap()).unwrap();
     // every default of the scene is recorded, T_L0 included
-    assert!((meta["scene"]["lagrangian_time"].as_f64().unwrap() - 0.1).abs() < 1e-15);
+    assert!(
+        (meta["scene"]["lagrangian_time"].as_f64().unwrap() - scene.lagrangian_time).abs() < 1e-15
+    );
     assert!((meta["scene"]["box_d"][1].as_f64().unwrap() - 60.0).abs() < 1e-12);
     assert!(meta["summary"]["stopped_early"].as_bool().unwrap());
 }

@@ -3,9 +3,9 @@
 //! (`cargo test -p saltation-tests --release -- --ignored`). docs/validation.md
 //! says what each shows and what it does not.
 
-use saltation::Simulation;
 use saltation::bed::settled_bed;
 use saltation::observe::HeightProfiles;
+use saltation::{RunOptions, RunReport, SceneConfig, Simulation, run_scene};
 use saltation_tests::bed_cache;
 
 /// N4: in a run, the time-averaged air-borne stress of the wind profile plus
@@ -15,8 +15,7 @@ use saltation_tests::bed_cache;
 #[ignore = "slow validation; run in release with --ignored"]
 fn n4_air_plus_grain_stress_balances_the_imposed_stress() {
     let mut scene = saltation_tests::tiny_scene();
-    scene.dissipation = 0.06;
-    scene.lagrangian_time = 1.0; // grains move: the balance is tested under transport
+    scene.dissipation = 0.06; // grains move: the balance is tested under transport
     let (bed, _) = settled_bed(&scene, 3, &bed_cache()).unwrap();
     let mut sim = Simulation::new(scene.clone(), &bed, 2).unwrap();
     let cell = scene.wind_cell_d * scene.diameter;
@@ -59,4 +58,96 @@ fn n4_air_plus_grain_stress_balances_the_imposed_stress() {
         checked += 1;
     }
     assert!(checked > 50);
+}
+
+/// The tiny scene with the camera scaled to runs of a few tenths of a
+/// second: 5 ms frames, bursts merge across quiet gaps of at most 20 ms.
+fn short_run_scene(dissipation: f64) -> SceneConfig {
+    let mut s = saltation_tests::tiny_scene();
+    s.dissipation = dissipation;
+    s.camera_frame = 0.005;
+    s.burst_quiescence = 0.02;
+    s
+}
+
+fn run(scene: &SceneConfig, duration: f64, seed: u64) -> RunReport {
+    let mut o = RunOptions::new(duration);
+    o.seed = seed;
+    o.bed_cache = Some(bed_cache());
+    run_scene(scene, &o).unwrap()
+}
+
+/// Mean length (s) of the quiet stretches of the camera activity, the
+/// censored ones at the ends included, after merging active frames across
+/// gaps of at most the burst quiescence: an estimate of the mean waiting time
+/// that stays defined when a short run holds fewer than two bursts (a run
+/// without any burst is one quiet stretch as long as the run).
+fn mean_quiet_stretch(scene: &SceneConfig, counts: &[u64]) -> f64 {
+    let frame = scene.camera_frame;
+    let gap = (scene.burst_quiescence / frame).round() as usize;
+    let mut stretches = Vec::new();
+    let mut run = 0usize;
+    let mut seen_active = false;
+    for &c in counts {
+        if c as f64 > scene.camera_threshold {
+            if run > 0 && (!seen_active || run > gap) {
+                stretches.push(run);
+            }
+            run = 0;
+            seen_active = true;
+        } else {
+            run += 1;
+        }
+    }
+    if run > 0 {
+        stretches.push(run);
+    }
+    if stretches.is_empty() {
+        return 0.0;
+    }
+    stretches.iter().sum::<usize>() as f64 * frame / stretches.len() as f64
+}
+
+/// P1: at θ/θc = 1.02 and ⟨ε⟩ ≤ 0.01 kg m⁻¹ s⁻³ the settled bed shows no
+/// sustained transport: no grain above h0 + 2D in 99 % of the samples and
+/// no burst in the camera.
+#[test]
+#[ignore = "slow validation; run in release with --ignored"]
+fn p1_no_sustained_transport_at_low_dissipation() {
+    for eps in [0.005, 0.01] {
+        let scene = short_run_scene(eps);
+        let r = run(&scene, 0.3, 3);
+        let s = &r.series;
+        let quiet = s.airborne.iter().filter(|&&a| a == 0).count() as f64 / s.airborne.len() as f64;
+        assert!(
+            quiet >= 0.99,
+            "⟨ε⟩ = {eps}: airborne in {:.1} % of samples",
+            100.0 * (1.0 - quiet)
+        );
+        assert_eq!(r.bursts.count, 0, "⟨ε⟩ = {eps}: bursts in the camera");
+    }
+}
+
+/// P2: at θ/θc = 1.02 the mean waiting time between bursts shrinks as ⟨ε⟩
+/// grows (0.02 → 0.04 → 0.06 kg m⁻¹ s⁻³), and the camera is active more often.
+#[test]
+#[ignore = "slow validation; run in release with --ignored"]
+fn p2_mean_waiting_time_decreases_with_dissipation() {
+    let mut waits = Vec::new();
+    let mut activity = Vec::new();
+    for eps in [0.02, 0.04, 0.06] {
+        let scene = short_run_scene(eps);
+        let r = run(&scene, 0.3, 3);
+        let counts = &r.camera.1;
+        waits.push(mean_quiet_stretch(&scene, counts));
+        activity.push(counts.iter().filter(|&&c| c > 0).count() as f64 / counts.len() as f64);
+    }
+    assert!(
+        waits[0] >= waits[1] && waits[1] >= waits[2] && waits[0] > waits[2],
+        "mean waiting times {waits:?} s for ⟨ε⟩ = 0.02, 0.04, 0.06"
+    );
+    assert!(
+        activity[2] > activity[0],
+        "active frame fractions {activity:?}"
+    );
 }

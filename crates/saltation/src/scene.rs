@@ -131,7 +131,9 @@ pub struct SceneConfig {
     /// kg m⁻¹ s⁻³ (= W/m³; D3). Divide by ρa for m²/s³.
     pub dissipation: f64,
     /// Reference Lagrangian time T_L0 (s): σu² = C0 (⟨ε⟩/ρa) T_L0 / 2. The
-    /// single calibration knob of the paper scene (D2); default 0.1 s.
+    /// single calibration knob of the paper scene (D2). Default 1.5 s, the
+    /// value of the calibration in docs/validation.md (the spec's starting
+    /// value 0.1 s entrains nothing even at ⟨ε⟩ = 0.06).
     pub lagrangian_time: f64,
     /// Lagrangian structure-function constant C0 (default 6).
     pub c0: f64,
@@ -214,7 +216,7 @@ impl SceneConfig {
             lift: false,
             lift_ratio: 0.85,
             dissipation: 0.02,
-            lagrangian_time: 0.1,
+            lagrangian_time: 1.5,
             c0: 6.0,
             a0: 6.0,
             chi_variance: 1.0,
@@ -396,7 +398,11 @@ impl SceneConfig {
         if let Some(d) = self.fixed_depth_d
             && !(d.is_finite() && d >= 0.0)
         {
-            return Err(ConfigError::new("fixed_depth_d", d, "must be finite and >= 0"));
+            return Err(ConfigError::new(
+                "fixed_depth_d",
+                d,
+                "must be finite and >= 0",
+            ));
         }
         let [lo, hi] = self.camera_window_d;
         if !(lo.is_finite() && hi.is_finite() && hi > lo) {
@@ -486,6 +492,7 @@ mod tests {
     fn tracer_sigma_spans_the_specs_range() {
         // §7: σu ≈ 0.05–0.12 m/s over ⟨ε⟩ = 0.01–0.06 at T_L0 = 0.1 s
         let mut s = SceneConfig::paper();
+        s.lagrangian_time = 0.1;
         s.dissipation = 0.01;
         assert!((0.04..0.06).contains(&s.tracer_sigma()));
         s.dissipation = 0.06;
