@@ -50,6 +50,10 @@ struct Args {
     /// A smaller box `LX,LZ,LAYERS` (in D) instead of the paper's 50 × 7.5 D, 12 layers.
     #[arg(long, value_delimiter = ',')]
     small: Option<Vec<f64>>,
+    /// Speed knob: grains deeper than this many D below h0 never move
+    /// (`SceneConfig::fixed_depth_d`); 0 keeps the whole packing mobile.
+    #[arg(long, default_value_t = 4.0)]
+    fixed_depth: f64,
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -63,6 +67,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(tl) = args.lagrangian_time {
         scene.lagrangian_time = tl;
     }
+    scene.fixed_depth_d = (args.fixed_depth > 0.0).then_some(args.fixed_depth);
     let cache = args
         .bed_cache
         .clone()
@@ -75,8 +80,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut out = std::io::stdout().lock();
     writeln!(
         out,
-        "paper scene {:?} D, θ/θc = {}, T_L0 = {} s, {} s per ⟨ε⟩, seed {}",
-        scene.box_d, args.shields_ratio, scene.lagrangian_time, args.duration, args.seed
+        "paper scene {:?} D, θ/θc = {}, T_L0 = {} s, {} s per ⟨ε⟩, seed {}, fixed below h0 − {} D",
+        scene.box_d,
+        args.shields_ratio,
+        scene.lagrangian_time,
+        args.duration,
+        args.seed,
+        args.fixed_depth
     )?;
     let t = std::time::Instant::now();
     let (bed, cached) = settled_bed(&scene, args.seed, &cache)?;
@@ -97,38 +107,36 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "⟨ε⟩", "σu m/s", "q kg/(m s)", "airborne", "bursts", "wait s", "wall s"
     )?;
     out.flush()?;
-    let results: Vec<_> = args
-        .eps
-        .par_iter()
-        .map(|&eps| {
-            let mut s = scene.clone();
-            s.dissipation = eps;
-            let options = RunOptions {
-                duration: args.duration,
-                seed: args.seed,
-                out_dir: args.out.as_ref().map(|d| d.join(format!("eps_{eps}"))),
-                bed_cache: Some(cache.clone()),
-                progress: false,
-                stop: Some(Arc::clone(&stop)),
-            };
-            (eps, s.tracer_sigma(), run_scene(&s, &options))
-        })
-        .collect();
-    for (eps, sigma, r) in results {
-        match r {
+    drop(out);
+    // Each line is printed as its run ends (the runs go in parallel).
+    args.eps.par_iter().for_each(|&eps| {
+        let mut s = scene.clone();
+        s.dissipation = eps;
+        let options = RunOptions {
+            duration: args.duration,
+            seed: args.seed,
+            out_dir: args.out.as_ref().map(|d| d.join(format!("eps_{eps}"))),
+            bed_cache: Some(cache.clone()),
+            progress: false,
+            stop: Some(Arc::clone(&stop)),
+        };
+        let sigma = s.tracer_sigma();
+        let line = match run_scene(&s, &options) {
             Ok(r) => {
                 let s = r.summary;
                 let wait = s
                     .mean_waiting_time
                     .map_or("-".to_owned(), |w| format!("{w:.3}"));
-                writeln!(
-                    out,
+                format!(
                     "{eps:>8} {sigma:>8.3} {:>12.3e} {:>9.3} {:>7} {:>11} {:>8.1}",
                     s.mean_flux, s.airborne_mean, s.bursts, wait, s.wall_s
-                )?;
+                )
             }
-            Err(e) => writeln!(out, "{eps:>8} failed: {e}")?,
-        }
-    }
+            Err(e) => format!("{eps:>8} failed: {e}"),
+        };
+        let mut out = std::io::stdout().lock();
+        let _ = writeln!(out, "{line}");
+        let _ = out.flush();
+    });
     Ok(())
 }
