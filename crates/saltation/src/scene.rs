@@ -166,7 +166,8 @@ pub struct SceneConfig {
     pub camera_frame: f64,
     /// Bottom and top of the camera window, in D above h0 (default 2 and 700).
     pub camera_window_d: [f64; 2],
-    /// Minimum crossings per frame for a frame to be active (default 1).
+    /// A camera frame is active when its crossings exceed this (default 0:
+    /// any crossing).
     pub camera_threshold: f64,
     /// Bursts closer than this quiet time (s) merge (the seed's 3 s rule scaled
     /// to simulated durations; default 0.25 s).
@@ -230,7 +231,7 @@ impl SceneConfig {
             airborne_height_d: 2.0,
             camera_frame: 1.0 / 30.0,
             camera_window_d: [2.0, 700.0],
-            camera_threshold: 1.0,
+            camera_threshold: 0.0,
             burst_quiescence: 0.25,
             transient: 0.0,
             snapshot_interval: 0.0,
