@@ -131,7 +131,9 @@ pub struct SceneConfig {
     /// kg m⁻¹ s⁻³ (= W/m³; D3). Divide by ρa for m²/s³.
     pub dissipation: f64,
     /// Reference Lagrangian time T_L0 (s): σu² = C0 (⟨ε⟩/ρa) T_L0 / 2. The
-    /// single calibration knob of the paper scene (D2); default 0.1 s.
+    /// single calibration knob of the paper scene (D2). Default 1.5 s, the
+    /// value of the calibration in docs/validation.md (the spec's starting
+    /// value 0.1 s entrains nothing even at ⟨ε⟩ = 0.06).
     pub lagrangian_time: f64,
     /// Lagrangian structure-function constant C0 (default 6).
     pub c0: f64,
@@ -164,7 +166,8 @@ pub struct SceneConfig {
     pub camera_frame: f64,
     /// Bottom and top of the camera window, in D above h0 (default 2 and 700).
     pub camera_window_d: [f64; 2],
-    /// Minimum crossings per frame for a frame to be active (default 1).
+    /// A camera frame is active when its crossings exceed this (default 0:
+    /// any crossing).
     pub camera_threshold: f64,
     /// Bursts closer than this quiet time (s) merge (the seed's 3 s rule scaled
     /// to simulated durations; default 0.25 s).
@@ -214,7 +217,7 @@ impl SceneConfig {
             lift: false,
             lift_ratio: 0.85,
             dissipation: 0.02,
-            lagrangian_time: 0.1,
+            lagrangian_time: 1.5,
             c0: 6.0,
             a0: 6.0,
             chi_variance: 1.0,
@@ -228,7 +231,7 @@ impl SceneConfig {
             airborne_height_d: 2.0,
             camera_frame: 1.0 / 30.0,
             camera_window_d: [2.0, 700.0],
-            camera_threshold: 1.0,
+            camera_threshold: 0.0,
             burst_quiescence: 0.25,
             transient: 0.0,
             snapshot_interval: 0.0,
@@ -396,7 +399,11 @@ impl SceneConfig {
         if let Some(d) = self.fixed_depth_d
             && !(d.is_finite() && d >= 0.0)
         {
-            return Err(ConfigError::new("fixed_depth_d", d, "must be finite and >= 0"));
+            return Err(ConfigError::new(
+                "fixed_depth_d",
+                d,
+                "must be finite and >= 0",
+            ));
         }
         let [lo, hi] = self.camera_window_d;
         if !(lo.is_finite() && hi.is_finite() && hi > lo) {
@@ -486,6 +493,7 @@ mod tests {
     fn tracer_sigma_spans_the_specs_range() {
         // §7: σu ≈ 0.05–0.12 m/s over ⟨ε⟩ = 0.01–0.06 at T_L0 = 0.1 s
         let mut s = SceneConfig::paper();
+        s.lagrangian_time = 0.1;
         s.dissipation = 0.01;
         assert!((0.04..0.06).contains(&s.tracer_sigma()));
         s.dissipation = 0.06;
