@@ -125,6 +125,9 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pair_force: Vec<PairForce>,
     pair_const: Vec<L::PairConstants>,
     kin: Vec<Kin>,
+    /// Particles that may touch a wall before the next pair-list build.
+    wall_candidate: Vec<bool>,
+    wall_candidates: Vec<u32>,
     kin_stale: bool,
     acc: Vec<(DVec3, DVec3)>,
     wall_const: Vec<L::PairConstants>,
@@ -189,7 +192,8 @@ fn wall_contact<L: ContactLaw>(
 impl<L: ContactLaw> Simulation<L> {
     /// Builds a simulation. Positions are wrapped into the box; the time step is
     /// checked against the reference contact time (two grains of the mean radius
-    /// and mean density): `tc / dt < 8` is [`DemError::TimeStepTooLarge`].
+    /// and mean density, at 1 m/s impact speed for speed-dependent laws such as
+    /// Hertz): `tc / dt < 8` is [`DemError::TimeStepTooLarge`].
     pub fn new(
         mut particles: Particles,
         sim_box: SimBox,
@@ -284,6 +288,8 @@ impl<L: ContactLaw> Simulation<L> {
             pair_force: Vec::new(),
             pair_const: Vec::new(),
             kin: Vec::new(),
+            wall_candidate: Vec::new(),
+            wall_candidates: Vec::new(),
             kin_stale: true,
             acc: Vec::new(),
             wall_const,
@@ -310,7 +316,8 @@ impl<L: ContactLaw> Simulation<L> {
 
     /// Mutable particle state. Any change may move particles or change
     /// statuses, so the pair list is rebuilt and the awake set recomputed at
-    /// the next stage. Forces are kept; call [`prime`](Self::prime) to
+    /// the next stage (particles pushed here are picked up too, but
+    /// [`add_particle`](Self::add_particle) also checks the box size). Forces are kept; call [`prime`](Self::prime) to
     /// re-evaluate them if positions changed.
     pub fn particles_mut(&mut self) -> &mut Particles {
         self.need_rebuild = true;
@@ -399,10 +406,67 @@ impl<L: ContactLaw> Simulation<L> {
         k
     }
 
+    /// Adds a sphere (status awake) with the given velocity; returns its index.
+    /// The pair list is rebuilt at the next stage.
+    pub fn add_particle(
+        &mut self,
+        position: DVec3,
+        velocity: DVec3,
+        radius: f64,
+        density: f64,
+    ) -> Result<usize, DemError> {
+        if !velocity.is_finite() {
+            return Err(DemError::InvalidParameter {
+                name: "velocity",
+                value: f64::NAN,
+                reason: "velocities must be finite",
+            });
+        }
+        let r_max = self.particles.radius.iter().copied().fold(radius, f64::max);
+        let range = 2.0 * r_max + self.skin;
+        for (axis, l) in [("x", self.sim_box.lx()), ("z", self.sim_box.lz())] {
+            if l < 2.0 * range {
+                return Err(DemError::BoxTooSmall {
+                    axis,
+                    length: l,
+                    range,
+                });
+            }
+        }
+        let i = self
+            .particles
+            .push(self.sim_box.wrap(position), radius, density)?;
+        self.particles.velocity[i] = velocity;
+        self.need_rebuild = true;
+        self.sets_dirty = true;
+        self.sync_particle_count();
+        Ok(i)
+    }
+
+    /// Keeps the engine's per-particle arrays as long as the particle arrays.
+    fn sync_particle_count(&mut self) {
+        let n = self.particles.len();
+        if self.wall_history.len() == n {
+            return;
+        }
+        self.wall_history.resize(n, [DVec3::ZERO; 2]);
+        self.sleep_count.resize(n, 0);
+        let law = &self.law;
+        let p = &self.particles;
+        self.wall_const.truncate(n);
+        let k = self.wall_const.len();
+        self.wall_const
+            .extend((k..n).map(|i| law.pair_constants(p.mass[i], p.radius[i])));
+        self.x_ref.resize(n, DVec3::ZERO);
+        self.need_rebuild = true;
+        self.kin_stale = true;
+    }
+
     fn refresh_sets(&mut self) {
         if !self.sets_dirty {
             return;
         }
+        self.sync_particle_count();
         self.sets_dirty = false;
         self.kin_stale = true;
         let st = &self.particles.status;
@@ -416,8 +480,8 @@ impl<L: ContactLaw> Simulation<L> {
             }
         }
         self.active_pairs.clear();
-        if self.pairs.is_empty() {
-            // No pair list yet.
+        if self.pairs.is_empty() || self.need_rebuild || self.csr_offset.len() != st.len() + 1 {
+            // No (current) pair list yet: the rebuild refreshes the sets again.
         } else if self.awake.len() * 4 < st.len() {
             // Few awake: collect their pairs from the per-particle lists.
             for &i in &self.awake {
@@ -478,6 +542,23 @@ impl<L: ContactLaw> Simulation<L> {
                     self.x_ref[i],
                 );
                 d2 = d2.max(d);
+            }
+            d2
+        } else if rayon::current_num_threads() == 1 && self.awake.len() == p.position.len() {
+            // One thread, everyone awake: a plain zipped loop (same arithmetic per particle).
+            let mut d2 = 0.0f64;
+            for (((((((x, v), w), f), t), m), inertia), xr) in p
+                .position
+                .iter_mut()
+                .zip(p.velocity.iter_mut())
+                .zip(p.angular_velocity.iter_mut())
+                .zip(&p.force)
+                .zip(&p.torque)
+                .zip(&p.mass)
+                .zip(&p.inertia)
+                .zip(&self.x_ref)
+            {
+                d2 = d2.max(kernel(x, v, w, *f, *t, *m, *inertia, *xr));
             }
             d2
         } else {
@@ -546,9 +627,26 @@ impl<L: ContactLaw> Simulation<L> {
         self.derive_pair_data();
         self.x_ref.clear();
         self.x_ref.extend_from_slice(&self.particles.position);
+        self.mark_wall_candidates();
         self.max_disp2 = 0.0;
         self.need_rebuild = false;
         self.rebuilds += 1;
+    }
+
+    /// Particles within `r + skin` of a wall (they cannot reach a wall otherwise
+    /// before the next build, which happens once anyone moved `skin / 2`).
+    pub(crate) fn mark_wall_candidates(&mut self) {
+        let p = &self.particles;
+        let (ly, top, skin) = (self.sim_box.ly(), self.sim_box.top_wall(), self.skin);
+        self.wall_candidate.clear();
+        self.wall_candidates.clear();
+        for (i, (x, r)) in p.position.iter().zip(&p.radius).enumerate() {
+            let near = x.y < r + skin || (top && x.y > ly - r - skin);
+            self.wall_candidate.push(near);
+            if near {
+                self.wall_candidates.push(i as u32);
+            }
+        }
     }
 
     /// Per-pair constants and per-particle pair lists of the current pair list.
@@ -670,8 +768,15 @@ impl<L: ContactLaw> Simulation<L> {
             w: ang[i],
         };
         if self.kin_stale || self.kin.len() != n_particles || self.awake.len() * 4 >= n_particles {
-            self.kin.clear();
-            self.kin.extend((0..n_particles).map(pack));
+            self.kin.resize(n_particles, Kin::default());
+            for ((((k, x), r), v), w) in self.kin.iter_mut().zip(pos).zip(rad).zip(vel).zip(ang) {
+                *k = Kin {
+                    x: *x,
+                    r: *r,
+                    v: *v,
+                    w: *w,
+                };
+            }
             self.kin_stale = false;
         } else {
             // Only awake particles move; the others' records are still current.
@@ -797,7 +902,11 @@ impl<L: ContactLaw> Simulation<L> {
             } else {
                 for &i in &self.awake {
                     let i = i as usize;
-                    (force[i], torque[i]) = walls(i, &mut self.wall_history[i]);
+                    (force[i], torque[i]) = if self.wall_candidate[i] {
+                        walls(i, &mut self.wall_history[i])
+                    } else {
+                        (DVec3::ZERO, DVec3::ZERO)
+                    };
                 }
                 for &q in &self.active_pairs {
                     let q = q as usize;
@@ -832,6 +941,7 @@ impl<L: ContactLaw> Simulation<L> {
         // Gather per particle: walls first, then pairs in pair-list order.
         let pf = &self.pair_force;
         let (off, ent) = (&self.csr_offset, &self.csr_entry);
+        let wall_candidate = &self.wall_candidate;
         (
             force.par_iter_mut(),
             torque.par_iter_mut(),
@@ -842,7 +952,11 @@ impl<L: ContactLaw> Simulation<L> {
             .enumerate()
             .for_each(|(i, (fo, to, wh))| {
                 if all_awake || st[i].is_awake() {
-                    let (mut f, mut t) = walls(i, wh);
+                    let (mut f, mut t) = if wall_candidate[i] {
+                        walls(i, wh)
+                    } else {
+                        (DVec3::ZERO, DVec3::ZERO)
+                    };
                     let r = rad[i];
                     for &e in &ent[off[i] as usize..off[i + 1] as usize] {
                         let q = &pf[(e >> 1) as usize];
