@@ -943,13 +943,16 @@ fn section_tracer(c: &Ctx) -> Res<Section> {
     })?;
     let ns_int = 1e9 * t_int / (50.0 * big as f64);
 
+    let paper = saltation::SceneConfig::paper();
     let tau = model.kolmogorov_time();
     let sig_u = mu_true.variance().sqrt();
     let sig_a = ma_true.variance().sqrt();
     let mut md = String::new();
     writeln!(
         md,
-        "Knob: `SceneConfig::tracer_every` (the tracers advance every k DEM steps, h = k dt; default k = 10). Paper scene: ⟨ε⟩ = 0.02 kg m⁻¹ s⁻³, T_L0 = 0.1 s, so τ_η = {:.1} ms, σu = {:.3} m/s, σa = {:.2} m/s², dt = 1e-6 s. The propagator is exact for any h, so the tracer *states* have no step error at all; what h changes is the velocity a grain feels **between** tracer steps. Two schemes: *hold* (what the facade does: u_s and a_s of the last tracer step are held for k DEM steps) and *Hermite* (`SubcycledBatch`: cubic Hermite interpolation of u from u and a at both ends; a is its derivative). Reference: the same {n} tracer paths sampled at every DEM step ({:.1} s = {:.0} τ_η each), so the errors are discretisation errors, not sampling noise:\n",
+        "Knob: `SceneConfig::tracer_every` (the tracers advance every k DEM steps, h = k dt; default k = 10). Paper scene: ⟨ε⟩ = {} kg m⁻¹ s⁻³, T_L0 = {} s, so τ_η = {:.1} ms, σu = {:.3} m/s, σa = {:.2} m/s², dt = 1e-6 s. The propagator is exact for any h, so the tracer *states* have no step error at all; what h changes is the velocity a grain feels **between** tracer steps. Two schemes: *hold* (what the facade does: u_s and a_s of the last tracer step are held for k DEM steps) and *Hermite* (`SubcycledBatch`: cubic Hermite interpolation of u from u and a at both ends; a is its derivative). Reference: the same {n} tracer paths sampled at every DEM step ({:.1} s = {:.0} τ_η each), so the errors are discretisation errors, not sampling noise:\n",
+        paper.dissipation,
+        paper.lagrangian_time,
         1e3 * tau,
         sig_u,
         sig_a,
@@ -1293,7 +1296,7 @@ fn section_sleep(c: &Ctx) -> Res<Section> {
     )?;
     writeln!(
         md,
-        "**Why the defaults sit where they do.** A resting bed is where saltation near the threshold spends most of its time, and the speed-up is the fraction of the bed asleep: a bed at rest falls asleep within the quiet-step count and then runs {:.1}× faster. The defaults — speed 1e-4 m/s (the residual-speed criterion of a settled bed, N5) and 1000 quiet steps (1 ms, about a hundred contact times) — put grains to sleep only once they are at rest: under the rain they give {ds:.2}× with errors of {} (ejections) and {} (mobile time), against the chaotic noise floor of {} and {}. Looser thresholds sleep more of the bed and run faster, but they put grains to sleep that are still moving (or let them doze through the ringing that follows an impact), and the mobile grain-time, the part of the splash that feeds the flux, drifts beyond the noise floor. The speed-ups have the machine noise of single runs (±10–20 %). Burst-rate errors need seconds-long coupled runs per threshold and are not measured here (left out); the flux-level effect is bounded by the ejection and mobile-time errors of this table.",
+        "**Why the defaults sit where they do.** A resting bed is where saltation near the threshold spends most of its time, and the speed-up is the fraction of the bed asleep: a bed at rest falls asleep within the quiet-step count and then runs {:.1}× faster. The defaults — speed 1e-4 m/s (the residual-speed criterion of a settled bed, N5) and 1000 quiet steps (1 ms, about a hundred contact times) — put grains to sleep only once they are at rest: under the rain they give {ds:.2}× with errors of {} (ejections) and {} (mobile time), against the chaotic noise floor of {} and {}. Looser thresholds sleep more of the bed and run faster, but they put grains to sleep that are still moving (or let them doze through the ringing that follows an impact), and the mobile grain-time, the part of the splash that feeds the flux, drifts beyond the noise floor. The speed-ups have the machine noise of single runs (±10–20 %). The DEM crate's `sleep_error` example measures one impact on a sleeping against an awake settled bed, and docs/performance.md (`## saltation-dem`) the throughput of a sleeping 20 000-grain bed; this table sweeps the thresholds. Burst-rate errors need seconds-long coupled runs per threshold and are not measured here (left out); the flux-level effect is bounded by the ejection and mobile-time errors of this table.",
         w_rest_off / w_rest_on,
         pct(de),
         pct(dm),
