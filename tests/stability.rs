@@ -404,21 +404,36 @@ mod coupled {
     }
 
     #[test]
-    fn zero_shields_ratio_leaves_the_bed_at_rest_with_zero_flux() {
-        let (s, bed) = scene(0.0, 0.05);
+    fn zero_shields_ratio_leaves_the_bed_at_rest_without_turbulence_and_unentrained_with_it() {
+        // No mean wind (the facade clamps u* to the smallest positive f64).
+        // Without turbulence the bed stays at rest.
+        let (s, bed) = scene(0.0, 0.0);
         let mut sim = Salt::new(s, &bed, 1).unwrap();
         let top0 = bed_top(&sim);
         for _ in 0..20_000 {
             sim.step().unwrap();
         }
         sim.check_finite().unwrap();
-        // No wind (u* clamped to the smallest positive f64): nothing lifts off.
         assert!(bed_top(&sim) < top0 + 1e-3 * D);
         assert!(sim.dem().particles().max_speed() < 1e-3);
         // Settling creep only: Q* = q / (ρs √((s−1) g D³)) below 1e-6.
         let q_star = sim.flux() / sim.scene().flux_scale();
         assert!(q_star.abs() < 1e-6, "Q* {q_star}");
         assert!(sim.wind().node_speeds().iter().all(|u| u.is_finite()));
+
+        // With turbulence (⟨ε⟩ = 0.05) the tracer velocities rock the exposed
+        // grains, but none is entrained: no grain becomes airborne (centre
+        // above h0 + airborne_height_d D) and none outruns the tracers' σu.
+        let (s, bed) = scene(0.0, 0.05);
+        let sigma_u = s.tracer_sigma();
+        let airborne = s.airborne_height_d * D;
+        let mut sim = Salt::new(s, &bed, 1).unwrap();
+        for _ in 0..20_000 {
+            sim.step().unwrap();
+        }
+        sim.check_finite().unwrap();
+        assert!(bed_top(&sim) < sim.bed_height() + airborne);
+        assert!(sim.dem().particles().max_speed() < sigma_u);
     }
 
     #[test]
