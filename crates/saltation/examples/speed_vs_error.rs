@@ -428,6 +428,22 @@ fn curve_svg(
     Ok(())
 }
 
+/// Median of a list (NaN if empty).
+fn median(xs: &[f64]) -> f64 {
+    let mut v: Vec<f64> = xs.iter().copied().filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        f64::NAN
+    } else if v.len() % 2 == 1 {
+        v[v.len() / 2]
+    } else {
+        0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2])
+    }
+}
+
+/// Grains of the agitated-bed cost workload.
+const BED_GRAINS: f64 = 256.0;
+
 fn rel_err(x: f64, r: f64) -> f64 {
     ((x - r) / r).abs()
 }
@@ -464,7 +480,7 @@ fn dt_why(rows: &[DtRow], e_ref: f64, _tc_ref: f64, l_ref: f64, h_ref: f64) -> S
         |q: f64| find(q).map_or(f64::NAN, |r| rel_err(r.4, l_ref).max(rel_err(r.5, h_ref)));
     let c20 = cost(20.0);
     let mut w = format!(
-        "**Why the default sits at tc/dt = 20.** The binary-collision error falls with dt ({} in e at the hard limit tc/dt = 8, {} at 20), while the hop error stays near {} from tc/dt = 8 to 30 — a systematic shift of the rebound of this one impact on a rough bed, whose outcome is sensitive to any change of the contact — and drops to {} from tc/dt = 50 on; the cost grows as tc/dt ({:.2}× the default at tc/dt = 8, {:.2}× at 50; single timings carry the machine's noise). tc/dt = 20 keeps e and tc well inside the 1 % of criterion N1 and one hop within about a per cent; tc/dt = 50 buys the last per cent of a single hop at {:.1}× the cost, which statistics over many hops, each with its own scattering, do not need.",
+        "**Why the default sits at tc/dt = 20.** The binary-collision error falls with dt ({} in e at the hard limit tc/dt = 8, {} at 20), while the hop error stays near {} from tc/dt = 8 to 30 — a systematic shift of the rebound of this one impact on a rough bed, whose outcome is sensitive to any change of the contact — and drops to {} from tc/dt = 50 on; the cost grows as tc/dt ({:.2}× the default at tc/dt = 8, {:.2}× at 50; from the step count). tc/dt = 20 keeps e and tc well inside the 1 % of criterion N1 and one hop within about a per cent; tc/dt = 50 buys the last per cent of a single hop at {:.1}× the cost, which statistics over many hops, each with its own scattering, do not need.",
         pct(e_at(8.0)),
         pct(e_at(20.0)),
         pct(hop_at(20.0)),
@@ -515,15 +531,15 @@ fn section_dt(c: &Ctx) -> Res<Section> {
     )?;
     writeln!(
         md,
-        "* **cost**: wall time of {} ms of simulated time of an agitated bed (8 × 8 × 4 = 256 grains, all awake, random velocities up to 0.2 m/s, gravity), one thread, minimum of {} runs.\n",
+        "* **cost**: an agitated bed (8 × 8 × 4 = 256 grains, all awake, random velocities up to 0.2 m/s, gravity) run for {} ms of simulated time, one thread, minimum of {} runs; the measured ns per particle-step does not depend on dt beyond the machine's noise, so the wall time per simulated ms is the step count × 256 × the median of that column (the stiffness table does the same).\n",
         1e3 * bed_time,
         c.reps
     )?;
     writeln!(
         md,
-        "| tc/dt | dt (s) | e error | tc error | hop length error | hop height error | wall per simulated ms | relative cost |"
+        "| tc/dt | dt (s) | e error | tc error | hop length error | hop height error | steps per simulated ms | measured ns per particle-step | wall per simulated ms | relative cost |"
     )?;
-    writeln!(md, "|---:|---:|---:|---:|---:|---:|---:|---:|")?;
+    writeln!(md, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")?;
     let mut pts = Vec::new();
     let mut rows = Vec::new();
     for &q in &ratios {
@@ -531,14 +547,22 @@ fn section_dt(c: &Ctx) -> Res<Section> {
         let dt = tc / q * (1.0 - 1e-12);
         let (e, tcm, _) = binary(KN, dt, 1.0)?;
         let (l, h) = hop(KN, dt)?;
-        let (wall, _, _) = bed_cost(KN, dt, None, bed_time, c.reps)?;
-        rows.push((q, dt, e, tcm, l, h, wall / (1e3 * bed_time)));
+        let (wall, ps, _) = bed_cost(KN, dt, None, bed_time, c.reps)?;
+        rows.push((q, dt, e, tcm, l, h, 1e9 * wall / ps as f64));
+    }
+    // The cost of a step does not depend on dt (the column of measured ns per
+    // particle-step scatters with the machine's load, not with dt): the wall
+    // time per simulated ms is the step count times the median of that column.
+    let ns_med = median(&rows.iter().map(|r| r.6).collect::<Vec<_>>());
+    let ns_meas: Vec<f64> = rows.iter().map(|r| r.6).collect();
+    for r in rows.iter_mut() {
+        r.6 = 1e-3 / r.1 * BED_GRAINS * ns_med * 1e-9;
     }
     let base = rows
         .iter()
         .find(|r| (r.0 - 20.0).abs() < 1e-9)
         .map_or(1.0, |r| r.6);
-    for &(q, dt, e, tcm, l, h, w) in &rows {
+    for (k, &(q, dt, e, tcm, l, h, w)) in rows.iter().enumerate() {
         let (ee, te, le, he) = (
             rel_err(e, e_ref),
             rel_err(tcm, tc_ref),
@@ -554,11 +578,13 @@ fn section_dt(c: &Ctx) -> Res<Section> {
         };
         writeln!(
             md,
-            "| {q}{mark} | {dt:.3e} | {} | {} | {} | {} | {:.1} ms | {:.2} |",
+            "| {q}{mark} | {dt:.3e} | {} | {} | {} | {} | {:.0} | {:.0} | {:.1} ms | {:.2} |",
             pct(ee),
             pct(te),
             pct(le),
             pct(he),
+            1e-3 / dt,
+            ns_meas[k],
             1e3 * w,
             w / base
         )?;
@@ -599,15 +625,15 @@ fn section_dt(c: &Ctx) -> Res<Section> {
 
 type KnRow = (f64, f64, f64, f64, f64, f64, f64, f64, f64);
 
-fn kn_why(rows: &[KnRow], l_ref: f64, h_ref: f64, kn_ref: f64) -> String {
+fn kn_why(rows: &[KnRow], l_ref: f64, h_ref: f64, kn_ref: f64, ns_med: f64) -> String {
     let find = |k: f64| rows.iter().find(|r| (r.0 - k).abs() < 1e-9);
     let Some(d) = find(KN) else {
         return String::new();
     };
     let per_doubling = find(2.0 * KN).map_or(f64::NAN, |r| r.8 / d.8);
-    let per_doubling2 = find(4.0 * KN).map_or(f64::NAN, |r| (r.8 / d.8).sqrt());
+    let per_doubling2 = ns_med;
     format!(
-        "With dt scaled, tc/dt is the same in every row, so the restitution error stays at the sub-per-cent level of the tc/20 row of the time-step table (the differences between rows are the force clip and round-off, not kn); what kn buys is smaller overlaps (∝ v/√kn) and contacts shorter against the flight, and the hop converges to the stiff limit as kn grows (soft contacts last longer and let the tangential spring and friction act longer on an oblique impact). The cost grows as √kn: ×{per_doubling:.2} for the first doubling and ×{per_doubling2:.2} per doubling from 500 to 2000 N/m here (√2 = 1.41 expected; shared-machine noise). **Why the default is kn = 500 N/m** (D5, the lineage's and the paper's value): overlaps of {:.3} D at 2 m/s and {:.3} D at 10 m/s, and a hop within {} (length) and {} (height) of a {:.0}× stiffer contact. It is *not* the cheapest point of the front — softer contacts are cheaper and still have overlaps below 0.1 D at 2 m/s — nor the most accurate; it is kept for fidelity to the paper, and a study of hop statistics that needs them to better than a few per cent should use kn = 2000 N/m ({:.1}× the cost here). The saturated flux of a small box against kn (criterion N8) needs seconds of simulated coupled time per kn and is not in this table (left out).",
+        "With dt scaled, tc/dt is the same in every row, so the restitution error stays at the sub-per-cent level of the tc/20 row of the time-step table (the differences between rows are the force clip and round-off, not kn); what kn buys is smaller overlaps (∝ v/√kn) and contacts shorter against the flight, and the hop converges to the stiff limit as kn grows (soft contacts last longer and let the tangential spring and friction act longer on an oblique impact). The cost grows as √kn (×{per_doubling:.2} per doubling, from the step count; the measured step cost does not depend on kn: {per_doubling2:.0} ns per particle-step median). **Why the default is kn = 500 N/m** (D5, the lineage's and the paper's value): overlaps of {:.3} D at 2 m/s and {:.3} D at 10 m/s, and a hop within {} (length) and {} (height) of a {:.0}× stiffer contact. It is *not* the cheapest point of the front — softer contacts are cheaper and still have overlaps below 0.1 D at 2 m/s — nor the most accurate; it is kept for fidelity to the paper, and a study of hop statistics that needs them to better than a few per cent should use kn = 2000 N/m ({:.1}× the cost here). The saturated flux of a small box against kn (criterion N8) needs seconds of simulated coupled time per kn and is not in this table (left out).",
         d.4 / D,
         d.5 / D,
         pct(rel_err(d.6, l_ref)),
@@ -635,9 +661,12 @@ fn section_kn(c: &Ctx) -> Res<Section> {
     )?;
     writeln!(
         md,
-        "| kn (N/m) | dt (s) | tc (s) | e error vs e = 0.9 | overlap at 2 m/s | overlap at 10 m/s | hop length error | hop height error | wall per simulated ms | relative cost |"
+        "| kn (N/m) | dt (s) | tc (s) | e error vs e = 0.9 | overlap at 2 m/s | overlap at 10 m/s | hop length error | hop height error | measured ns per particle-step | wall per simulated ms | relative cost |"
     )?;
-    writeln!(md, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")?;
+    writeln!(
+        md,
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    )?;
     let mut rows = Vec::new();
     for &kn in &kns {
         let tc = pair_tc(kn)?;
@@ -646,15 +675,21 @@ fn section_kn(c: &Ctx) -> Res<Section> {
         let (_, _, o2) = binary(kn, dt, 2.0)?;
         let (_, _, o10) = binary(kn, dt, 10.0)?;
         let (l, h) = hop(kn, dt)?;
-        let (wall, _, _) = bed_cost(kn, dt, None, bed_time, c.reps)?;
-        rows.push((kn, dt, tc, e, o2, o10, l, h, wall / (1e3 * bed_time)));
+        let (wall, ps, _) = bed_cost(kn, dt, None, bed_time, c.reps)?;
+        rows.push((kn, dt, tc, e, o2, o10, l, h, 1e9 * wall / ps as f64));
+    }
+    // As in the time-step table: step count × the median measured step cost.
+    let ns_med = median(&rows.iter().map(|r| r.8).collect::<Vec<_>>());
+    let ns_meas: Vec<f64> = rows.iter().map(|r| r.8).collect();
+    for r in rows.iter_mut() {
+        r.8 = 1e-3 / r.1 * BED_GRAINS * ns_med * 1e-9;
     }
     let base = rows
         .iter()
         .find(|r| (r.0 - KN).abs() < 1e-9)
         .map_or(1.0, |r| r.8);
     let mut pts = Vec::new();
-    for &(kn, dt, tc, e, o2, o10, l, h, w) in &rows {
+    for (k, &(kn, dt, tc, e, o2, o10, l, h, w)) in rows.iter().enumerate() {
         let mark = if (kn - KN).abs() < 1e-9 {
             " **(default)**"
         } else {
@@ -663,12 +698,13 @@ fn section_kn(c: &Ctx) -> Res<Section> {
         let (le, he) = (rel_err(l, l_ref), rel_err(h, h_ref));
         writeln!(
             md,
-            "| {kn:.0}{mark} | {dt:.2e} | {tc:.2e} | {} | {:.3} D | {:.3} D | {} | {} | {:.1} ms | {:.2} |",
+            "| {kn:.0}{mark} | {dt:.2e} | {tc:.2e} | {} | {:.3} D | {:.3} D | {} | {} | {:.0} | {:.1} ms | {:.2} |",
             pct(rel_err(e, E)),
             o2 / D,
             o10 / D,
             pct(le),
             pct(he),
+            ns_meas[k],
             1e3 * w,
             w / base
         )?;
@@ -696,7 +732,7 @@ fn section_kn(c: &Ctx) -> Res<Section> {
             .collect::<Vec<_>>()
             .join(", ")
     )?;
-    writeln!(md, "{}", kn_why(&rows, l_ref, h_ref, kn_ref))?;
+    writeln!(md, "{}", kn_why(&rows, l_ref, h_ref, kn_ref, ns_med))?;
     Ok(Section {
         heading: "## Contact stiffness kn (dt scaled)",
         body: md,
