@@ -26,11 +26,12 @@ use saltation::{RunOptions, SceneConfig, Schedule, run_scene};
 #[derive(Debug, Parser)]
 #[command(about = "The paper scene at θ/θc = 1.02 over a sweep of ⟨ε⟩, with burst statistics")]
 struct Args {
-    /// Simulated seconds per ⟨ε⟩.
-    #[arg(long, default_value_t = 1.0)]
+    /// Simulated seconds per ⟨ε⟩ (the default keeps the sweep to minutes on
+    /// two cores; burst statistics need far longer runs, see docs/performance.md).
+    #[arg(long, default_value_t = 0.1)]
     duration: f64,
     /// The ⟨ε⟩ values (kg m⁻¹ s⁻³), comma-separated.
-    #[arg(long, value_delimiter = ',', default_values_t = [0.005, 0.01, 0.02, 0.04, 0.06])]
+    #[arg(long, value_delimiter = ',', default_values_t = [0.005, 0.01, 0.02, 0.06])]
     eps: Vec<f64>,
     /// θ/θc.
     #[arg(long, default_value_t = 1.02)]
@@ -52,7 +53,7 @@ struct Args {
     small: Option<Vec<f64>>,
     /// Speed knob: grains deeper than this many D below h0 never move
     /// (`SceneConfig::fixed_depth_d`); 0 keeps the whole packing mobile.
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = 0.0)]
     fixed_depth: f64,
 }
 
