@@ -295,3 +295,126 @@ impl Forcing for SceneForcing {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use saltation_dem::SimBox;
+    use saltation_wind::WindConfig;
+
+    const D: f64 = 200e-6;
+
+    fn wind(h0: f64) -> WindProfile {
+        let cfg = WindConfig::new(0.18, D, 100.0 * D, 10.0 * D * 5.0 * D).unwrap();
+        let mut w = WindProfile::new(cfg).unwrap();
+        w.set_bed_height(h0).unwrap();
+        w
+    }
+
+    struct Grains {
+        position: Vec<DVec3>,
+        velocity: Vec<DVec3>,
+        omega: Vec<DVec3>,
+        radius: Vec<f64>,
+        mass: Vec<f64>,
+        status: Vec<Status>,
+    }
+
+    impl Grains {
+        fn new(heights: &[f64], status: Vec<Status>) -> Self {
+            let n = heights.len();
+            Grains {
+                position: heights.iter().map(|&y| DVec3::new(1e-3, y, 5e-4)).collect(),
+                velocity: vec![DVec3::ZERO; n],
+                omega: vec![DVec3::ZERO; n],
+                radius: vec![0.5 * D; n],
+                mass: vec![1.1e-8; n],
+                status,
+            }
+        }
+        fn view(&self) -> ParticleView<'_> {
+            ParticleView {
+                position: &self.position,
+                velocity: &self.velocity,
+                angular_velocity: &self.omega,
+                radius: &self.radius,
+                mass: &self.mass,
+                status: &self.status,
+            }
+        }
+    }
+
+    fn apply(f: &mut FluidForce, g: &Grains, awake: &[u32]) -> Vec<DVec3> {
+        let b = SimBox::new(10.0 * D, 100.0 * D, 5.0 * D).unwrap();
+        let ctx = ForcingContext {
+            time: 0.0,
+            dt: 1e-6,
+            step: 1,
+            sim_box: &b,
+            awake,
+        };
+        let mut force = vec![DVec3::ZERO; g.position.len()];
+        f.apply(&ctx, &g.view(), &mut force);
+        force
+    }
+
+    #[test]
+    fn only_grains_above_h0_feel_the_wind_and_load_the_window() {
+        let h0 = 5.0 * D;
+        let g = Grains::new(&[3.0 * D, 20.0 * D], vec![Status::Awake; 2]);
+        let mut f = FluidForce::new(wind(h0), 2, TurbulenceMode::Off, Lift::Off);
+        let force = apply(&mut f, &g, &[0, 1]);
+        assert_eq!(force[0], DVec3::ZERO);
+        assert!(force[1].x > 0.0);
+        // the window holds Fx / Nw at the grain's height
+        let k = f.wind.grid().cell_of(20.0 * D).unwrap();
+        assert_relative_eq!(
+            f.window.cell_force(k),
+            force[1].x / f64::from(f.wind.config().window_steps),
+            max_relative = 1e-9
+        );
+    }
+
+    #[test]
+    fn relative_velocity_mode_adds_the_tracer_velocity_to_the_wind() {
+        let g = Grains::new(&[20.0 * D], vec![Status::Awake]);
+        let mut f = FluidForce::new(
+            wind(5.0 * D),
+            1,
+            TurbulenceMode::RelativeVelocity,
+            Lift::Off,
+        );
+        let u = f.wind.speed_at(20.0 * D);
+        // a tracer velocity cancelling the mean wind leaves no relative velocity
+        f.tracer_velocity[0] = DVec3::new(-u, 0.0, 0.0);
+        assert!(apply(&mut f, &g, &[0])[0].length() < 1e-18);
+        // an upward tracer velocity gives an upward drag
+        f.tracer_velocity[0] = DVec3::new(0.0, 0.5, 0.0);
+        assert!(apply(&mut f, &g, &[0])[0].y > 0.0);
+    }
+
+    #[test]
+    fn direct_force_mode_adds_m_a_and_drag_sees_the_mean_wind_only() {
+        let g = Grains::new(&[20.0 * D], vec![Status::Awake]);
+        let mut plain = FluidForce::new(wind(5.0 * D), 1, TurbulenceMode::Off, Lift::Off);
+        let base = apply(&mut plain, &g, &[0])[0];
+        let mut f = FluidForce::new(wind(5.0 * D), 1, TurbulenceMode::DirectForce, Lift::Off);
+        f.tracer_velocity[0] = DVec3::new(5.0, 5.0, 5.0);
+        f.tracer_acceleration[0] = DVec3::new(0.0, 2.0, 0.0);
+        let got = apply(&mut f, &g, &[0])[0];
+        assert_relative_eq!(got.x, base.x, max_relative = 1e-12);
+        assert_relative_eq!(got.y, base.y + 1.1e-8 * 2.0, max_relative = 1e-9);
+    }
+
+    #[test]
+    fn asleep_grains_above_h0_are_visited_only_when_asked() {
+        let g = Grains::new(&[20.0 * D], vec![Status::Asleep]);
+        let mut f = FluidForce::new(wind(5.0 * D), 1, TurbulenceMode::Off, Lift::Off);
+        f.refresh_exposed(&g.position, &g.status);
+        f.set_check_asleep(false);
+        assert_eq!(apply(&mut f, &g, &[])[0], DVec3::ZERO);
+        f.set_check_asleep(true);
+        assert!(apply(&mut f, &g, &[])[0].x > 0.0);
+    }
+}
