@@ -18,7 +18,9 @@ pub const DEFAULT_STEPS_PER_CONTACT: f64 = 20.0;
 ///
 /// A particle falls asleep after `steps` consecutive steps with speed below
 /// `speed`, `|ω| r` below `speed` and net acceleration `|F|/m` below
-/// `acceleration`. It is woken when an awake partner in contact moves faster
+/// `acceleration`. (Stiff contacts vibrate with accelerations of order
+/// `speed · π / tc` while at rest, so the default acceleration threshold is
+/// loose, 100 m/s²; the `steps`-long window of low speed does the main work.) It is woken when an awake partner in contact moves faster
 /// than `wake_speed`, or when a forcing gives it an acceleration above
 /// `wake_acceleration`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -39,7 +41,7 @@ impl Default for SleepConfig {
     fn default() -> Self {
         Self {
             speed: 1e-4,
-            acceleration: 0.981,
+            acceleration: 100.0,
             steps: 1000,
             wake_speed: 1e-3,
             wake_acceleration: 0.981,
@@ -115,6 +117,7 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub(crate) time: f64,
     pub(crate) step: u64,
     pub(crate) sleep: Option<SleepConfig>,
+    pub(crate) broad_kind: BroadPhaseKind,
     broad: Box<dyn BroadPhase>,
     // Persistent pair list (sorted by (i, j)) with tangential histories.
     pub(crate) pairs: Vec<[u32; 2]>,
@@ -122,6 +125,10 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pair_force: Vec<PairForce>,
     pair_const: Vec<L::PairConstants>,
     kin: Vec<Kin>,
+    /// Particles that may touch a wall before the next pair-list build.
+    wall_candidate: Vec<bool>,
+    wall_candidates: Vec<u32>,
+    kin_stale: bool,
     acc: Vec<(DVec3, DVec3)>,
     wall_const: Vec<L::PairConstants>,
     // Per particle: pairs it belongs to (pair index << 1 | side), in pair order.
@@ -139,7 +146,7 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     active_pairs: Vec<u32>,
     n_asleep: usize,
     sets_dirty: bool,
-    rebuilds: u64,
+    pub(crate) rebuilds: u64,
     new_pairs: Vec<[u32; 2]>,
     new_history: Vec<DVec3>,
     wake_list: Vec<u32>,
@@ -185,7 +192,8 @@ fn wall_contact<L: ContactLaw>(
 impl<L: ContactLaw> Simulation<L> {
     /// Builds a simulation. Positions are wrapped into the box; the time step is
     /// checked against the reference contact time (two grains of the mean radius
-    /// and mean density): `tc / dt < 8` is [`DemError::TimeStepTooLarge`].
+    /// and mean density, at 1 m/s impact speed for speed-dependent laws such as
+    /// Hertz): `tc / dt < 8` is [`DemError::TimeStepTooLarge`].
     pub fn new(
         mut particles: Particles,
         sim_box: SimBox,
@@ -273,12 +281,16 @@ impl<L: ContactLaw> Simulation<L> {
             time: 0.0,
             step: 0,
             sleep: config.sleep,
+            broad_kind: config.broad_phase,
             broad: config.broad_phase.build(),
             pairs: Vec::new(),
             history: Vec::new(),
             pair_force: Vec::new(),
             pair_const: Vec::new(),
             kin: Vec::new(),
+            wall_candidate: Vec::new(),
+            wall_candidates: Vec::new(),
+            kin_stale: true,
             acc: Vec::new(),
             wall_const,
             csr_offset: Vec::new(),
@@ -304,7 +316,8 @@ impl<L: ContactLaw> Simulation<L> {
 
     /// Mutable particle state. Any change may move particles or change
     /// statuses, so the pair list is rebuilt and the awake set recomputed at
-    /// the next stage. Forces are kept; call [`prime`](Self::prime) to
+    /// the next stage (particles pushed here are picked up too, but
+    /// [`add_particle`](Self::add_particle) also checks the box size). Forces are kept; call [`prime`](Self::prime) to
     /// re-evaluate them if positions changed.
     pub fn particles_mut(&mut self) -> &mut Particles {
         self.need_rebuild = true;
@@ -393,11 +406,69 @@ impl<L: ContactLaw> Simulation<L> {
         k
     }
 
+    /// Adds a sphere (status awake) with the given velocity; returns its index.
+    /// The pair list is rebuilt at the next stage.
+    pub fn add_particle(
+        &mut self,
+        position: DVec3,
+        velocity: DVec3,
+        radius: f64,
+        density: f64,
+    ) -> Result<usize, DemError> {
+        if !velocity.is_finite() {
+            return Err(DemError::InvalidParameter {
+                name: "velocity",
+                value: f64::NAN,
+                reason: "velocities must be finite",
+            });
+        }
+        let r_max = self.particles.radius.iter().copied().fold(radius, f64::max);
+        let range = 2.0 * r_max + self.skin;
+        for (axis, l) in [("x", self.sim_box.lx()), ("z", self.sim_box.lz())] {
+            if l < 2.0 * range {
+                return Err(DemError::BoxTooSmall {
+                    axis,
+                    length: l,
+                    range,
+                });
+            }
+        }
+        let i = self
+            .particles
+            .push(self.sim_box.wrap(position), radius, density)?;
+        self.particles.velocity[i] = velocity;
+        self.need_rebuild = true;
+        self.sets_dirty = true;
+        self.sync_particle_count();
+        Ok(i)
+    }
+
+    /// Keeps the engine's per-particle arrays as long as the particle arrays.
+    fn sync_particle_count(&mut self) {
+        let n = self.particles.len();
+        if self.wall_history.len() == n {
+            return;
+        }
+        self.wall_history.resize(n, [DVec3::ZERO; 2]);
+        self.sleep_count.resize(n, 0);
+        let law = &self.law;
+        let p = &self.particles;
+        self.wall_const.truncate(n);
+        let k = self.wall_const.len();
+        self.wall_const
+            .extend((k..n).map(|i| law.pair_constants(p.mass[i], p.radius[i])));
+        self.x_ref.resize(n, DVec3::ZERO);
+        self.need_rebuild = true;
+        self.kin_stale = true;
+    }
+
     fn refresh_sets(&mut self) {
         if !self.sets_dirty {
             return;
         }
+        self.sync_particle_count();
         self.sets_dirty = false;
+        self.kin_stale = true;
         let st = &self.particles.status;
         self.awake.clear();
         self.n_asleep = 0;
@@ -409,7 +480,19 @@ impl<L: ContactLaw> Simulation<L> {
             }
         }
         self.active_pairs.clear();
-        if self.awake.len() < st.len() {
+        if self.pairs.is_empty() || self.need_rebuild || self.csr_offset.len() != st.len() + 1 {
+            // No (current) pair list yet: the rebuild refreshes the sets again.
+        } else if self.awake.len() * 4 < st.len() {
+            // Few awake: collect their pairs from the per-particle lists.
+            for &i in &self.awake {
+                let i = i as usize;
+                let (a, b) = (self.csr_offset[i] as usize, self.csr_offset[i + 1] as usize);
+                self.active_pairs
+                    .extend(self.csr_entry[a..b].iter().map(|e| e >> 1));
+            }
+            self.active_pairs.sort_unstable();
+            self.active_pairs.dedup();
+        } else if self.awake.len() < st.len() {
             for (p, [i, j]) in self.pairs.iter().enumerate() {
                 if st[*i as usize].is_awake() || st[*j as usize].is_awake() {
                     self.active_pairs.push(p as u32);
@@ -459,6 +542,23 @@ impl<L: ContactLaw> Simulation<L> {
                     self.x_ref[i],
                 );
                 d2 = d2.max(d);
+            }
+            d2
+        } else if rayon::current_num_threads() == 1 && self.awake.len() == p.position.len() {
+            // One thread, everyone awake: a plain zipped loop (same arithmetic per particle).
+            let mut d2 = 0.0f64;
+            for (((((((x, v), w), f), t), m), inertia), xr) in p
+                .position
+                .iter_mut()
+                .zip(p.velocity.iter_mut())
+                .zip(p.angular_velocity.iter_mut())
+                .zip(&p.force)
+                .zip(&p.torque)
+                .zip(&p.mass)
+                .zip(&p.inertia)
+                .zip(&self.x_ref)
+            {
+                d2 = d2.max(kernel(x, v, w, *f, *t, *m, *inertia, *xr));
             }
             d2
         } else {
@@ -524,6 +624,33 @@ impl<L: ContactLaw> Simulation<L> {
         }
         std::mem::swap(&mut self.pairs, &mut self.new_pairs);
         std::mem::swap(&mut self.history, &mut self.new_history);
+        self.derive_pair_data();
+        self.x_ref.clear();
+        self.x_ref.extend_from_slice(&self.particles.position);
+        self.mark_wall_candidates();
+        self.max_disp2 = 0.0;
+        self.need_rebuild = false;
+        self.rebuilds += 1;
+    }
+
+    /// Particles within `r + skin` of a wall (they cannot reach a wall otherwise
+    /// before the next build, which happens once anyone moved `skin / 2`).
+    pub(crate) fn mark_wall_candidates(&mut self) {
+        let p = &self.particles;
+        let (ly, top, skin) = (self.sim_box.ly(), self.sim_box.top_wall(), self.skin);
+        self.wall_candidate.clear();
+        self.wall_candidates.clear();
+        for (i, (x, r)) in p.position.iter().zip(&p.radius).enumerate() {
+            let near = x.y < r + skin || (top && x.y > ly - r - skin);
+            self.wall_candidate.push(near);
+            if near {
+                self.wall_candidates.push(i as u32);
+            }
+        }
+    }
+
+    /// Per-pair constants and per-particle pair lists of the current pair list.
+    pub(crate) fn derive_pair_data(&mut self) {
         self.pair_force.clear();
         self.pair_force
             .resize(self.pairs.len(), PairForce::default());
@@ -535,7 +662,7 @@ impl<L: ContactLaw> Simulation<L> {
                 .pair_constants(m[i] * m[j] / (m[i] + m[j]), r[i] * r[j] / (r[i] + r[j]))
         }));
         // Per-particle pair lists in pair order.
-        let n = p.len();
+        let n = self.particles.len();
         self.csr_offset.clear();
         self.csr_offset.resize(n + 1, 0);
         for [i, j] in &self.pairs {
@@ -559,11 +686,6 @@ impl<L: ContactLaw> Simulation<L> {
             *cj += 1;
         }
         self.wake_list.clear();
-        self.x_ref.clear();
-        self.x_ref.extend_from_slice(&self.particles.position);
-        self.max_disp2 = 0.0;
-        self.need_rebuild = false;
-        self.rebuilds += 1;
         self.sets_dirty = true;
     }
 
@@ -639,13 +761,29 @@ impl<L: ContactLaw> Simulation<L> {
         let wall_const = &self.wall_const;
         // Force of pair q on its first particle and n × F_t.
         // Pack the kinematics the pair kernel reads (one cache-friendly record per particle).
-        self.kin.clear();
-        self.kin.extend((0..n_particles).map(|i| Kin {
+        let pack = |i: usize| Kin {
             x: pos[i],
             r: rad[i],
             v: vel[i],
             w: ang[i],
-        }));
+        };
+        if self.kin_stale || self.kin.len() != n_particles || self.awake.len() * 4 >= n_particles {
+            self.kin.resize(n_particles, Kin::default());
+            for ((((k, x), r), v), w) in self.kin.iter_mut().zip(pos).zip(rad).zip(vel).zip(ang) {
+                *k = Kin {
+                    x: *x,
+                    r: *r,
+                    v: *v,
+                    w: *w,
+                };
+            }
+            self.kin_stale = false;
+        } else {
+            // Only awake particles move; the others' records are still current.
+            for &i in &self.awake {
+                self.kin[i as usize] = pack(i as usize);
+            }
+        }
         let kin = &self.kin;
         let (lx, lz) = (b.lx(), b.lz());
         let (hx, hz) = (0.5 * lx, 0.5 * lz);
@@ -764,7 +902,11 @@ impl<L: ContactLaw> Simulation<L> {
             } else {
                 for &i in &self.awake {
                     let i = i as usize;
-                    (force[i], torque[i]) = walls(i, &mut self.wall_history[i]);
+                    (force[i], torque[i]) = if self.wall_candidate[i] {
+                        walls(i, &mut self.wall_history[i])
+                    } else {
+                        (DVec3::ZERO, DVec3::ZERO)
+                    };
                 }
                 for &q in &self.active_pairs {
                     let q = q as usize;
@@ -799,6 +941,7 @@ impl<L: ContactLaw> Simulation<L> {
         // Gather per particle: walls first, then pairs in pair-list order.
         let pf = &self.pair_force;
         let (off, ent) = (&self.csr_offset, &self.csr_entry);
+        let wall_candidate = &self.wall_candidate;
         (
             force.par_iter_mut(),
             torque.par_iter_mut(),
@@ -809,7 +952,11 @@ impl<L: ContactLaw> Simulation<L> {
             .enumerate()
             .for_each(|(i, (fo, to, wh))| {
                 if all_awake || st[i].is_awake() {
-                    let (mut f, mut t) = walls(i, wh);
+                    let (mut f, mut t) = if wall_candidate[i] {
+                        walls(i, wh)
+                    } else {
+                        (DVec3::ZERO, DVec3::ZERO)
+                    };
                     let r = rad[i];
                     for &e in &ent[off[i] as usize..off[i + 1] as usize] {
                         let q = &pf[(e >> 1) as usize];
@@ -849,15 +996,21 @@ impl<L: ContactLaw> Simulation<L> {
         forcing.apply(&ctx, &view, &mut p.force);
         if self.awake.len() < p.len() {
             let wake_a = self.sleep.map_or(f64::INFINITY, |s| s.wake_acceleration);
-            for i in 0..p.len() {
-                match p.status[i] {
+            for (((st, f), m), c) in p
+                .status
+                .iter_mut()
+                .zip(p.force.iter_mut())
+                .zip(&p.mass)
+                .zip(self.sleep_count.iter_mut())
+            {
+                match *st {
                     Status::Awake => {}
-                    Status::Asleep if p.force[i].length() > wake_a * p.mass[i] => {
-                        p.status[i] = Status::Awake;
-                        self.sleep_count[i] = 0;
+                    Status::Asleep if f.length_squared() > (wake_a * m) * (wake_a * m) => {
+                        *st = Status::Awake;
+                        *c = 0;
                         self.sets_dirty = true;
                     }
-                    _ => p.force[i] = DVec3::ZERO,
+                    _ => *f = DVec3::ZERO,
                 }
             }
         }
@@ -956,8 +1109,9 @@ impl<L: ContactLaw> Simulation<L> {
         self.kick();
     }
 
-    /// Elastic energy stored in the normal springs (pairs and walls) at the
-    /// current positions.
+    /// Elastic energy stored in the normal springs (walls, and the pairs of the
+    /// current pair list) at the current positions. Before the first
+    /// [`prime`](Self::prime) or step there is no pair list yet.
     pub fn elastic_energy(&self) -> f64 {
         let p = &self.particles;
         let mut e = 0.0;
