@@ -378,3 +378,119 @@ fn plot_helpers_return_consistent_data() {
     let dl = plot::fitted_density_line(&f, 100.0, 10);
     assert!((dl[0].1 - (f.dist.alpha - 1.0)).abs() < 1e-12);
 }
+
+#[test]
+fn parallel_xmin_scan_is_bit_identical_to_the_sequential_one() {
+    // Large enough for the parallel candidate scan.
+    let law = PowerLaw::new(Law::Continuous, 2.5, 1.0, None).unwrap();
+    let xs = draw(&law, 6000, 13);
+    for opts in [
+        FitOptions::continuous(),
+        FitOptions::continuous().with_ks(KsConvention::Clauset),
+    ] {
+        let run = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| fit(&xs, &opts).unwrap())
+        };
+        let one = run(1);
+        assert_eq!(one, run(2));
+        assert_eq!(one, run(4));
+    }
+}
+
+#[test]
+fn bounded_ks_scan_equals_the_plain_distance() {
+    // The block-bounded scan must return exactly the plain maximum: compare
+    // with a direct computation at the chosen xmin.
+    let law = PowerLaw::new(Law::Continuous, 2.1, 1.0, None).unwrap();
+    let xs = draw(&law, 3000, 14);
+    let f = fit(&xs, &FitOptions::continuous()).unwrap();
+    let mut tail: Vec<f64> = xs.iter().copied().filter(|&x| x >= f.dist.xmin).collect();
+    tail.sort_by(f64::total_cmp);
+    let m = tail.len() as f64;
+    let ln_xmin = f.dist.xmin.ln();
+    let d = tail
+        .iter()
+        .enumerate()
+        .map(|(j, &x)| {
+            let c = 1.0 - (-(f.dist.alpha - 1.0) * (x.ln() - ln_xmin)).exp();
+            (c - j as f64 / m).max((j as f64 + 1.0) / m - c)
+        })
+        .fold(0.0, f64::max);
+    assert_eq!(d.to_bits(), f.ks.to_bits());
+}
+
+#[test]
+fn draws_from_each_fitted_alternative_refit_to_its_parameters() {
+    // Fit each alternative to a power-law sample, draw from the fit, refit
+    // the alternative to the draws: the parameters come back.
+    let law = PowerLaw::new(Law::Continuous, 2.5, 1.0, None).unwrap();
+    let pl = draw(&law, 3000, 15);
+    let f = fit(&pl, &FitOptions::continuous().with_xmin(1.0)).unwrap();
+    // Also a genuinely exponential and lognormal-like sample, so that no fit sits in a corner.
+    let mut rng = stream(16, 0);
+    let ex: Vec<f64> = (0..3000)
+        .map(|_| 1.0 - 0.7 * (1.0 - rng.random::<f64>()).ln())
+        .collect();
+    let fe = fit(&ex, &FitOptions::continuous().with_xmin(1.0)).unwrap();
+    for (xs, fx, alt) in [
+        (&ex, &fe, Alternative::Exponential),
+        (&ex, &fe, Alternative::StretchedExponential),
+        (&ex, &fe, Alternative::Lognormal),
+        (&pl, &f, Alternative::TruncatedPowerLaw),
+    ] {
+        let c = compare(xs, fx, alt).unwrap();
+        let mut r = stream(17, alt as u64);
+        let synth: Vec<f64> = (0..20_000).map(|_| c.sample(&mut r)).collect();
+        assert!(synth.iter().all(|&x| x >= 1.0 && x.is_finite()), "{alt:?}");
+        let fs = fit(&synth, &FitOptions::continuous().with_xmin(1.0)).unwrap();
+        let c2 = compare(&synth, &fs, alt).unwrap();
+        for ((k, v1), (_, v2)) in c.params.iter().zip(&c2.params) {
+            let tol = if *k == "lambda" && alt == Alternative::TruncatedPowerLaw {
+                0.5
+            } else {
+                0.1
+            };
+            assert!(
+                (v1 - v2).abs() <= tol * v1.abs().max(0.5),
+                "{alt:?} {k}: {v1} vs {v2}"
+            );
+        }
+    }
+}
+
+#[test]
+fn discrete_alternatives_are_normalised_and_favour_the_true_law() {
+    let law = PowerLaw::new(Law::Discrete, 2.3, 1.0, None).unwrap();
+    let pl = draw(&law, 3000, 18);
+    let f = fit(&pl, &FitOptions::discrete().with_xmin(1.0)).unwrap();
+    let e = compare(&pl, &f, Alternative::Exponential).unwrap();
+    assert!(e.r > 3.0, "R {}", e.r);
+    let t = compare(&pl, &f, Alternative::TruncatedPowerLaw).unwrap();
+    assert!(t.r <= 1e-9 && t.p > 0.01, "nested {} {}", t.r, t.p);
+    for alt in Alternative::ALL {
+        let c = compare(&pl, &f, alt).unwrap();
+        assert!(c.r.is_finite() && c.loglik.is_finite(), "{alt:?}");
+    }
+    // Geometric data: the exponential (geometric) wins and recovers λ.
+    let mut rng = stream(19, 0);
+    let q: f64 = 0.6; // P(K = k) = (1 - q) q^(k-1)
+    let geo: Vec<f64> = (0..3000)
+        .map(|_| 1.0 + ((1.0 - rng.random::<f64>()).ln() / q.ln()).floor())
+        .collect();
+    let f = fit(&geo, &FitOptions::discrete().with_xmin(1.0)).unwrap();
+    let e = compare(&geo, &f, Alternative::Exponential).unwrap();
+    assert!(e.r < -3.0, "R {}", e.r);
+    assert!(
+        (e.params[0].1 - (-q.ln())).abs() < 0.05,
+        "lambda {}",
+        e.params[0].1
+    );
+    // Draws from the fitted geometric have its mean 1 / (1 - q).
+    let mut r = stream(20, 0);
+    let mean = (0..20_000).map(|_| e.sample(&mut r)).sum::<f64>() / 20_000.0;
+    assert!((mean - 1.0 / (1.0 - q)).abs() < 0.05, "mean {mean}");
+}
