@@ -1,7 +1,7 @@
-//! The settled bed (saltation_physics.md §8): polydisperse grains dropped
-//! from a jittered loose lattice and settled under gravity with contacts and
-//! no wind, cached on disk per scene and seed so that a sweep reuses one
-//! packing and varies only the tracer streams.
+//! The settled bed (saltation_physics.md §8): the DEM crate's pour-and-settle
+//! of polydisperse grains under gravity with contacts and no wind, cached on
+//! disk per scene and seed so that a sweep reuses one packing and varies only
+//! the tracer streams.
 //!
 //! ```no_run
 //! use saltation::bed::settled_bed;
@@ -17,12 +17,9 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use glam::DVec3;
-use rand::{RngExt, SeedableRng};
-use rand_distr::{Distribution, Normal};
-use rand_pcg::Pcg64;
 use saltation_dem::{
-    DemError, Forcing, ForcingContext, Gravity, LinearSpringDashpot, ParticleView, Particles,
-    SimBox, SimConfig, Simulation as Dem, SleepConfig, Status,
+    BedSpec, DemError, LinearSpringDashpot, SimConfig, SleepConfig, Status,
+    prepare_bed as dem_prepare_bed,
 };
 
 use crate::scene::SceneConfig;
@@ -62,91 +59,20 @@ pub enum BedError {
     Geometry(String),
 }
 
-/// Draws `n` diameters from the scene's truncated Gaussian (redrawn outside
-/// ± `diameter_truncation` σ).
-pub fn draw_diameters(scene: &SceneConfig, n: usize, rng: &mut Pcg64) -> Vec<f64> {
-    let d = scene.diameter;
-    let sd = scene.diameter_sigma * d;
-    let lim = scene.diameter_truncation * sd;
-    match Normal::new(d, sd) {
-        Ok(normal) if sd > 0.0 => (0..n)
-            .map(|_| {
-                loop {
-                    let x: f64 = normal.sample(rng);
-                    if (x - d).abs() <= lim {
-                        break x;
-                    }
-                }
-            })
-            .collect(),
-        _ => vec![d; n],
-    }
-}
-
-/// Grains dropped on a jittered loose lattice (spacing = the largest
-/// diameter × 1.05) from y ≈ D upward, at rest.
-pub fn loose_lattice(scene: &SceneConfig, seed: u64) -> Result<(Vec<DVec3>, Vec<f64>), BedError> {
-    let mut rng = Pcg64::seed_from_u64(seed ^ 0xBED0_5EED);
-    let n = scene.expected_grain_count().round().max(1.0) as usize;
-    let diam = draw_diameters(scene, n, &mut rng);
-    let dmax = diam.iter().copied().fold(0.0, f64::max);
-    let a = 1.05 * dmax;
-    let [lx, ly, lz] = scene.box_size();
-    let nx = (lx / a).floor() as usize;
-    let nz = (lz / a).floor() as usize;
-    if nx == 0 || nz == 0 {
-        return Err(BedError::Geometry(format!(
-            "the footprint {lx} × {lz} m holds no grain of {dmax} m"
-        )));
-    }
-    let per_layer = nx * nz;
-    let layers = n.div_ceil(per_layer);
-    let (ax, az) = (lx / nx as f64, lz / nz as f64);
-    if (layers as f64 + 1.0) * a > 0.8 * ly {
-        return Err(BedError::Geometry(format!(
-            "{n} grains need {layers} lattice layers of {a} m, more than the box height {ly} m allows"
-        )));
-    }
-    let jitter = 0.5 * (a.min(ax).min(az) - dmax).max(0.0);
-    let mut pos = Vec::with_capacity(n);
-    for k in 0..n {
-        let layer = k / per_layer;
-        let r = k % per_layer;
-        let (ix, iz) = (r % nx, r / nx);
-        let j = |rng: &mut Pcg64| (rng.random::<f64>() - 0.5) * 2.0 * jitter;
-        pos.push(DVec3::new(
-            (ix as f64 + 0.5) * ax + j(&mut rng),
-            0.5 * a + layer as f64 * a + j(&mut rng).abs(),
-            (iz as f64 + 0.5) * az + j(&mut rng),
-        ));
-    }
-    Ok((pos, diam.iter().map(|d| 0.5 * d).collect()))
-}
-
-/// Global viscous damping F = −m v / τ used while settling (switched off for
-/// the last part of the settling).
-struct Damping {
-    rate: f64,
-}
-
-impl Forcing for Damping {
-    fn apply(&mut self, ctx: &ForcingContext<'_>, p: &ParticleView<'_>, force: &mut [DVec3]) {
-        for &i in ctx.awake {
-            let i = i as usize;
-            force[i] -= p.mass[i] * self.rate * p.velocity[i];
-        }
-    }
-}
-
-/// Settles a loose lattice under gravity with the scene's contacts and no
-/// wind: damped (τ = 20 ms) until the kinetic energy is below 1e-3 N m g D,
-/// then 0.1 s undamped; done when the fastest grain is slower than 1e-4 m/s
-/// (sleeping grains count as at rest). Capped at 2 s of simulated time.
+/// Settles the scene's bed with the DEM crate's pour-and-settle
+/// ([`saltation_dem::prepare_bed`], saltation_physics.md §8): the scene's
+/// grains (mean diameter, σ_D, density, layers, footprint) and contacts,
+/// gravity, no wind; damped, then undamped for the last 0.1 s; done when the
+/// fastest grain is slower than 1e-4 m/s and the kinetic energy below
+/// 1e-3 N m g D (capped at 2 s, an error beyond).
 pub fn prepare_bed(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
-    let (pos, radius) = loose_lattice(scene, seed)?;
     let [lx, ly, lz] = scene.box_size();
-    let particles = Particles::from_spheres(&pos, &radius, scene.grain_density)?;
-    let n = particles.len() as f64;
+    let mut spec = BedSpec::paper(lx, lz, seed);
+    spec.layers = scene.bed_layers;
+    spec.mean_diameter = scene.diameter;
+    spec.sigma = scene.diameter_sigma;
+    spec.density = scene.grain_density;
+    spec.gravity = scene.gravity;
     let law = LinearSpringDashpot::new(scene.stiffness, scene.restitution, scene.friction)?
         .with_tangential_stiffness(scene.stiffness_ratio * scene.stiffness)?;
     let config = SimConfig {
@@ -154,49 +80,25 @@ pub fn prepare_bed(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
         sleep: scene.sleep.then(SleepConfig::default),
         ..SimConfig::default()
     };
-    let mut dem = Dem::new(particles, SimBox::new(lx, ly, lz)?, law, config)?;
-    let mut gravity = Gravity::new(DVec3::new(0.0, -scene.gravity, 0.0));
-    let mut damping = Damping { rate: 1.0 / 0.02 };
-    let check = scene.steps_in(1e-3);
-    let cap = scene.steps_in(2.0);
-    let undamped = scene.steps_in(0.1);
-    let energy_limit = 1e-3 * n * scene.mean_grain_mass() * scene.gravity * scene.diameter;
-    let mut undamped_from: Option<u64> = None;
-    let mut settled = false;
-    let mut k = 0;
-    while k < cap {
-        if undamped_from.is_none() {
-            dem.step(&mut [&mut gravity, &mut damping]);
-        } else {
-            dem.step(&mut [&mut gravity]);
-        }
-        k += 1;
-        if !k.is_multiple_of(check) {
-            continue;
-        }
-        let p = dem.particles();
-        match undamped_from {
-            None => {
-                if k > scene.steps_in(0.05) && p.kinetic_energy() < energy_limit {
-                    undamped_from = Some(k);
-                }
-            }
-            Some(start) => {
-                let vmax = p.velocity().iter().map(|v| v.length()).fold(0.0, f64::max);
-                if k - start >= undamped && vmax < 1e-4 {
-                    settled = true;
-                    break;
-                }
-            }
-        }
+    let prepared = dem_prepare_bed(&spec, law, config)?;
+    let p = prepared.simulation.particles();
+    let top = p
+        .position()
+        .iter()
+        .zip(p.radius())
+        .map(|(x, r)| x.y + r)
+        .fold(0.0, f64::max);
+    if top >= 0.8 * ly {
+        return Err(BedError::Geometry(format!(
+            "the settled bed reaches {top} m, too close to the box top {ly} m"
+        )));
     }
-    let p = dem.particles();
     Ok(Bed {
         position: p.position().to_vec(),
         radius: p.radius().to_vec(),
         status: Some(p.status().to_vec()),
-        settled,
-        settling_time: dem.time(),
+        settled: true,
+        settling_time: prepared.settle_time,
     })
 }
 
@@ -207,7 +109,6 @@ fn cache_key(scene: &SceneConfig, seed: u64) -> String {
         "bed_layers": scene.bed_layers,
         "diameter": scene.diameter,
         "diameter_sigma": scene.diameter_sigma,
-        "diameter_truncation": scene.diameter_truncation,
         "grain_density": scene.grain_density,
         "stiffness": scene.stiffness,
         "stiffness_ratio": scene.stiffness_ratio,
@@ -217,7 +118,7 @@ fn cache_key(scene: &SceneConfig, seed: u64) -> String {
         "gravity": scene.gravity,
         "sleep": scene.sleep,
         "seed": seed,
-        "format": 1,
+        "format": 2,
     });
     key.to_string()
 }
@@ -337,35 +238,6 @@ pub fn settled_bed(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn diameters_stay_inside_the_truncation() {
-        let s = SceneConfig::paper();
-        let mut rng = Pcg64::seed_from_u64(3);
-        let d = draw_diameters(&s, 20_000, &mut rng);
-        let lim = s.diameter * s.diameter_sigma * s.diameter_truncation;
-        assert!(d.iter().all(|x| (x - s.diameter).abs() <= lim));
-        let mean = d.iter().sum::<f64>() / d.len() as f64;
-        assert!((mean / s.diameter - 1.0).abs() < 0.01);
-        let sd = (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / d.len() as f64).sqrt();
-        assert!((sd / (s.diameter * s.diameter_sigma) - 1.0).abs() < 0.05);
-    }
-
-    #[test]
-    fn lattice_has_no_overlaps_and_the_expected_count() {
-        let s = SceneConfig::small(12.0, 6.0, 2.0);
-        let (p, r) = loose_lattice(&s, 1).unwrap();
-        assert_eq!(p.len(), s.expected_grain_count().round() as usize);
-        let [lx, _, lz] = s.box_size();
-        for i in 0..p.len() {
-            for j in i + 1..p.len() {
-                let mut d = p[i] - p[j];
-                d.x -= lx * (d.x / lx).round();
-                d.z -= lz * (d.z / lz).round();
-                assert!(d.length() >= r[i] + r[j], "grains {i} and {j} overlap");
-            }
-        }
-    }
 
     #[test]
     fn bed_cache_round_trips_and_rejects_another_key() {

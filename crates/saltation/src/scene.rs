@@ -68,10 +68,8 @@ pub struct SceneConfig {
     /// Mean grain diameter D (m). Paper: 200 µm.
     pub diameter: f64,
     /// Standard deviation of the Gaussian diameter distribution, relative to D
-    /// (paper: 0.15).
+    /// (paper: 0.15); diameters outside ±3σ are redrawn.
     pub diameter_sigma: f64,
-    /// Diameters are redrawn outside ± this many σ (default 3).
-    pub diameter_truncation: f64,
     /// Grain density ρs (kg/m³). Paper: 2650.
     pub grain_density: f64,
 
@@ -193,7 +191,6 @@ impl SceneConfig {
             bed_layers: 12.0,
             diameter: 200e-6,
             diameter_sigma: 0.15,
-            diameter_truncation: 3.0,
             grain_density: 2650.0,
             stiffness: 500.0,
             stiffness_ratio: 2.0 / 7.0,
@@ -319,7 +316,6 @@ impl SceneConfig {
             ("box_d[2]", self.box_d[2]),
             ("bed_layers", self.bed_layers),
             ("diameter", self.diameter),
-            ("diameter_truncation", self.diameter_truncation),
             ("grain_density", self.grain_density),
             ("stiffness", self.stiffness),
             ("stiffness_ratio", self.stiffness_ratio),
@@ -383,11 +379,11 @@ impl SceneConfig {
                 "must be in (0, 1)",
             ));
         }
-        if self.diameter_sigma * self.diameter_truncation >= 1.0 {
+        if self.diameter_sigma >= 1.0 / 3.0 {
             return Err(ConfigError::new(
                 "diameter_sigma",
                 self.diameter_sigma,
-                "σ × truncation must stay below 1 (no non-positive diameters)",
+                "must stay below 1/3 (diameters are truncated at ±3σ and must stay positive)",
             ));
         }
         if self.wind_window_steps == 0 {
