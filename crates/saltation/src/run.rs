@@ -344,6 +344,26 @@ fn write_metadata(
             "chi_time": scene.chi_time(),
         },
         "summary": report.map(|r| &r.summary),
+        "engine": report.map(|r| {
+            let dem = r.simulation.dem();
+            serde_json::json!({
+                "dt": dem.dt(),
+                "skin": dem.skin(),
+                "reference_contact_time": dem.contact_time(),
+                "pair_list_rebuilds": dem.rebuild_count(),
+                "sleep": dem.sleep_config().map(|c| serde_json::json!({
+                    "speed": c.speed,
+                    "acceleration": c.acceleration,
+                    "steps": c.steps,
+                    "wake_speed": c.wake_speed,
+                    "wake_acceleration": c.wake_acceleration,
+                })),
+                "drag_law": "Cheng 1997",
+                "fluid_force_on_asleep_grains": "on the tracer clock (every tracer_every steps)",
+                "tracer_velocity_between_tracer_steps": "held",
+                "feed_launched_grains": r.simulation.forcing().feed.launched(),
+            })
+        }),
         "bursts": report.map(|r| serde_json::json!({
             "count": r.bursts.count,
             "mean_waiting_time": r.bursts.mean_waiting_time(),
