@@ -222,3 +222,28 @@ fn feeding_launches_grains_into_the_air() {
     assert!(launched >= 10, "{launched} grains launched");
     assert!(max_air >= 1, "no fed grain got above h0 + 2D");
 }
+
+#[test]
+fn config_file_values_hold_unless_a_flag_overrides_them() {
+    let dir = out_dir("config_override");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("scene.json");
+    std::fs::write(&path, r#"{"dissipation": 0.05, "lagrangian_time": 0.7}"#).unwrap();
+    let p = path.display().to_string();
+    let scene = |extra: &[&str]| {
+        let mut argv = vec!["saltation", "simulate", "--config", p.as_str()];
+        argv.extend_from_slice(extra);
+        match Cli::try_parse_from(argv).unwrap().command {
+            saltation::cli::Command::Simulate(a) => a.scene().unwrap(),
+            _ => unreachable!("parsed a simulate command"),
+        }
+    };
+    let s = scene(&[]);
+    assert!((s.dissipation - 0.05).abs() < 1e-15);
+    assert!((s.lagrangian_time - 0.7).abs() < 1e-15);
+    // fields missing from the file keep the paper's defaults
+    assert!((s.shields_ratio.value(0.0) - 1.02).abs() < 1e-15);
+    let s = scene(&["--dissipation", "0.01", "--shields-ratio", "0.9"]);
+    assert!((s.dissipation - 0.01).abs() < 1e-15);
+    assert!((s.shields_ratio.value(0.0) - 0.9).abs() < 1e-15);
+}

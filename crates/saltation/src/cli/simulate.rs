@@ -20,26 +20,18 @@ use crate::schedule::Schedule;
 /// Arguments of `saltation simulate`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct SimulateArgs {
-    /// θ/θc, the Shields number over the threshold 0.0072 (paper: 1.02).
-    #[arg(
-        long,
-        value_name = "R",
-        default_value_t = 1.02,
-        allow_negative_numbers = true
-    )]
-    pub shields_ratio: f64,
+    /// θ/θc, the Shields number over the threshold 0.0072 [default: the
+    /// scene's, 1.02 for the paper scene].
+    #[arg(long, value_name = "R", allow_negative_numbers = true)]
+    pub shields_ratio: Option<f64>,
     /// θ/θc as a schedule `t:v,t:v,...` (steps and ramps; overrides
     /// --shields-ratio), e.g. `0:1.02,5:1.02,5:0.94,10:0.94,10:1.0`.
     #[arg(long, value_name = "KNOTS")]
     pub shields_schedule: Option<Schedule>,
-    /// Mean dissipation ⟨ε⟩ per unit volume, in the paper's unit kg m⁻¹ s⁻³.
-    #[arg(
-        long,
-        value_name = "EPS",
-        default_value_t = 0.02,
-        allow_negative_numbers = true
-    )]
-    pub dissipation: f64,
+    /// Mean dissipation ⟨ε⟩ per unit volume, in the paper's unit kg m⁻¹ s⁻³
+    /// [default: the scene's, 0.02 for the paper scene].
+    #[arg(long, value_name = "EPS", allow_negative_numbers = true)]
+    pub dissipation: Option<f64>,
     /// Simulated duration (s).
     #[arg(
         long,
@@ -51,16 +43,12 @@ pub struct SimulateArgs {
     /// Seed of the random streams (bed packing and tracers).
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub seed: u64,
-    /// Feed rate in kg m⁻¹ s⁻¹ (grains injected above the bed); 0 = none.
-    #[arg(
-        long,
-        value_name = "RATE",
-        default_value_t = 0.0,
-        allow_negative_numbers = true
-    )]
-    pub feed: f64,
+    /// Feed rate in kg m⁻¹ s⁻¹ (surface grains launched above the bed); 0 =
+    /// none [default: the scene's, 0 for the paper scene].
+    #[arg(long, value_name = "RATE", allow_negative_numbers = true)]
+    pub feed: Option<f64>,
     /// Reference Lagrangian time T_L0 (s) of the tracers: the calibration knob.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub lagrangian_time: Option<f64>,
     /// How the tracer velocity acts: relative-velocity (default), direct-force, off.
     #[arg(long, value_name = "MODE")]
@@ -76,9 +64,10 @@ pub struct SimulateArgs {
     /// `saltation-beds` folder in the system temporary directory).
     #[arg(long, value_name = "DIR")]
     pub bed_cache: Option<PathBuf>,
-    /// Interval of VTK snapshots in seconds (needs --out); 0 = none.
-    #[arg(long, value_name = "S", default_value_t = 0.0)]
-    pub snapshot_interval: f64,
+    /// Interval of VTK snapshots in seconds (needs --out); 0 = none
+    /// [default: the scene's, 0].
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub snapshot_interval: Option<f64>,
     /// Print one JSON object instead of the text report.
     #[arg(long)]
     pub json: bool,
@@ -105,17 +94,24 @@ impl SimulateArgs {
             }
             None => SceneConfig::paper(),
         };
-        if !self.shields_ratio.is_finite() || self.shields_ratio < 0.0 {
-            return Err(CliError::Input(format!(
-                "--shields-ratio must be a finite number >= 0, got {}",
-                self.shields_ratio
-            )));
+        if let Some(r) = self.shields_ratio {
+            if !r.is_finite() || r < 0.0 {
+                return Err(CliError::Input(format!(
+                    "--shields-ratio must be a finite number >= 0, got {r}"
+                )));
+            }
+            scene.shields_ratio = Schedule::constant(r);
         }
-        if !self.dissipation.is_finite() || self.dissipation < 0.0 {
-            return Err(CliError::Input(format!(
-                "--dissipation must be a finite number >= 0 (kg m⁻¹ s⁻³), got {}",
-                self.dissipation
-            )));
+        if let Some(s) = &self.shields_schedule {
+            scene.shields_ratio = s.clone();
+        }
+        if let Some(e) = self.dissipation {
+            if !e.is_finite() || e < 0.0 {
+                return Err(CliError::Input(format!(
+                    "--dissipation must be a finite number >= 0 (kg m⁻¹ s⁻³), got {e}"
+                )));
+            }
+            scene.dissipation = e;
         }
         if !self.duration.is_finite() || self.duration <= 0.0 {
             return Err(CliError::Input(format!(
@@ -123,26 +119,28 @@ impl SimulateArgs {
                 self.duration
             )));
         }
-        if !self.feed.is_finite() || self.feed < 0.0 {
-            return Err(CliError::Input(format!(
-                "--feed must be a finite rate >= 0 (kg m⁻¹ s⁻¹), got {}",
-                self.feed
-            )));
+        if let Some(f) = self.feed {
+            if !f.is_finite() || f < 0.0 {
+                return Err(CliError::Input(format!(
+                    "--feed must be a finite rate >= 0 (kg m⁻¹ s⁻¹), got {f}"
+                )));
+            }
+            scene.feed_rate = Schedule::constant(f);
         }
-        if !self.snapshot_interval.is_finite() || self.snapshot_interval < 0.0 {
-            return Err(CliError::Input(format!(
-                "--snapshot-interval must be >= 0 s, got {}",
-                self.snapshot_interval
-            )));
+        if let Some(i) = self.snapshot_interval {
+            if !i.is_finite() || i < 0.0 {
+                return Err(CliError::Input(format!(
+                    "--snapshot-interval must be >= 0 s, got {i}"
+                )));
+            }
+            scene.snapshot_interval = i;
         }
-        scene.shields_ratio = match &self.shields_schedule {
-            Some(s) => s.clone(),
-            None => Schedule::constant(self.shields_ratio),
-        };
-        scene.dissipation = self.dissipation;
-        scene.feed_rate = Schedule::constant(self.feed);
-        scene.snapshot_interval = self.snapshot_interval;
         if let Some(tl) = self.lagrangian_time {
+            if !tl.is_finite() || tl <= 0.0 {
+                return Err(CliError::Input(format!(
+                    "--lagrangian-time must be a finite number of seconds > 0, got {tl}"
+                )));
+            }
             scene.lagrangian_time = tl;
         }
         if let Some(mode) = &self.turbulence {
@@ -221,10 +219,14 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
     } else {
         writeln!(
             out,
-            "simulated {:.3} s of the paper scene ({} grains, θ/θc = {}, ⟨ε⟩ = {} kg m⁻¹ s⁻³){}",
+            "simulated {:.3} s of the scene ({} grains, θ/θc = {}, ⟨ε⟩ = {} kg m⁻¹ s⁻³){}",
             s.duration,
             s.grains,
-            scene.shields_ratio,
+            if scene.shields_ratio.is_constant() {
+                scene.shields_ratio.value(0.0).to_string()
+            } else {
+                scene.shields_ratio.to_string()
+            },
             scene.dissipation,
             if s.stopped_early {
                 ", stopped early"
