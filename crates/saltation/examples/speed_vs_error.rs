@@ -52,7 +52,7 @@ struct Args {
     /// Output Markdown file (default: the workspace's docs/speed-vs-error.md).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Regenerate only these sections (dt, kn, skin, tracer, sleep), keeping
+    /// Regenerate only these sections (dt, kn, skin, tracer, sleep, sleep_flux), keeping
     /// the others from the existing file.
     #[arg(long, value_delimiter = ',')]
     only: Vec<String>,
@@ -1346,6 +1346,111 @@ fn section_sleep(c: &Ctx) -> Res<Section> {
     })
 }
 
+// ---------------------------------------------------------------------------
+// Sleeping in the coupled simulator: flux and bursts
+// ---------------------------------------------------------------------------
+
+fn section_sleep_flux(c: &Ctx) -> Res<Section> {
+    use saltation::bed::settled_bed;
+    use saltation::run::detect_bursts;
+    let mut scene = saltation::SceneConfig::small(10.0, 5.0, 3.0);
+    scene.box_d[1] = 60.0;
+    scene.camera_window_d = [2.0, 60.0];
+    scene.dissipation = 0.04;
+    scene.camera_frame = 0.005;
+    scene.burst_quiescence = 0.02;
+    scene.sleep = true;
+    let (duration, seeds): (f64, Vec<u64>) = if c.quick {
+        (0.05, vec![3])
+    } else {
+        (0.5, vec![3, 4, 5])
+    };
+    let cache = std::env::temp_dir().join("saltation-beds");
+    let mut md = String::new();
+    writeln!(
+        md,
+        "The coupled simulator (`saltation::Simulation`) on the tiny scene of the facade's validation tests: 10 × 60 × 5 D, 3 bed layers, θ/θc = {}, ⟨ε⟩ = {} kg m⁻¹ s⁻³ (bursty), T_L0 = {} s, camera frames of 5 ms, bursts merged across 20 ms; {duration} s per run, one thread; each seed's settled bed is used for both runs (without its sleep statuses when sleeping is off). Mean flux q over the whole run, number of bursts in the camera, mean awake grains per step, wall time.\n",
+        scene.shields_ratio.value(0.0),
+        scene.dissipation,
+        scene.lagrangian_time
+    )?;
+    writeln!(
+        md,
+        "| sleeping | seed | q (kg m⁻¹ s⁻¹) | bursts | mean awake grains | grains | wall (s) |"
+    )?;
+    writeln!(md, "|---|---:|---:|---:|---:|---:|---:|")?;
+    let mut res = Vec::new();
+    for &seed in &seeds {
+        let (bed, _) = settled_bed(&scene, seed, &cache)?;
+        for sleep in [false, true] {
+            let mut sc = scene.clone();
+            sc.sleep = sleep;
+            let mut b = bed.clone();
+            if !sleep {
+                b.status = None;
+            }
+            let mut sim = saltation::Simulation::new(sc.clone(), &b, seed)?;
+            let steps = sc.steps_in(duration);
+            let t0 = Instant::now();
+            for _ in 0..steps {
+                sim.step()?;
+            }
+            let wall = t0.elapsed().as_secs_f64();
+            sim.finish_observers();
+            let o = sim.observers();
+            let q = o.series.mean_flux(0.0).unwrap_or(f64::NAN);
+            let counts: Vec<f64> = o.camera.counts.iter().map(|&c| c as f64).collect();
+            let bursts = detect_bursts(
+                &counts,
+                sc.camera_frame,
+                sc.camera_threshold,
+                sc.burst_quiescence,
+            )?
+            .count;
+            let awake = sim.particle_steps() as f64 / steps as f64;
+            writeln!(
+                md,
+                "| {} | {seed} | {q:.3e} | {bursts} | {awake:.1} | {} | {wall:.1} |",
+                if sleep { "on (default)" } else { "off" },
+                sim.grain_count()
+            )?;
+            res.push((seed, sleep, q, bursts, awake, wall));
+        }
+    }
+    let get = |seed: u64, sleep: bool| res.iter().find(|r| r.0 == seed && r.1 == sleep);
+    let mut notes = Vec::new();
+    for &seed in &seeds {
+        if let (Some(off), Some(on)) = (get(seed, false), get(seed, true)) {
+            notes.push(format!(
+                "seed {seed}: q changes by {}, bursts {} → {}, speed-up {:.2}×",
+                pct(rel_err(on.2, off.2)),
+                off.3,
+                on.3,
+                off.5 / on.5
+            ));
+        }
+    }
+    let off_q: Vec<f64> = res.iter().filter(|r| !r.1).map(|r| r.2).collect();
+    if off_q.len() > 1 {
+        let mean = off_q.iter().sum::<f64>() / off_q.len() as f64;
+        let spread = off_q.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b))
+            - off_q.iter().fold(f64::INFINITY, |a, &b| a.min(b));
+        notes.push(format!(
+            "seed-to-seed spread (max − min over the mean) of q with sleeping off, the noise floor of a {duration} s run: {}",
+            pct(spread / mean)
+        ));
+    }
+    writeln!(md, "\n{}.\n", notes.join("; "))?;
+    writeln!(
+        md,
+        "Runs of {duration} s are far too short for a burst *rate* or a saturated flux: the table compares the change that sleeping makes to q and to the burst count with the seed-to-seed scatter, and shows what it saves in a coupled run (the awake count is the load-independent measure). Longer runs (seconds per case, many seeds) are what a burst-rate error needs; they are not part of this report."
+    )?;
+    Ok(Section {
+        heading: "## Sleeping in the coupled simulator",
+        body: md,
+    })
+}
+
 const RAIN_N: usize = 16;
 const RAIN_LAYERS: usize = 3;
 const RAIN_IMPACTORS: usize = 4;
@@ -1411,12 +1516,17 @@ fn main() -> Res<()> {
     let t0 = Instant::now();
     let mut sections = Vec::new();
     type Gen = fn(&Ctx) -> Res<Section>;
-    let gens: [(&str, &'static str, Gen); 5] = [
+    let gens: [(&str, &'static str, Gen); 6] = [
         ("dt", "## Time step tc/dt", section_dt),
         ("kn", "## Contact stiffness kn (dt scaled)", section_kn),
         ("skin", "## Broad-phase skin", section_skin),
         ("tracer", "## Tracer sub-cycling", section_tracer),
         ("sleep", "## Sleeping thresholds", section_sleep),
+        (
+            "sleep_flux",
+            "## Sleeping in the coupled simulator",
+            section_sleep_flux,
+        ),
     ];
     let old = std::fs::read_to_string(&out).unwrap_or_default();
     let (_, old_sections) = split_sections(&old);
