@@ -1312,6 +1312,16 @@ fn section_sleep(c: &Ctx) -> Res<Section> {
     )?;
     writeln!(md, "\n![sleeping Pareto front](figures/sleep_pareto.svg)\n")?;
     let (ds, de, dm, dawake) = def_row.unwrap_or((f64::NAN, f64::NAN, f64::NAN, f64::NAN));
+    let beyond = res
+        .iter()
+        .filter(|r| !within.iter().any(|w| w.0 == r.0))
+        .map(|r| r.0.clone())
+        .collect::<Vec<_>>();
+    let beyond = if beyond.is_empty() {
+        "none".to_string()
+    } else {
+        beyond.join(", ")
+    };
     let fastest_within = within
         .iter()
         .max_by(|a, b| a.1.total_cmp(&b.1))
@@ -1332,7 +1342,7 @@ fn section_sleep(c: &Ctx) -> Res<Section> {
     )?;
     writeln!(
         md,
-        "**Why the defaults sit where they do.** A resting bed is where saltation near the threshold spends most of its time, and the speed-up is the fraction of the bed asleep: a bed at rest falls asleep within the quiet-step count and then runs {:.1}× faster. The defaults — speed 1e-4 m/s (the residual-speed criterion of a settled bed, N5) and 1000 quiet steps (1 ms, about a hundred contact times) — put grains to sleep only once they are at rest: under the rain, with {:.0} % of the bed awake on average (impacts 20 ms apart keep a 16 × 16 D bed ringing), they give {ds:.2}× with errors of {} (ejections) and {} (mobile time), against the chaotic noise floor of {} and {}; the gain comes where and when the bed is quiet, which a larger footprint and the long quiet spells near the threshold have more of. Looser thresholds sleep more of the bed and run faster, but they put grains to sleep that are still moving (or let them doze through the ringing that follows an impact), and the mobile grain-time, the part of the splash that feeds the flux, drifts beyond the noise floor. The speed-ups have the machine noise of single runs (±10–20 %). The DEM crate's `sleep_error` example measures one impact on a sleeping against an awake settled bed, and docs/performance.md (`## saltation-dem`) the throughput of a sleeping 20 000-grain bed; this table sweeps the thresholds. Burst-rate errors need seconds-long coupled runs per threshold and are not measured here (left out); the flux-level effect is bounded by the ejection and mobile-time errors of this table.",
+        "**Why the defaults sit where they do.** A resting bed is where saltation near the threshold spends most of its time, and the speed-up is the fraction of the bed asleep: a bed at rest falls asleep within the quiet-step count and then runs {:.1}× faster. The defaults — speed 1e-4 m/s (the residual-speed criterion of a settled bed, N5) and 1000 quiet steps (1 ms, about a hundred contact times) — put grains to sleep only once they are at rest: under the rain, with {:.0} % of the bed awake on average (impacts 20 ms apart keep a 16 × 16 D bed ringing), they give {ds:.2}× with errors of {} (ejections) and {} (mobile time), against the chaotic noise floor of {} and {}; the gain comes where and when the bed is quiet, which a larger footprint and the long quiet spells near the threshold have more of. Looser thresholds sleep more of the bed and run faster; the rows beyond the noise floor here ({beyond}) put grains to sleep that are still moving, or let them doze through the ringing that follows an impact, and the ejections or the mobile grain-time, the part of the splash that feeds the flux, drift. The speed-ups have the machine noise of single runs (±10–20 %). The DEM crate's `sleep_error` example measures one impact on a sleeping against an awake settled bed, and docs/performance.md (`## saltation-dem`) the throughput of a sleeping 20 000-grain bed; this table sweeps the thresholds. Burst-rate errors need seconds-long coupled runs per threshold and are not measured here (left out); the flux-level effect is bounded by the ejection and mobile-time errors of this table.",
         w_rest_off / w_rest_on,
         100.0 * dawake,
         pct(de),
