@@ -1,0 +1,167 @@
+//! Physics validations of the coupled simulator (saltation_physics.md §10).
+//! Slow: `#[ignore]`d, run by `.ci/run` in release mode
+//! (`cargo test -p saltation-tests --release -- --ignored`). docs/validation.md
+//! says what each shows and what it does not.
+
+use saltation::bed::settled_bed;
+use saltation::observe::HeightProfiles;
+use saltation::{RunOptions, RunReport, SceneConfig, Simulation, run_scene};
+use saltation_tests::bed_cache;
+
+/// N4: in a run, the time-averaged air-borne stress of the wind profile plus
+/// the grain-borne stress equals the imposed τ at every height above the bed
+/// surface (2 %), and τa → τ above the grains.
+#[test]
+#[ignore = "slow validation; run in release with --ignored"]
+fn n4_air_plus_grain_stress_balances_the_imposed_stress() {
+    let mut scene = saltation_tests::tiny_scene();
+    scene.dissipation = 0.06; // grains move: the balance is tested under transport
+    let (bed, _) = settled_bed(&scene, 3, &bed_cache()).unwrap();
+    let mut sim = Simulation::new(scene.clone(), &bed, 2).unwrap();
+    let cell = scene.wind_cell_d * scene.diameter;
+    let cells = (scene.box_size()[1] / cell).ceil() as usize;
+    let mut prof = HeightProfiles::new(cell, cells);
+    // 20 ms of relaxation (200 windows of 0.1 ms at α = 0.1), then 60 ms averaged.
+    for k in 0..80_000u64 {
+        sim.step().unwrap();
+        if k >= 20_000 && k % 100 == 99 {
+            sim.observe_now(&mut prof);
+        }
+    }
+    let tau = sim.wind().shear_stress();
+    let h0 = sim.bed_height();
+    let top_grain = sim
+        .dem()
+        .particles()
+        .position()
+        .iter()
+        .map(|p| p.y)
+        .fold(0.0, f64::max);
+    let mut checked = 0;
+    for row in prof.rows() {
+        // cells wholly above h0 + y0 (the profile starts there)
+        if row.y - 0.5 * cell <= h0 + scene.roughness() {
+            continue;
+        }
+        let sum = row.air_stress + row.grain_stress;
+        assert!(
+            (sum / tau - 1.0).abs() < 0.02,
+            "y = {:.3e} m: τa + τg = {sum:.4e} Pa, τ = {tau:.4e} Pa",
+            row.y
+        );
+        if row.y > top_grain + cell {
+            assert!(
+                (row.air_stress / tau - 1.0).abs() < 0.02,
+                "τa → τ above the grains"
+            );
+        }
+        checked += 1;
+    }
+    assert!(checked > 50);
+}
+
+/// The tiny scene with the camera scaled to runs of a few tenths of a
+/// second: 5 ms frames, bursts merge across quiet gaps of at most 20 ms.
+fn short_run_scene(dissipation: f64) -> SceneConfig {
+    let mut s = saltation_tests::tiny_scene();
+    s.dissipation = dissipation;
+    s.camera_frame = 0.005;
+    s.burst_quiescence = 0.02;
+    s
+}
+
+fn run(scene: &SceneConfig, duration: f64, seed: u64) -> RunReport {
+    let mut o = RunOptions::new(duration);
+    o.seed = seed;
+    o.bed_cache = Some(bed_cache());
+    run_scene(scene, &o).unwrap()
+}
+
+/// Total length (s) and number of the quiet stretches of the camera
+/// activity, the censored ones at the ends included, after merging active
+/// frames across gaps of at most the burst quiescence. Their ratio estimates
+/// the mean waiting time and stays defined when a short run holds fewer than
+/// two bursts (a run without any burst is one quiet stretch as long as the run).
+fn quiet_stretches(scene: &SceneConfig, counts: &[u64]) -> (f64, usize) {
+    let frame = scene.camera_frame;
+    let gap = (scene.burst_quiescence / frame).round() as usize;
+    let mut stretches = Vec::new();
+    let mut run = 0usize;
+    let mut seen_active = false;
+    for &c in counts {
+        if c as f64 > scene.camera_threshold {
+            if run > 0 && (!seen_active || run > gap) {
+                stretches.push(run);
+            }
+            run = 0;
+            seen_active = true;
+        } else {
+            run += 1;
+        }
+    }
+    if run > 0 {
+        stretches.push(run);
+    }
+    (
+        stretches.iter().sum::<usize>() as f64 * frame,
+        stretches.len(),
+    )
+}
+
+/// P1: at θ/θc = 1.02 and ⟨ε⟩ ≤ 0.01 kg m⁻¹ s⁻³ the settled bed shows no
+/// sustained transport: no grain above h0 + 2D in 99 % of the samples and
+/// no burst in the camera.
+#[test]
+#[ignore = "slow validation; run in release with --ignored"]
+fn p1_no_sustained_transport_at_low_dissipation() {
+    for eps in [0.005, 0.01] {
+        let scene = short_run_scene(eps);
+        let r = run(&scene, 0.3, 3);
+        let s = &r.series;
+        let quiet = s.airborne.iter().filter(|&&a| a == 0).count() as f64 / s.airborne.len() as f64;
+        assert!(
+            quiet >= 0.99,
+            "⟨ε⟩ = {eps}: airborne in {:.1} % of samples",
+            100.0 * (1.0 - quiet)
+        );
+        assert_eq!(r.bursts.count, 0, "⟨ε⟩ = {eps}: bursts in the camera");
+    }
+}
+
+/// P2: at θ/θc = 1.02 the mean waiting time between bursts shrinks as ⟨ε⟩
+/// grows from 0.02 to 0.06 kg m⁻¹ s⁻³ (quiet stretches pooled over two
+/// seeds, 0.4 s each), and the camera is active more often.
+#[test]
+#[ignore = "slow validation; run in release with --ignored"]
+fn p2_mean_waiting_time_decreases_with_dissipation() {
+    let mut waits = Vec::new();
+    let mut activity = Vec::new();
+    for eps in [0.02, 0.04, 0.06] {
+        let scene = short_run_scene(eps);
+        let (mut quiet, mut stretches, mut active, mut frames) = (0.0, 0usize, 0usize, 0usize);
+        for seed in [3, 4] {
+            let r = run(&scene, 0.4, seed);
+            let counts = &r.camera.1;
+            let (q, n) = quiet_stretches(&scene, counts);
+            quiet += q;
+            stretches += n;
+            active += counts.iter().filter(|&&c| c > 0).count();
+            frames += counts.len();
+        }
+        waits.push(if stretches > 0 {
+            quiet / stretches as f64
+        } else {
+            0.0
+        });
+        activity.push(active as f64 / frames as f64);
+    }
+    eprintln!("P2 waits {waits:?} activity {activity:?}");
+    assert!(
+        waits[0] > waits[2],
+        "mean waiting times {waits:?} s for ⟨ε⟩ = 0.02, 0.04, 0.06"
+    );
+    assert!(
+        activity[0] < activity[1] && activity[1] < activity[2],
+        "active frame fractions {activity:?}"
+    );
+}
