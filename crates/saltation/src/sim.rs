@@ -336,37 +336,17 @@ impl Simulation {
     fn observe_all(&mut self, coarse: bool) {
         let step = self.dem.step_count();
         if coarse {
-            let wind = &self.forcing.fluid.wind;
-            for (k, a) in self.air_stress.iter_mut().enumerate() {
-                *a = wind.air_stress(k);
-            }
+            self.refresh_air_stress();
         }
-        let snap = {
-            // Split borrows: the snapshot reads the engine and the wind, the
-            // observers are written.
-            let p = self.dem.particles();
-            let wind = &self.forcing.fluid.wind;
-            let grid = wind.grid();
-            Snapshot {
-                time: self.dem.time(),
-                position: p.position(),
-                velocity: p.velocity(),
-                radius: p.radius(),
-                mass: p.mass(),
-                box_size: self.scene.box_size(),
-                bed_height: wind.bed_height(),
-                diameter: self.scene.diameter,
-                shields_ratio: self.shields_ratio,
-                wind: Some(WindView {
-                    bottom: grid.bottom(),
-                    cell: grid.dy(),
-                    speed: wind.node_speeds(),
-                    grain_stress: wind.grain_stress(),
-                    air_stress: &self.air_stress,
-                    total_stress: wind.shear_stress(),
-                }),
-            }
-        };
+        // τa is refreshed on the coarse interval; user observers between
+        // samples see the last refreshed values.
+        let snap = snapshot(
+            &self.dem,
+            &self.forcing.fluid.wind,
+            &self.scene,
+            self.shields_ratio,
+            Some(&self.air_stress),
+        );
         if coarse {
             self.observers.series.observe(&snap);
             self.observers.profiles.observe(&snap);
@@ -378,21 +358,22 @@ impl Simulation {
         }
     }
 
-    fn observe_fine(&mut self) {
-        let p = self.dem.particles();
+    /// τa per wind cell, from the current profile.
+    fn refresh_air_stress(&mut self) {
         let wind = &self.forcing.fluid.wind;
-        let snap = Snapshot {
-            time: self.dem.time(),
-            position: p.position(),
-            velocity: p.velocity(),
-            radius: p.radius(),
-            mass: p.mass(),
-            box_size: self.scene.box_size(),
-            bed_height: wind.bed_height(),
-            diameter: self.scene.diameter,
-            shields_ratio: self.shields_ratio,
-            wind: None,
-        };
+        for (k, a) in self.air_stress.iter_mut().enumerate() {
+            *a = wind.air_stress(k);
+        }
+    }
+
+    fn observe_fine(&mut self) {
+        let snap = snapshot(
+            &self.dem,
+            &self.forcing.fluid.wind,
+            &self.scene,
+            self.shields_ratio,
+            None,
+        );
         self.observers.hops.observe(&snap);
         self.observers.camera.observe(&snap);
     }
@@ -400,31 +381,14 @@ impl Simulation {
     /// Hands `observer` the current state (with the wind profile) once, now.
     /// Useful to observe a stretch of a run chosen by the caller.
     pub fn observe_now(&mut self, observer: &mut dyn Observer) {
-        let wind = &self.forcing.fluid.wind;
-        for (k, a) in self.air_stress.iter_mut().enumerate() {
-            *a = wind.air_stress(k);
-        }
-        let p = self.dem.particles();
-        let grid = wind.grid();
-        let snap = Snapshot {
-            time: self.dem.time(),
-            position: p.position(),
-            velocity: p.velocity(),
-            radius: p.radius(),
-            mass: p.mass(),
-            box_size: self.scene.box_size(),
-            bed_height: wind.bed_height(),
-            diameter: self.scene.diameter,
-            shields_ratio: self.shields_ratio,
-            wind: Some(WindView {
-                bottom: grid.bottom(),
-                cell: grid.dy(),
-                speed: wind.node_speeds(),
-                grain_stress: wind.grain_stress(),
-                air_stress: &self.air_stress,
-                total_stress: wind.shear_stress(),
-            }),
-        };
+        self.refresh_air_stress();
+        let snap = snapshot(
+            &self.dem,
+            &self.forcing.fluid.wind,
+            &self.scene,
+            self.shields_ratio,
+            Some(&self.air_stress),
+        );
         observer.observe(&snap);
     }
 
@@ -573,5 +537,37 @@ fn copy_tracers(batch: &TracerBatch, fluid: &mut FluidForce, subset: Option<&[us
     match subset {
         Some(s) => s.iter().for_each(|&i| put(i)),
         None => (0..ux.len()).for_each(put),
+    }
+}
+
+/// The state the observers see, borrowed from the engine and the wind; with
+/// `air_stress` (τa per cell, filled by the caller) it carries the profile too.
+fn snapshot<'a>(
+    dem: &'a Dem<LinearSpringDashpot>,
+    wind: &'a WindProfile,
+    scene: &SceneConfig,
+    shields_ratio: f64,
+    air_stress: Option<&'a [f64]>,
+) -> Snapshot<'a> {
+    let p = dem.particles();
+    let grid = wind.grid();
+    Snapshot {
+        time: dem.time(),
+        position: p.position(),
+        velocity: p.velocity(),
+        radius: p.radius(),
+        mass: p.mass(),
+        box_size: scene.box_size(),
+        bed_height: wind.bed_height(),
+        diameter: scene.diameter,
+        shields_ratio,
+        wind: air_stress.map(|air_stress| WindView {
+            bottom: grid.bottom(),
+            cell: grid.dy(),
+            speed: wind.node_speeds(),
+            grain_stress: wind.grain_stress(),
+            air_stress,
+            total_stress: wind.shear_stress(),
+        }),
     }
 }
