@@ -213,14 +213,31 @@ fn fit_flag_adds_size_and_waiting_fits_or_reports_why_not() {
         x.extend(std::iter::repeat_n(0.0, 1 + (k * 13) % 11));
     }
     let out = run(&["--threshold", "0.5", "--fit", "--json", "-"], &lines(&x));
-    if out.status.success() {
-        let v = json(&out);
-        assert!(v["fits"]["size"].is_object() && v["fits"]["waiting"].is_object());
-    } else {
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert!(err.contains("fit"), "{err}");
-        assert_eq!(out.status.code(), Some(2));
+    assert!(out.status.success());
+    let v = json(&out);
+    for key in ["size", "waiting"] {
+        let fit = &v["fits"][key];
+        assert!(
+            fit["alpha"].is_number() || fit["error"].is_string(),
+            "{key}: {fit}"
+        );
     }
+}
+
+/// Regression: a sample too small to fit used to fail the whole command, so
+/// the bursts that were found were lost; now the fit says why instead.
+#[test]
+fn fit_flag_on_too_few_bursts_still_reports_the_bursts() {
+    let x = lines(&[0.0, 1.0, 0.0, 0.0, 2.0, 0.0, 0.0, 3.0, 0.0]);
+    let out = run(&["--threshold", "0.5", "--fit", "--json", "-"], &x);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = json(&out);
+    assert_eq!(v["bursts"].as_array().map(Vec::len), Some(3));
+    assert!(v["fits"]["size"]["error"].is_string(), "{}", v["fits"]);
 }
 
 #[test]

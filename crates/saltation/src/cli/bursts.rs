@@ -79,8 +79,8 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
     .map_err(|e| CliError::Input(format!("{}: {e}", args.file)))?;
     let fits = if args.fit {
         Some(json!({
-            "size": super::fit::fit_json(&detection.sizes(), false)?,
-            "waiting": super::fit::fit_json(&detection.quiet_times(), false)?,
+            "size": fit_or_why(&detection.sizes()),
+            "waiting": fit_or_why(&detection.quiet_times()),
         }))
     } else {
         None
@@ -277,6 +277,13 @@ fn stats(xs: &[f64]) -> String {
         "n = {}, mean = {mean:.6}, min = {min:.6}, max = {max:.6}",
         xs.len()
     )
+}
+
+/// The power-law fit of `sample` as `saltation fit --json` prints it, or,
+/// when the sample cannot be fitted (too few values in the tail, all equal,
+/// ...), `{"error": "why"}`: the bursts found are reported either way.
+fn fit_or_why(sample: &[f64]) -> serde_json::Value {
+    super::fit::fit_json(sample, false).unwrap_or_else(|why| json!({ "error": why.to_string() }))
 }
 
 fn summary(
