@@ -53,7 +53,8 @@ pub struct BurstsArgs {
     /// segment) or inactive.
     #[arg(long, value_name = "POLICY", default_value = "error", value_parser = ["error", "split", "inactive"])]
     pub missing: String,
-    /// Also fit power laws to the sizes and the waiting times.
+    /// Also fit power laws to the sizes and the waiting times; a sample that
+    /// cannot be fitted (e.g. too few bursts) gives `{"error": why}` instead.
     #[arg(long)]
     pub fit: bool,
     /// Print exactly one JSON object instead of the human summary.
