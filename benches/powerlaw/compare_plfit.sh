@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Side-by-side timings of saltation-powerlaw against the C library plfit 0.9.4
-# (Debian libplfit-dev), on identical samples, in one run.
+# (Debian libplfit-dev) and, when it is installed, Python powerlaw 2.0 (PyPI
+# `powerlaw`; runs up to PY_MAX values, default 10000, since its scan is
+# O(n^2) in Python: ~330 s at n = 1e5), on identical samples, in one run.
 #
 #   bash benches/powerlaw/compare_plfit.sh            # n = 1e3, 1e4, 1e5
 #   NS="1000 10000" bash benches/powerlaw/compare_plfit.sh
@@ -13,6 +15,7 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 NS=${NS:-"1000 10000 100000"}
 PLFIT_LINEAR_MAX=${PLFIT_LINEAR_MAX:-100000}
+PY_MAX=${PY_MAX:-10000}
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 gcc -O2 -o "$work/plfit_driver" benches/powerlaw/plfit_driver.c -lplfit -lm
@@ -39,6 +42,20 @@ for n in $NS; do
   fi
   read -r sx sa _ _ _ ss _ < <("$work/plfit_driver" c stratified 0 1 "$work/c$n.txt")
   row "plfit stratified (approx.) n=$n" "$ss" "$sx" "$sa" "$(python3 -c "print(f'{$ss/$os:.1f}x')")"
+  if [ "$n" -le "$PY_MAX" ] && python3 -c "import powerlaw" 2>/dev/null; then
+    read -r yx ya ys < <(python3 - "$work/c$n.txt" <<'PY'
+import sys, time, warnings
+import numpy as np, powerlaw
+warnings.filterwarnings("ignore")
+x = np.loadtxt(sys.argv[1])
+t = time.perf_counter()
+f = powerlaw.Fit(x, discrete=False, verbose=False)
+s = time.perf_counter() - t
+print(f.xmin, f.alpha, f"{s:.6f}")
+PY
+)
+    row "python powerlaw 2.0 n=$n" "$ys" "$yx" "$ya" "$(python3 -c "print(f'{$ys/$ts:.1f}x vs two-sided')")"
+  fi
 done
 # Bootstrap p, n = 1e3 (plfit's exact method with its linear scan; ours with the Clauset KS).
 n1=$(echo $NS | awk '{print $1}')
