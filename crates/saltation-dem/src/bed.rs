@@ -171,7 +171,8 @@ impl BedSpec {
 pub struct PreparedBed<L: crate::ContactLaw> {
     /// The settled simulation (positions, contacts and histories at rest).
     pub simulation: crate::Simulation<L>,
-    /// Bulk packing fraction (grains with centres between 2 D above the floor and 2 D below the surface).
+    /// Bulk packing fraction (grains with centres between 2 D above the floor and 2 D below the surface;
+    /// for a bed too thin for that window, under about 4 D, the mean from the floor to the top grain).
     pub packing_fraction: f64,
     /// Bed height: total grain volume / (packing fraction · footprint) (m).
     pub height: f64,
@@ -337,7 +338,9 @@ fn packing<L: crate::ContactLaw>(sim: &crate::Simulation<L>, d: f64) -> (f64, f6
         .fold(0.0, f64::max);
     let (lo, hi) = (2.0 * d, top - 2.0 * d);
     if hi <= lo {
-        return (f64::NAN, top);
+        // Too thin for a bulk window (under about 4 D): the mean over the
+        // whole bed, floor to top, which the surface roughness biases low.
+        return (total / (area * top), top);
     }
     let inside: f64 = p
         .position()

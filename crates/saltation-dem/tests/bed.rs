@@ -56,6 +56,32 @@ fn n5_settled_bed_has_packing_fraction_between_058_and_064() {
     );
 }
 
+/// Regression: a bed too thin for the bulk window (under about 4 D)
+/// reported a NaN packing fraction.
+#[test]
+fn thin_bed_reports_a_finite_packing_fraction() {
+    let mut spec = BedSpec::paper(4.0 * D, 4.0 * D, 3);
+    spec.layers = 2.0;
+    spec.damping = 100.0;
+    spec.undamped_time = 0.01;
+    let law = LinearSpringDashpot::new(500.0, 0.9, 0.5).unwrap();
+    let config = SimConfig {
+        dt: Some(1e-6),
+        ..SimConfig::default()
+    };
+    let bed = prepare_bed(&spec, law, config).unwrap();
+    assert!(
+        bed.packing_fraction.is_finite() && (0.2..0.7).contains(&bed.packing_fraction),
+        "phi = {}",
+        bed.packing_fraction
+    );
+    assert!(
+        bed.height.is_finite() && bed.height < 4.0 * D,
+        "height {}",
+        bed.height / D
+    );
+}
+
 #[test]
 fn bed_file_round_trips() {
     let text = "# Box: x in [0, 0.01) periodic, z in [0, 0.002) periodic\ndiameter,x,y,z\n0.0002,0.001,0.0001,0.001\n0.00019,0.003,0.0001,0.001\n";
