@@ -28,7 +28,7 @@ use saltation::dem::{
     BroadPhaseKind, ContactLaw, Forcing, ForcingContext, Gravity, LinearSpringDashpot,
     ParticleView, Particles, SimBox, SimConfig, Simulation, SleepConfig, Status,
 };
-use saltation::turbulence::{Closure, ModelInputs, TracerBatch, stats::Moments};
+use saltation::turbulence::{TracerBatch, stats::Moments};
 use saltation::wind::{BedRule, Cheng, Lift, WindConfig, WindProfile};
 
 const RHO: f64 = 2650.0;
@@ -911,19 +911,7 @@ fn section_skin(c: &Ctx) -> Res<Section> {
 // ---------------------------------------------------------------------------
 
 fn paper_tracer_model() -> Res<saltation::turbulence::TracerModel> {
-    use saltation::turbulence::{A0Law, ChiTime, SigmaChi2Law};
-    let s = saltation::SceneConfig::paper();
-    let mut inputs = ModelInputs::from_volumetric_dissipation(
-        s.dissipation,
-        s.air_density,
-        s.air_viscosity / s.air_density,
-        Closure::LagrangianTime(s.lagrangian_time),
-    )?;
-    inputs.c0 = s.c0;
-    inputs.a0 = A0Law::Fixed(s.a0);
-    inputs.sigma_chi2 = SigmaChi2Law::Fixed(s.chi_variance);
-    inputs.chi_time = ChiTime::Seconds(s.chi_time());
-    Ok(inputs.build()?)
+    Ok(saltation::SceneConfig::paper().tracer_model()?)
 }
 
 fn section_tracer(c: &Ctx) -> Res<Section> {

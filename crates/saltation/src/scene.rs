@@ -303,6 +303,32 @@ impl SceneConfig {
         self.chi_time.unwrap_or(self.lagrangian_time)
     }
 
+    /// The tracer model of this scene: ⟨ε⟩ per volume (D3) with ρa and ν,
+    /// the T_L0 closure (D2), C0, a0, σ_χ², T_χ and the vertical σ ratio.
+    /// The one place that maps the scene onto `saltation-turbulence`.
+    ///
+    /// ```
+    /// let model = saltation::SceneConfig::paper().tracer_model().unwrap();
+    /// assert!(model.sigma_u2() > 0.0);
+    /// ```
+    pub fn tracer_model(
+        &self,
+    ) -> Result<saltation_turbulence::TracerModel, saltation_turbulence::TurbulenceError> {
+        use saltation_turbulence::{A0Law, ChiTime, Closure, ModelInputs, SigmaChi2Law};
+        let mut inputs = ModelInputs::from_volumetric_dissipation(
+            self.dissipation,
+            self.air_density,
+            self.air_viscosity / self.air_density,
+            Closure::LagrangianTime(self.lagrangian_time),
+        )?;
+        inputs.c0 = self.c0;
+        inputs.a0 = A0Law::Fixed(self.a0);
+        inputs.sigma_chi2 = SigmaChi2Law::Fixed(self.chi_variance);
+        inputs.chi_time = ChiTime::Seconds(self.chi_time());
+        inputs.anisotropy = [1.0, self.vertical_sigma_ratio, 1.0];
+        inputs.build()
+    }
+
     /// Number of DEM steps in `seconds`, rounded to the nearest step (at least 1).
     pub fn steps_in(&self, seconds: f64) -> u64 {
         ((seconds / self.dt).round() as u64).max(1)

@@ -22,9 +22,7 @@ use saltation_dem::{
     DemError, Forcing, Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig,
     Simulation as Dem, SleepConfig, Status,
 };
-use saltation_turbulence::{
-    A0Law, ChiTime, Closure, ModelInputs, SigmaChi2Law, TracerBatch, TurbulenceError,
-};
+use saltation_turbulence::{TracerBatch, TurbulenceError};
 use saltation_wind::{Air, BedRule, Lift, SolidBins, WindConfig, WindError, WindProfile};
 
 use crate::bed::Bed;
@@ -182,18 +180,7 @@ impl Simulation {
         let tracers = if mode == TurbulenceMode::Off {
             None
         } else {
-            let mut inputs = ModelInputs::from_volumetric_dissipation(
-                scene.dissipation,
-                scene.air_density,
-                scene.air_viscosity / scene.air_density,
-                Closure::LagrangianTime(scene.lagrangian_time),
-            )?;
-            inputs.c0 = scene.c0;
-            inputs.a0 = A0Law::Fixed(scene.a0);
-            inputs.sigma_chi2 = SigmaChi2Law::Fixed(scene.chi_variance);
-            inputs.chi_time = ChiTime::Seconds(scene.chi_time());
-            inputs.anisotropy = [1.0, scene.vertical_sigma_ratio, 1.0];
-            let batch = TracerBatch::new(inputs.build()?, n, seed);
+            let batch = TracerBatch::new(scene.tracer_model()?, n, seed);
             copy_tracers(&batch, &mut fluid, None);
             Some(batch)
         };
