@@ -62,9 +62,9 @@ pub enum BedError {
 /// Settles the scene's bed with the DEM crate's pour-and-settle
 /// ([`saltation_dem::prepare_bed`], saltation_physics.md §8): the scene's
 /// grains (mean diameter, σ_D, density, layers, footprint) and contacts,
-/// gravity, no wind; damped, then undamped for the last 0.1 s; done when the
-/// fastest grain is slower than 1e-4 m/s and the kinetic energy below
-/// 1e-3 N m g D (capped at 2 s, an error beyond).
+/// gravity, no wind; damped at `bed_damping`, then undamped for the last
+/// 0.1 s; done when the fastest grain is slower than 1e-4 m/s and the kinetic
+/// energy below 1e-3 N m g D (an error after `bed_max_time`).
 pub fn prepare_bed(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
     let [lx, ly, lz] = scene.box_size();
     let mut spec = BedSpec::paper(lx, lz, seed);
@@ -73,6 +73,8 @@ pub fn prepare_bed(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
     spec.sigma = scene.diameter_sigma;
     spec.density = scene.grain_density;
     spec.gravity = scene.gravity;
+    spec.damping = scene.bed_damping;
+    spec.max_time = scene.bed_max_time;
     let law = LinearSpringDashpot::new(scene.stiffness, scene.restitution, scene.friction)?
         .with_tangential_stiffness(scene.stiffness_ratio * scene.stiffness)?;
     let config = SimConfig {
@@ -107,6 +109,8 @@ fn cache_key(scene: &SceneConfig, seed: u64) -> String {
     let key = serde_json::json!({
         "box_d": scene.box_d,
         "bed_layers": scene.bed_layers,
+        "bed_damping": scene.bed_damping,
+        "bed_max_time": scene.bed_max_time,
         "diameter": scene.diameter,
         "diameter_sigma": scene.diameter_sigma,
         "grain_density": scene.grain_density,

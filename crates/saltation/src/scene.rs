@@ -63,6 +63,13 @@ pub struct SceneConfig {
     pub box_d: [f64; 3],
     /// Number of grain layers of the settled bed (paper: 12).
     pub bed_layers: f64,
+    /// Extra global viscous damping rate (1/s) while the bed settles
+    /// (saltation_physics.md §8; switched off for the last 0.1 s). Default 50
+    /// (τ = 20 ms), the preparation of the T_L0 calibration beds: the bed
+    /// surface, hence the entrainment onset, depends on it (docs/validation.md).
+    pub bed_damping: f64,
+    /// Give up settling the bed after this much simulated time (s; default 4).
+    pub bed_max_time: f64,
 
     // --- grains ---------------------------------------------------------
     /// Mean grain diameter D (m). Paper: 200 µm.
@@ -189,6 +196,8 @@ impl SceneConfig {
         SceneConfig {
             box_d: [50.0, 700.0, 7.5],
             bed_layers: 12.0,
+            bed_damping: 50.0,
+            bed_max_time: 4.0,
             diameter: 200e-6,
             diameter_sigma: 0.15,
             grain_density: 2650.0,
@@ -315,6 +324,8 @@ impl SceneConfig {
             ("box_d[1]", self.box_d[1]),
             ("box_d[2]", self.box_d[2]),
             ("bed_layers", self.bed_layers),
+            ("bed_damping", self.bed_damping),
+            ("bed_max_time", self.bed_max_time),
             ("diameter", self.diameter),
             ("grain_density", self.grain_density),
             ("stiffness", self.stiffness),
