@@ -34,7 +34,8 @@ pub struct Bed {
     pub radius: Vec<f64>,
     /// Statuses at the end of settling.
     pub status: Option<Vec<Status>>,
-    /// Whether the settling criterion was met (else the time cap was hit).
+    /// Whether the settling criterion was met (beds prepared here always
+    /// meet it: preparation fails otherwise; kept for beds read from files).
     pub settled: bool,
     /// Simulated settling time (s).
     pub settling_time: f64,
