@@ -23,11 +23,12 @@ struct Args {
     /// θ/θc values, comma-separated.
     #[arg(long, value_delimiter = ',', default_values_t = [1.5, 2.5, 4.0])]
     ratios: Vec<f64>,
-    /// Simulated seconds per run.
-    #[arg(long, default_value_t = 0.5)]
+    /// Simulated seconds per run (the default is a demonstration; saturated
+    /// means need seconds, see docs/performance.md for the cost).
+    #[arg(long, default_value_t = 0.2)]
     duration: f64,
     /// Seconds discarded at the start of each run.
-    #[arg(long, default_value_t = 0.2)]
+    #[arg(long, default_value_t = 0.1)]
     transient: f64,
     /// ⟨ε⟩ (kg m⁻¹ s⁻³).
     #[arg(long, default_value_t = 0.02)]

@@ -24,8 +24,10 @@ struct Args {
     /// Lowest θ/θc.
     #[arg(long, default_value_t = 0.7)]
     low: f64,
-    /// Seconds spent holding `high` before the ramp, and per ramp leg.
-    #[arg(long, default_value_t = 0.5)]
+    /// Seconds spent holding `high` before the ramp, and per ramp leg (the
+    /// default is a demonstration of minutes; the tunnel ramps took minutes of
+    /// physical time, see docs/performance.md for the cost).
+    #[arg(long, default_value_t = 0.1)]
     leg: f64,
     /// Feed rate (kg m⁻¹ s⁻¹) of the fed run.
     #[arg(long, default_value_t = 0.002)]
