@@ -81,13 +81,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut out = std::io::stdout().lock();
     writeln!(
         out,
-        "paper scene {:?} D, θ/θc = {}, T_L0 = {} s, {} s per ⟨ε⟩, seed {}, fixed below h0 − {} D",
+        "scene {:?} D, θ/θc = {}, T_L0 = {} s, {} s per ⟨ε⟩, seed {}{}",
         scene.box_d,
         args.shields_ratio,
         scene.lagrangian_time,
         args.duration,
         args.seed,
-        args.fixed_depth
+        match scene.fixed_depth_d {
+            Some(d) => format!(", grains fixed below h0 − {d} D"),
+            None => String::new(),
+        }
     )?;
     let t = std::time::Instant::now();
     let (bed, cached) = settled_bed(&scene, args.seed, &cache)?;
