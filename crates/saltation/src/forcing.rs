@@ -43,9 +43,9 @@ use crate::scene::TurbulenceMode;
 /// D6 allows), from a list the simulation refreshes then; a force above the
 /// engine's wake threshold wakes them.
 ///
-/// The streamwise force of every grain above h0 is accumulated, scaled by
-/// 1/Nw, into the wind-feedback window ([`FluidForce::window`]), so that one
-/// recorded step of the window is the window average.
+/// The streamwise force of every grain above h0 is accumulated over the whole
+/// feedback window into [`FluidForce::window`]; the simulation records it
+/// once per window as Nw steps (`WindProfile::record_steps`).
 #[derive(Debug)]
 pub struct FluidForce {
     /// The mean wind profile.
@@ -60,20 +60,17 @@ pub struct FluidForce {
     pub tracer_velocity: Vec<DVec3>,
     /// Tracer acceleration a_s per particle (m/s²), used in direct-force mode.
     pub tracer_acceleration: Vec<DVec3>,
-    /// The feedback window: Σ Fx / Nw binned by grain height.
+    /// The feedback window: Σ Fx over the window's steps, binned by grain height.
     pub window: GrainStressBins,
-    window_scale: f64,
     exposed_asleep: Vec<u32>,
     check_asleep: bool,
     overflow: bool,
 }
 
 impl FluidForce {
-    /// A fluid forcing on `wind` for `particles` grains, averaging the
-    /// feedback over windows of `window_steps` steps.
+    /// A fluid forcing on `wind` for `particles` grains.
     pub fn new(wind: WindProfile, particles: usize, mode: TurbulenceMode, lift: Lift) -> Self {
         let window = wind.new_stress_bins();
-        let window_scale = 1.0 / f64::from(wind.config().window_steps);
         FluidForce {
             wind,
             drag: DragModel::Cheng,
@@ -82,7 +79,6 @@ impl FluidForce {
             tracer_velocity: vec![DVec3::ZERO; particles],
             tracer_acceleration: vec![DVec3::ZERO; particles],
             window,
-            window_scale,
             exposed_asleep: Vec::new(),
             check_asleep: true,
             overflow: false,
@@ -135,7 +131,7 @@ impl FluidForce {
             f += p.mass[i] * self.tracer_acceleration[i];
         }
         force[i] += f;
-        if self.window.add(x.y, f.x * self.window_scale).is_err() {
+        if self.window.add(x.y, f.x).is_err() {
             self.overflow = true;
         }
     }
@@ -367,13 +363,9 @@ mod tests {
         let force = apply(&mut f, &g, &[0, 1]);
         assert_eq!(force[0], DVec3::ZERO);
         assert!(force[1].x > 0.0);
-        // the window holds Fx / Nw at the grain's height
+        // the window holds Fx at the grain's height
         let k = f.wind.grid().cell_of(20.0 * D).unwrap();
-        assert_relative_eq!(
-            f.window.cell_force(k),
-            force[1].x / f64::from(f.wind.config().window_steps),
-            max_relative = 1e-9
-        );
+        assert_relative_eq!(f.window.cell_force(k), force[1].x, max_relative = 1e-9);
     }
 
     #[test]

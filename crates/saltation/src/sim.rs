@@ -301,7 +301,8 @@ impl Simulation {
 
     fn update_wind(&mut self) -> Result<(), SimError> {
         let fluid = &mut self.forcing.fluid;
-        fluid.wind.record_step(&fluid.window)?;
+        let steps = u32::try_from(self.window_steps).unwrap_or(u32::MAX);
+        fluid.wind.record_steps(&fluid.window, steps)?;
         fluid.window.clear();
         let p = self.dem.particles();
         fill_solid(&mut self.solid, p.position(), p.radius())?;
