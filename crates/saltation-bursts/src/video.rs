@@ -66,20 +66,10 @@ pub fn rgb8_to_grey(
     weights: GreyWeights,
     out: &mut Vec<f32>,
 ) -> Result<(), BurstError> {
-    if !rgb.len().is_multiple_of(3) {
-        return Err(BurstError::FrameSize {
-            what: "RGB frame (not a multiple of 3)",
-            got: rgb.len(),
-            expected: rgb.len() / 3 * 3,
-        });
-    }
     let [wr, wg, wb] = weights.coefficients();
-    out.clear();
-    out.extend(
-        rgb.chunks_exact(3)
-            .map(|p| (wr * f32::from(p[0]) + wg * f32::from(p[1]) + wb * f32::from(p[2])) / 255.0),
-    );
-    Ok(())
+    interleaved_to_grey(rgb, out, |p| {
+        (wr * f32::from(p[0]) + wg * f32::from(p[1]) + wb * f32::from(p[2])) / 255.0
+    })
 }
 
 /// Interleaved RGB in [0, 1] → grey; `out` is resized to the number of
@@ -89,6 +79,17 @@ pub fn rgb_f32_to_grey(
     weights: GreyWeights,
     out: &mut Vec<f32>,
 ) -> Result<(), BurstError> {
+    let [wr, wg, wb] = weights.coefficients();
+    interleaved_to_grey(rgb, out, |p| wr * p[0] + wg * p[1] + wb * p[2])
+}
+
+/// Maps each 3-sample pixel of an interleaved RGB frame through `grey` into
+/// `out` (cleared first); a frame length that is not a multiple of 3 is an error.
+fn interleaved_to_grey<T>(
+    rgb: &[T],
+    out: &mut Vec<f32>,
+    grey: impl Fn(&[T]) -> f32,
+) -> Result<(), BurstError> {
     if !rgb.len().is_multiple_of(3) {
         return Err(BurstError::FrameSize {
             what: "RGB frame (not a multiple of 3)",
@@ -96,12 +97,8 @@ pub fn rgb_f32_to_grey(
             expected: rgb.len() / 3 * 3,
         });
     }
-    let [wr, wg, wb] = weights.coefficients();
     out.clear();
-    out.extend(
-        rgb.chunks_exact(3)
-            .map(|p| wr * p[0] + wg * p[1] + wb * p[2]),
-    );
+    out.extend(rgb.chunks_exact(3).map(grey));
     Ok(())
 }
 
