@@ -55,6 +55,14 @@ fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1e-300)
 }
 
+/// Asserts that `ours` agrees with the peer's `theirs` to relative `tol`.
+fn assert_close(fixture: &str, what: &str, ours: f64, theirs: f64, tol: f64) {
+    assert!(
+        rel(ours, theirs) < tol,
+        "{fixture}: {what} {ours} vs {theirs} (tolerance {tol})"
+    );
+}
+
 fn opts(law: &str) -> FitOptions {
     let o = if law == "d" {
         FitOptions::discrete()
@@ -80,21 +88,9 @@ fn exhaustive_scan_matches_c_plfit_to_1e9_continuous_and_1e6_discrete() {
             p.xmin
         );
         assert_eq!(f.ntail, p.ntail, "{}", p.name);
-        assert!(
-            rel(f.dist.alpha, p.alpha) < tol,
-            "{}: alpha {} vs {}",
-            p.name,
-            f.dist.alpha,
-            p.alpha
-        );
-        assert!(rel(f.ks, p.d) < tol, "{}: D {} vs {}", p.name, f.ks, p.d);
-        assert!(
-            rel(f.loglik, p.loglik) < tol,
-            "{}: L {} vs {}",
-            p.name,
-            f.loglik,
-            p.loglik
-        );
+        assert_close(&p.name, "alpha", f.dist.alpha, p.alpha, tol);
+        assert_close(&p.name, "D", f.ks, p.d, tol);
+        assert_close(&p.name, "log-likelihood", f.loglik, p.loglik, tol);
     }
 }
 
@@ -112,24 +108,12 @@ fn fits_match_python_powerlaw_where_it_uses_the_same_ks_convention() {
         let tol = if p.law == "d" { 1e-5 } else { 1e-9 };
         assert_eq!(f.dist.xmin.to_bits(), p.xmin.to_bits(), "{}", p.name);
         assert_eq!(f.ntail, p.ntail, "{}", p.name);
-        assert!(
-            rel(f.dist.alpha, p.alpha) < tol,
-            "{}: alpha {} vs {}",
-            p.name,
-            f.dist.alpha,
-            p.alpha
-        );
+        assert_close(&p.name, "alpha", f.dist.alpha, p.alpha, tol);
         if p.law == "c" {
             // On discrete data (all ties) powerlaw's bottom-of-step D differs.
-            assert!(rel(f.ks, p.d) < tol, "{}: D {} vs {}", p.name, f.ks, p.d);
+            assert_close(&p.name, "D", f.ks, p.d, tol);
         }
-        assert!(
-            rel(f.loglik, p.loglik) < tol,
-            "{}: L {} vs {}",
-            p.name,
-            f.loglik,
-            p.loglik
-        );
+        assert_close(&p.name, "log-likelihood", f.loglik, p.loglik, tol);
     }
 }
 
@@ -183,16 +167,9 @@ fn likelihood_ratios_match_python_powerlaw() {
         let ours = compare(&xs, &fitted, alt_kind).unwrap();
         match alt_kind {
             Alternative::Exponential => {
-                assert!(
-                    rel(ours.loglik_ratio, raw_py) < 1e-6,
-                    "{name} {alt}: LR {} vs {raw_py}",
-                    ours.loglik_ratio
-                );
-                assert!(
-                    rel(ours.r, r_py) < 1e-3,
-                    "{name} {alt}: R {} vs {r_py}",
-                    ours.r
-                );
+                let case = format!("{name} {alt}");
+                assert_close(&case, "LR", ours.loglik_ratio, raw_py, 1e-6);
+                assert_close(&case, "R", ours.r, r_py, 1e-3);
             }
             Alternative::TruncatedPowerLaw => {
                 // Nested: R is the raw ratio (CSN Table 5); powerlaw reports a normalised one.
