@@ -3,6 +3,7 @@
 use glam::DVec3;
 
 use crate::DemError;
+use crate::lanes::{ContactLanes, F, ForceLanes, LANES};
 use crate::particles::positive;
 
 /// Kinematics of one contact, as seen from particle `i` (normal from `j` to `i`,
@@ -44,6 +45,32 @@ pub trait ContactLaw: Send + Sync + Clone + std::fmt::Debug {
         history: &mut DVec3,
     ) -> (f64, DVec3);
 
+    /// [`force`](Self::force) for a batch of [`LANES`] contacts (the engine's
+    /// dense pair loop). Lanes with `c.active[l] == false` must leave
+    /// `history[l]` alone; their outputs are ignored. Each active lane must give
+    /// exactly (bit for bit) what `force` gives for it, so that results do not
+    /// depend on how pairs are batched. The default calls `force` lane by lane;
+    /// [`LinearSpringDashpot`] overrides it with SIMD arithmetic.
+    #[inline(always)]
+    fn force_lanes(
+        &self,
+        c: &ContactLanes,
+        k: &[Self::PairConstants; LANES],
+        history: &mut [DVec3; LANES],
+    ) -> ForceLanes {
+        let mut out = ForceLanes::default();
+        for l in 0..LANES {
+            if c.active[l] {
+                let (f, t) = self.force(&c.lane(l), &k[l], &mut history[l]);
+                out.normal[l] = f;
+                out.tangential[0][l] = t.x;
+                out.tangential[1][l] = t.y;
+                out.tangential[2][l] = t.z;
+            }
+        }
+        out
+    }
+
     /// Duration of a binary normal collision of two bodies of effective mass
     /// `effective_mass` and effective radius `effective_radius` at impact speed
     /// `impact_speed` (the linear law ignores the speed and radius).
@@ -61,7 +88,7 @@ pub trait ContactLaw: Send + Sync + Clone + std::fmt::Debug {
 /// `F_n = max(0, k_n δ − γn v_n)`. Tangential: the history `ξ` is projected onto
 /// the current tangent plane, incremented by `v_t dt`;
 /// `F_t = −k_t ξ − γt v_t`, capped at `μ F_n`, in which case `ξ` is reset to
-/// the capped spring (`ξ = −(F_t + γt v_t)/k_t`).
+/// the capped spring (`ξ = −(F_t + γt v_t)/k_t`, computed as a product with `1/k_t`).
 ///
 /// ```
 /// use saltation_dem::{ContactLaw, LinearSpringDashpot};
@@ -75,6 +102,8 @@ pub trait ContactLaw: Send + Sync + Clone + std::fmt::Debug {
 pub struct LinearSpringDashpot {
     kn: f64,
     kt: f64,
+    /// 1 / kt.
+    inv_kt: f64,
     restitution: f64,
     friction: f64,
     /// γt / γn.
@@ -107,6 +136,7 @@ impl LinearSpringDashpot {
         Ok(Self {
             kn,
             kt: 2.0 / 7.0 * kn,
+            inv_kt: 1.0 / (2.0 / 7.0 * kn),
             restitution,
             friction,
             tangential_damping_ratio: 0.0,
@@ -118,6 +148,7 @@ impl LinearSpringDashpot {
     pub fn with_tangential_stiffness(mut self, kt: f64) -> Result<Self, DemError> {
         positive("kt", kt)?;
         self.kt = kt;
+        self.inv_kt = 1.0 / kt;
         Ok(self)
     }
 
@@ -185,10 +216,57 @@ impl ContactLaw for LinearSpringDashpot {
             if ft2 > 0.0 {
                 ft *= cap / ft2.sqrt();
             }
-            xi = -(ft + gt * c.tangential_velocity) / self.kt;
+            xi = -(ft + gt * c.tangential_velocity) * self.inv_kt;
         }
         *history = xi;
         (fn_mag, ft)
+    }
+
+    /// The same arithmetic as [`force`](ContactLaw::force), [`LANES`] lanes at a time.
+    #[inline(always)]
+    fn force_lanes(
+        &self,
+        c: &ContactLanes,
+        k: &[f64; LANES],
+        history: &mut [DVec3; LANES],
+    ) -> ForceLanes {
+        use crate::lanes::V3;
+        let gn = F::new(*k);
+        let fn_mag = (F::splat(self.kn) * F::new(c.overlap)
+            - gn * F::new(c.normal_speed))
+        .max(F::splat(0.0));
+        let n = V3::new(c.normal);
+        let vt = V3::new(c.tangential_velocity);
+        let mut xi = V3::from_dvec3s(history);
+        xi = xi.sub(n.scale(n.dot(xi)));
+        xi = xi.add(vt.scale(F::splat(c.dt)));
+        let gt = F::splat(self.tangential_damping_ratio) * gn;
+        let mut ft = xi.scale(F::splat(-self.kt));
+        if self.tangential_damping_ratio > 0.0 {
+            ft = ft.sub(vt.scale(gt));
+        }
+        let cap = F::splat(self.friction) * fn_mag;
+        let ft2 = ft.dot(ft);
+        let slide = ft2.simd_gt(cap * cap);
+        if slide.any() {
+            // Sliding lanes have ft2 > cap² ≥ 0, so the scalar `ft2 > 0` test holds there.
+            let fs = ft.scale(cap / ft2.sqrt());
+            let xs = fs
+                .add(vt.scale(gt))
+                .neg()
+                .scale(F::splat(self.inv_kt));
+            ft = V3::select(slide, fs, ft);
+            xi = V3::select(slide, xs, xi);
+        }
+        for (l, h) in history.iter_mut().enumerate() {
+            if c.active[l] {
+                *h = xi.lane(l);
+            }
+        }
+        ForceLanes {
+            normal: fn_mag.to_array(),
+            tangential: ft.to_arrays(),
+        }
     }
 
     fn contact_time(&self, effective_mass: f64, _effective_radius: f64, _impact_speed: f64) -> f64 {

@@ -6,6 +6,7 @@ use rayon::prelude::*;
 use crate::broad_phase::{BroadPhase, BroadPhaseKind};
 use crate::contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 use crate::forcing::{Forcing, ForcingContext, ParticleView};
+use crate::lanes::{Kin, PairForce, Periodic, pair_forces, pair_forces_into, pair_one};
 use crate::particles::positive;
 use crate::{DemError, Particles, SimBox, Status};
 
@@ -62,22 +63,6 @@ pub struct SimConfig {
     pub sleep: Option<SleepConfig>,
 }
 
-/// Kinematics of one particle, packed for the pair kernel.
-#[derive(Debug, Clone, Copy, Default)]
-struct Kin {
-    x: DVec3,
-    r: f64,
-    v: DVec3,
-    w: DVec3,
-}
-
-/// Force of one pair on its first particle, and `n × F_t`.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub(crate) struct PairForce {
-    pub f: DVec3,
-    pub c: DVec3,
-}
-
 /// A soft-sphere DEM simulation (velocity Verlet, persistent Verlet pair list).
 ///
 /// One step, in the order of decisions.md D8, is
@@ -129,9 +114,14 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     wall_candidate: Vec<bool>,
     wall_candidates: Vec<u32>,
     kin_stale: bool,
+    /// The all-awake drift packed `kin` for the next force evaluation.
+    kin_fresh: bool,
     pair_mark: Vec<u32>,
+    /// `[dt / (2 m), dt / (2 I)]` per particle: the factors `half_kick` computes.
+    kick_factors: Vec<[f64; 2]>,
+    /// Force and torque sums of the one-thread dense pair loop.
+    acc: Vec<[DVec3; 2]>,
     mark_epoch: u32,
-    acc: Vec<(DVec3, DVec3)>,
     wall_const: Vec<L::PairConstants>,
     // Per particle: pairs it belongs to (pair index << 1 | side), in pair order.
     csr_offset: Vec<u32>,
@@ -293,9 +283,11 @@ impl<L: ContactLaw> Simulation<L> {
             wall_candidate: Vec::new(),
             wall_candidates: Vec::new(),
             kin_stale: true,
+            kin_fresh: false,
             pair_mark: Vec::new(),
-            mark_epoch: 0,
             acc: Vec::new(),
+            kick_factors: Vec::new(),
+            mark_epoch: 0,
             wall_const,
             csr_offset: Vec::new(),
             csr_entry: Vec::new(),
@@ -327,6 +319,7 @@ impl<L: ContactLaw> Simulation<L> {
         self.need_rebuild = true;
         self.sets_dirty = true;
         self.kin_stale = true;
+        self.kick_factors.clear();
         &mut self.particles
     }
 
@@ -517,6 +510,21 @@ impl<L: ContactLaw> Simulation<L> {
         }
     }
 
+    /// Brings `kick_factors` up to date with the particle arrays.
+    fn ensure_kick_factors(&mut self) {
+        let p = &self.particles;
+        if self.kick_factors.len() != p.len() {
+            let hdt = 0.5 * self.dt;
+            self.kick_factors.clear();
+            self.kick_factors.extend(
+                p.mass
+                    .iter()
+                    .zip(&p.inertia)
+                    .map(|(m, i)| [hdt / m, hdt / i]),
+            );
+        }
+    }
+
     #[inline]
     fn sparse(&self) -> bool {
         self.awake.len() * 4 < self.particles.len()
@@ -530,6 +538,9 @@ impl<L: ContactLaw> Simulation<L> {
         let dt = self.dt;
         let b = self.sim_box;
         let sparse = self.sparse();
+        if !sparse {
+            self.ensure_kick_factors();
+        }
         let p = &mut self.particles;
         let kernel = |x: &mut DVec3,
                       v: &mut DVec3,
@@ -561,24 +572,40 @@ impl<L: ContactLaw> Simulation<L> {
             }
             d2
         } else if rayon::current_num_threads() == 1 && self.awake.len() == p.position.len() {
-            // One thread, everyone awake: a plain zipped loop (same arithmetic per particle).
-            let mut d2 = 0.0f64;
-            for (((((((x, v), w), f), t), m), inertia), xr) in p
-                .position
-                .iter_mut()
-                .zip(p.velocity.iter_mut())
-                .zip(p.angular_velocity.iter_mut())
-                .zip(&p.force)
-                .zip(&p.torque)
-                .zip(&p.mass)
-                .zip(&p.inertia)
-                .zip(&self.x_ref)
-            {
-                d2 = d2.max(kernel(x, v, w, *f, *t, *m, *inertia, *xr));
+            // One thread, everyone awake: a plain zipped loop (same arithmetic per
+            // particle) that also packs the pair kernel's kinematics.
+            let n = p.position.len();
+            if self.kin.len() != n {
+                self.kin.resize(n, Kin::default());
             }
+            let kf = &self.kick_factors[..n];
+            let (x, v, w) = (
+                &mut p.position[..n],
+                &mut p.velocity[..n],
+                &mut p.angular_velocity[..n],
+            );
+            let (f, t, xr, r) = (&p.force[..n], &p.torque[..n], &self.x_ref[..n], &p.radius[..n]);
+            let kin = &mut self.kin[..n];
+            let mut d2 = 0.0f64;
+            for i in 0..n {
+                // half_kick with its factors precomputed (the same products).
+                let [qm, qi] = kf[i];
+                v[i] += f[i] * qm;
+                w[i] += t[i] * qi;
+                x[i] = b.wrap(x[i] + v[i] * dt);
+                d2 = d2.max(b.minimum_image(x[i] - xr[i]).length_squared());
+                kin[i] = Kin::new(x[i], r[i], v[i], w[i]);
+            }
+            self.kin_fresh = true;
+            self.kin_stale = false;
             d2
         } else {
-            (
+            let all_awake = self.awake.len() == p.position.len();
+            if self.kin.len() != p.position.len() {
+                self.kin.resize(p.position.len(), Kin::default());
+                self.kin_stale = true;
+            }
+            let d2 = (
                 p.position.par_iter_mut(),
                 p.velocity.par_iter_mut(),
                 p.angular_velocity.par_iter_mut(),
@@ -588,17 +615,28 @@ impl<L: ContactLaw> Simulation<L> {
                 p.inertia.par_iter(),
                 self.x_ref.par_iter(),
                 p.status.par_iter(),
+                self.kin.par_iter_mut(),
+                p.radius.par_iter(),
             )
                 .into_par_iter()
                 .with_min_len(1024)
-                .map(|(x, v, w, f, t, m, inertia, xr, s)| {
+                .map(|(x, v, w, f, t, m, inertia, xr, s, k, r)| {
                     if s.is_awake() {
-                        kernel(x, v, w, *f, *t, *m, *inertia, *xr)
+                        let d = kernel(x, v, w, *f, *t, *m, *inertia, *xr);
+                        if all_awake {
+                            *k = Kin::new(*x, *r, *v, *w);
+                        }
+                        d
                     } else {
                         0.0
                     }
                 })
-                .reduce(|| 0.0, f64::max)
+                .reduce(|| 0.0, f64::max);
+            self.kin_fresh = all_awake;
+            if all_awake {
+                self.kin_stale = false;
+            }
+            d2
         };
         self.max_disp2 = self.max_disp2.max(d2);
         self.time += self.dt;
@@ -777,21 +815,18 @@ impl<L: ContactLaw> Simulation<L> {
         let wall_const = &self.wall_const;
         // Force of pair q on its first particle and n × F_t.
         // Pack the kinematics the pair kernel reads (one cache-friendly record per particle).
-        let pack = |i: usize| Kin {
-            x: pos[i],
-            r: rad[i],
-            v: vel[i],
-            w: ang[i],
-        };
-        if self.kin_stale || self.kin.len() != n_particles || self.awake.len() * 4 >= n_particles {
+        let pack = |i: usize| Kin::new(pos[i], rad[i], vel[i], ang[i]);
+        let fresh = std::mem::take(&mut self.kin_fresh);
+        let all_awake = self.awake.len() == n_particles;
+        if all_awake && fresh && !self.kin_stale && self.kin.len() == n_particles {
+            // The all-awake drift packed the records already.
+        } else if self.kin_stale
+            || self.kin.len() != n_particles
+            || self.awake.len() * 4 >= n_particles
+        {
             self.kin.resize(n_particles, Kin::default());
             for ((((k, x), r), v), w) in self.kin.iter_mut().zip(pos).zip(rad).zip(vel).zip(ang) {
-                *k = Kin {
-                    x: *x,
-                    r: *r,
-                    v: *v,
-                    w: *w,
-                };
+                *k = Kin::new(*x, *r, *v, *w);
             }
             self.kin_stale = false;
         } else {
@@ -803,47 +838,9 @@ impl<L: ContactLaw> Simulation<L> {
         let kin = &self.kin;
         let (lx, lz) = (b.lx(), b.lz());
         let (hx, hz) = (0.5 * lx, 0.5 * lz);
+        let pb = Periodic { lx, lz, hx, hz };
         let pair_kernel = |pr: &[u32; 2], gc: &L::PairConstants, h: &mut DVec3| -> PairForce {
-            let (a, c) = (&kin[pr[0] as usize], &kin[pr[1] as usize]);
-            let mut d = a.x - c.x;
-            // Minimum image (inlined with hoisted constants; same result as SimBox::minimum_image).
-            if d.x > hx {
-                d.x -= lx;
-            } else if d.x < -hx {
-                d.x += lx;
-            }
-            if d.z > hz {
-                d.z -= lz;
-            } else if d.z < -hz {
-                d.z += lz;
-            }
-            let (ri, rj) = (a.r, c.r);
-            let rs = ri + rj;
-            let dist2 = d.length_squared();
-            if dist2 >= rs * rs {
-                *h = DVec3::ZERO;
-                return PairForce::default();
-            }
-            let dist = dist2.sqrt();
-            let n = if dist > 0.0 {
-                d * (1.0 / dist)
-            } else {
-                DVec3::Y
-            };
-            let vr = a.v - c.v - (ri * a.w + rj * c.w).cross(n);
-            let vn = vr.dot(n);
-            let k = ContactKinematics {
-                overlap: rs - dist,
-                normal: n,
-                normal_speed: vn,
-                tangential_velocity: vr - vn * n,
-                dt,
-            };
-            let (fnm, ft) = law.force(&k, gc, h);
-            PairForce {
-                f: fnm * n + ft,
-                c: n.cross(ft),
-            }
+            pair_one(law, kin, pr, gc, h, &pb, dt)
         };
         let ly = b.ly();
         let top = b.top_wall();
@@ -883,37 +880,33 @@ impl<L: ContactLaw> Simulation<L> {
             }
             (f, t)
         };
-        let all_awake = self.awake.len() == n_particles;
         let serial = rayon::current_num_threads() == 1 || self.awake.len() * 4 < n_particles;
         if serial {
             // Walls, then pairs in pair-list order, scattered to both particles: per
             // particle this is the same sequence of additions as the parallel gather.
             if all_awake {
+                // Walls of the wall candidates, then the pairs LANES at a time
+                // (SIMD), scattered in pair-list order.
                 let acc = &mut self.acc;
                 acc.clear();
-                acc.extend(
-                    self.wall_history
-                        .iter_mut()
-                        .enumerate()
-                        .map(|(i, wh)| walls(i, wh)),
-                );
-                for ((pr, h), gc) in self
-                    .pairs
-                    .iter()
-                    .zip(self.history.iter_mut())
-                    .zip(pair_const.iter())
-                {
-                    let pf = pair_kernel(pr, gc, h);
-                    let (i, j) = (pr[0] as usize, pr[1] as usize);
-                    let ai = &mut acc[i];
-                    ai.0 += pf.f;
-                    ai.1 -= kin[i].r * pf.c;
-                    let aj = &mut acc[j];
-                    aj.0 -= pf.f;
-                    aj.1 -= kin[j].r * pf.c;
+                acc.resize(n_particles, [DVec3::ZERO; 2]);
+                for &i in &self.wall_candidates {
+                    let i = i as usize;
+                    let (f, t) = walls(i, &mut self.wall_history[i]);
+                    acc[i] = [f, t];
                 }
+                pair_forces_into(
+                    law,
+                    kin,
+                    &self.pairs,
+                    pair_const,
+                    &mut self.history,
+                    &pb,
+                    dt,
+                    acc,
+                );
                 for ((f, t), a) in force.iter_mut().zip(torque.iter_mut()).zip(acc.iter()) {
-                    (*f, *t) = *a;
+                    (*f, *t) = (a[0], a[1]);
                 }
             } else {
                 for &i in &self.awake {
@@ -941,19 +934,42 @@ impl<L: ContactLaw> Simulation<L> {
             }
             return;
         }
-        (
-            self.pairs.par_iter(),
-            pair_const.par_iter(),
-            self.history.par_iter_mut(),
-            self.pair_force.par_iter_mut(),
-        )
-            .into_par_iter()
-            .with_min_len(512)
-            .for_each(|(pr, gc, h, out)| {
-                if all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake() {
-                    *out = pair_kernel(pr, gc, h);
-                }
-            });
+        if all_awake {
+            // Per-pair forces LANES at a time (SIMD); bit-identical per pair to
+            // the scalar kernel and to the serial path.
+            const CHUNK: usize = 512;
+            (
+                self.pairs.par_chunks(CHUNK),
+                pair_const.par_chunks(CHUNK),
+                self.history.par_chunks_mut(CHUNK),
+                self.pair_force.par_chunks_mut(CHUNK),
+            )
+                .into_par_iter()
+                .for_each(|(prs, gcs, hs, outs)| {
+                    pair_forces(law, kin, prs, gcs, hs, &pb, dt, |q, _, out, m| {
+                        for (l, o) in outs[q..q + m].iter_mut().enumerate() {
+                            *o = PairForce {
+                                f: out.f.lane(l),
+                                c: out.c.lane(l),
+                            };
+                        }
+                    });
+                });
+        } else {
+            (
+                self.pairs.par_iter(),
+                pair_const.par_iter(),
+                self.history.par_iter_mut(),
+                self.pair_force.par_iter_mut(),
+            )
+                .into_par_iter()
+                .with_min_len(512)
+                .for_each(|(pr, gc, h, out)| {
+                    if st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake() {
+                        *out = pair_kernel(pr, gc, h);
+                    }
+                });
+        }
         // Gather per particle: walls first, then pairs in pair-list order.
         let pf = &self.pair_force;
         let (off, ent) = (&self.csr_offset, &self.csr_entry);
@@ -1053,23 +1069,47 @@ impl<L: ContactLaw> Simulation<L> {
                 );
             }
         } else {
-            (
-                p.velocity.par_iter_mut(),
-                p.angular_velocity.par_iter_mut(),
-                p.force.par_iter(),
-                p.torque.par_iter(),
-                p.mass.par_iter(),
-                p.inertia.par_iter(),
-                p.status.par_iter(),
-            )
-                .into_par_iter()
-                .with_min_len(1024)
-                .for_each(|(v, w, f, t, m, inertia, s)| {
-                    if all_awake || s.is_awake() {
-                        half_kick(v, w, *f, *t, *m, *inertia, hdt);
+            // half_kick with its factors precomputed (the same products).
+            self.ensure_kick_factors();
+            let p = &mut self.particles;
+            let kf = &self.kick_factors;
+            if rayon::current_num_threads() == 1 {
+                let n = p.len();
+                let (v, w, f, t, st) = (
+                    &mut p.velocity[..n],
+                    &mut p.angular_velocity[..n],
+                    &p.force[..n],
+                    &p.torque[..n],
+                    &p.status[..n],
+                );
+                let kf = &kf[..n];
+                for i in 0..n {
+                    if all_awake || st[i].is_awake() {
+                        let [qm, qi] = kf[i];
+                        v[i] += f[i] * qm;
+                        w[i] += t[i] * qi;
                     }
-                });
+                }
+            } else {
+                (
+                    p.velocity.par_iter_mut(),
+                    p.angular_velocity.par_iter_mut(),
+                    p.force.par_iter(),
+                    p.torque.par_iter(),
+                    kf.par_iter(),
+                    p.status.par_iter(),
+                )
+                    .into_par_iter()
+                    .with_min_len(1024)
+                    .for_each(|(v, w, f, t, k, s)| {
+                        if all_awake || s.is_awake() {
+                            *v += *f * k[0];
+                            *w += *t * k[1];
+                        }
+                    });
+            }
         }
+        let p = &mut self.particles;
         if let Some(sc) = self.sleep {
             let mut changed = false;
             let (v2, a2) = (sc.speed * sc.speed, sc.acceleration * sc.acceleration);

@@ -1,0 +1,449 @@
+//! Lane-parallel (SIMD) contact kinematics for the dense pair loop.
+//!
+//! The engine evaluates [`LANES`] pairs at once: their kinematics are gathered
+//! into structs of arrays, the geometry (minimum image, distance, normal,
+//! relative velocity) is computed with `wide` SIMD vectors, and the contact law gets
+//! the batch through [`ContactLaw::force_lanes`]. Every operation is the same
+//! IEEE operation, in the same order, as in the one-pair kernel, so the result
+//! of each pair is bit-identical to the scalar path (tests/lanes.rs proves it);
+//! which lane a pair lands in does not matter.
+
+use glam::DVec3;
+/// The SIMD type of one lane batch.
+pub(crate) type F = wide::f64x4;
+
+use crate::contact::ContactLaw;
+
+/// Number of contacts a batch of [`ContactLanes`] holds.
+pub const LANES: usize = 4;
+
+/// The kinematics of up to [`LANES`] contacts as structs of arrays (one lane
+/// per contact), input of [`ContactLaw::force_lanes`].
+///
+/// Lanes with `active[l] == false` are padding or pairs out of contact: their
+/// other fields hold unspecified finite values and their outputs are ignored.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ContactLanes {
+    /// Which lanes hold a contact (overlap > 0).
+    pub active: [bool; LANES],
+    /// Overlap `r_i + r_j − |x_i − x_j|` per lane.
+    pub overlap: [f64; LANES],
+    /// Unit normal from `j` to `i`: x, y and z components, one array each.
+    pub normal: [[f64; LANES]; 3],
+    /// Normal relative speed per lane.
+    pub normal_speed: [f64; LANES],
+    /// Tangential relative velocity: x, y and z components.
+    pub tangential_velocity: [[f64; LANES]; 3],
+    /// Time step.
+    pub dt: f64,
+}
+
+/// The forces of up to [`LANES`] contacts, output of [`ContactLaw::force_lanes`].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ForceLanes {
+    /// Scalar normal force per lane (≥ 0).
+    pub normal: [f64; LANES],
+    /// Tangential force on `i`: x, y and z components.
+    pub tangential: [[f64; LANES]; 3],
+}
+
+impl ContactLanes {
+    /// The kinematics of lane `l` as a [`crate::ContactKinematics`].
+    pub fn lane(&self, l: usize) -> crate::ContactKinematics {
+        crate::ContactKinematics {
+            overlap: self.overlap[l],
+            normal: DVec3::new(self.normal[0][l], self.normal[1][l], self.normal[2][l]),
+            normal_speed: self.normal_speed[l],
+            tangential_velocity: DVec3::new(
+                self.tangential_velocity[0][l],
+                self.tangential_velocity[1][l],
+                self.tangential_velocity[2][l],
+            ),
+            dt: self.dt,
+        }
+    }
+}
+
+/// Kinematics of one particle, packed for the pair kernel.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Kin {
+    pub x: DVec3,
+    pub r: f64,
+    pub v: DVec3,
+    /// Surface spin `r ω` (the pair kernel needs only this product).
+    pub w: DVec3,
+}
+
+impl Kin {
+    /// The record of a particle at `x` with radius `r`, velocity `v`, angular velocity `w`.
+    #[inline(always)]
+    pub fn new(x: DVec3, r: f64, v: DVec3, w: DVec3) -> Self {
+        Self { x, r, v, w: r * w }
+    }
+}
+
+/// Minimum image of one periodic component (`|d| < l`): the same operations
+/// in [`pair_one`] and [`pair_lanes`].
+#[inline(always)]
+fn min_image_scalar(d: f64, l: f64, h: f64) -> f64 {
+    d - (if d > h { l } else { 0.0 }) + (if d < -h { l } else { 0.0 })
+}
+
+/// The force of one pair (the scalar kernel), updating its history.
+#[inline(always)]
+pub(crate) fn pair_one<L: ContactLaw>(
+    law: &L,
+    kin: &[Kin],
+    pr: &[u32; 2],
+    k: &L::PairConstants,
+    h: &mut DVec3,
+    pb: &Periodic,
+    dt: f64,
+) -> PairForce {
+    let (a, c) = (&kin[pr[0] as usize], &kin[pr[1] as usize]);
+    let mut d = a.x - c.x;
+    d.x = min_image_scalar(d.x, pb.lx, pb.hx);
+    d.z = min_image_scalar(d.z, pb.lz, pb.hz);
+    let rs = a.r + c.r;
+    let dist2 = d.length_squared();
+    if dist2 >= rs * rs {
+        *h = DVec3::ZERO;
+        return PairForce::default();
+    }
+    let dist = dist2.sqrt();
+    let n = if dist > 0.0 {
+        d * (1.0 / dist)
+    } else {
+        DVec3::Y
+    };
+    // (r_i ω_i + r_j ω_j) × n; `w` holds r ω.
+    let vr = a.v - c.v - (a.w + c.w).cross(n);
+    let vn = vr.dot(n);
+    let kin = crate::ContactKinematics {
+        overlap: rs - dist,
+        normal: n,
+        normal_speed: vn,
+        tangential_velocity: vr - vn * n,
+        dt,
+    };
+    let (fnm, ft) = law.force(&kin, k, h);
+    PairForce {
+        f: fnm * n + ft,
+        c: n.cross(ft),
+    }
+}
+
+/// Force of one pair on its first particle, and `n × F_t`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct PairForce {
+    pub f: DVec3,
+    pub c: DVec3,
+}
+
+/// A vector of [`LANES`] 3-vectors as three `F`.
+#[derive(Clone, Copy)]
+pub(crate) struct V3 {
+    pub x: F,
+    pub y: F,
+    pub z: F,
+}
+
+impl V3 {
+    #[inline(always)]
+    pub fn new(a: [[f64; LANES]; 3]) -> Self {
+        Self {
+            x: F::new(a[0]),
+            y: F::new(a[1]),
+            z: F::new(a[2]),
+        }
+    }
+    #[inline(always)]
+    pub fn to_arrays(self) -> [[f64; LANES]; 3] {
+        [self.x.to_array(), self.y.to_array(), self.z.to_array()]
+    }
+    #[inline(always)]
+    pub fn from_dvec3s(v: &[DVec3; LANES]) -> Self {
+        Self {
+            x: F::new(std::array::from_fn(|l| v[l].x)),
+            y: F::new(std::array::from_fn(|l| v[l].y)),
+            z: F::new(std::array::from_fn(|l| v[l].z)),
+        }
+    }
+    #[inline(always)]
+    pub fn lane(&self, l: usize) -> DVec3 {
+        DVec3::new(self.x.as_array()[l], self.y.as_array()[l], self.z.as_array()[l])
+    }
+    #[inline(always)]
+    pub fn add(self, o: Self) -> Self {
+        Self {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+        }
+    }
+    #[inline(always)]
+    pub fn sub(self, o: Self) -> Self {
+        Self {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
+    }
+    /// `self * s` component-wise (glam's `DVec3 * f64`).
+    #[inline(always)]
+    pub fn scale(self, s: F) -> Self {
+        Self {
+            x: self.x * s,
+            y: self.y * s,
+            z: self.z * s,
+        }
+    }
+    /// glam's `dot`: `(x·x) + (y·y) + (z·z)`, left to right.
+    #[inline(always)]
+    pub fn dot(self, o: Self) -> F {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+    /// glam's `cross`, same operation order.
+    #[inline(always)]
+    pub fn cross(self, o: Self) -> Self {
+        Self {
+            x: self.y * o.z - o.y * self.z,
+            y: self.z * o.x - o.z * self.x,
+            z: self.x * o.y - o.x * self.y,
+        }
+    }
+    #[inline(always)]
+    pub fn neg(self) -> Self {
+        Self {
+            x: -self.x,
+            y: -self.y,
+            z: -self.z,
+        }
+    }
+    /// Per lane: `self` where `m` is set, else `o`.
+    #[inline(always)]
+    pub fn select(m: F, a: Self, b: Self) -> Self {
+        Self {
+            x: m.select(a.x, b.x),
+            y: m.select(a.y, b.y),
+            z: m.select(a.z, b.z),
+        }
+    }
+}
+
+/// Box constants of the minimum image.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Periodic {
+    pub lx: f64,
+    pub lz: f64,
+    pub hx: f64,
+    pub hz: f64,
+}
+
+#[inline(always)]
+fn min_image1(d: F, l: f64, h: f64) -> F {
+    let (l, hp, hm) = (F::splat(l), F::splat(h), F::splat(-h));
+    // `select(m, l, 0)` is `m & l`.
+    d - (d.simd_gt(hp) & l) + (d.simd_lt(hm) & l)
+}
+
+/// Forces of [`LANES`] pairs, updating their histories; pairs out of contact
+/// get a zero force and history.
+#[inline(always)]
+pub(crate) fn pair_lanes<L: ContactLaw>(
+    law: &L,
+    kin: &[Kin],
+    pairs: &[[u32; 2]; LANES],
+    consts: &[L::PairConstants; LANES],
+    hist: &mut [DVec3; LANES],
+    pb: &Periodic,
+    dt: f64,
+) -> PairLanes {
+    let a: [&Kin; LANES] = std::array::from_fn(|l| &kin[pairs[l][0] as usize]);
+    let c: [&Kin; LANES] = std::array::from_fn(|l| &kin[pairs[l][1] as usize]);
+    let ax = V3::from_dvec3s(&std::array::from_fn(|l| a[l].x));
+    let cx = V3::from_dvec3s(&std::array::from_fn(|l| c[l].x));
+    let mut d = ax.sub(cx);
+    d.x = min_image1(d.x, pb.lx, pb.hx);
+    d.z = min_image1(d.z, pb.lz, pb.hz);
+    let ri = F::new(std::array::from_fn(|l| a[l].r));
+    let rj = F::new(std::array::from_fn(|l| c[l].r));
+    let rs = ri + rj;
+    let dist2 = d.dot(d);
+    // Scalar kernel: `if dist2 >= rs²` → no contact (NaN stays "in contact").
+    let apart = dist2.simd_ge(rs * rs);
+    let apart_bits = apart.to_bitmask();
+    let zero = F::splat(0.0);
+    if apart_bits == (1 << LANES) - 1 {
+        *hist = [DVec3::ZERO; LANES];
+        let z = V3 {
+            x: zero,
+            y: zero,
+            z: zero,
+        };
+        return PairLanes {
+            f: z,
+            c: z,
+            ri,
+            rj,
+        };
+    }
+    let dist = dist2.sqrt();
+    let one = F::splat(1.0);
+    let inv = one / dist;
+    let mut n = d.scale(inv);
+    let pos = dist.simd_gt(zero);
+    if !pos.all() {
+        // Coincident centres: the normal is +y, as in the scalar kernel.
+        n = V3::select(
+            pos,
+            n,
+            V3 {
+                x: zero,
+                y: one,
+                z: zero,
+            },
+        );
+    }
+    let av = V3::from_dvec3s(&std::array::from_fn(|l| a[l].v));
+    let aw = V3::from_dvec3s(&std::array::from_fn(|l| a[l].w));
+    let cv = V3::from_dvec3s(&std::array::from_fn(|l| c[l].v));
+    let cw = V3::from_dvec3s(&std::array::from_fn(|l| c[l].w));
+    // vr = a.v − c.v − (r_i ω_i + r_j ω_j) × n, as glam evaluates it (`w` holds r ω).
+    let vr = av.sub(cv).sub(aw.add(cw).cross(n));
+    let vn = vr.dot(n);
+    let vt = vr.sub(n.scale(vn));
+    let lanes = ContactLanes {
+        active: std::array::from_fn(|l| apart_bits & (1 << l) == 0),
+        overlap: (rs - dist).to_array(),
+        normal: n.to_arrays(),
+        normal_speed: vn.to_array(),
+        tangential_velocity: vt.to_arrays(),
+        dt,
+    };
+    let fo = law.force_lanes(&lanes, consts, hist);
+    let mut fnm = F::new(fo.normal);
+    let mut ft = V3::new(fo.tangential);
+    if apart_bits != 0 {
+        // Pairs out of contact: zero force and history.
+        fnm = apart.select(zero, fnm);
+        ft = V3::select(
+            apart,
+            V3 {
+                x: zero,
+                y: zero,
+                z: zero,
+            },
+            ft,
+        );
+        for (l, h) in hist.iter_mut().enumerate() {
+            if apart_bits & (1 << l) != 0 {
+                *h = DVec3::ZERO;
+            }
+        }
+    }
+    let f = n.scale(fnm).add(ft);
+    let cr = n.cross(ft);
+    PairLanes { f, c: cr, ri, rj }
+}
+
+/// Output of [`pair_lanes`]: per lane the force on the first particle, `n × F_t`,
+/// and the two radii.
+#[derive(Clone, Copy)]
+pub(crate) struct PairLanes {
+    pub f: V3,
+    pub c: V3,
+    pub ri: F,
+    pub rj: F,
+}
+
+/// [`pair_lanes`] over any number of pairs (a shorter last batch is padded
+/// with copies of its last pair), calling `sink(q, pairs, out, m)` for each
+/// batch in order: pairs `q..q + m` are `pairs[..m]`, their forces `out`.
+#[inline(always)]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "hot inline kernel on plain slices"
+)]
+pub(crate) fn pair_forces<L: ContactLaw>(
+    law: &L,
+    kin: &[Kin],
+    pairs: &[[u32; 2]],
+    consts: &[L::PairConstants],
+    hist: &mut [DVec3],
+    pb: &Periodic,
+    dt: f64,
+    mut sink: impl FnMut(usize, &[[u32; 2]; LANES], &PairLanes, usize),
+) {
+    let (p4, pt) = pairs.as_chunks::<LANES>();
+    let (k4, kt) = consts.as_chunks::<LANES>();
+    let (h4, ht) = hist.as_chunks_mut::<LANES>();
+    let mut q = 0;
+    for ((p, k), h) in p4.iter().zip(k4).zip(h4.iter_mut()) {
+        let out = pair_lanes(law, kin, p, k, h, pb, dt);
+        sink(q, p, &out, LANES);
+        q += LANES;
+    }
+    let m = pt.len();
+    if m > 0 {
+        let p: [[u32; 2]; LANES] = std::array::from_fn(|l| pt[l.min(m - 1)]);
+        let k: [L::PairConstants; LANES] = std::array::from_fn(|l| kt[l.min(m - 1)]);
+        let mut h: [DVec3; LANES] = std::array::from_fn(|l| ht[l.min(m - 1)]);
+        let out = pair_lanes(law, kin, &p, &k, &mut h, pb, dt);
+        ht.copy_from_slice(&h[..m]);
+        sink(q, &p, &out, m);
+    }
+}
+
+/// Adds the pair forces of one batch (its first `m` lanes) to the per-particle
+/// sums `acc` (`[force, torque]`), in lane order: `+F` and `−r_i (n × F_t)` on
+/// the first particle, `−F` and `−r_j (n × F_t)` on the second.
+#[inline(always)]
+fn scatter(acc: &mut [[DVec3; 2]], prs: &[[u32; 2]; LANES], out: &PairLanes, m: usize) {
+    let ci = out.c.scale(out.ri);
+    let cj = out.c.scale(out.rj);
+    for (l, pr) in prs.iter().enumerate().take(m) {
+        let f = out.f.lane(l);
+        let ai = &mut acc[pr[0] as usize];
+        ai[0] += f;
+        ai[1] -= ci.lane(l);
+        let aj = &mut acc[pr[1] as usize];
+        aj[0] -= f;
+        aj[1] -= cj.lane(l);
+    }
+}
+
+/// All pair forces, [`LANES`] at a time, summed into `acc` in pair-list order
+/// (the one-thread dense loop).
+#[inline(always)]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "hot inline kernel on plain slices"
+)]
+pub(crate) fn pair_forces_into<L: ContactLaw>(
+    law: &L,
+    kin: &[Kin],
+    pairs: &[[u32; 2]],
+    consts: &[L::PairConstants],
+    hist: &mut [DVec3],
+    pb: &Periodic,
+    dt: f64,
+    acc: &mut [[DVec3; 2]],
+) {
+    let (p4, pt) = pairs.as_chunks::<LANES>();
+    let (k4, kt) = consts.as_chunks::<LANES>();
+    let (h4, ht) = hist.as_chunks_mut::<LANES>();
+    for ((p, k), h) in p4.iter().zip(k4).zip(h4.iter_mut()) {
+        let out = pair_lanes(law, kin, p, k, h, pb, dt);
+        scatter(acc, p, &out, LANES);
+    }
+    let m = pt.len();
+    if m > 0 {
+        let p: [[u32; 2]; LANES] = std::array::from_fn(|l| pt[l.min(m - 1)]);
+        let k: [L::PairConstants; LANES] = std::array::from_fn(|l| kt[l.min(m - 1)]);
+        let mut h: [DVec3; LANES] = std::array::from_fn(|l| ht[l.min(m - 1)]);
+        let out = pair_lanes(law, kin, &p, &k, &mut h, pb, dt);
+        ht.copy_from_slice(&h[..m]);
+        scatter(acc, &p, &out, m);
+    }
+}
