@@ -16,6 +16,8 @@ use crate::contact::ContactLaw;
 
 /// Number of contacts a batch of [`ContactLanes`] holds.
 pub const LANES: usize = 4;
+// The kernel spells its lanes out.
+const _: () = assert!(LANES == 4);
 
 /// The kinematics of up to [`LANES`] contacts as structs of arrays (one lane
 /// per contact), input of [`ContactLaw::force_lanes`].
@@ -164,9 +166,9 @@ impl V3 {
     #[inline(always)]
     pub fn from_dvec3s(v: &[DVec3; LANES]) -> Self {
         Self {
-            x: F::new(std::array::from_fn(|l| v[l].x)),
-            y: F::new(std::array::from_fn(|l| v[l].y)),
-            z: F::new(std::array::from_fn(|l| v[l].z)),
+            x: F::new([v[0].x, v[1].x, v[2].x, v[3].x]),
+            y: F::new([v[0].y, v[1].y, v[2].y, v[3].y]),
+            z: F::new([v[0].z, v[1].z, v[2].z, v[3].z]),
         }
     }
     #[inline(always)]
@@ -259,15 +261,25 @@ pub(crate) fn pair_lanes<L: ContactLaw>(
     pb: &Periodic,
     dt: f64,
 ) -> PairLanes {
-    let a: [&Kin; LANES] = std::array::from_fn(|l| &kin[pairs[l][0] as usize]);
-    let c: [&Kin; LANES] = std::array::from_fn(|l| &kin[pairs[l][1] as usize]);
-    let ax = V3::from_dvec3s(&std::array::from_fn(|l| a[l].x));
-    let cx = V3::from_dvec3s(&std::array::from_fn(|l| c[l].x));
+    let a = [
+        &kin[pairs[0][0] as usize],
+        &kin[pairs[1][0] as usize],
+        &kin[pairs[2][0] as usize],
+        &kin[pairs[3][0] as usize],
+    ];
+    let c = [
+        &kin[pairs[0][1] as usize],
+        &kin[pairs[1][1] as usize],
+        &kin[pairs[2][1] as usize],
+        &kin[pairs[3][1] as usize],
+    ];
+    let ax = V3::from_dvec3s(&[a[0].x, a[1].x, a[2].x, a[3].x]);
+    let cx = V3::from_dvec3s(&[c[0].x, c[1].x, c[2].x, c[3].x]);
     let mut d = ax.sub(cx);
     d.x = min_image1(d.x, pb.lx, pb.hx);
     d.z = min_image1(d.z, pb.lz, pb.hz);
-    let ri = F::new(std::array::from_fn(|l| a[l].r));
-    let rj = F::new(std::array::from_fn(|l| c[l].r));
+    let ri = F::new([a[0].r, a[1].r, a[2].r, a[3].r]);
+    let rj = F::new([c[0].r, c[1].r, c[2].r, c[3].r]);
     let rs = ri + rj;
     let dist2 = d.dot(d);
     // Scalar kernel: `if dist2 >= rs²` → no contact (NaN stays "in contact").
@@ -305,16 +317,21 @@ pub(crate) fn pair_lanes<L: ContactLaw>(
             },
         );
     }
-    let av = V3::from_dvec3s(&std::array::from_fn(|l| a[l].v));
-    let aw = V3::from_dvec3s(&std::array::from_fn(|l| a[l].w));
-    let cv = V3::from_dvec3s(&std::array::from_fn(|l| c[l].v));
-    let cw = V3::from_dvec3s(&std::array::from_fn(|l| c[l].w));
+    let av = V3::from_dvec3s(&[a[0].v, a[1].v, a[2].v, a[3].v]);
+    let aw = V3::from_dvec3s(&[a[0].w, a[1].w, a[2].w, a[3].w]);
+    let cv = V3::from_dvec3s(&[c[0].v, c[1].v, c[2].v, c[3].v]);
+    let cw = V3::from_dvec3s(&[c[0].w, c[1].w, c[2].w, c[3].w]);
     // vr = a.v − c.v − (r_i ω_i + r_j ω_j) × n, as glam evaluates it (`w` holds r ω).
     let vr = av.sub(cv).sub(aw.add(cw).cross(n));
     let vn = vr.dot(n);
     let vt = vr.sub(n.scale(vn));
     let lanes = ContactLanes {
-        active: std::array::from_fn(|l| apart_bits & (1 << l) == 0),
+        active: [
+            apart_bits & 1 == 0,
+            apart_bits & 2 == 0,
+            apart_bits & 4 == 0,
+            apart_bits & 8 == 0,
+        ],
         overlap: (rs - dist).to_array(),
         normal: n.to_arrays(),
         normal_speed: vn.to_array(),
