@@ -10,12 +10,13 @@ use glam::DVec3;
 
 use crate::broad_phase::BroadPhaseKind;
 use crate::contact::ContactLaw;
+use crate::rolling::RollingResistance;
 use crate::simulation::{SimConfig, SleepConfig};
 use crate::{DemError, Particles, SimBox, Simulation, Status};
 
 const MAGIC: &[u8; 8] = b"SALTDEM\0";
 /// Version of the checkpoint format written by this crate.
-pub const CHECKPOINT_VERSION: u32 = 1;
+pub const CHECKPOINT_VERSION: u32 = 2;
 
 struct W<'a, T: Write>(&'a mut T);
 impl<T: Write> W<'_, T> {
@@ -111,7 +112,8 @@ impl<T: Read> R<'_, T> {
 
 impl<L: ContactLaw> Simulation<L> {
     /// Writes the complete state (particles, pair list with contact histories,
-    /// wall histories, sleeping counters, clock) to `w`.
+    /// wall histories, sleeping counters, rolling resistance with its springs,
+    /// clock) to `w`.
     pub fn save_checkpoint(&self, mut w: impl Write) -> Result<(), DemError> {
         let mut w = W(&mut w);
         w.0.write_all(MAGIC)?;
@@ -178,6 +180,22 @@ impl<L: ContactLaw> Simulation<L> {
         for c in &self.sleep_count {
             w.u32(*c)?;
         }
+        // Version 2: rolling resistance and its springs.
+        w.tag(b"ROLL")?;
+        match &self.rolling {
+            None => w.u8(0)?,
+            Some(rr) => {
+                w.u8(1)?;
+                w.f64(rr.stiffness())?;
+                w.f64(rr.friction())?;
+                w.f64(rr.damping_ratio())?;
+                w.vecs(&self.roll_history)?;
+                w.u64(self.wall_roll_history.len() as u64)?;
+                for [a, b] in &self.wall_roll_history {
+                    w.vecs(&[*a, *b])?;
+                }
+            }
+        }
         w.tag(b"END ")?;
         Ok(())
     }
@@ -198,7 +216,8 @@ impl<L: ContactLaw> Simulation<L> {
             return Err(bad("not a saltation-dem checkpoint (bad magic)"));
         }
         let version = r.u32()?;
-        if version != CHECKPOINT_VERSION {
+        // Version 1 (no rolling resistance) is still read.
+        if version != CHECKPOINT_VERSION && version != 1 {
             return Err(bad(&format!(
                 "unsupported version {version} (this build reads {CHECKPOINT_VERSION})"
             )));
@@ -272,6 +291,25 @@ impl<L: ContactLaw> Simulation<L> {
         let rebuilds = r.u64()?;
         r.len(Some(n))?;
         let sleep_count = (0..n).map(|_| r.u32()).collect::<Result<Vec<_>, _>>()?;
+        let mut rolling = None;
+        if version >= 2 {
+            r.tag(b"ROLL")?;
+            match r.u8()? {
+                0 => {}
+                1 => {
+                    let rr = RollingResistance::new(r.f64()?, r.f64()?, r.f64()?)?;
+                    let rh = r.vecs(Some(np))?;
+                    r.len(Some(n))?;
+                    let mut wrh = Vec::with_capacity(n);
+                    for _ in 0..n {
+                        let v = r.vecs(Some(2))?;
+                        wrh.push([v[0], v[1]]);
+                    }
+                    rolling = Some((rr, rh, wrh));
+                }
+                _ => return Err(bad("bad rolling-resistance flag")),
+            }
+        }
         r.tag(b"END ")?;
         let config = SimConfig {
             dt: Some(dt),
@@ -291,6 +329,11 @@ impl<L: ContactLaw> Simulation<L> {
         sim.primed = primed;
         sim.rebuilds = rebuilds;
         sim.sleep_count = sleep_count;
+        if let Some((rr, rh, wrh)) = rolling {
+            sim.rolling = Some(rr);
+            sim.roll_history = rh;
+            sim.wall_roll_history = wrh;
+        }
         sim.derive_pair_data();
         sim.mark_wall_candidates();
         Ok(sim)

@@ -232,9 +232,8 @@ impl ContactLaw for LinearSpringDashpot {
     ) -> ForceLanes {
         use crate::lanes::V3;
         let gn = F::new(*k);
-        let fn_mag = (F::splat(self.kn) * F::new(c.overlap)
-            - gn * F::new(c.normal_speed))
-        .max(F::splat(0.0));
+        let fn_mag = (F::splat(self.kn) * F::new(c.overlap) - gn * F::new(c.normal_speed))
+            .max(F::splat(0.0));
         let n = V3::new(c.normal);
         let vt = V3::new(c.tangential_velocity);
         let mut xi = V3::from_dvec3s(history);
@@ -251,10 +250,7 @@ impl ContactLaw for LinearSpringDashpot {
         if slide.any() {
             // Sliding lanes have ft2 > cap² ≥ 0, so the scalar `ft2 > 0` test holds there.
             let fs = ft.scale(cap / ft2.sqrt());
-            let xs = fs
-                .add(vt.scale(gt))
-                .neg()
-                .scale(F::splat(self.inv_kt));
+            let xs = fs.add(vt.scale(gt)).neg().scale(F::splat(self.inv_kt));
             ft = V3::select(slide, fs, ft);
             xi = V3::select(slide, xs, xi);
         }

@@ -102,6 +102,20 @@ pub(crate) fn pair_one<L: ContactLaw>(
     pb: &Periodic,
     dt: f64,
 ) -> PairForce {
+    pair_one_detail(law, kin, pr, k, h, pb, dt).0
+}
+
+/// [`pair_one`], also returning the normal force and the normal when in contact.
+#[inline(always)]
+pub(crate) fn pair_one_detail<L: ContactLaw>(
+    law: &L,
+    kin: &[Kin],
+    pr: &[u32; 2],
+    k: &L::PairConstants,
+    h: &mut DVec3,
+    pb: &Periodic,
+    dt: f64,
+) -> (PairForce, Option<(f64, DVec3)>) {
     let (a, c) = (&kin[pr[0] as usize], &kin[pr[1] as usize]);
     let mut d = a.x - c.x;
     d.x = min_image_scalar(d.x, pb.lx, pb.hx);
@@ -110,7 +124,7 @@ pub(crate) fn pair_one<L: ContactLaw>(
     let dist2 = d.length_squared();
     if dist2 >= rs * rs {
         *h = DVec3::ZERO;
-        return PairForce::default();
+        return (PairForce::default(), None);
     }
     let dist = dist2.sqrt();
     let n = if dist > 0.0 {
@@ -129,10 +143,13 @@ pub(crate) fn pair_one<L: ContactLaw>(
         dt,
     };
     let (fnm, ft) = law.force(&kin, k, h);
-    PairForce {
-        f: fnm * n + ft,
-        c: n.cross(ft),
-    }
+    (
+        PairForce {
+            f: fnm * n + ft,
+            c: n.cross(ft),
+        },
+        Some((fnm, n)),
+    )
 }
 
 /// Force of one pair on its first particle, and `n × F_t`.
@@ -173,7 +190,11 @@ impl V3 {
     }
     #[inline(always)]
     pub fn lane(&self, l: usize) -> DVec3 {
-        DVec3::new(self.x.as_array()[l], self.y.as_array()[l], self.z.as_array()[l])
+        DVec3::new(
+            self.x.as_array()[l],
+            self.y.as_array()[l],
+            self.z.as_array()[l],
+        )
     }
     #[inline(always)]
     pub fn add(self, o: Self) -> Self {
@@ -293,12 +314,7 @@ pub(crate) fn pair_lanes<L: ContactLaw>(
             y: zero,
             z: zero,
         };
-        return PairLanes {
-            f: z,
-            c: z,
-            ri,
-            rj,
-        };
+        return PairLanes { f: z, c: z, ri, rj };
     }
     let dist = dist2.sqrt();
     let one = F::splat(1.0);
@@ -339,28 +355,25 @@ pub(crate) fn pair_lanes<L: ContactLaw>(
         dt,
     };
     let fo = law.force_lanes(&lanes, consts, hist);
-    let mut fnm = F::new(fo.normal);
-    let mut ft = V3::new(fo.tangential);
+    let fnm = F::new(fo.normal);
+    let ft = V3::new(fo.tangential);
+    let mut f = n.scale(fnm).add(ft);
+    let mut cr = n.cross(ft);
     if apart_bits != 0 {
-        // Pairs out of contact: zero force and history.
-        fnm = apart.select(zero, fnm);
-        ft = V3::select(
-            apart,
-            V3 {
-                x: zero,
-                y: zero,
-                z: zero,
-            },
-            ft,
-        );
+        // Pairs out of contact: exactly the scalar kernel's zero force and history.
+        let z = V3 {
+            x: zero,
+            y: zero,
+            z: zero,
+        };
+        f = V3::select(apart, z, f);
+        cr = V3::select(apart, z, cr);
         for (l, h) in hist.iter_mut().enumerate() {
             if apart_bits & (1 << l) != 0 {
                 *h = DVec3::ZERO;
             }
         }
     }
-    let f = n.scale(fnm).add(ft);
-    let cr = n.cross(ft);
     PairLanes { f, c: cr, ri, rj }
 }
 
@@ -462,5 +475,134 @@ pub(crate) fn pair_forces_into<L: ContactLaw>(
         let out = pair_lanes(law, kin, &p, &k, &mut h, pb, dt);
         ht.copy_from_slice(&h[..m]);
         scatter(acc, &p, &out, m);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{HertzMindlin, LinearSpringDashpot};
+    use rand::{RngExt, SeedableRng};
+
+    fn random_kin(rng: &mut rand_pcg::Pcg64, n: usize, l: f64) -> Vec<Kin> {
+        (0..n)
+            .map(|_| {
+                let r = rng.random_range(0.5e-4..1.5e-4);
+                let x = DVec3::new(
+                    rng.random_range(0.0..l),
+                    rng.random_range(0.0..4e-4),
+                    rng.random_range(0.0..l),
+                );
+                let v = DVec3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                );
+                let w = DVec3::new(
+                    rng.random_range(-1e4..1e4),
+                    rng.random_range(-1e4..1e4),
+                    rng.random_range(-1e4..1e4),
+                );
+                Kin::new(x, r, v, w)
+            })
+            .collect()
+    }
+
+    fn check<L: ContactLaw>(law: &L, consts: impl Fn(usize) -> L::PairConstants) {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        // A box barely larger than two grains: many overlaps, periodic images,
+        // sliding and sticking contacts, pairs out of contact.
+        let l = 1.2e-3;
+        let pb = Periodic {
+            lx: l,
+            lz: l,
+            hx: 0.5 * l,
+            hz: 0.5 * l,
+        };
+        let n = 64;
+        let mut kin = random_kin(&mut rng, n, l);
+        // Coincident centres.
+        kin[1].x = kin[0].x;
+        let mut pairs = Vec::new();
+        for i in 0..n as u32 {
+            for j in i + 1..n as u32 {
+                pairs.push([i, j]);
+            }
+        }
+        let k: Vec<L::PairConstants> = (0..pairs.len()).map(&consts).collect();
+        let h0: Vec<DVec3> = (0..pairs.len())
+            .map(|_| {
+                DVec3::new(
+                    rng.random_range(-1e-5..1e-5),
+                    rng.random_range(-1e-5..1e-5),
+                    rng.random_range(-1e-5..1e-5),
+                )
+            })
+            .collect();
+        let h_in = h0.clone();
+        let (mut hs, mut hv) = (h0.clone(), h0);
+        let scalar: Vec<PairForce> = pairs
+            .iter()
+            .zip(&k)
+            .zip(hs.iter_mut())
+            .map(|((p, k), h)| pair_one(law, &kin, p, k, h, &pb, 1e-7))
+            .collect();
+        let mut lanes = vec![PairForce::default(); pairs.len()];
+        // An odd length exercises the padded last batch.
+        let m = pairs.len() - 3;
+        pair_forces(
+            law,
+            &kin,
+            &pairs[..m],
+            &k[..m],
+            &mut hv[..m],
+            &pb,
+            1e-7,
+            |q, _, out, len| {
+                for l in 0..len {
+                    lanes[q + l] = PairForce {
+                        f: out.f.lane(l),
+                        c: out.c.lane(l),
+                    };
+                }
+            },
+        );
+        let touching = scalar[..m].iter().filter(|f| f.f != DVec3::ZERO).count();
+        assert!(
+            touching > 100 && touching < m,
+            "{touching} of {m} in contact"
+        );
+        // Many springs come out shorter than they went in (reset to the Coulomb
+        // cap, or projected onto the new tangent plane).
+        let sliding = (0..m)
+            .filter(|&q| scalar[q].f != DVec3::ZERO && hs[q].length() < 0.99 * h_in[q].length())
+            .count();
+        assert!(sliding > 10, "{sliding} sliding contacts");
+        let b = |v: &DVec3| v.to_array().map(f64::to_bits);
+        for q in 0..m {
+            assert_eq!(b(&scalar[q].f), b(&lanes[q].f), "force of pair {q}");
+            assert_eq!(b(&scalar[q].c), b(&lanes[q].c), "n × F_t of pair {q}");
+            assert_eq!(b(&hs[q]), b(&hv[q]), "history of pair {q}");
+        }
+    }
+
+    #[test]
+    fn simd_linear_kernel_is_bit_identical_to_the_scalar_kernel() {
+        let law = LinearSpringDashpot::new(1e4, 0.9, 0.5).unwrap();
+        check(&law, |q| {
+            law.pair_constants(1e-8 * (1.0 + (q % 7) as f64), 5e-5)
+        });
+        let damped = law.with_tangential_damping_ratio(0.4).unwrap();
+        check(&damped, |q| {
+            damped.pair_constants(1e-8 * (1.0 + (q % 5) as f64), 5e-5)
+        });
+    }
+
+    #[test]
+    fn default_lane_batches_of_other_laws_match_their_scalar_force() {
+        let law = HertzMindlin::new(1e8, 0.25, 0.9, 0.5).unwrap();
+        check(&law, |q| {
+            law.pair_constants(1e-8 * (1.0 + (q % 3) as f64), 5e-5)
+        });
     }
 }

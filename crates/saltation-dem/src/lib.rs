@@ -19,6 +19,7 @@ mod error;
 mod forcing;
 mod lanes;
 mod particles;
+mod rolling;
 mod sim_box;
 mod simulation;
 
@@ -27,9 +28,10 @@ pub use broad_phase::{BroadPhase, BroadPhaseKind, CellList, ParryBvh};
 pub use checkpoint::CHECKPOINT_VERSION;
 pub use contact::{ContactKinematics, ContactLaw, HertzMindlin, HertzPair, LinearSpringDashpot};
 pub use error::DemError;
-pub use lanes::{ContactLanes, ForceLanes, LANES};
 pub use forcing::{Forcing, ForcingContext, Gravity, ParticleView, ViscousDamping};
+pub use lanes::{ContactLanes, ForceLanes, LANES};
 pub use particles::{Particles, Status};
+pub use rolling::RollingResistance;
 pub use sim_box::SimBox;
 pub use simulation::{
     DEFAULT_STEPS_PER_CONTACT, MIN_STEPS_PER_CONTACT, SimConfig, Simulation, SleepConfig,

@@ -6,8 +6,11 @@ use rayon::prelude::*;
 use crate::broad_phase::{BroadPhase, BroadPhaseKind};
 use crate::contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 use crate::forcing::{Forcing, ForcingContext, ParticleView};
-use crate::lanes::{Kin, PairForce, Periodic, pair_forces, pair_forces_into, pair_one};
+use crate::lanes::{
+    Kin, PairForce, Periodic, pair_forces, pair_forces_into, pair_one, pair_one_detail,
+};
 use crate::particles::positive;
+use crate::rolling::{RollConst, RollingResistance};
 use crate::{DemError, Particles, SimBox, Status};
 
 /// Hard lower limit of `tc / dt` (saltation_physics.md §4).
@@ -141,6 +144,16 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub(crate) rebuilds: u64,
     new_pairs: Vec<[u32; 2]>,
     new_history: Vec<DVec3>,
+    /// Rolling resistance (off when `None`) and its per-contact state.
+    pub(crate) rolling: Option<RollingResistance>,
+    /// Rolling springs, one per pair (empty while rolling resistance is off).
+    pub(crate) roll_history: Vec<DVec3>,
+    /// Rolling springs against the bottom and top walls.
+    pub(crate) wall_roll_history: Vec<[DVec3; 2]>,
+    roll_const: Vec<RollConst>,
+    wall_roll_const: Vec<RollConst>,
+    pair_roll: Vec<DVec3>,
+    new_roll_history: Vec<DVec3>,
     wake_list: Vec<u32>,
 }
 
@@ -166,7 +179,7 @@ fn wall_contact<L: ContactLaw>(
     w: DVec3,
     r: f64,
     hist: &mut DVec3,
-) -> (DVec3, DVec3) {
+) -> (DVec3, DVec3, f64) {
     let vc = v + w.cross(-r * normal);
     let vn = vc.dot(normal);
     let vt = vc - vn * normal;
@@ -178,7 +191,7 @@ fn wall_contact<L: ContactLaw>(
         dt,
     };
     let (fnm, ft) = law.force(&c, k, hist);
-    (fnm * normal + ft, -r * normal.cross(ft))
+    (fnm * normal + ft, -r * normal.cross(ft), fnm)
 }
 
 impl<L: ContactLaw> Simulation<L> {
@@ -301,6 +314,13 @@ impl<L: ContactLaw> Simulation<L> {
             rebuilds: 0,
             new_pairs: Vec::new(),
             new_history: Vec::new(),
+            rolling: None,
+            roll_history: Vec::new(),
+            wall_roll_history: Vec::new(),
+            roll_const: Vec::new(),
+            wall_roll_const: Vec::new(),
+            pair_roll: Vec::new(),
+            new_roll_history: Vec::new(),
             wake_list: Vec::new(),
         })
     }
@@ -372,6 +392,49 @@ impl<L: ContactLaw> Simulation<L> {
         self.sleep = sleep;
         self.sets_dirty = true;
     }
+    /// Switches rolling resistance on (with this model) or off. Switching it on
+    /// starts every rolling spring at zero; switching it off drops them.
+    pub fn set_rolling_resistance(&mut self, rolling: Option<RollingResistance>) {
+        self.rolling = rolling;
+        self.roll_history.clear();
+        self.wall_roll_history.clear();
+        if rolling.is_some() {
+            self.roll_history.resize(self.pairs.len(), DVec3::ZERO);
+            self.wall_roll_history
+                .resize(self.particles.len(), [DVec3::ZERO; 2]);
+        }
+        self.derive_roll_data();
+    }
+    /// The rolling-resistance model, if it is on.
+    pub fn rolling_resistance(&self) -> Option<&RollingResistance> {
+        self.rolling.as_ref()
+    }
+    /// Rolling springs (torque, N m), one per entry of [`pairs`](Self::pairs);
+    /// empty while rolling resistance is off.
+    pub fn rolling_histories(&self) -> &[DVec3] {
+        &self.roll_history
+    }
+
+    /// Rolling-resistance constants of the current pairs and walls.
+    pub(crate) fn derive_roll_data(&mut self) {
+        self.roll_const.clear();
+        self.wall_roll_const.clear();
+        self.pair_roll.clear();
+        let Some(rr) = self.rolling else { return };
+        let p = &self.particles;
+        let g = |i: usize| (p.mass[i], p.radius[i], p.inertia[i]);
+        self.roll_const.extend(
+            self.pairs
+                .iter()
+                .map(|[i, j]| rr.pair_constants(g(*i as usize), g(*j as usize))),
+        );
+        self.wall_roll_const
+            .extend((0..p.len()).map(|i| rr.wall_constants(p.mass[i], p.radius[i], p.inertia[i])));
+        self.pair_roll.resize(self.pairs.len(), DVec3::ZERO);
+        self.roll_history.resize(self.pairs.len(), DVec3::ZERO);
+        self.wall_roll_history.resize(p.len(), [DVec3::ZERO; 2]);
+    }
+
     /// Indices of the awake particles (ascending).
     pub fn awake(&mut self) -> &[u32] {
         self.refresh_sets();
@@ -457,6 +520,9 @@ impl<L: ContactLaw> Simulation<L> {
         self.wall_const
             .extend((k..n).map(|i| law.pair_constants(p.mass[i], p.radius[i])));
         self.x_ref.resize(n, DVec3::ZERO);
+        if self.rolling.is_some() {
+            self.wall_roll_history.resize(n, [DVec3::ZERO; 2]);
+        }
         self.need_rebuild = true;
         self.kin_stale = true;
     }
@@ -584,7 +650,12 @@ impl<L: ContactLaw> Simulation<L> {
                 &mut p.velocity[..n],
                 &mut p.angular_velocity[..n],
             );
-            let (f, t, xr, r) = (&p.force[..n], &p.torque[..n], &self.x_ref[..n], &p.radius[..n]);
+            let (f, t, xr, r) = (
+                &p.force[..n],
+                &p.torque[..n],
+                &self.x_ref[..n],
+                &p.radius[..n],
+            );
             let kin = &mut self.kin[..n];
             let mut d2 = 0.0f64;
             for i in 0..n {
@@ -667,6 +738,12 @@ impl<L: ContactLaw> Simulation<L> {
         // Carry the tangential histories over (both lists are sorted).
         self.new_history.clear();
         self.new_history.resize(self.new_pairs.len(), DVec3::ZERO);
+        let roll = self.rolling.is_some() && self.roll_history.len() == self.pairs.len();
+        self.new_roll_history.clear();
+        if roll {
+            self.new_roll_history
+                .resize(self.new_pairs.len(), DVec3::ZERO);
+        }
         let mut k = 0;
         for (q, pr) in self.new_pairs.iter().enumerate() {
             while k < self.pairs.len() && self.pairs[k] < *pr {
@@ -674,10 +751,18 @@ impl<L: ContactLaw> Simulation<L> {
             }
             if k < self.pairs.len() && self.pairs[k] == *pr {
                 self.new_history[q] = self.history[k];
+                if roll {
+                    self.new_roll_history[q] = self.roll_history[k];
+                }
             }
         }
         std::mem::swap(&mut self.pairs, &mut self.new_pairs);
         std::mem::swap(&mut self.history, &mut self.new_history);
+        if roll {
+            std::mem::swap(&mut self.roll_history, &mut self.new_roll_history);
+        } else {
+            self.roll_history.clear();
+        }
         self.derive_pair_data();
         self.x_ref.clear();
         self.x_ref.extend_from_slice(&self.particles.position);
@@ -740,6 +825,7 @@ impl<L: ContactLaw> Simulation<L> {
             *cj += 1;
         }
         self.wake_list.clear();
+        self.derive_roll_data();
         self.sets_dirty = true;
     }
 
@@ -851,7 +937,7 @@ impl<L: ContactLaw> Simulation<L> {
             let mut t = DVec3::ZERO;
             let ob = r - x.y;
             if ob > 0.0 {
-                let (wf, wt) =
+                let (wf, wt, _) =
                     wall_contact(law, &wall_const[i], dt, ob, DVec3::Y, v, w, r, &mut wh[0]);
                 f += wf;
                 t += wt;
@@ -861,7 +947,7 @@ impl<L: ContactLaw> Simulation<L> {
             if top {
                 let ot = x.y + r - ly;
                 if ot > 0.0 {
-                    let (wf, wt) = wall_contact(
+                    let (wf, wt, _) = wall_contact(
                         law,
                         &wall_const[i],
                         dt,
@@ -880,6 +966,106 @@ impl<L: ContactLaw> Simulation<L> {
             }
             (f, t)
         };
+        if self.rolling.is_some() {
+            // Rolling resistance: per pair (scalar kernel plus rolling torque), then
+            // a per-particle gather in pair order; the same for any thread count.
+            let roll_const = &self.roll_const;
+            let wall_roll_const = &self.wall_roll_const;
+            (
+                self.pairs.par_iter(),
+                pair_const.par_iter(),
+                self.history.par_iter_mut(),
+                self.pair_force.par_iter_mut(),
+                roll_const.par_iter(),
+                self.roll_history.par_iter_mut(),
+                self.pair_roll.par_iter_mut(),
+            )
+                .into_par_iter()
+                .with_min_len(512)
+                .for_each(|(pr, gc, h, out, rc, rh, ro)| {
+                    let (i, j) = (pr[0] as usize, pr[1] as usize);
+                    if all_awake || st[i].is_awake() || st[j].is_awake() {
+                        let (pf, contact) = pair_one_detail(law, kin, pr, gc, h, &pb, dt);
+                        *out = pf;
+                        *ro = match contact {
+                            Some((fnm, n)) => {
+                                RollingResistance::torque(rc, n, ang[i] - ang[j], fnm, dt, rh)
+                            }
+                            None => {
+                                *rh = DVec3::ZERO;
+                                DVec3::ZERO
+                            }
+                        };
+                    }
+                });
+            let (pf, ro) = (&self.pair_force, &self.pair_roll);
+            let (off, ent) = (&self.csr_offset, &self.csr_entry);
+            let wall_candidate = &self.wall_candidate;
+            (
+                force.par_iter_mut(),
+                torque.par_iter_mut(),
+                self.wall_history.par_iter_mut(),
+                self.wall_roll_history.par_iter_mut(),
+            )
+                .into_par_iter()
+                .with_min_len(512)
+                .enumerate()
+                .for_each(|(i, (fo, to, wh, wrh))| {
+                    if !(all_awake || st[i].is_awake()) {
+                        return;
+                    }
+                    let (x, v, w, r) = (pos[i], vel[i], ang[i], rad[i]);
+                    let mut f = DVec3::ZERO;
+                    let mut t = DVec3::ZERO;
+                    if wall_candidate[i] {
+                        let walls_of =
+                            [(r - x.y, DVec3::Y, true), (x.y + r - ly, DVec3::NEG_Y, top)];
+                        for (s, (ov, nrm, on)) in walls_of.into_iter().enumerate() {
+                            if on && ov > 0.0 {
+                                let (wf, wt, fnm) = wall_contact(
+                                    law,
+                                    &wall_const[i],
+                                    dt,
+                                    ov,
+                                    nrm,
+                                    v,
+                                    w,
+                                    r,
+                                    &mut wh[s],
+                                );
+                                f += wf;
+                                t += wt;
+                                t += RollingResistance::torque(
+                                    &wall_roll_const[i],
+                                    nrm,
+                                    w,
+                                    fnm,
+                                    dt,
+                                    &mut wrh[s],
+                                );
+                            } else {
+                                wh[s] = DVec3::ZERO;
+                                wrh[s] = DVec3::ZERO;
+                            }
+                        }
+                    }
+                    for &e in &ent[off[i] as usize..off[i + 1] as usize] {
+                        let q = (e >> 1) as usize;
+                        let p = &pf[q];
+                        if e & 1 == 0 {
+                            f += p.f;
+                            t -= r * p.c;
+                            t += ro[q];
+                        } else {
+                            f -= p.f;
+                            t -= r * p.c;
+                            t -= ro[q];
+                        }
+                    }
+                    (*fo, *to) = (f, t);
+                });
+            return;
+        }
         let serial = rayon::current_num_threads() == 1 || self.awake.len() * 4 < n_particles;
         if serial {
             // Walls, then pairs in pair-list order, scattered to both particles: per
