@@ -363,6 +363,51 @@ impl<L: ContactLaw> Simulation<L> {
     pub fn contact_time(&self) -> f64 {
         self.contact_time
     }
+    /// Contact time of the smallest pair present: the two lightest grains
+    /// (effective mass `m_a m_b / (m_a + m_b)`, effective radius of the two, at
+    /// 1 m/s for speed-dependent laws). For the linear law, whose contact time
+    /// depends on the effective mass only, this is the smallest contact time of
+    /// any grain pair (a grain on a wall has the larger `m_eff = m`). The time-step
+    /// rule `tc / dt ≥ 8` applies to [`contact_time`](Self::contact_time) (the
+    /// mean-radius pair, saltation_physics.md §4); this one says how finely the
+    /// smallest grains' collisions are resolved (docs/validation.md). A single
+    /// grain gives its wall contact time.
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// use saltation_dem::{ContactLaw, LinearSpringDashpot, Particles, SimBox, SimConfig, Simulation};
+    /// let d = 2e-4;
+    /// let mut p = Particles::new();
+    /// for (i, r) in [0.5 * d, 0.275 * d, 0.5 * d, 0.275 * d].into_iter().enumerate() {
+    ///     p.push(DVec3::new((2.0 + 2.0 * i as f64) * d, d, 5.0 * d), r, 2650.0)?;
+    /// }
+    /// let law = LinearSpringDashpot::new(500.0, 0.9, 0.5)?;
+    /// let config = SimConfig { dt: Some(1e-6), ..SimConfig::default() };
+    /// let sim = Simulation::new(p, SimBox::new(10.0 * d, 10.0 * d, 10.0 * d)?, law, config)?;
+    /// let m = sim.particles().mass()[1];
+    /// assert_eq!(sim.min_contact_time(), law.contact_time(0.5 * m, 0.5 * 0.275 * d, 1.0));
+    /// assert!(sim.min_contact_time() / sim.dt() < 5.0); // 0.55 D grains: tc/dt ≈ 4.3
+    /// # Ok::<(), saltation_dem::DemError>(())
+    /// ```
+    pub fn min_contact_time(&self) -> f64 {
+        let p = &self.particles;
+        // The two lightest grains (ties: lowest index first).
+        let (mut a, mut b) = (usize::MAX, usize::MAX);
+        for (i, m) in p.mass.iter().enumerate() {
+            if a == usize::MAX || *m < p.mass[a] {
+                b = a;
+                a = i;
+            } else if b == usize::MAX || *m < p.mass[b] {
+                b = i;
+            }
+        }
+        if b == usize::MAX {
+            return self.law.contact_time(p.mass[a], p.radius[a], 1.0);
+        }
+        let (ma, mb, ra, rb) = (p.mass[a], p.mass[b], p.radius[a], p.radius[b]);
+        self.law
+            .contact_time(ma * mb / (ma + mb), ra * rb / (ra + rb), 1.0)
+    }
     /// Simulated time.
     pub fn time(&self) -> f64 {
         self.time
