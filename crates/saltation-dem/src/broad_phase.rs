@@ -206,12 +206,20 @@ impl BroadPhase for CellList {
 
 /// parry3d-f64's [`Bvh`] over AABBs inflated by half the skin, with periodic
 /// images of the grains near the x and z boundaries added as extra leaves.
+///
+/// The tree is kept between calls: the leaves' boxes are updated in place
+/// (`insert_or_update_partially`, images that appeared or vanished inserted or
+/// removed) and the tree is rebuilt over its own storage (`Bvh::rebuild`), so
+/// that a pair-list build allocates nothing once the sizes have settled.
 #[derive(Default)]
 pub struct ParryBvh {
     aabbs: Vec<Aabb>,
     image_of: Vec<u32>,
     workspace: BvhWorkspace,
     raw: Vec<[u32; 2]>,
+    bvh: Option<Bvh>,
+    /// Leaves in `bvh` (ids `0..leaves`).
+    leaves: usize,
 }
 
 impl std::fmt::Debug for ParryBvh {
@@ -277,7 +285,23 @@ impl BroadPhase for ParryBvh {
                 self.image_of.push(i as u32);
             }
         }
-        let bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &self.aabbs);
+        let m = self.aabbs.len();
+        match &mut self.bvh {
+            Some(bvh) => {
+                for (id, aabb) in self.aabbs.iter().enumerate() {
+                    bvh.insert_or_update_partially(*aabb, id as u32, 0.0);
+                }
+                for id in m..self.leaves {
+                    bvh.remove(id as u32);
+                }
+                bvh.rebuild(&mut self.workspace, BvhBuildStrategy::Binned);
+            }
+            None => {
+                self.bvh = Some(Bvh::from_leaves(BvhBuildStrategy::Binned, &self.aabbs));
+            }
+        }
+        self.leaves = m;
+        let Some(bvh) = &self.bvh else { return };
         let raw = &mut self.raw;
         raw.clear();
         let image_of = &self.image_of;

@@ -97,3 +97,43 @@ fn pairs_across_the_periodic_corner_are_found() {
     let r = [0.02; 4];
     assert_eq!(check(&x, &r, &b, 0.01), 3);
 }
+
+#[test]
+fn a_reused_bvh_agrees_with_brute_force_as_grains_move_and_images_change() {
+    // One ParryBvh (its tree updated in place) over a sequence of scenes whose
+    // grains move, cross the periodic sides (images appear and vanish) and
+    // change in number.
+    let d = 2e-4;
+    let b = SimBox::new(10.0 * d, 100.0 * d, 6.0 * d).unwrap();
+    let mut rng = Pcg64::seed_from_u64(5);
+    let mut x: Vec<DVec3> = (0..300)
+        .map(|_| {
+            DVec3::new(
+                rng.random_range(0.0..b.lx()),
+                rng.random_range(0.0..8.0 * d),
+                rng.random_range(0.0..b.lz()),
+            )
+        })
+        .collect();
+    let mut r = radii(x.len(), &mut rng, d);
+    let mut bvh = ParryBvh::new();
+    let mut pairs = Vec::new();
+    for round in 0..12 {
+        for p in x.iter_mut() {
+            let step = DVec3::new(
+                rng.random_range(-0.6..0.6),
+                rng.random_range(-0.2..0.2),
+                rng.random_range(-0.6..0.6),
+            ) * d;
+            *p = b.wrap(*p + step);
+            p.y = p.y.max(0.0);
+        }
+        if round % 4 == 3 {
+            // Fewer grains: leaves beyond the new count are removed.
+            x.truncate(x.len() - 40);
+            r.truncate(x.len());
+        }
+        bvh.find_pairs(&x, &r, &b, 0.1 * d, &mut pairs);
+        assert_eq!(pairs, brute(&x, &r, &b, 0.1 * d), "round {round}");
+    }
+}
