@@ -9,6 +9,15 @@
 //! separate public stages ([`Simulation`]), sleeping, and body forces through
 //! one batch-level [`Forcing`] trait ([`Gravity`] is the first one).
 //!
+//! Optional rolling resistance ([`RollingResistance`], the elastic–plastic
+//! spring–dashpot "type C" model of Ai et al. 2011) is switched on with
+//! [`Simulation::set_rolling_resistance`]; it is off by default and costs
+//! nothing then. When every particle is awake the pair loop evaluates
+//! [`LANES`] pairs at a time with portable SIMD (`wide`; SSE2 on the baseline
+//! x86-64 target), through [`ContactLaw::force_lanes`]; each pair's result is
+//! bit-identical to the one-pair kernel, so trajectories do not depend on the
+//! path or on the rayon thread count.
+//!
 //! Units are SI; y is vertical (gravity along −y), x streamwise, z spanwise.
 
 mod bed;

@@ -378,12 +378,15 @@ impl<L: ContactLaw> Simulation<L> {
     /// use saltation_dem::{ContactLaw, LinearSpringDashpot, Particles, SimBox, SimConfig, Simulation};
     /// let d = 2e-4;
     /// let mut p = Particles::new();
-    /// for (i, r) in [0.5 * d, 0.275 * d, 0.5 * d, 0.275 * d].into_iter().enumerate() {
-    ///     p.push(DVec3::new((2.0 + 2.0 * i as f64) * d, d, 5.0 * d), r, 2650.0)?;
+    /// // Seven D-grains and two 0.55 D grains (the mean-radius pair passes the rule).
+    /// for i in 0..9 {
+    ///     let r = if i % 4 == 1 { 0.275 * d } else { 0.5 * d };
+    ///     p.push(DVec3::new((1.0 + 2.0 * i as f64) * d, d, 5.0 * d), r, 2650.0)?;
     /// }
     /// let law = LinearSpringDashpot::new(500.0, 0.9, 0.5)?;
     /// let config = SimConfig { dt: Some(1e-6), ..SimConfig::default() };
-    /// let sim = Simulation::new(p, SimBox::new(10.0 * d, 10.0 * d, 10.0 * d)?, law, config)?;
+    /// let sim = Simulation::new(p, SimBox::new(20.0 * d, 10.0 * d, 10.0 * d)?, law, config)?;
+    /// assert!(sim.contact_time() / sim.dt() > 8.0);
     /// let m = sim.particles().mass()[1];
     /// assert_eq!(sim.min_contact_time(), law.contact_time(0.5 * m, 0.5 * 0.275 * d, 1.0));
     /// assert!(sim.min_contact_time() / sim.dt() < 5.0); // 0.55 D grains: tc/dt ≈ 4.3
