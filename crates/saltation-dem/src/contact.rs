@@ -247,16 +247,25 @@ impl ContactLaw for LinearSpringDashpot {
         let cap = F::splat(self.friction) * fn_mag;
         let ft2 = ft.dot(ft);
         let slide = ft2.simd_gt(cap * cap);
-        if slide.any() {
+        let active_bits = c
+            .active
+            .iter()
+            .enumerate()
+            .fold(0, |b, (l, a)| b | (u32::from(*a) << l));
+        if slide.to_bitmask() & active_bits != 0 {
             // Sliding lanes have ft2 > cap² ≥ 0, so the scalar `ft2 > 0` test holds there.
             let fs = ft.scale(cap / ft2.sqrt());
             let xs = fs.add(vt.scale(gt)).neg().scale(F::splat(self.inv_kt));
             ft = V3::select(slide, fs, ft);
             xi = V3::select(slide, xs, xi);
         }
-        for (l, h) in history.iter_mut().enumerate() {
-            if c.active[l] {
-                *h = xi.lane(l);
+        if active_bits == (1 << LANES) - 1 {
+            *history = std::array::from_fn(|l| xi.lane(l));
+        } else {
+            for (l, h) in history.iter_mut().enumerate() {
+                if c.active[l] {
+                    *h = xi.lane(l);
+                }
             }
         }
         ForceLanes {

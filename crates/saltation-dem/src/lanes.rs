@@ -387,15 +387,49 @@ pub(crate) struct PairLanes {
     pub rj: F,
 }
 
-/// [`pair_lanes`] over any number of pairs (a shorter last batch is padded
-/// with copies of its last pair), calling `sink(q, pairs, out, m)` for each
-/// batch in order: pairs `q..q + m` are `pairs[..m]`, their forces `out`.
+/// Pairs per chunk of the dense loop ([`pair_chunk`]).
+pub(crate) const CHUNK: usize = 256;
+
+/// Bit `l` set when pair `l` is out of contact: [`pair_lanes`]'s own test,
+/// on the positions and radii only.
+#[inline(always)]
+fn apart_bits(kin: &[Kin], pairs: &[[u32; 2]; LANES], pb: &Periodic) -> u32 {
+    let a = [
+        &kin[pairs[0][0] as usize],
+        &kin[pairs[1][0] as usize],
+        &kin[pairs[2][0] as usize],
+        &kin[pairs[3][0] as usize],
+    ];
+    let c = [
+        &kin[pairs[0][1] as usize],
+        &kin[pairs[1][1] as usize],
+        &kin[pairs[2][1] as usize],
+        &kin[pairs[3][1] as usize],
+    ];
+    let ax = V3::from_dvec3s(&[a[0].x, a[1].x, a[2].x, a[3].x]);
+    let cx = V3::from_dvec3s(&[c[0].x, c[1].x, c[2].x, c[3].x]);
+    let mut d = ax.sub(cx);
+    d.x = min_image1(d.x, pb.lx, pb.hx);
+    d.z = min_image1(d.z, pb.lz, pb.hz);
+    let rs = F::new([a[0].r, a[1].r, a[2].r, a[3].r]) + F::new([c[0].r, c[1].r, c[2].r, c[3].r]);
+    d.dot(d).simd_ge(rs * rs).to_bitmask()
+}
+
+/// Forces of up to [`CHUNK`] pairs, updating their histories. A cheap distance
+/// test first sorts out the pairs out of contact (their history becomes zero,
+/// as in the scalar kernel; they get no call); the touching ones go through
+/// [`pair_lanes`] [`LANES`] at a time (a shorter last batch is padded with
+/// copies of its last pair), and `sink(q, out, m)` receives each batch: pair
+/// `q[l]` (an index into this chunk) has the force of lane `l`, `l < m`, in
+/// pair order. Each result equals the scalar kernel's, bit for bit; a pair out
+/// of contact has the force +0 there, so leaving it out of a sum changes no
+/// bit (a sum of finite terms started at +0 is never −0).
 #[inline(always)]
 #[allow(
     clippy::too_many_arguments,
     reason = "hot inline kernel on plain slices"
 )]
-pub(crate) fn pair_forces<L: ContactLaw>(
+pub(crate) fn pair_chunk<L: ContactLaw>(
     law: &L,
     kin: &[Kin],
     pairs: &[[u32; 2]],
@@ -403,78 +437,54 @@ pub(crate) fn pair_forces<L: ContactLaw>(
     hist: &mut [DVec3],
     pb: &Periodic,
     dt: f64,
-    mut sink: impl FnMut(usize, &[[u32; 2]; LANES], &PairLanes, usize),
+    mut sink: impl FnMut(&[usize; LANES], &PairLanes, usize),
 ) {
+    let n = pairs.len();
+    debug_assert!(n <= CHUNK && consts.len() == n && hist.len() == n);
+    let mut idx = [0u16; CHUNK + LANES];
+    let mut m = 0usize;
     let (p4, pt) = pairs.as_chunks::<LANES>();
-    let (k4, kt) = consts.as_chunks::<LANES>();
+    // Note the touching pairs; zero the histories of the others (branch-free).
+    let mut push = |bits: u32, base: usize, hs: &mut [DVec3]| {
+        for (l, h) in hs.iter_mut().enumerate() {
+            let apart = (bits >> l) & 1;
+            idx[m] = (base + l) as u16;
+            m += (apart ^ 1) as usize;
+            let keep = u64::from(apart).wrapping_sub(1);
+            *h = DVec3::new(
+                f64::from_bits(h.x.to_bits() & keep),
+                f64::from_bits(h.y.to_bits() & keep),
+                f64::from_bits(h.z.to_bits() & keep),
+            );
+        }
+    };
     let (h4, ht) = hist.as_chunks_mut::<LANES>();
-    let mut q = 0;
-    for ((p, k), h) in p4.iter().zip(k4).zip(h4.iter_mut()) {
-        let out = pair_lanes(law, kin, p, k, h, pb, dt);
-        sink(q, p, &out, LANES);
-        q += LANES;
+    for (b, (p, h)) in p4.iter().zip(h4.iter_mut()).enumerate() {
+        push(apart_bits(kin, p, pb), b * LANES, h);
     }
-    let m = pt.len();
-    if m > 0 {
-        let p: [[u32; 2]; LANES] = std::array::from_fn(|l| pt[l.min(m - 1)]);
-        let k: [L::PairConstants; LANES] = std::array::from_fn(|l| kt[l.min(m - 1)]);
-        let mut h: [DVec3; LANES] = std::array::from_fn(|l| ht[l.min(m - 1)]);
-        let out = pair_lanes(law, kin, &p, &k, &mut h, pb, dt);
-        ht.copy_from_slice(&h[..m]);
-        sink(q, &p, &out, m);
+    if !pt.is_empty() {
+        let t = pt.len();
+        let p: [[u32; 2]; LANES] = std::array::from_fn(|l| pt[l.min(t - 1)]);
+        push(apart_bits(kin, &p, pb), n - t, ht);
     }
-}
-
-/// Adds the pair forces of one batch (its first `m` lanes) to the per-particle
-/// sums `acc` (`[force, torque]`), in lane order: `+F` and `−r_i (n × F_t)` on
-/// the first particle, `−F` and `−r_j (n × F_t)` on the second.
-#[inline(always)]
-fn scatter(acc: &mut [[DVec3; 2]], prs: &[[u32; 2]; LANES], out: &PairLanes, m: usize) {
-    let ci = out.c.scale(out.ri);
-    let cj = out.c.scale(out.rj);
-    for (l, pr) in prs.iter().enumerate().take(m) {
-        let f = out.f.lane(l);
-        let ai = &mut acc[pr[0] as usize];
-        ai[0] += f;
-        ai[1] -= ci.lane(l);
-        let aj = &mut acc[pr[1] as usize];
-        aj[0] -= f;
-        aj[1] -= cj.lane(l);
-    }
-}
-
-/// All pair forces, [`LANES`] at a time, summed into `acc` in pair-list order
-/// (the one-thread dense loop).
-#[inline(always)]
-#[allow(
-    clippy::too_many_arguments,
-    reason = "hot inline kernel on plain slices"
-)]
-pub(crate) fn pair_forces_into<L: ContactLaw>(
-    law: &L,
-    kin: &[Kin],
-    pairs: &[[u32; 2]],
-    consts: &[L::PairConstants],
-    hist: &mut [DVec3],
-    pb: &Periodic,
-    dt: f64,
-    acc: &mut [[DVec3; 2]],
-) {
-    let (p4, pt) = pairs.as_chunks::<LANES>();
-    let (k4, kt) = consts.as_chunks::<LANES>();
-    let (h4, ht) = hist.as_chunks_mut::<LANES>();
-    for ((p, k), h) in p4.iter().zip(k4).zip(h4.iter_mut()) {
-        let out = pair_lanes(law, kin, p, k, h, pb, dt);
-        scatter(acc, p, &out, LANES);
-    }
-    let m = pt.len();
-    if m > 0 {
-        let p: [[u32; 2]; LANES] = std::array::from_fn(|l| pt[l.min(m - 1)]);
-        let k: [L::PairConstants; LANES] = std::array::from_fn(|l| kt[l.min(m - 1)]);
-        let mut h: [DVec3; LANES] = std::array::from_fn(|l| ht[l.min(m - 1)]);
-        let out = pair_lanes(law, kin, &p, &k, &mut h, pb, dt);
-        ht.copy_from_slice(&h[..m]);
-        scatter(acc, &p, &out, m);
+    let mut s = 0;
+    while s < m {
+        let e = (s + LANES).min(m);
+        let sel: [usize; LANES] = std::array::from_fn(|l| idx[(s + l).min(e - 1)] as usize);
+        let p = [pairs[sel[0]], pairs[sel[1]], pairs[sel[2]], pairs[sel[3]]];
+        let k = [
+            consts[sel[0]],
+            consts[sel[1]],
+            consts[sel[2]],
+            consts[sel[3]],
+        ];
+        let mut h = [hist[sel[0]], hist[sel[1]], hist[sel[2]], hist[sel[3]]];
+        let res = pair_lanes(law, kin, &p, &k, &mut h, pb, dt);
+        for l in 0..e - s {
+            hist[sel[l]] = h[l];
+        }
+        sink(&sel, &res, e - s);
+        s = e;
     }
 }
 
@@ -548,25 +558,23 @@ mod tests {
             .map(|((p, k), h)| pair_one(law, &kin, p, k, h, &pb, 1e-7))
             .collect();
         let mut lanes = vec![PairForce::default(); pairs.len()];
-        // An odd length exercises the padded last batch.
+        // An odd length exercises padded last batches.
         let m = pairs.len() - 3;
-        pair_forces(
-            law,
-            &kin,
-            &pairs[..m],
-            &k[..m],
-            &mut hv[..m],
-            &pb,
-            1e-7,
-            |q, _, out, len| {
+        for (c, ((p, k), h)) in pairs[..m]
+            .chunks(CHUNK)
+            .zip(k[..m].chunks(CHUNK))
+            .zip(hv[..m].chunks_mut(CHUNK))
+            .enumerate()
+        {
+            pair_chunk(law, &kin, p, k, h, &pb, 1e-7, |q, out, len| {
                 for l in 0..len {
-                    lanes[q + l] = PairForce {
+                    lanes[c * CHUNK + q[l]] = PairForce {
                         f: out.f.lane(l),
                         c: out.c.lane(l),
                     };
                 }
-            },
-        );
+            });
+        }
         let touching = scalar[..m].iter().filter(|f| f.f != DVec3::ZERO).count();
         assert!(
             touching > 100 && touching < m,

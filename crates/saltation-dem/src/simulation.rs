@@ -6,9 +6,7 @@ use rayon::prelude::*;
 use crate::broad_phase::{BroadPhase, BroadPhaseKind};
 use crate::contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 use crate::forcing::{Forcing, ForcingContext, ParticleView};
-use crate::lanes::{
-    Kin, PairForce, Periodic, pair_forces, pair_forces_into, pair_one, pair_one_detail,
-};
+use crate::lanes::{CHUNK, Kin, PairForce, Periodic, pair_chunk, pair_one, pair_one_detail};
 use crate::particles::positive;
 use crate::rolling::{RollConst, RollingResistance};
 use crate::{DemError, Particles, SimBox, Status};
@@ -1129,16 +1127,28 @@ impl<L: ContactLaw> Simulation<L> {
                     let (f, t) = walls(i, &mut self.wall_history[i]);
                     acc[i] = [f, t];
                 }
-                pair_forces_into(
-                    law,
-                    kin,
-                    &self.pairs,
-                    pair_const,
-                    &mut self.history,
-                    &pb,
-                    dt,
-                    acc,
-                );
+                for ((prs, gcs), hs) in self
+                    .pairs
+                    .chunks(CHUNK)
+                    .zip(pair_const.chunks(CHUNK))
+                    .zip(self.history.chunks_mut(CHUNK))
+                {
+                    pair_chunk(law, kin, prs, gcs, hs, &pb, dt, |qs, out, m| {
+                        // Touching pairs only, in pair order (the others add +0).
+                        let ci = out.c.scale(out.ri);
+                        let cj = out.c.scale(out.rj);
+                        for (l, &q) in qs.iter().enumerate().take(m) {
+                            let pr = prs[q];
+                            let f = out.f.lane(l);
+                            let ai = &mut acc[pr[0] as usize];
+                            ai[0] += f;
+                            ai[1] -= ci.lane(l);
+                            let aj = &mut acc[pr[1] as usize];
+                            aj[0] -= f;
+                            aj[1] -= cj.lane(l);
+                        }
+                    });
+                }
                 for ((f, t), a) in force.iter_mut().zip(torque.iter_mut()).zip(acc.iter()) {
                     (*f, *t) = (a[0], a[1]);
                 }
@@ -1169,9 +1179,8 @@ impl<L: ContactLaw> Simulation<L> {
             return;
         }
         if all_awake {
-            // Per-pair forces LANES at a time (SIMD); bit-identical per pair to
-            // the scalar kernel and to the serial path.
-            const CHUNK: usize = 512;
+            // Per-pair forces, touching pairs LANES at a time (SIMD); bit-identical
+            // per pair to the scalar kernel and to the serial path.
             (
                 self.pairs.par_chunks(CHUNK),
                 pair_const.par_chunks(CHUNK),
@@ -1180,9 +1189,10 @@ impl<L: ContactLaw> Simulation<L> {
             )
                 .into_par_iter()
                 .for_each(|(prs, gcs, hs, outs)| {
-                    pair_forces(law, kin, prs, gcs, hs, &pb, dt, |q, _, out, m| {
-                        for (l, o) in outs[q..q + m].iter_mut().enumerate() {
-                            *o = PairForce {
+                    outs.fill(PairForce::default());
+                    pair_chunk(law, kin, prs, gcs, hs, &pb, dt, |qs, out, m| {
+                        for (l, &q) in qs.iter().enumerate().take(m) {
+                            outs[q] = PairForce {
                                 f: out.f.lane(l),
                                 c: out.c.lane(l),
                             };

@@ -78,7 +78,7 @@ fn collide(d1: f64, d2: f64, dt: f64, phase: f64) -> (f64, f64, f64, f64) {
 fn min_contact_time_is_the_contact_time_of_the_two_lightest_grains() {
     for (d1, d2) in [(0.55 * D, 0.55 * D), (0.55 * D, D), (D, D)] {
         let (_, _, ratio, min_tc) = collide(d1, d2, 1e-6, 0.5);
-        assert_eq!(min_tc / 1e-6, ratio, "{d1} {d2}");
+        assert_eq!((min_tc / 1e-6).to_bits(), ratio.to_bits(), "{d1} {d2}");
     }
 }
 
