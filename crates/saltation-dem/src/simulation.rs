@@ -703,16 +703,25 @@ impl<L: ContactLaw> Simulation<L> {
                 &p.radius[..n],
             );
             let kin = &mut self.kin[..n];
-            let mut d2 = 0.0f64;
+            // Four running maxima break the loop-carried dependency (max is exact,
+            // so the result does not depend on the grouping).
+            let mut m4 = [0.0f64; 4];
             for i in 0..n {
-                // half_kick with its factors precomputed (the same products).
+                // half_kick with its factors precomputed (the same products);
+                // new values kept in registers (no reload of what was just stored).
                 let [qm, qi] = kf[i];
-                v[i] += f[i] * qm;
-                w[i] += t[i] * qi;
-                x[i] = b.wrap(x[i] + v[i] * dt);
-                d2 = d2.max(b.minimum_image(x[i] - xr[i]).length_squared());
-                kin[i] = Kin::new(x[i], r[i], v[i], w[i]);
+                let vi = v[i] + f[i] * qm;
+                let wi = w[i] + t[i] * qi;
+                let xi = b.wrap(x[i] + vi * dt);
+                (x[i], v[i], w[i]) = (xi, vi, wi);
+                let dd = b.minimum_image(xi - xr[i]).length_squared();
+                let slot = &mut m4[i & 3];
+                if dd > *slot {
+                    *slot = dd;
+                }
+                kin[i] = Kin::new(xi, r[i], vi, wi);
             }
+            let d2 = m4[0].max(m4[1]).max(m4[2].max(m4[3]));
             self.kin_fresh = true;
             self.kin_stale = false;
             d2
