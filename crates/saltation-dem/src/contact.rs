@@ -252,13 +252,15 @@ impl ContactLaw for LinearSpringDashpot {
             .iter()
             .enumerate()
             .fold(0, |b, (l, a)| b | (u32::from(*a) << l));
-        if slide.to_bitmask() & active_bits != 0 {
-            // Sliding lanes have ft2 > cap² ≥ 0, so the scalar `ft2 > 0` test holds there.
-            let fs = ft.scale(cap / ft2.sqrt());
-            let xs = fs.add(vt.scale(gt)).neg().scale(F::splat(self.inv_kt));
-            ft = V3::select(slide, fs, ft);
-            xi = V3::select(slide, xs, xi);
-        }
+        // A quarter of the contacts of a settled bed slide, in more than half the
+        // batches: computing the capped values always is cheaper than the
+        // unpredictable branch. Sliding lanes have ft2 > cap² ≥ 0, so the
+        // scalar `ft2 > 0` test holds there; the other lanes' values (possibly
+        // 0/0) are not selected.
+        let fs = ft.scale(cap / ft2.sqrt());
+        let xs = fs.add(vt.scale(gt)).neg().scale(F::splat(self.inv_kt));
+        ft = V3::select(slide, fs, ft);
+        xi = V3::select(slide, xs, xi);
         if active_bits == (1 << LANES) - 1 {
             *history = std::array::from_fn(|l| xi.lane(l));
         } else {
