@@ -64,7 +64,7 @@ def main():
     subprocess.run(["cargo", "build", "--release", "-q", "-p", "saltation-dem", "--example", "bed_bench"], cwd=ROOT, check=True)
     ours_cmd = [os.path.join(ROOT, "target", "release", "examples", "bed_bench"), "--particles", str(len(rows)),
                 "--steps", str(args.steps), "--warmup", str(args.warmup), "--threads", "1", "--bed", args.bed, "--json"]
-    lmp_rates, our_rates = [], []
+    lmp_rates, our_rates, lmp_cpu_rates, our_cpu_rates = [], [], [], []
     for _ in range(args.repeat):
         out = subprocess.run(lmp_cmd, capture_output=True, text=True, env=env, cwd=tmp)
         if out.returncode != 0:
@@ -72,8 +72,14 @@ def main():
         loops = re.findall(r"Loop time of ([0-9.eE+-]+) on 1 procs for (\d+) steps with (\d+) atoms", out.stdout)
         t, n_steps, n_atoms = loops[-1]
         lmp_rates.append(int(n_atoms) * int(n_steps) / float(t))
+        # LAMMPS prints the CPU share of the loop ("98.7% CPU use"): its rate per CPU-second.
+        cpu = re.findall(r"([0-9.]+)% CPU use", out.stdout)
+        if cpu:
+            lmp_cpu_rates.append(lmp_rates[-1] / (float(cpu[-1]) / 100.0))
         ours = json.loads(subprocess.run(ours_cmd, capture_output=True, text=True, check=True, env=env).stdout.strip().splitlines()[-1])
         our_rates.append(ours["particle_steps_per_s"])
+        if ours.get("particle_steps_per_cpu_s"):
+            our_cpu_rates.append(ours["particle_steps_per_cpu_s"])
     res = {
         "particles": len(rows), "steps": args.steps, "dt": dt, "repeat": args.repeat,
         "lammps_particle_steps_per_s": statistics.median(lmp_rates),
@@ -81,6 +87,11 @@ def main():
         "ratio_ours_over_lammps": statistics.median(our_rates) / statistics.median(lmp_rates),
         "lammps_runs": lmp_rates, "ours_runs": our_rates, "threads": 1,
     }
+    if lmp_cpu_rates and our_cpu_rates:
+        # Less sensitive to other load on the machine: rates per CPU-second of each process.
+        res["lammps_particle_steps_per_cpu_s"] = statistics.median(lmp_cpu_rates)
+        res["ours_particle_steps_per_cpu_s"] = statistics.median(our_cpu_rates)
+        res["ratio_per_cpu_s"] = res["ours_particle_steps_per_cpu_s"] / res["lammps_particle_steps_per_cpu_s"]
     print(json.dumps(res))
 
 if __name__ == "__main__":
