@@ -6,7 +6,9 @@ use rayon::prelude::*;
 use crate::broad_phase::{BroadPhase, BroadPhaseKind};
 use crate::contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 use crate::forcing::{Forcing, ForcingContext, ParticleView};
+use crate::lanes::{CHUNK, Kin, PairForce, Periodic, pair_chunk, pair_one, pair_one_detail};
 use crate::particles::positive;
+use crate::rolling::{RollConst, RollingResistance};
 use crate::{DemError, Particles, SimBox, Status};
 
 /// Hard lower limit of `tc / dt` (saltation_physics.md §4).
@@ -62,22 +64,6 @@ pub struct SimConfig {
     pub sleep: Option<SleepConfig>,
 }
 
-/// Kinematics of one particle, packed for the pair kernel.
-#[derive(Debug, Clone, Copy, Default)]
-struct Kin {
-    x: DVec3,
-    r: f64,
-    v: DVec3,
-    w: DVec3,
-}
-
-/// Force of one pair on its first particle, and `n × F_t`.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub(crate) struct PairForce {
-    pub f: DVec3,
-    pub c: DVec3,
-}
-
 /// A soft-sphere DEM simulation (velocity Verlet, persistent Verlet pair list).
 ///
 /// One step, in the order of decisions.md D8, is
@@ -129,9 +115,14 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     wall_candidate: Vec<bool>,
     wall_candidates: Vec<u32>,
     kin_stale: bool,
+    /// The all-awake drift packed `kin` for the next force evaluation.
+    kin_fresh: bool,
     pair_mark: Vec<u32>,
+    /// `[dt / (2 m), dt / (2 I)]` per particle: the factors `half_kick` computes.
+    kick_factors: Vec<[f64; 2]>,
+    /// Force and torque sums of the one-thread dense pair loop.
+    acc: Vec<[DVec3; 2]>,
     mark_epoch: u32,
-    acc: Vec<(DVec3, DVec3)>,
     wall_const: Vec<L::PairConstants>,
     // Per particle: pairs it belongs to (pair index << 1 | side), in pair order.
     csr_offset: Vec<u32>,
@@ -151,6 +142,16 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub(crate) rebuilds: u64,
     new_pairs: Vec<[u32; 2]>,
     new_history: Vec<DVec3>,
+    /// Rolling resistance (off when `None`) and its per-contact state.
+    pub(crate) rolling: Option<RollingResistance>,
+    /// Rolling springs, one per pair (empty while rolling resistance is off).
+    pub(crate) roll_history: Vec<DVec3>,
+    /// Rolling springs against the bottom and top walls.
+    pub(crate) wall_roll_history: Vec<[DVec3; 2]>,
+    roll_const: Vec<RollConst>,
+    wall_roll_const: Vec<RollConst>,
+    pair_roll: Vec<DVec3>,
+    new_roll_history: Vec<DVec3>,
     wake_list: Vec<u32>,
 }
 
@@ -176,7 +177,7 @@ fn wall_contact<L: ContactLaw>(
     w: DVec3,
     r: f64,
     hist: &mut DVec3,
-) -> (DVec3, DVec3) {
+) -> (DVec3, DVec3, f64) {
     let vc = v + w.cross(-r * normal);
     let vn = vc.dot(normal);
     let vt = vc - vn * normal;
@@ -188,7 +189,7 @@ fn wall_contact<L: ContactLaw>(
         dt,
     };
     let (fnm, ft) = law.force(&c, k, hist);
-    (fnm * normal + ft, -r * normal.cross(ft))
+    (fnm * normal + ft, -r * normal.cross(ft), fnm)
 }
 
 impl<L: ContactLaw> Simulation<L> {
@@ -293,9 +294,11 @@ impl<L: ContactLaw> Simulation<L> {
             wall_candidate: Vec::new(),
             wall_candidates: Vec::new(),
             kin_stale: true,
+            kin_fresh: false,
             pair_mark: Vec::new(),
-            mark_epoch: 0,
             acc: Vec::new(),
+            kick_factors: Vec::new(),
+            mark_epoch: 0,
             wall_const,
             csr_offset: Vec::new(),
             csr_entry: Vec::new(),
@@ -309,6 +312,13 @@ impl<L: ContactLaw> Simulation<L> {
             rebuilds: 0,
             new_pairs: Vec::new(),
             new_history: Vec::new(),
+            rolling: None,
+            roll_history: Vec::new(),
+            wall_roll_history: Vec::new(),
+            roll_const: Vec::new(),
+            wall_roll_const: Vec::new(),
+            pair_roll: Vec::new(),
+            new_roll_history: Vec::new(),
             wake_list: Vec::new(),
         })
     }
@@ -327,6 +337,7 @@ impl<L: ContactLaw> Simulation<L> {
         self.need_rebuild = true;
         self.sets_dirty = true;
         self.kin_stale = true;
+        self.kick_factors.clear();
         &mut self.particles
     }
 
@@ -349,6 +360,54 @@ impl<L: ContactLaw> Simulation<L> {
     /// Reference contact time used for the time-step check.
     pub fn contact_time(&self) -> f64 {
         self.contact_time
+    }
+    /// Contact time of the smallest pair present: the two lightest grains
+    /// (effective mass `m_a m_b / (m_a + m_b)`, effective radius of the two, at
+    /// 1 m/s for speed-dependent laws). For the linear law, whose contact time
+    /// depends on the effective mass only, this is the smallest contact time of
+    /// any grain pair (a grain on a wall has the larger `m_eff = m`). The time-step
+    /// rule `tc / dt ≥ 8` applies to [`contact_time`](Self::contact_time) (the
+    /// mean-radius pair, saltation_physics.md §4); this one says how finely the
+    /// smallest grains' collisions are resolved (docs/validation.md). A single
+    /// grain gives its wall contact time.
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// use saltation_dem::{ContactLaw, LinearSpringDashpot, Particles, SimBox, SimConfig, Simulation};
+    /// let d = 2e-4;
+    /// let mut p = Particles::new();
+    /// // Seven D-grains and two 0.55 D grains (the mean-radius pair passes the rule).
+    /// for i in 0..9 {
+    ///     let r = if i % 4 == 1 { 0.275 * d } else { 0.5 * d };
+    ///     p.push(DVec3::new((1.0 + 2.0 * i as f64) * d, d, 5.0 * d), r, 2650.0)?;
+    /// }
+    /// let law = LinearSpringDashpot::new(500.0, 0.9, 0.5)?;
+    /// let config = SimConfig { dt: Some(1e-6), ..SimConfig::default() };
+    /// let sim = Simulation::new(p, SimBox::new(20.0 * d, 10.0 * d, 10.0 * d)?, law, config)?;
+    /// assert!(sim.contact_time() / sim.dt() > 8.0);
+    /// let m = sim.particles().mass()[1];
+    /// assert_eq!(sim.min_contact_time(), law.contact_time(0.5 * m, 0.5 * 0.275 * d, 1.0));
+    /// assert!(sim.min_contact_time() / sim.dt() < 5.0); // 0.55 D grains: tc/dt ≈ 4.3
+    /// # Ok::<(), saltation_dem::DemError>(())
+    /// ```
+    pub fn min_contact_time(&self) -> f64 {
+        let p = &self.particles;
+        // The two lightest grains (ties: lowest index first).
+        let (mut a, mut b) = (usize::MAX, usize::MAX);
+        for (i, m) in p.mass.iter().enumerate() {
+            if a == usize::MAX || *m < p.mass[a] {
+                b = a;
+                a = i;
+            } else if b == usize::MAX || *m < p.mass[b] {
+                b = i;
+            }
+        }
+        if b == usize::MAX {
+            return self.law.contact_time(p.mass[a], p.radius[a], 1.0);
+        }
+        let (ma, mb, ra, rb) = (p.mass[a], p.mass[b], p.radius[a], p.radius[b]);
+        self.law
+            .contact_time(ma * mb / (ma + mb), ra * rb / (ra + rb), 1.0)
     }
     /// Simulated time.
     pub fn time(&self) -> f64 {
@@ -379,6 +438,49 @@ impl<L: ContactLaw> Simulation<L> {
         self.sleep = sleep;
         self.sets_dirty = true;
     }
+    /// Switches rolling resistance on (with this model) or off. Switching it on
+    /// starts every rolling spring at zero; switching it off drops them.
+    pub fn set_rolling_resistance(&mut self, rolling: Option<RollingResistance>) {
+        self.rolling = rolling;
+        self.roll_history.clear();
+        self.wall_roll_history.clear();
+        if rolling.is_some() {
+            self.roll_history.resize(self.pairs.len(), DVec3::ZERO);
+            self.wall_roll_history
+                .resize(self.particles.len(), [DVec3::ZERO; 2]);
+        }
+        self.derive_roll_data();
+    }
+    /// The rolling-resistance model, if it is on.
+    pub fn rolling_resistance(&self) -> Option<&RollingResistance> {
+        self.rolling.as_ref()
+    }
+    /// Rolling springs (torque, N m), one per entry of [`pairs`](Self::pairs);
+    /// empty while rolling resistance is off.
+    pub fn rolling_histories(&self) -> &[DVec3] {
+        &self.roll_history
+    }
+
+    /// Rolling-resistance constants of the current pairs and walls.
+    pub(crate) fn derive_roll_data(&mut self) {
+        self.roll_const.clear();
+        self.wall_roll_const.clear();
+        self.pair_roll.clear();
+        let Some(rr) = self.rolling else { return };
+        let p = &self.particles;
+        let g = |i: usize| (p.mass[i], p.radius[i], p.inertia[i]);
+        self.roll_const.extend(
+            self.pairs
+                .iter()
+                .map(|[i, j]| rr.pair_constants(g(*i as usize), g(*j as usize))),
+        );
+        self.wall_roll_const
+            .extend((0..p.len()).map(|i| rr.wall_constants(p.mass[i], p.radius[i], p.inertia[i])));
+        self.pair_roll.resize(self.pairs.len(), DVec3::ZERO);
+        self.roll_history.resize(self.pairs.len(), DVec3::ZERO);
+        self.wall_roll_history.resize(p.len(), [DVec3::ZERO; 2]);
+    }
+
     /// Indices of the awake particles (ascending).
     pub fn awake(&mut self) -> &[u32] {
         self.refresh_sets();
@@ -464,6 +566,9 @@ impl<L: ContactLaw> Simulation<L> {
         self.wall_const
             .extend((k..n).map(|i| law.pair_constants(p.mass[i], p.radius[i])));
         self.x_ref.resize(n, DVec3::ZERO);
+        if self.rolling.is_some() {
+            self.wall_roll_history.resize(n, [DVec3::ZERO; 2]);
+        }
         self.need_rebuild = true;
         self.kin_stale = true;
     }
@@ -517,6 +622,21 @@ impl<L: ContactLaw> Simulation<L> {
         }
     }
 
+    /// Brings `kick_factors` up to date with the particle arrays.
+    fn ensure_kick_factors(&mut self) {
+        let p = &self.particles;
+        if self.kick_factors.len() != p.len() {
+            let hdt = 0.5 * self.dt;
+            self.kick_factors.clear();
+            self.kick_factors.extend(
+                p.mass
+                    .iter()
+                    .zip(&p.inertia)
+                    .map(|(m, i)| [hdt / m, hdt / i]),
+            );
+        }
+    }
+
     #[inline]
     fn sparse(&self) -> bool {
         self.awake.len() * 4 < self.particles.len()
@@ -530,6 +650,9 @@ impl<L: ContactLaw> Simulation<L> {
         let dt = self.dt;
         let b = self.sim_box;
         let sparse = self.sparse();
+        if !sparse {
+            self.ensure_kick_factors();
+        }
         let p = &mut self.particles;
         let kernel = |x: &mut DVec3,
                       v: &mut DVec3,
@@ -561,24 +684,54 @@ impl<L: ContactLaw> Simulation<L> {
             }
             d2
         } else if rayon::current_num_threads() == 1 && self.awake.len() == p.position.len() {
-            // One thread, everyone awake: a plain zipped loop (same arithmetic per particle).
-            let mut d2 = 0.0f64;
-            for (((((((x, v), w), f), t), m), inertia), xr) in p
-                .position
-                .iter_mut()
-                .zip(p.velocity.iter_mut())
-                .zip(p.angular_velocity.iter_mut())
-                .zip(&p.force)
-                .zip(&p.torque)
-                .zip(&p.mass)
-                .zip(&p.inertia)
-                .zip(&self.x_ref)
-            {
-                d2 = d2.max(kernel(x, v, w, *f, *t, *m, *inertia, *xr));
+            // One thread, everyone awake: a plain zipped loop (same arithmetic per
+            // particle) that also packs the pair kernel's kinematics.
+            let n = p.position.len();
+            if self.kin.len() != n {
+                self.kin.resize(n, Kin::default());
             }
+            let kf = &self.kick_factors[..n];
+            let (x, v, w) = (
+                &mut p.position[..n],
+                &mut p.velocity[..n],
+                &mut p.angular_velocity[..n],
+            );
+            let (f, t, xr, r) = (
+                &p.force[..n],
+                &p.torque[..n],
+                &self.x_ref[..n],
+                &p.radius[..n],
+            );
+            let kin = &mut self.kin[..n];
+            // Four running maxima break the loop-carried dependency (max is exact,
+            // so the result does not depend on the grouping).
+            let mut m4 = [0.0f64; 4];
+            for i in 0..n {
+                // half_kick with its factors precomputed (the same products);
+                // new values kept in registers (no reload of what was just stored).
+                let [qm, qi] = kf[i];
+                let vi = v[i] + f[i] * qm;
+                let wi = w[i] + t[i] * qi;
+                let xi = b.wrap(x[i] + vi * dt);
+                (x[i], v[i], w[i]) = (xi, vi, wi);
+                let dd = b.minimum_image(xi - xr[i]).length_squared();
+                let slot = &mut m4[i & 3];
+                if dd > *slot {
+                    *slot = dd;
+                }
+                kin[i] = Kin::new(xi, r[i], vi, wi);
+            }
+            let d2 = m4[0].max(m4[1]).max(m4[2].max(m4[3]));
+            self.kin_fresh = true;
+            self.kin_stale = false;
             d2
         } else {
-            (
+            let all_awake = self.awake.len() == p.position.len();
+            if self.kin.len() != p.position.len() {
+                self.kin.resize(p.position.len(), Kin::default());
+                self.kin_stale = true;
+            }
+            let d2 = (
                 p.position.par_iter_mut(),
                 p.velocity.par_iter_mut(),
                 p.angular_velocity.par_iter_mut(),
@@ -588,17 +741,28 @@ impl<L: ContactLaw> Simulation<L> {
                 p.inertia.par_iter(),
                 self.x_ref.par_iter(),
                 p.status.par_iter(),
+                self.kin.par_iter_mut(),
+                p.radius.par_iter(),
             )
                 .into_par_iter()
                 .with_min_len(1024)
-                .map(|(x, v, w, f, t, m, inertia, xr, s)| {
+                .map(|(x, v, w, f, t, m, inertia, xr, s, k, r)| {
                     if s.is_awake() {
-                        kernel(x, v, w, *f, *t, *m, *inertia, *xr)
+                        let d = kernel(x, v, w, *f, *t, *m, *inertia, *xr);
+                        if all_awake {
+                            *k = Kin::new(*x, *r, *v, *w);
+                        }
+                        d
                     } else {
                         0.0
                     }
                 })
-                .reduce(|| 0.0, f64::max)
+                .reduce(|| 0.0, f64::max);
+            self.kin_fresh = all_awake;
+            if all_awake {
+                self.kin_stale = false;
+            }
+            d2
         };
         self.max_disp2 = self.max_disp2.max(d2);
         self.time += self.dt;
@@ -629,6 +793,12 @@ impl<L: ContactLaw> Simulation<L> {
         // Carry the tangential histories over (both lists are sorted).
         self.new_history.clear();
         self.new_history.resize(self.new_pairs.len(), DVec3::ZERO);
+        let roll = self.rolling.is_some() && self.roll_history.len() == self.pairs.len();
+        self.new_roll_history.clear();
+        if roll {
+            self.new_roll_history
+                .resize(self.new_pairs.len(), DVec3::ZERO);
+        }
         let mut k = 0;
         for (q, pr) in self.new_pairs.iter().enumerate() {
             while k < self.pairs.len() && self.pairs[k] < *pr {
@@ -636,10 +806,18 @@ impl<L: ContactLaw> Simulation<L> {
             }
             if k < self.pairs.len() && self.pairs[k] == *pr {
                 self.new_history[q] = self.history[k];
+                if roll {
+                    self.new_roll_history[q] = self.roll_history[k];
+                }
             }
         }
         std::mem::swap(&mut self.pairs, &mut self.new_pairs);
         std::mem::swap(&mut self.history, &mut self.new_history);
+        if roll {
+            std::mem::swap(&mut self.roll_history, &mut self.new_roll_history);
+        } else {
+            self.roll_history.clear();
+        }
         self.derive_pair_data();
         self.x_ref.clear();
         self.x_ref.extend_from_slice(&self.particles.position);
@@ -702,6 +880,7 @@ impl<L: ContactLaw> Simulation<L> {
             *cj += 1;
         }
         self.wake_list.clear();
+        self.derive_roll_data();
         self.sets_dirty = true;
     }
 
@@ -777,21 +956,18 @@ impl<L: ContactLaw> Simulation<L> {
         let wall_const = &self.wall_const;
         // Force of pair q on its first particle and n × F_t.
         // Pack the kinematics the pair kernel reads (one cache-friendly record per particle).
-        let pack = |i: usize| Kin {
-            x: pos[i],
-            r: rad[i],
-            v: vel[i],
-            w: ang[i],
-        };
-        if self.kin_stale || self.kin.len() != n_particles || self.awake.len() * 4 >= n_particles {
+        let pack = |i: usize| Kin::new(pos[i], rad[i], vel[i], ang[i]);
+        let fresh = std::mem::take(&mut self.kin_fresh);
+        let all_awake = self.awake.len() == n_particles;
+        if all_awake && fresh && !self.kin_stale && self.kin.len() == n_particles {
+            // The all-awake drift packed the records already.
+        } else if self.kin_stale
+            || self.kin.len() != n_particles
+            || self.awake.len() * 4 >= n_particles
+        {
             self.kin.resize(n_particles, Kin::default());
             for ((((k, x), r), v), w) in self.kin.iter_mut().zip(pos).zip(rad).zip(vel).zip(ang) {
-                *k = Kin {
-                    x: *x,
-                    r: *r,
-                    v: *v,
-                    w: *w,
-                };
+                *k = Kin::new(*x, *r, *v, *w);
             }
             self.kin_stale = false;
         } else {
@@ -803,47 +979,9 @@ impl<L: ContactLaw> Simulation<L> {
         let kin = &self.kin;
         let (lx, lz) = (b.lx(), b.lz());
         let (hx, hz) = (0.5 * lx, 0.5 * lz);
+        let pb = Periodic { lx, lz, hx, hz };
         let pair_kernel = |pr: &[u32; 2], gc: &L::PairConstants, h: &mut DVec3| -> PairForce {
-            let (a, c) = (&kin[pr[0] as usize], &kin[pr[1] as usize]);
-            let mut d = a.x - c.x;
-            // Minimum image (inlined with hoisted constants; same result as SimBox::minimum_image).
-            if d.x > hx {
-                d.x -= lx;
-            } else if d.x < -hx {
-                d.x += lx;
-            }
-            if d.z > hz {
-                d.z -= lz;
-            } else if d.z < -hz {
-                d.z += lz;
-            }
-            let (ri, rj) = (a.r, c.r);
-            let rs = ri + rj;
-            let dist2 = d.length_squared();
-            if dist2 >= rs * rs {
-                *h = DVec3::ZERO;
-                return PairForce::default();
-            }
-            let dist = dist2.sqrt();
-            let n = if dist > 0.0 {
-                d * (1.0 / dist)
-            } else {
-                DVec3::Y
-            };
-            let vr = a.v - c.v - (ri * a.w + rj * c.w).cross(n);
-            let vn = vr.dot(n);
-            let k = ContactKinematics {
-                overlap: rs - dist,
-                normal: n,
-                normal_speed: vn,
-                tangential_velocity: vr - vn * n,
-                dt,
-            };
-            let (fnm, ft) = law.force(&k, gc, h);
-            PairForce {
-                f: fnm * n + ft,
-                c: n.cross(ft),
-            }
+            pair_one(law, kin, pr, gc, h, &pb, dt)
         };
         let ly = b.ly();
         let top = b.top_wall();
@@ -854,7 +992,7 @@ impl<L: ContactLaw> Simulation<L> {
             let mut t = DVec3::ZERO;
             let ob = r - x.y;
             if ob > 0.0 {
-                let (wf, wt) =
+                let (wf, wt, _) =
                     wall_contact(law, &wall_const[i], dt, ob, DVec3::Y, v, w, r, &mut wh[0]);
                 f += wf;
                 t += wt;
@@ -864,7 +1002,7 @@ impl<L: ContactLaw> Simulation<L> {
             if top {
                 let ot = x.y + r - ly;
                 if ot > 0.0 {
-                    let (wf, wt) = wall_contact(
+                    let (wf, wt, _) = wall_contact(
                         law,
                         &wall_const[i],
                         dt,
@@ -883,37 +1021,145 @@ impl<L: ContactLaw> Simulation<L> {
             }
             (f, t)
         };
-        let all_awake = self.awake.len() == n_particles;
+        if self.rolling.is_some() {
+            // Rolling resistance: per pair (scalar kernel plus rolling torque), then
+            // a per-particle gather in pair order; the same for any thread count.
+            let roll_const = &self.roll_const;
+            let wall_roll_const = &self.wall_roll_const;
+            (
+                self.pairs.par_iter(),
+                pair_const.par_iter(),
+                self.history.par_iter_mut(),
+                self.pair_force.par_iter_mut(),
+                roll_const.par_iter(),
+                self.roll_history.par_iter_mut(),
+                self.pair_roll.par_iter_mut(),
+            )
+                .into_par_iter()
+                .with_min_len(512)
+                .for_each(|(pr, gc, h, out, rc, rh, ro)| {
+                    let (i, j) = (pr[0] as usize, pr[1] as usize);
+                    if all_awake || st[i].is_awake() || st[j].is_awake() {
+                        let (pf, contact) = pair_one_detail(law, kin, pr, gc, h, &pb, dt);
+                        *out = pf;
+                        *ro = match contact {
+                            Some((fnm, n)) => {
+                                RollingResistance::torque(rc, n, ang[i] - ang[j], fnm, dt, rh)
+                            }
+                            None => {
+                                *rh = DVec3::ZERO;
+                                DVec3::ZERO
+                            }
+                        };
+                    }
+                });
+            let (pf, ro) = (&self.pair_force, &self.pair_roll);
+            let (off, ent) = (&self.csr_offset, &self.csr_entry);
+            let wall_candidate = &self.wall_candidate;
+            (
+                force.par_iter_mut(),
+                torque.par_iter_mut(),
+                self.wall_history.par_iter_mut(),
+                self.wall_roll_history.par_iter_mut(),
+            )
+                .into_par_iter()
+                .with_min_len(512)
+                .enumerate()
+                .for_each(|(i, (fo, to, wh, wrh))| {
+                    if !(all_awake || st[i].is_awake()) {
+                        return;
+                    }
+                    let (x, v, w, r) = (pos[i], vel[i], ang[i], rad[i]);
+                    let mut f = DVec3::ZERO;
+                    let mut t = DVec3::ZERO;
+                    if wall_candidate[i] {
+                        let walls_of =
+                            [(r - x.y, DVec3::Y, true), (x.y + r - ly, DVec3::NEG_Y, top)];
+                        for (s, (ov, nrm, on)) in walls_of.into_iter().enumerate() {
+                            if on && ov > 0.0 {
+                                let (wf, wt, fnm) = wall_contact(
+                                    law,
+                                    &wall_const[i],
+                                    dt,
+                                    ov,
+                                    nrm,
+                                    v,
+                                    w,
+                                    r,
+                                    &mut wh[s],
+                                );
+                                f += wf;
+                                t += wt;
+                                t += RollingResistance::torque(
+                                    &wall_roll_const[i],
+                                    nrm,
+                                    w,
+                                    fnm,
+                                    dt,
+                                    &mut wrh[s],
+                                );
+                            } else {
+                                wh[s] = DVec3::ZERO;
+                                wrh[s] = DVec3::ZERO;
+                            }
+                        }
+                    }
+                    for &e in &ent[off[i] as usize..off[i + 1] as usize] {
+                        let q = (e >> 1) as usize;
+                        let p = &pf[q];
+                        if e & 1 == 0 {
+                            f += p.f;
+                            t -= r * p.c;
+                            t += ro[q];
+                        } else {
+                            f -= p.f;
+                            t -= r * p.c;
+                            t -= ro[q];
+                        }
+                    }
+                    (*fo, *to) = (f, t);
+                });
+            return;
+        }
         let serial = rayon::current_num_threads() == 1 || self.awake.len() * 4 < n_particles;
         if serial {
             // Walls, then pairs in pair-list order, scattered to both particles: per
             // particle this is the same sequence of additions as the parallel gather.
             if all_awake {
+                // Walls of the wall candidates, then the pairs LANES at a time
+                // (SIMD), scattered in pair-list order.
                 let acc = &mut self.acc;
                 acc.clear();
-                acc.extend(
-                    self.wall_history
-                        .iter_mut()
-                        .enumerate()
-                        .map(|(i, wh)| walls(i, wh)),
-                );
-                for ((pr, h), gc) in self
+                acc.resize(n_particles, [DVec3::ZERO; 2]);
+                for &i in &self.wall_candidates {
+                    let i = i as usize;
+                    let (f, t) = walls(i, &mut self.wall_history[i]);
+                    acc[i] = [f, t];
+                }
+                for ((prs, gcs), hs) in self
                     .pairs
-                    .iter()
-                    .zip(self.history.iter_mut())
-                    .zip(pair_const.iter())
+                    .chunks(CHUNK)
+                    .zip(pair_const.chunks(CHUNK))
+                    .zip(self.history.chunks_mut(CHUNK))
                 {
-                    let pf = pair_kernel(pr, gc, h);
-                    let (i, j) = (pr[0] as usize, pr[1] as usize);
-                    let ai = &mut acc[i];
-                    ai.0 += pf.f;
-                    ai.1 -= kin[i].r * pf.c;
-                    let aj = &mut acc[j];
-                    aj.0 -= pf.f;
-                    aj.1 -= kin[j].r * pf.c;
+                    pair_chunk(law, kin, prs, gcs, hs, &pb, dt, |qs, out, m| {
+                        // Touching pairs only, in pair order (the others add +0).
+                        let ci = out.c.scale(out.ri);
+                        let cj = out.c.scale(out.rj);
+                        for (l, &q) in qs.iter().enumerate().take(m) {
+                            let pr = prs[q];
+                            let f = out.f.lane(l);
+                            let ai = &mut acc[pr[0] as usize];
+                            ai[0] += f;
+                            ai[1] -= ci.lane(l);
+                            let aj = &mut acc[pr[1] as usize];
+                            aj[0] -= f;
+                            aj[1] -= cj.lane(l);
+                        }
+                    });
                 }
                 for ((f, t), a) in force.iter_mut().zip(torque.iter_mut()).zip(acc.iter()) {
-                    (*f, *t) = *a;
+                    (*f, *t) = (a[0], a[1]);
                 }
             } else {
                 for &i in &self.awake {
@@ -941,19 +1187,42 @@ impl<L: ContactLaw> Simulation<L> {
             }
             return;
         }
-        (
-            self.pairs.par_iter(),
-            pair_const.par_iter(),
-            self.history.par_iter_mut(),
-            self.pair_force.par_iter_mut(),
-        )
-            .into_par_iter()
-            .with_min_len(512)
-            .for_each(|(pr, gc, h, out)| {
-                if all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake() {
-                    *out = pair_kernel(pr, gc, h);
-                }
-            });
+        if all_awake {
+            // Per-pair forces, touching pairs LANES at a time (SIMD); bit-identical
+            // per pair to the scalar kernel and to the serial path.
+            (
+                self.pairs.par_chunks(CHUNK),
+                pair_const.par_chunks(CHUNK),
+                self.history.par_chunks_mut(CHUNK),
+                self.pair_force.par_chunks_mut(CHUNK),
+            )
+                .into_par_iter()
+                .for_each(|(prs, gcs, hs, outs)| {
+                    outs.fill(PairForce::default());
+                    pair_chunk(law, kin, prs, gcs, hs, &pb, dt, |qs, out, m| {
+                        for (l, &q) in qs.iter().enumerate().take(m) {
+                            outs[q] = PairForce {
+                                f: out.f.lane(l),
+                                c: out.c.lane(l),
+                            };
+                        }
+                    });
+                });
+        } else {
+            (
+                self.pairs.par_iter(),
+                pair_const.par_iter(),
+                self.history.par_iter_mut(),
+                self.pair_force.par_iter_mut(),
+            )
+                .into_par_iter()
+                .with_min_len(512)
+                .for_each(|(pr, gc, h, out)| {
+                    if st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake() {
+                        *out = pair_kernel(pr, gc, h);
+                    }
+                });
+        }
         // Gather per particle: walls first, then pairs in pair-list order.
         let pf = &self.pair_force;
         let (off, ent) = (&self.csr_offset, &self.csr_entry);
@@ -1053,23 +1322,47 @@ impl<L: ContactLaw> Simulation<L> {
                 );
             }
         } else {
-            (
-                p.velocity.par_iter_mut(),
-                p.angular_velocity.par_iter_mut(),
-                p.force.par_iter(),
-                p.torque.par_iter(),
-                p.mass.par_iter(),
-                p.inertia.par_iter(),
-                p.status.par_iter(),
-            )
-                .into_par_iter()
-                .with_min_len(1024)
-                .for_each(|(v, w, f, t, m, inertia, s)| {
-                    if all_awake || s.is_awake() {
-                        half_kick(v, w, *f, *t, *m, *inertia, hdt);
+            // half_kick with its factors precomputed (the same products).
+            self.ensure_kick_factors();
+            let p = &mut self.particles;
+            let kf = &self.kick_factors;
+            if rayon::current_num_threads() == 1 {
+                let n = p.len();
+                let (v, w, f, t, st) = (
+                    &mut p.velocity[..n],
+                    &mut p.angular_velocity[..n],
+                    &p.force[..n],
+                    &p.torque[..n],
+                    &p.status[..n],
+                );
+                let kf = &kf[..n];
+                for i in 0..n {
+                    if all_awake || st[i].is_awake() {
+                        let [qm, qi] = kf[i];
+                        v[i] += f[i] * qm;
+                        w[i] += t[i] * qi;
                     }
-                });
+                }
+            } else {
+                (
+                    p.velocity.par_iter_mut(),
+                    p.angular_velocity.par_iter_mut(),
+                    p.force.par_iter(),
+                    p.torque.par_iter(),
+                    kf.par_iter(),
+                    p.status.par_iter(),
+                )
+                    .into_par_iter()
+                    .with_min_len(1024)
+                    .for_each(|(v, w, f, t, k, s)| {
+                        if all_awake || s.is_awake() {
+                            *v += *f * k[0];
+                            *w += *t * k[1];
+                        }
+                    });
+            }
         }
+        let p = &mut self.particles;
         if let Some(sc) = self.sleep {
             let mut changed = false;
             let (v2, a2) = (sc.speed * sc.speed, sc.acceleration * sc.acceleration);
