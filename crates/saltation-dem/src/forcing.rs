@@ -71,6 +71,18 @@ pub trait Forcing: Send {
     fn touches_non_awake(&self) -> bool {
         true
     }
+
+    /// After [`apply`](Self::apply): the non-awake particles this call may
+    /// have added force to, when the forcing keeps that list (any order,
+    /// repeats allowed). `Some` lets the engine check only these for waking
+    /// (and drop the force on the others), so a forcing that visits a few
+    /// asleep grains costs nothing per asleep grain; `None` (the default)
+    /// falls back to [`touches_non_awake`](Self::touches_non_awake) and a
+    /// scan of all particles. A list that misses a particle written to is a
+    /// bug of the forcing (that force would stay on a sleeper).
+    fn non_awake_touched(&self) -> Option<&[u32]> {
+        None
+    }
 }
 
 /// Uniform gravitational acceleration (`F = m g`) on awake particles.

@@ -147,7 +147,15 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     awake: Vec<u32>,
     active_pairs: Vec<u32>,
     n_asleep: usize,
+    n_fixed: usize,
+    /// The awake set must be recounted from the statuses (external change).
     sets_dirty: bool,
+    /// Particles whose status the engine switched (awake ↔ asleep) since the
+    /// last refresh of the sets; merged into `awake` without a status scan.
+    status_changes: Vec<u32>,
+    /// The active-pair list must be recomputed (new pair list).
+    active_dirty: bool,
+    awake_scratch: Vec<u32>,
     pub(crate) rebuilds: u64,
     new_pairs: Vec<[u32; 2]>,
     new_history: Vec<DVec3>,
@@ -305,7 +313,11 @@ impl<L: ContactLaw> Simulation<L> {
             awake: Vec::new(),
             active_pairs: Vec::new(),
             n_asleep: 0,
+            n_fixed: 0,
             sets_dirty: true,
+            status_changes: Vec::new(),
+            active_dirty: true,
+            awake_scratch: Vec::new(),
             rebuilds: 0,
             new_pairs: Vec::new(),
             new_history: Vec::new(),
@@ -468,25 +480,83 @@ impl<L: ContactLaw> Simulation<L> {
         self.kin_stale = true;
     }
 
+    /// Brings the awake list and the active-pair list up to date. A full
+    /// status scan happens only after an external change (`sets_dirty`); the
+    /// engine's own wake/sleep switches are merged into the sorted awake list
+    /// in O(awake + changes), and the active pairs are then gathered from the
+    /// awake particles' pair lists (O(their pairs)) when few are awake.
     fn refresh_sets(&mut self) {
-        if !self.sets_dirty {
+        if !(self.sets_dirty || self.active_dirty || !self.status_changes.is_empty()) {
             return;
         }
         self.sync_particle_count();
-        self.sets_dirty = false;
-        let st = &self.particles.status;
-        self.awake.clear();
-        self.n_asleep = 0;
-        for (i, s) in st.iter().enumerate() {
-            match s {
-                Status::Awake => self.awake.push(i as u32),
-                Status::Asleep => self.n_asleep += 1,
-                Status::Fixed => {}
+        let n = self.particles.len();
+        if self.sets_dirty {
+            self.sets_dirty = false;
+            self.status_changes.clear();
+            let p = &mut self.particles;
+            self.awake.clear();
+            self.n_fixed = 0;
+            for (i, s) in p.status.iter().enumerate() {
+                match s {
+                    Status::Awake => self.awake.push(i as u32),
+                    Status::Asleep | Status::Fixed => {
+                        // Invariant of the targeted wake checks: no force is
+                        // left on a non-awake particle.
+                        p.force[i] = DVec3::ZERO;
+                        p.torque[i] = DVec3::ZERO;
+                        if *s == Status::Fixed {
+                            self.n_fixed += 1;
+                        }
+                    }
+                }
             }
+        } else if !self.status_changes.is_empty() {
+            // Sorted merge of the old awake list and the switched particles,
+            // keeping those awake now.
+            let st = &self.particles.status;
+            let ch = &mut self.status_changes;
+            ch.sort_unstable();
+            ch.dedup();
+            let out = &mut self.awake_scratch;
+            out.clear();
+            let (a, c) = (&self.awake, &*ch);
+            let (mut ia, mut ic) = (0, 0);
+            while ia < a.len() || ic < c.len() {
+                let next = match (a.get(ia), c.get(ic)) {
+                    (Some(&x), Some(&y)) if x == y => {
+                        ia += 1;
+                        ic += 1;
+                        x
+                    }
+                    (Some(&x), Some(&y)) if x < y => {
+                        ia += 1;
+                        x
+                    }
+                    (Some(&x), None) => {
+                        ia += 1;
+                        x
+                    }
+                    (_, Some(&y)) => {
+                        ic += 1;
+                        y
+                    }
+                    (None, None) => break,
+                };
+                if (next as usize) < n && st[next as usize].is_awake() {
+                    out.push(next);
+                }
+            }
+            std::mem::swap(&mut self.awake, &mut self.awake_scratch);
+            ch.clear();
         }
+        self.n_asleep = n - self.awake.len() - self.n_fixed;
+        self.active_dirty = false;
+        let st = &self.particles.status;
         self.active_pairs.clear();
         if self.pairs.is_empty() || self.need_rebuild || self.csr_offset.len() != st.len() + 1 {
             // No (current) pair list yet: the rebuild refreshes the sets again.
+            self.active_dirty = true;
         } else if self.awake.len() * 4 < st.len() {
             // Few awake: collect their pairs from the per-particle lists.
             // Each pair once, in a deterministic order (awake particles ascending,
@@ -702,7 +772,7 @@ impl<L: ContactLaw> Simulation<L> {
             *cj += 1;
         }
         self.wake_list.clear();
-        self.sets_dirty = true;
+        self.active_dirty = true;
     }
 
     /// Wakes sleepers touched by a moving awake particle.
@@ -739,7 +809,7 @@ impl<L: ContactLaw> Simulation<L> {
                 self.particles.status[i as usize] = Status::Awake;
                 self.sleep_count[i as usize] = 0;
             }
-            self.sets_dirty = true;
+            self.status_changes.extend_from_slice(&self.wake_list);
             self.refresh_sets();
         }
     }
@@ -1010,24 +1080,35 @@ impl<L: ContactLaw> Simulation<L> {
             status: &p.status,
         };
         forcing.apply(&ctx, &view, &mut p.force);
-        if self.awake.len() < p.len() && forcing.touches_non_awake() {
+        if self.awake.len() < p.len() {
             let wake_a = self.sleep.map_or(f64::INFINITY, |s| s.wake_acceleration);
-            for (((st, f), m), c) in p
-                .status
-                .iter_mut()
-                .zip(p.force.iter_mut())
-                .zip(&p.mass)
-                .zip(self.sleep_count.iter_mut())
-            {
-                match *st {
+            let n = p.status.len();
+            let (status, force, mass) = (&mut p.status, &mut p.force, &p.mass);
+            let (sleep_count, changes) = (&mut self.sleep_count, &mut self.status_changes);
+            // A force on an asleep particle wakes it above the threshold and is
+            // dropped below it; a force on a fixed particle is dropped.
+            let mut check = |i: usize| {
+                let (f, m) = (&mut force[i], mass[i]);
+                match status[i] {
                     Status::Awake => {}
                     Status::Asleep if f.length_squared() > (wake_a * m) * (wake_a * m) => {
-                        *st = Status::Awake;
-                        *c = 0;
-                        self.sets_dirty = true;
+                        status[i] = Status::Awake;
+                        sleep_count[i] = 0;
+                        changes.push(i as u32);
                     }
                     _ => *f = DVec3::ZERO,
                 }
+            };
+            match forcing.non_awake_touched() {
+                Some(list) => {
+                    for &i in list {
+                        if (i as usize) < n {
+                            check(i as usize);
+                        }
+                    }
+                }
+                None if forcing.touches_non_awake() => (0..n).for_each(check),
+                None => {}
             }
         }
         self.primed = true;
@@ -1071,7 +1152,6 @@ impl<L: ContactLaw> Simulation<L> {
                 });
         }
         if let Some(sc) = self.sleep {
-            let mut changed = false;
             let (v2, a2) = (sc.speed * sc.speed, sc.acceleration * sc.acceleration);
             for &i in &self.awake {
                 let i = i as usize;
@@ -1092,14 +1172,11 @@ impl<L: ContactLaw> Simulation<L> {
                         }
                         p.force[i] = DVec3::ZERO;
                         p.torque[i] = DVec3::ZERO;
-                        changed = true;
+                        self.status_changes.push(i as u32);
                     }
                 } else {
                     self.sleep_count[i] = 0;
                 }
-            }
-            if changed {
-                self.sets_dirty = true;
             }
         }
     }

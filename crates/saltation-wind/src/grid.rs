@@ -274,6 +274,29 @@ impl SolidBins {
     /// Adds a sphere of centre height `y` and radius `radius`, split exactly among the cells
     /// (the parts outside the grid are dropped).
     pub fn add_sphere(&mut self, y: f64, radius: f64) -> Result<(), WindError> {
+        self.sphere(y, radius, false)
+    }
+
+    /// Takes away a sphere added before with the same `y` and `radius`. Exact (the sums are
+    /// integers): the bins return bit for bit to what they would hold without that sphere, so a
+    /// caller may keep the bins of grains at rest and move only the grains that moved.
+    ///
+    /// ```
+    /// use saltation_wind::{Grid, SolidBins};
+    /// let grid = Grid::new(0.0, 1e-4, 10)?;
+    /// let mut s = SolidBins::new(grid);
+    /// s.add_sphere(3.3e-4, 1e-4)?;
+    /// let before = s.clone();
+    /// s.add_sphere(2.7e-4, 1.2e-4)?;
+    /// s.remove_sphere(2.7e-4, 1.2e-4)?;
+    /// assert_eq!(s, before);
+    /// # Ok::<(), saltation_wind::WindError>(())
+    /// ```
+    pub fn remove_sphere(&mut self, y: f64, radius: f64) -> Result<(), WindError> {
+        self.sphere(y, radius, true)
+    }
+
+    fn sphere(&mut self, y: f64, radius: f64, remove: bool) -> Result<(), WindError> {
         finite("grain height", y)?;
         positive("grain radius", radius)?;
         let vol = 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
@@ -303,7 +326,12 @@ impl SolidBins {
             let b = g.face(k + 1) - y;
             let v = prim(b) - prim(a);
             if v > 0.0 {
-                self.bins[k] = self.bins[k].wrapping_add((v * VOLUME_SCALE) as i128);
+                let q = (v * VOLUME_SCALE) as i128;
+                self.bins[k] = if remove {
+                    self.bins[k].wrapping_sub(q)
+                } else {
+                    self.bins[k].wrapping_add(q)
+                };
             }
         }
         Ok(())

@@ -64,6 +64,7 @@ pub struct FluidForce {
     pub window: GrainStressBins,
     exposed_asleep: Vec<u32>,
     check_asleep: bool,
+    visited_asleep: bool,
     overflow: bool,
 }
 
@@ -81,6 +82,7 @@ impl FluidForce {
             window,
             exposed_asleep: Vec::new(),
             check_asleep: true,
+            visited_asleep: false,
             overflow: false,
         }
     }
@@ -99,6 +101,25 @@ impl FluidForce {
                 self.exposed_asleep.push(i as u32);
             }
         }
+    }
+
+    /// Updates the list of asleep grains above h0 after only the grains in
+    /// `changed` (strictly increasing) may have moved or changed status, h0
+    /// being the same as at the last refresh: the same list as
+    /// [`refresh_exposed`](Self::refresh_exposed) in O(list + changed).
+    pub fn update_exposed(&mut self, position: &[DVec3], status: &[Status], changed: &[u32]) {
+        let h0 = self.wind.bed_height();
+        let keep = |i: u32| {
+            let i = i as usize;
+            i < status.len() && status[i] == Status::Asleep && position[i].y > h0
+        };
+        let old = std::mem::take(&mut self.exposed_asleep);
+        merge_filtered(&old, changed, keep, &mut self.exposed_asleep);
+    }
+
+    /// The asleep grains above h0 (ascending) at the last refresh.
+    pub fn exposed(&self) -> &[u32] {
+        &self.exposed_asleep
     }
 
     /// Whether a force too large for the feedback accumulator was dropped
@@ -142,6 +163,7 @@ impl Forcing for FluidForce {
         for &i in ctx.awake {
             self.one(i as usize, p, force);
         }
+        self.visited_asleep = self.check_asleep;
         if self.check_asleep {
             let list = std::mem::take(&mut self.exposed_asleep);
             for &i in &list {
@@ -150,6 +172,47 @@ impl Forcing for FluidForce {
                 }
             }
             self.exposed_asleep = list;
+        }
+    }
+
+    /// The exposed asleep grains on the steps that visit them, none otherwise.
+    fn non_awake_touched(&self) -> Option<&[u32]> {
+        Some(if self.visited_asleep {
+            &self.exposed_asleep
+        } else {
+            &[]
+        })
+    }
+}
+
+/// `out` = the elements of the union of the strictly increasing `a` and `b`
+/// (each once, ascending) for which `keep` holds.
+pub(crate) fn merge_filtered(a: &[u32], b: &[u32], keep: impl Fn(u32) -> bool, out: &mut Vec<u32>) {
+    out.clear();
+    let (mut i, mut j) = (0, 0);
+    loop {
+        let x = match (a.get(i), b.get(j)) {
+            (Some(&x), Some(&y)) if x == y => {
+                i += 1;
+                j += 1;
+                x
+            }
+            (Some(&x), Some(&y)) if x < y => {
+                i += 1;
+                x
+            }
+            (Some(&x), None) => {
+                i += 1;
+                x
+            }
+            (_, Some(&y)) => {
+                j += 1;
+                y
+            }
+            (None, None) => break,
+        };
+        if keep(x) {
+            out.push(x);
         }
     }
 }
@@ -179,6 +242,7 @@ pub struct Feed {
     pub diameter: f64,
     pending: f64,
     launched: u64,
+    launched_now: Vec<u32>,
     rng: Pcg64,
 }
 
@@ -194,6 +258,7 @@ impl Feed {
             diameter,
             pending: 0.0,
             launched: 0,
+            launched_now: Vec::new(),
             rng: Pcg64::seed_from_u64(seed ^ 0xFEED_F00D_u64),
         }
     }
@@ -238,12 +303,14 @@ impl Feed {
             let dv = DVec3::new(0.0, vy, 0.0) - p.velocity[i];
             force[i] += p.mass[i] * dv / ctx.dt;
             self.launched += 1;
+            self.launched_now.push(i as u32);
         }
     }
 }
 
 impl Forcing for Feed {
     fn apply(&mut self, ctx: &ForcingContext<'_>, p: &ParticleView<'_>, force: &mut [DVec3]) {
+        self.launched_now.clear();
         if self.rate <= 0.0 || ctx.step == 0 {
             return;
         }
@@ -253,6 +320,11 @@ impl Forcing for Feed {
             self.pending -= 1.0;
             self.launch_one(ctx, p, force);
         }
+    }
+
+    /// The grains launched by the last call.
+    fn non_awake_touched(&self) -> Option<&[u32]> {
+        Some(&self.launched_now)
     }
 }
 
@@ -268,6 +340,22 @@ pub struct SceneForcing {
     pub feed: Feed,
     /// User forcings.
     pub user: Vec<Box<dyn Forcing>>,
+    touched: Vec<u32>,
+    touched_known: bool,
+}
+
+impl SceneForcing {
+    /// The composition of these forcings, with no user forcing yet.
+    pub fn new(gravity: Gravity, fluid: FluidForce, feed: Feed) -> Self {
+        SceneForcing {
+            gravity,
+            fluid,
+            feed,
+            user: Vec::new(),
+            touched: Vec::new(),
+            touched_known: false,
+        }
+    }
 }
 
 impl std::fmt::Debug for SceneForcing {
@@ -289,6 +377,25 @@ impl Forcing for SceneForcing {
         for f in &mut self.user {
             f.apply(ctx, p, force);
         }
+        // What the parts wrote outside the awake set, so that the engine's
+        // wake check visits only those (not every asleep grain each step).
+        self.touched.clear();
+        self.touched_known = true;
+        let parts: [&dyn Forcing; 3] = [&self.gravity, &self.fluid, &self.feed];
+        for f in parts
+            .into_iter()
+            .chain(self.user.iter().map(|f| &**f as &dyn Forcing))
+        {
+            match f.non_awake_touched() {
+                Some(list) => self.touched.extend_from_slice(list),
+                None if f.touches_non_awake() => self.touched_known = false,
+                None => {}
+            }
+        }
+    }
+
+    fn non_awake_touched(&self) -> Option<&[u32]> {
+        self.touched_known.then_some(&self.touched[..])
     }
 }
 

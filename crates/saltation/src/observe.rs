@@ -362,6 +362,9 @@ struct HopState {
 #[derive(Debug, Clone, Default)]
 pub struct HopObserver {
     state: Vec<HopState>,
+    seen_upto: usize,
+    flying: Vec<u32>,
+    visit: Vec<u32>,
     /// Completed hops, in the order they ended.
     pub hops: Vec<Hop>,
 }
@@ -370,6 +373,75 @@ impl HopObserver {
     /// An observer with no hops yet.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// The same as [`observe`](Observer::observe) when `moved` (strictly
+    /// increasing) holds every particle whose position or velocity may have
+    /// changed since the previous call (e.g. those awake at some step since
+    /// then): the others are at rest, so only they and the grains in flight
+    /// (whose landing level h0 + D may have moved) are visited. The first
+    /// call, or one with more particles than before, visits all.
+    pub fn observe_moved(&mut self, s: &Snapshot<'_>, moved: &[u32]) {
+        let n = s.position.len();
+        if self.seen_upto < n {
+            self.observe(s);
+            return;
+        }
+        let mut visit = std::mem::take(&mut self.visit);
+        crate::forcing::merge_filtered(&self.flying, moved, |i| (i as usize) < n, &mut visit);
+        for &i in &visit {
+            self.visit_one(s, i as usize);
+        }
+        let state = &self.state;
+        self.flying.clear();
+        self.flying
+            .extend(visit.iter().copied().filter(|&i| state[i as usize].flying));
+        self.visit = visit;
+    }
+
+    #[inline]
+    fn visit_one(&mut self, s: &Snapshot<'_>, i: usize) {
+        let level = s.bed_height + s.diameter;
+        let lx = s.box_size[0];
+        let st = &mut self.state[i];
+        let p = s.position[i];
+        let v = s.velocity[i];
+        if !st.seen {
+            *st = HopState {
+                seen: true,
+                last_x: p.x,
+                ..HopState::default()
+            };
+            return;
+        }
+        let dx = minimal_image(p.x - st.last_x, lx);
+        st.last_x = p.x;
+        let above = p.y > level;
+        if st.flying {
+            st.travelled += dx;
+            st.max_y = st.max_y.max(p.y);
+            if !above {
+                st.flying = false;
+                self.hops.push(Hop {
+                    particle: i,
+                    lift_off_time: st.start,
+                    duration: s.time - st.start,
+                    length: st.travelled,
+                    max_height: st.max_y - s.bed_height,
+                    lift_off_speed: st.lift_speed,
+                    lift_off_angle: st.lift_angle,
+                    impact_speed: v.length(),
+                    impact_angle: angle_deg(v),
+                });
+            }
+        } else if above && v.y > 0.0 {
+            st.flying = true;
+            st.travelled = 0.0;
+            st.start = s.time;
+            st.max_y = p.y;
+            st.lift_speed = v.length();
+            st.lift_angle = angle_deg(v);
+        }
     }
 }
 
@@ -384,51 +456,18 @@ fn minimal_image(d: f64, l: f64) -> f64 {
 
 impl Observer for HopObserver {
     fn observe(&mut self, s: &Snapshot<'_>) {
-        if self.state.len() < s.position.len() {
-            self.state.resize(s.position.len(), HopState::default());
+        let n = s.position.len();
+        if self.state.len() < n {
+            self.state.resize(n, HopState::default());
         }
-        let level = s.bed_height + s.diameter;
-        let lx = s.box_size[0];
-        for (i, st) in self.state.iter_mut().enumerate().take(s.position.len()) {
-            let p = s.position[i];
-            let v = s.velocity[i];
-            if !st.seen {
-                *st = HopState {
-                    seen: true,
-                    last_x: p.x,
-                    ..HopState::default()
-                };
-                continue;
-            }
-            let dx = minimal_image(p.x - st.last_x, lx);
-            st.last_x = p.x;
-            let above = p.y > level;
-            if st.flying {
-                st.travelled += dx;
-                st.max_y = st.max_y.max(p.y);
-                if !above {
-                    st.flying = false;
-                    self.hops.push(Hop {
-                        particle: i,
-                        lift_off_time: st.start,
-                        duration: s.time - st.start,
-                        length: st.travelled,
-                        max_height: st.max_y - s.bed_height,
-                        lift_off_speed: st.lift_speed,
-                        lift_off_angle: st.lift_angle,
-                        impact_speed: v.length(),
-                        impact_angle: angle_deg(v),
-                    });
-                }
-            } else if above && v.y > 0.0 {
-                st.flying = true;
-                st.travelled = 0.0;
-                st.start = s.time;
-                st.max_y = p.y;
-                st.lift_speed = v.length();
-                st.lift_angle = angle_deg(v);
+        self.flying.clear();
+        for i in 0..n {
+            self.visit_one(s, i);
+            if self.state[i].flying {
+                self.flying.push(i as u32);
             }
         }
+        self.seen_upto = self.seen_upto.max(n);
     }
 }
 
@@ -447,6 +486,7 @@ pub struct VirtualCamera {
     frame: f64,
     last_x: Vec<f64>,
     seen: Vec<bool>,
+    seen_upto: usize,
     frame_index: u64,
     current: u64,
     /// Frame start times (s).
@@ -465,6 +505,7 @@ impl VirtualCamera {
             frame,
             last_x: Vec::new(),
             seen: Vec::new(),
+            seen_upto: 0,
             frame_index: 0,
             current: 0,
             frame_time: Vec::new(),
@@ -481,6 +522,52 @@ impl VirtualCamera {
     /// frame is dropped.
     pub fn finish(&mut self) {
         self.current = 0;
+    }
+
+    /// The same as [`observe`](Observer::observe) when `moved` (strictly
+    /// increasing) holds every particle whose position may have changed
+    /// since the previous call: a grain at rest cannot cross the sheet, so
+    /// only these are visited. The first call, or one with more particles
+    /// than before, visits all.
+    pub fn observe_moved(&mut self, s: &Snapshot<'_>, moved: &[u32]) {
+        let n = s.position.len();
+        if self.seen_upto < n {
+            self.observe(s);
+            return;
+        }
+        self.advance_frames(s.time);
+        for &i in moved {
+            if (i as usize) < n {
+                self.visit_one(s, i as usize);
+            }
+        }
+    }
+
+    #[inline]
+    fn visit_one(&mut self, s: &Snapshot<'_>, i: usize) {
+        let lx = s.box_size[0];
+        let lo = s.bed_height + self.window_d[0] * s.diameter;
+        let hi = s.bed_height + self.window_d[1] * s.diameter;
+        let p = s.position[i];
+        let prev = self.last_x[i];
+        self.last_x[i] = p.x;
+        if !self.seen[i] {
+            self.seen[i] = true;
+            return;
+        }
+        if p.y <= lo || p.y > hi {
+            return;
+        }
+        let dx = minimal_image(p.x - prev, lx);
+        let s0 = (prev - self.x).rem_euclid(lx);
+        let crossed = if dx > 0.0 {
+            s0 + dx >= lx
+        } else {
+            s0 + dx < 0.0
+        };
+        if crossed {
+            self.current += 1;
+        }
     }
 
     fn advance_frames(&mut self, t: f64) {
@@ -502,31 +589,10 @@ impl Observer for VirtualCamera {
             self.last_x.resize(n, 0.0);
             self.seen.resize(n, false);
         }
-        let lx = s.box_size[0];
-        let lo = s.bed_height + self.window_d[0] * s.diameter;
-        let hi = s.bed_height + self.window_d[1] * s.diameter;
         for i in 0..n {
-            let p = s.position[i];
-            let prev = self.last_x[i];
-            self.last_x[i] = p.x;
-            if !self.seen[i] {
-                self.seen[i] = true;
-                continue;
-            }
-            if p.y <= lo || p.y > hi {
-                continue;
-            }
-            let dx = minimal_image(p.x - prev, lx);
-            let s0 = (prev - self.x).rem_euclid(lx);
-            let crossed = if dx > 0.0 {
-                s0 + dx >= lx
-            } else {
-                s0 + dx < 0.0
-            };
-            if crossed {
-                self.current += 1;
-            }
+            self.visit_one(s, i);
         }
+        self.seen_upto = self.seen_upto.max(n);
     }
 }
 
@@ -609,6 +675,51 @@ mod tests {
             (1.0_f64 / 3.0).atan().to_degrees(),
             epsilon = 1e-9
         );
+    }
+
+    #[test]
+    fn observing_only_the_moved_grains_gives_the_hops_and_counts_of_a_full_pass() {
+        // 40 grains; each sample only some move (hopping across the sheet and
+        // the lift-off level), the others rest; h0 moves now and then, which
+        // lands grains in flight without their moving.
+        let n = 40;
+        let r = vec![0.05; n];
+        let m = vec![1.0; n];
+        let mut p: Vec<DVec3> = (0..n)
+            .map(|i| DVec3::new(i as f64 / n as f64, 0.9, 0.0))
+            .collect();
+        let mut v = vec![DVec3::ZERO; n];
+        let (mut full_h, mut part_h) = (HopObserver::new(), HopObserver::new());
+        let mut full_c = VirtualCamera::new(0.5, [0.0, 50.0], 0.5);
+        let mut part_c = full_c.clone();
+        let mut moved = Vec::new();
+        for k in 0..400u64 {
+            moved.clear();
+            for i in 0..n {
+                // grain i moves during samples where (k / 7 + i) % 5 == 0
+                if (k / 7 + i as u64).is_multiple_of(5) {
+                    let phase = (k % 7) as f64;
+                    v[i] = DVec3::new(0.3, 1.5 - 0.5 * phase, 0.0);
+                    p[i].x = (p[i].x + 0.03).rem_euclid(1.0);
+                    p[i].y = 0.9 + 0.4 * phase * (6.0 - phase) / 9.0;
+                    moved.push(i as u32);
+                } else {
+                    v[i] = DVec3::ZERO;
+                }
+            }
+            let mut sn = snap(k as f64 * 0.01, &p, &v, &r, &m);
+            sn.bed_height = 1.0 + 0.1 * ((k / 50) % 3) as f64 - 0.2;
+            full_h.observe(&sn);
+            full_c.observe(&sn);
+            part_h.observe_moved(&sn, &moved);
+            part_c.observe_moved(&sn, &moved);
+            // the samples after a move: the grain rests (not in `moved`) but
+            // its velocity was zeroed, which the full pass sees too
+        }
+        assert!(full_h.hops.len() > 20, "{} hops", full_h.hops.len());
+        assert_eq!(full_h.hops, part_h.hops);
+        assert!(full_c.counts.iter().sum::<u64>() > 5);
+        assert_eq!(full_c.counts, part_c.counts);
     }
 
     #[test]

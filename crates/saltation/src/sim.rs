@@ -78,7 +78,19 @@ pub struct Simulation {
     forcing: SceneForcing,
     tracers: Option<TracerBatch>,
     tracer_subset: Vec<usize>,
+    tracer_list: Vec<u32>,
+    /// h0 at the last full recount of the tracer subset and the exposed grains.
+    subset_h0: Option<f64>,
     solid: SolidBins,
+    /// Solid bins of the grains that were not awake at the last window end,
+    /// at the heights in `static_y` (NaN: not in these bins).
+    solid_static: SolidBins,
+    static_y: Vec<f64>,
+    /// Grains awake at some step end since the last fine sample / window.
+    moved_fine: Activity,
+    moved_window: Activity,
+    awake_now: Vec<u32>,
+    scratch: Vec<u32>,
     observers: Observers,
     extra: Vec<(Box<dyn Observer>, u64)>,
     sample_every: u64,
@@ -163,6 +175,25 @@ impl Simulation {
         if let Some(depth) = scene.fixed_depth_d {
             dem.fix_below(report.bed_height - depth * scene.diameter);
         }
+        // The grains at rest go into the static bins once; each window then
+        // adds only the awake ones (exact: the bins are integer sums).
+        let mut solid_static = wind.new_solid_bins();
+        let mut static_y = vec![f64::NAN; n];
+        {
+            let p = dem.particles();
+            for (i, ((x, r), st)) in p
+                .position()
+                .iter()
+                .zip(p.radius())
+                .zip(p.status())
+                .enumerate()
+            {
+                if !st.is_awake() {
+                    solid_static.add_sphere(x.y, *r)?;
+                    static_y[i] = x.y;
+                }
+            }
+        }
 
         let lift = if scene.lift {
             Lift::PressureDifference {
@@ -193,12 +224,11 @@ impl Simulation {
         );
         feed.bed_height = fluid.wind.bed_height();
         feed.rate = scene.feed_rate.value(t0);
-        let forcing = SceneForcing {
-            gravity: Gravity::new(DVec3::new(0.0, -scene.gravity, 0.0)),
+        let forcing = SceneForcing::new(
+            Gravity::new(DVec3::new(0.0, -scene.gravity, 0.0)),
             fluid,
             feed,
-            user: Vec::new(),
-        };
+        );
         let cell = scene.wind_cell_d * scene.diameter;
         let observers = Observers {
             series: TransportSeries::new(scene.airborne_height_d),
@@ -215,7 +245,15 @@ impl Simulation {
             forcing,
             tracers,
             tracer_subset: Vec::new(),
+            tracer_list: Vec::new(),
+            subset_h0: None,
             solid,
+            solid_static,
+            static_y,
+            moved_fine: Activity::new(n),
+            moved_window: Activity::new(n),
+            awake_now: Vec::new(),
+            scratch: Vec::new(),
             observers,
             extra: Vec::new(),
             particle_steps: 0,
@@ -229,6 +267,7 @@ impl Simulation {
             let mut f: [&mut dyn Forcing; 1] = [&mut sim.forcing];
             sim.dem.prime(&mut f);
         }
+        sim.record_activity();
         sim.observe_all(true);
         Ok(sim)
     }
@@ -252,7 +291,9 @@ impl Simulation {
         self.forcing.fluid.set_check_asleep(false);
         // 5. Second half-kick (and the engine's sleeping bookkeeping).
         self.dem.kick();
-        self.particle_steps += self.dem.awake().len() as u64;
+        // The grains that can have moved since the last fine sample / window.
+        self.record_activity();
+        self.particle_steps += self.awake_now.len() as u64;
 
         // 6. Observers on their own intervals.
         self.observe_all(step.is_multiple_of(self.sample_every));
@@ -262,10 +303,14 @@ impl Simulation {
         // 7. Wind feedback: re-solve the profile (and h0) every window.
         if step.is_multiple_of(self.window_steps) {
             self.update_wind()?;
+            self.moved_window.restart(&self.awake_now);
         }
         // 8. Tracers on their own clock, for the grains above h0.
         if step.is_multiple_of(self.scene.tracer_every) {
             self.advance_tracers()?;
+        }
+        if step.is_multiple_of(self.fine_every) {
+            self.moved_fine.restart(&self.awake_now);
         }
         Ok(())
     }
@@ -291,24 +336,70 @@ impl Simulation {
         let steps = u32::try_from(self.window_steps).unwrap_or(u32::MAX);
         fluid.wind.record_steps(&fluid.window, steps)?;
         fluid.window.clear();
+        // Static bins: the grains that moved or switched status since the
+        // last window leave them (at their old height) and, if not awake
+        // now, come back at their new height; then the awake grains on top.
         let p = self.dem.particles();
-        fill_solid(&mut self.solid, p.position(), p.radius())?;
+        let (pos, rad, st) = (p.position(), p.radius(), p.status());
+        for &i in self.moved_window.list() {
+            let i = i as usize;
+            let y_old = self.static_y[i];
+            if !y_old.is_nan() {
+                self.solid_static.remove_sphere(y_old, rad[i])?;
+                self.static_y[i] = f64::NAN;
+            }
+            if !st[i].is_awake() {
+                self.solid_static.add_sphere(pos[i].y, rad[i])?;
+                self.static_y[i] = pos[i].y;
+            }
+        }
+        self.solid.clear();
+        self.solid.merge(&self.solid_static)?;
+        for &i in &self.awake_now {
+            let i = i as usize;
+            self.solid.add_sphere(pos[i].y, rad[i])?;
+        }
         fluid.wind.update(Some(&self.solid))?;
         self.forcing.feed.bed_height = fluid.wind.bed_height();
         Ok(())
     }
 
+    /// The grains above h0 (not fixed) whose tracers advance, and the asleep
+    /// ones among them that the fluid force visits on this step: recounted
+    /// when h0 changed, otherwise updated for the grains that moved.
     fn refresh_tracer_subset(&mut self) {
         let p = self.dem.particles();
         let h0 = self.forcing.fluid.wind.bed_height();
-        self.tracer_subset.clear();
-        for (i, (x, s)) in p.position().iter().zip(p.status()).enumerate() {
-            if *s != Status::Fixed && x.y > h0 {
-                self.tracer_subset.push(i);
+        let (pos, st) = (p.position(), p.status());
+        if self.subset_h0.is_some_and(|h| h.to_bits() == h0.to_bits()) {
+            let moved = self.moved_fine.list();
+            let keep = |i: u32| st[i as usize] != Status::Fixed && pos[i as usize].y > h0;
+            crate::forcing::merge_filtered(&self.tracer_list, moved, keep, &mut self.scratch);
+            std::mem::swap(&mut self.tracer_list, &mut self.scratch);
+            self.forcing.fluid.update_exposed(pos, st, moved);
+        } else {
+            self.tracer_list.clear();
+            for (i, (x, s)) in pos.iter().zip(st).enumerate() {
+                if *s != Status::Fixed && x.y > h0 {
+                    self.tracer_list.push(i as u32);
+                }
             }
+            self.forcing.fluid.refresh_exposed(pos, st);
+            self.subset_h0 = Some(h0);
         }
-        self.forcing.fluid.refresh_exposed(p.position(), p.status());
+        self.tracer_subset.clear();
+        self.tracer_subset
+            .extend(self.tracer_list.iter().map(|&i| i as usize));
         self.forcing.fluid.set_check_asleep(true);
+    }
+
+    /// Adds the grains awake now to the activity sets (they move next step,
+    /// or were woken this step with a new velocity).
+    fn record_activity(&mut self) {
+        self.awake_now.clear();
+        self.awake_now.extend_from_slice(self.dem.awake());
+        self.moved_fine.add(&self.awake_now);
+        self.moved_window.add(&self.awake_now);
     }
 
     fn advance_tracers(&mut self) -> Result<(), SimError> {
@@ -362,8 +453,9 @@ impl Simulation {
             self.shields_ratio,
             None,
         );
-        self.observers.hops.observe(&snap);
-        self.observers.camera.observe(&snap);
+        let moved = self.moved_fine.list();
+        self.observers.hops.observe_moved(&snap, moved);
+        self.observers.camera.observe_moved(&snap, moved);
     }
 
     /// Hands `observer` the current state (with the wind profile) once, now.
@@ -503,6 +595,55 @@ impl Simulation {
     }
 }
 
+/// A set of particle indices collected over several steps, each once; read
+/// back in ascending order.
+#[derive(Debug, Clone)]
+struct Activity {
+    mark: Vec<u64>,
+    epoch: u64,
+    list: Vec<u32>,
+    sorted: bool,
+}
+
+impl Activity {
+    fn new(n: usize) -> Self {
+        Activity {
+            mark: vec![0; n],
+            epoch: 1,
+            list: Vec::new(),
+            sorted: true,
+        }
+    }
+
+    fn add(&mut self, indices: &[u32]) {
+        for &i in indices {
+            let m = &mut self.mark[i as usize];
+            if *m != self.epoch {
+                *m = self.epoch;
+                self.list.push(i);
+                self.sorted = false;
+            }
+        }
+    }
+
+    /// Empties the set, then adds `indices`.
+    fn restart(&mut self, indices: &[u32]) {
+        self.epoch += 1;
+        self.list.clear();
+        self.sorted = true;
+        self.add(indices);
+    }
+
+    /// The set, ascending.
+    fn list(&mut self) -> &[u32] {
+        if !self.sorted {
+            self.list.sort_unstable();
+            self.sorted = true;
+        }
+        &self.list
+    }
+}
+
 fn fill_solid(solid: &mut SolidBins, position: &[DVec3], radius: &[f64]) -> Result<(), WindError> {
     solid.clear();
     for (p, r) in position.iter().zip(radius) {
@@ -557,5 +698,60 @@ fn snapshot<'a>(
             air_stress,
             total_stress: wind.shear_stress(),
         }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bed::settled_bed;
+    use crate::schedule::Schedule;
+
+    #[test]
+    fn incremental_solid_bins_and_tracer_lists_equal_a_full_recount() {
+        // A tiny bed under a strong wind: grains move, fall asleep and wake.
+        let mut scene = SceneConfig::small(10.0, 5.0, 3.0);
+        scene.box_d[1] = 60.0;
+        scene.camera_window_d = [2.0, 60.0];
+        scene.shields_ratio = Schedule::constant(3.0);
+        scene.dissipation = 0.05;
+        let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
+            .join("saltation-test-beds");
+        let (bed, _) = settled_bed(&scene, 3, &cache).unwrap();
+        let mut sim = Simulation::new(scene, &bed, 3).unwrap();
+        let (mut windows, mut tracer_steps) = (0, 0);
+        let mut moved_total = 0;
+        for _ in 0..10_000 {
+            sim.step().unwrap();
+            let step = sim.steps();
+            let p = sim.dem.particles();
+            if step.is_multiple_of(sim.window_steps) {
+                let mut full = sim.forcing.fluid.wind.new_solid_bins();
+                fill_solid(&mut full, p.position(), p.radius()).unwrap();
+                assert!(full == sim.solid, "solid bins differ at step {step}");
+                windows += 1;
+            }
+            if step.is_multiple_of(sim.scene.tracer_every) {
+                let h0 = sim.bed_height();
+                let expected: Vec<u32> = (0..p.len())
+                    .filter(|&i| p.status()[i] != Status::Fixed && p.position()[i].y > h0)
+                    .map(|i| i as u32)
+                    .collect();
+                assert_eq!(sim.tracer_list, expected, "tracer subset at step {step}");
+                let exposed: Vec<u32> = (0..p.len())
+                    .filter(|&i| p.status()[i] == Status::Asleep && p.position()[i].y > h0)
+                    .map(|i| i as u32)
+                    .collect();
+                assert_eq!(sim.forcing.fluid.exposed(), &exposed[..]);
+                moved_total += sim.moved_fine.list().len();
+                tracer_steps += 1;
+            }
+        }
+        assert_eq!((windows, tracer_steps), (100, 1000));
+        assert!(moved_total > 0, "nothing moved: the test exercised nothing");
+        assert!(
+            sim.awake_count() < sim.grain_count(),
+            "nobody asleep: the incremental paths were not exercised"
+        );
     }
 }

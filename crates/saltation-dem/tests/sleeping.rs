@@ -1,0 +1,138 @@
+//! The sleeping bookkeeping: the incrementally kept awake list, and the
+//! targeted wake check of forcings that list the sleepers they touched.
+
+use glam::DVec3;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64;
+use saltation_dem::{
+    Forcing, ForcingContext, Gravity, LinearSpringDashpot, ParticleView, Particles, SimBox,
+    SimConfig, Simulation, SleepConfig, Status,
+};
+
+const D: f64 = 2e-4;
+
+/// A small agitated packing with loose sleeping thresholds, so that grains
+/// fall asleep and wake many times in a short run.
+fn scene() -> Simulation {
+    let mut rng = Pcg64::seed_from_u64(7);
+    let b = SimBox::new(10.0 * D, 40.0 * D, 6.0 * D).unwrap();
+    let mut p = Particles::new();
+    for iy in 0..10 {
+        for iz in 0..6 {
+            for ix in 0..10 {
+                let x = DVec3::new(ix as f64 + 0.5, iy as f64 * 0.97 + 0.55, iz as f64 + 0.5) * D;
+                let i = p
+                    .push(x, 0.5 * D * rng.random_range(0.85..1.0), 2650.0)
+                    .unwrap();
+                p.velocity_mut()[i] = DVec3::new(
+                    rng.random_range(-0.05..0.05),
+                    rng.random_range(-0.05..0.05),
+                    rng.random_range(-0.05..0.05),
+                );
+            }
+        }
+    }
+    let law = LinearSpringDashpot::new(500.0, 0.5, 0.5).unwrap();
+    let config = SimConfig {
+        sleep: Some(SleepConfig {
+            speed: 0.05,
+            acceleration: 50.0,
+            steps: 20,
+            ..SleepConfig::default()
+        }),
+        ..SimConfig::default()
+    };
+    Simulation::new(p, b, law, config).unwrap()
+}
+
+/// Every 37 steps an upward push above the wake threshold on a few grains
+/// (asleep or not) and a push below it on a few others; lists the non-awake
+/// grains it wrote to when `list` is set.
+struct Kicker {
+    list: bool,
+    touched: Vec<u32>,
+}
+
+impl Forcing for Kicker {
+    fn apply(&mut self, ctx: &ForcingContext<'_>, p: &ParticleView<'_>, force: &mut [DVec3]) {
+        self.touched.clear();
+        if !ctx.step.is_multiple_of(37) {
+            return;
+        }
+        let n = p.position.len() as u64;
+        for k in 0..6u64 {
+            let i = ((ctx.step * 7 + k * 101) % n) as usize;
+            // k even: 3 g upwards (wakes a sleeper); k odd: 0.01 g (does not).
+            let a = if k % 2 == 0 { 3.0 * 9.81 } else { 0.0981 };
+            force[i] += DVec3::new(0.0, a * p.mass[i], 0.0);
+            if !p.status[i].is_awake() {
+                self.touched.push(i as u32);
+            }
+        }
+    }
+
+    fn non_awake_touched(&self) -> Option<&[u32]> {
+        self.list.then_some(&self.touched[..])
+    }
+}
+
+fn run(list: bool) -> (Vec<u64>, usize, usize) {
+    let mut sim = scene();
+    let mut g = Gravity::earth();
+    let mut kick = Kicker {
+        list,
+        touched: Vec::new(),
+    };
+    let (mut max_asleep, mut switches) = (0, 0);
+    let mut before: Vec<Status> = sim.particles().status().to_vec();
+    for _ in 0..1500 {
+        sim.step(&mut [&mut g, &mut kick]);
+        let expected: Vec<u32> = sim
+            .particles()
+            .status()
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.is_awake())
+            .map(|(i, _)| i as u32)
+            .collect();
+        assert_eq!(sim.awake(), &expected[..], "awake list out of date");
+        let st = sim.particles().status();
+        switches += st.iter().zip(&before).filter(|(a, b)| a != b).count();
+        before.copy_from_slice(st);
+        max_asleep = max_asleep.max(st.len() - expected.len());
+        // No force is left on a grain that is not awake.
+        for (f, s) in sim.particles().force().iter().zip(st) {
+            if !s.is_awake() {
+                assert_eq!(*f, DVec3::ZERO);
+            }
+        }
+    }
+    let p = sim.particles();
+    let bits = p
+        .position()
+        .iter()
+        .chain(p.velocity())
+        .chain(p.angular_velocity())
+        .flat_map(|v| v.to_array())
+        .map(f64::to_bits)
+        .collect();
+    (bits, max_asleep, switches)
+}
+
+#[test]
+fn the_awake_list_kept_incrementally_matches_the_statuses_at_every_step() {
+    let (_, max_asleep, switches) = run(false);
+    assert!(
+        max_asleep > 100,
+        "too few asleep ({max_asleep}) to test anything"
+    );
+    assert!(switches > 100, "too few status switches ({switches})");
+}
+
+#[test]
+fn a_forcing_listing_the_sleepers_it_touched_gives_the_run_of_a_full_wake_scan() {
+    let (full, _, _) = run(false);
+    let (listed, _, switches) = run(true);
+    assert!(switches > 100);
+    assert!(full == listed, "trajectories differ");
+}
