@@ -781,27 +781,37 @@ impl<L: ContactLaw> Simulation<L> {
         if self.n_asleep == 0 {
             return;
         }
+        if self.csr_offset.len() != self.particles.len() + 1 {
+            return; // no pair list yet
+        }
         let p = &self.particles;
         let w2 = sc.wake_speed * sc.wake_speed;
         self.wake_list.clear();
-        for &q in &self.active_pairs {
-            let [i, j] = self.pairs[q as usize];
-            let (i, j) = (i as usize, j as usize);
-            let (si, sj) = (p.status[i], p.status[j]);
-            let (mover, sleeper) = match (si, sj) {
-                (Status::Awake, Status::Asleep) => (i, j),
-                (Status::Asleep, Status::Awake) => (j, i),
-                _ => continue,
-            };
-            let rs = p.radius[i] + p.radius[j];
-            if self
-                .sim_box
-                .minimum_image(p.position[i] - p.position[j])
-                .length_squared()
-                < rs * rs
-                && p.velocity[mover].length_squared() > w2
-            {
-                self.wake_list.push(sleeper as u32);
+        // Only awake particles faster than the wake speed can wake anyone:
+        // visit their pair lists (most awake grains are slow, so this is far
+        // less than all active pairs).
+        for &m in &self.awake {
+            let m = m as usize;
+            if p.velocity[m].length_squared() <= w2 {
+                continue;
+            }
+            let (a, b) = (self.csr_offset[m] as usize, self.csr_offset[m + 1] as usize);
+            for e in &self.csr_entry[a..b] {
+                let [i, j] = self.pairs[(e >> 1) as usize];
+                let (i, j) = (i as usize, j as usize);
+                let sleeper = if e & 1 == 0 { j } else { i };
+                if p.status[sleeper] != Status::Asleep {
+                    continue;
+                }
+                let rs = p.radius[i] + p.radius[j];
+                if self
+                    .sim_box
+                    .minimum_image(p.position[i] - p.position[j])
+                    .length_squared()
+                    < rs * rs
+                {
+                    self.wake_list.push(sleeper as u32);
+                }
             }
         }
         if !self.wake_list.is_empty() {
