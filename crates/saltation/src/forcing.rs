@@ -41,11 +41,18 @@ use crate::scene::TurbulenceMode;
 /// Asleep grains above h0 (the exposed bed surface) are visited only on the
 /// steps flagged by [`FluidForce::set_check_asleep`] (the tracer clock, as
 /// D6 allows), from a list the simulation refreshes then; a force above the
-/// engine's wake threshold wakes them.
+/// engine's wake threshold wakes them. With [`FluidForce::wake_change`] set,
+/// an asleep grain is handed its force only when it differs from the force
+/// it felt at its last awake step by more than that acceleration: it fell
+/// asleep under that load, so its neighbours hold it against it (D6: "woken
+/// when its fluid force would move it").
 ///
 /// The streamwise force of every grain above h0 is accumulated over the whole
 /// feedback window into [`FluidForce::window`]; the simulation records it
-/// once per window as Nw steps (`WindProfile::record_steps`).
+/// once per window as Nw steps (`WindProfile::record_steps`). One visit of an
+/// asleep grain counts for [`FluidForce::asleep_steps`] steps (the period of
+/// the clock that visits them), so a grain loads the window the same whether
+/// it is awake or asleep.
 #[derive(Debug)]
 pub struct FluidForce {
     /// The mean wind profile.
@@ -62,6 +69,15 @@ pub struct FluidForce {
     pub tracer_acceleration: Vec<DVec3>,
     /// The feedback window: Σ Fx over the window's steps, binned by grain height.
     pub window: GrainStressBins,
+    /// How many DEM steps one visit of the asleep grains stands for in the
+    /// window (the tracer clock's period; the simulation sets it). Default 1.
+    pub asleep_steps: u32,
+    /// When set (m/s²): an asleep grain is handed its fluid force only when
+    /// the force differs from the one it felt at its last awake step by more
+    /// than this acceleration times its mass (see the type's docs). `None`:
+    /// the engine's wake threshold on the force alone decides.
+    pub wake_change: Option<f64>,
+    held: Vec<DVec3>,
     exposed_asleep: Vec<u32>,
     check_asleep: bool,
     visited_asleep: bool,
@@ -80,6 +96,9 @@ impl FluidForce {
             tracer_velocity: vec![DVec3::ZERO; particles],
             tracer_acceleration: vec![DVec3::ZERO; particles],
             window,
+            asleep_steps: 1,
+            wake_change: None,
+            held: vec![DVec3::ZERO; particles],
             exposed_asleep: Vec::new(),
             check_asleep: true,
             visited_asleep: false,
@@ -131,7 +150,11 @@ impl FluidForce {
     #[inline]
     fn one(&mut self, i: usize, p: &ParticleView<'_>, force: &mut [DVec3]) {
         let x = p.position[i];
+        let awake = p.status[i].is_awake();
         if x.y <= self.wind.bed_height() {
+            if awake && let Some(h) = self.held.get_mut(i) {
+                *h = DVec3::ZERO;
+            }
             return;
         }
         let v = p.velocity[i];
@@ -151,8 +174,24 @@ impl FluidForce {
         if self.mode == TurbulenceMode::DirectForce {
             f += p.mass[i] * self.tracer_acceleration[i];
         }
-        force[i] += f;
-        if self.window.add(x.y, f.x).is_err() {
+        let mut fx = f.x;
+        if awake {
+            if let Some(h) = self.held.get_mut(i) {
+                *h = f;
+            }
+            force[i] += f;
+        } else {
+            fx *= f64::from(self.asleep_steps);
+            let held = self.held.get(i).copied().unwrap_or(DVec3::ZERO);
+            let moves = self.wake_change.is_none_or(|a| {
+                let lim = a * p.mass[i];
+                (f - held).length_squared() > lim * lim
+            });
+            if moves {
+                force[i] += f;
+            }
+        }
+        if self.window.add(x.y, fx).is_err() {
             self.overflow = true;
         }
     }
@@ -504,6 +543,49 @@ mod tests {
         let got = apply(&mut f, &g, &[0])[0];
         assert_relative_eq!(got.x, base.x, max_relative = 1e-12);
         assert_relative_eq!(got.y, base.y + 1.1e-8 * 2.0, max_relative = 1e-9);
+    }
+
+    #[test]
+    fn an_asleep_grain_is_handed_its_force_only_when_the_load_changed() {
+        let mut g = Grains::new(&[20.0 * D], vec![Status::Awake]);
+        let mut f = FluidForce::new(
+            wind(5.0 * D),
+            1,
+            TurbulenceMode::RelativeVelocity,
+            Lift::Off,
+        );
+        f.wake_change = Some(0.981);
+        f.asleep_steps = 10;
+        let awake_force = apply(&mut f, &g, &[0])[0];
+        assert!(
+            awake_force.length() > 0.981 * g.mass[0],
+            "test needs a force above 0.1 g"
+        );
+        let k = f.wind.grid().cell_of(20.0 * D).unwrap();
+        let w_awake = f.window.cell_force(k);
+        // Asleep under the same load: held by the bed, no force handed over,
+        // but the window still counts it, for `asleep_steps` steps.
+        g.status[0] = Status::Asleep;
+        f.refresh_exposed(&g.position, &g.status);
+        f.set_check_asleep(true);
+        assert_eq!(apply(&mut f, &g, &[])[0], DVec3::ZERO);
+        assert_relative_eq!(
+            f.window.cell_force(k) - w_awake,
+            10.0 * awake_force.x,
+            max_relative = 1e-9
+        );
+        // A gust: the load changes by more than 0.1 g, the force is handed over.
+        f.tracer_velocity[0] = DVec3::new(3.0, 0.0, 0.0);
+        let gust = apply(&mut f, &g, &[])[0];
+        assert!(gust.x > awake_force.x);
+        // Without the rule the unchanged load is handed over as well.
+        f.tracer_velocity[0] = DVec3::ZERO;
+        f.wake_change = None;
+        assert_relative_eq!(
+            apply(&mut f, &g, &[])[0].x,
+            awake_force.x,
+            max_relative = 1e-12
+        );
     }
 
     #[test]

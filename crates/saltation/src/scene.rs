@@ -96,6 +96,14 @@ pub struct SceneConfig {
     /// Sleeping of grains at rest (the DEM crate's default thresholds:
     /// speed 1e-4 m/s, acceleration 0.1 g, 1000 quiet steps). Default on.
     pub sleep: bool,
+    /// With sleeping on: an asleep grain above h0 is woken by the wind only
+    /// when its fluid force differs from the one it fell asleep under by more
+    /// than the wake acceleration (0.1 g), since its neighbours held it
+    /// against that load (decisions.md D6: woken when its fluid force would
+    /// move it). Off: any fluid force above 0.1 g wakes it, so surface grains
+    /// pinned by their neighbours are woken again on every tracer step and
+    /// stay awake. Default on (docs/performance.md, `## saltation`).
+    pub wake_on_load_change: bool,
     /// Speed knob, off by default: grains whose centre lies deeper than this
     /// many D below the initial h0 are fixed (never move). Saves the cost of
     /// waking the whole packing under transport; see docs/performance.md.
@@ -208,6 +216,7 @@ impl SceneConfig {
             dt: 1e-6,
             gravity: 9.81,
             sleep: true,
+            wake_on_load_change: true,
             fixed_depth_d: None,
             air_density: 1.174,
             air_viscosity: 1.87e-5,

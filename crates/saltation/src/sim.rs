@@ -208,6 +208,9 @@ impl Simulation {
             TurbulenceMode::Off
         };
         let mut fluid = FluidForce::new(wind, n, mode, lift);
+        fluid.asleep_steps = u32::try_from(scene.tracer_every).unwrap_or(u32::MAX);
+        fluid.wake_change = (scene.sleep && scene.wake_on_load_change)
+            .then(|| SleepConfig::default().wake_acceleration);
         let tracers = if mode == TurbulenceMode::Off {
             None
         } else {
