@@ -104,6 +104,13 @@ pub struct SceneConfig {
     /// pinned by their neighbours are woken again on every tracer step and
     /// stay awake. Default on (docs/performance.md, `## saltation`).
     pub wake_on_load_change: bool,
+    /// Verlet skin of the DEM pair list, in D (default 0.3). A pure speed
+    /// knob: the pair list is rebuilt when a grain has moved half the skin,
+    /// and a larger skin means fewer rebuilds but more pairs per grain. The
+    /// trajectories do not depend on it (bit for bit, measured for 0.1–2 D).
+    /// The DEM's own default, 0.1 D, rebuilds every few steps under
+    /// transport; 0.3 D halves the cost there (docs/performance.md).
+    pub skin_d: f64,
     /// Speed knob, off by default: grains whose centre lies deeper than this
     /// many D below the initial h0 are fixed (never move). Saves the cost of
     /// waking the whole packing under transport; see docs/performance.md.
@@ -217,6 +224,7 @@ impl SceneConfig {
             gravity: 9.81,
             sleep: true,
             wake_on_load_change: true,
+            skin_d: 0.3,
             fixed_depth_d: None,
             air_density: 1.174,
             air_viscosity: 1.87e-5,
@@ -367,6 +375,7 @@ impl SceneConfig {
             ("stiffness_ratio", self.stiffness_ratio),
             ("dt", self.dt),
             ("gravity", self.gravity),
+            ("skin_d", self.skin_d),
             ("air_density", self.air_density),
             ("air_viscosity", self.air_viscosity),
             ("von_karman", self.von_karman),

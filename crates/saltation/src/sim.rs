@@ -127,6 +127,7 @@ impl Simulation {
         let config = SimConfig {
             dt: Some(scene.dt),
             sleep: scene.sleep.then(SleepConfig::default),
+            skin: Some(scene.skin_d * scene.diameter),
             ..SimConfig::default()
         };
         let mut dem = Dem::new(particles, SimBox::new(lx, ly, lz)?, law, config)?;
