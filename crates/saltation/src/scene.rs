@@ -94,7 +94,8 @@ pub struct SceneConfig {
     /// Gravitational acceleration (m/s²).
     pub gravity: f64,
     /// Sleeping of grains at rest (the DEM crate's default thresholds:
-    /// speed 1e-4 m/s, acceleration 0.1 g, 1000 quiet steps). Default on.
+    /// speed 1e-4 m/s for 1000 quiet steps; woken by a moving neighbour or a
+    /// force above 0.1 g). Default on.
     pub sleep: bool,
     /// With sleeping on: an asleep grain above h0 is woken by the wind only
     /// when its fluid force differs from the one it fell asleep under by more
