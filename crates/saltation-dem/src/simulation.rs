@@ -333,8 +333,9 @@ impl<L: ContactLaw> Simulation<L> {
     /// Mutable particle state. Any change may move particles or change
     /// statuses, so the pair list is rebuilt and the awake set recomputed at
     /// the next stage (particles pushed here are picked up too, but
-    /// [`add_particle`](Self::add_particle) also checks the box size). Forces are kept; call [`prime`](Self::prime) to
-    /// re-evaluate them if positions changed.
+    /// [`add_particle`](Self::add_particle) also checks the box size). Forces are kept (those of
+    /// particles that are not awake are cleared at the next stage); call [`prime`](Self::prime)
+    /// to re-evaluate them if positions changed.
     pub fn particles_mut(&mut self) -> &mut Particles {
         self.need_rebuild = true;
         self.sets_dirty = true;
