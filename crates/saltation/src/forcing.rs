@@ -41,11 +41,18 @@ use crate::scene::TurbulenceMode;
 /// Asleep grains above h0 (the exposed bed surface) are visited only on the
 /// steps flagged by [`FluidForce::set_check_asleep`] (the tracer clock, as
 /// D6 allows), from a list the simulation refreshes then; a force above the
-/// engine's wake threshold wakes them.
+/// engine's wake threshold wakes them. With [`FluidForce::wake_change`] set,
+/// an asleep grain is handed its force only when it differs from the force
+/// it felt at its last awake step by more than that acceleration: it fell
+/// asleep under that load, so its neighbours hold it against it (D6: "woken
+/// when its fluid force would move it").
 ///
 /// The streamwise force of every grain above h0 is accumulated over the whole
 /// feedback window into [`FluidForce::window`]; the simulation records it
-/// once per window as Nw steps (`WindProfile::record_steps`).
+/// once per window as Nw steps (`WindProfile::record_steps`). One visit of an
+/// asleep grain counts for [`FluidForce::asleep_steps`] steps (the period of
+/// the clock that visits them), so a grain loads the window the same whether
+/// it is awake or asleep.
 #[derive(Debug)]
 pub struct FluidForce {
     /// The mean wind profile.
@@ -62,8 +69,18 @@ pub struct FluidForce {
     pub tracer_acceleration: Vec<DVec3>,
     /// The feedback window: Σ Fx over the window's steps, binned by grain height.
     pub window: GrainStressBins,
+    /// How many DEM steps one visit of the asleep grains stands for in the
+    /// window (the tracer clock's period; the simulation sets it). Default 1.
+    pub asleep_steps: u32,
+    /// When set (m/s²): an asleep grain is handed its fluid force only when
+    /// the force differs from the one it felt at its last awake step by more
+    /// than this acceleration times its mass (see the type's docs). `None`:
+    /// the engine's wake threshold on the force alone decides.
+    pub wake_change: Option<f64>,
+    held: Vec<DVec3>,
     exposed_asleep: Vec<u32>,
     check_asleep: bool,
+    visited_asleep: bool,
     overflow: bool,
 }
 
@@ -79,8 +96,12 @@ impl FluidForce {
             tracer_velocity: vec![DVec3::ZERO; particles],
             tracer_acceleration: vec![DVec3::ZERO; particles],
             window,
+            asleep_steps: 1,
+            wake_change: None,
+            held: vec![DVec3::ZERO; particles],
             exposed_asleep: Vec::new(),
             check_asleep: true,
+            visited_asleep: false,
             overflow: false,
         }
     }
@@ -101,6 +122,25 @@ impl FluidForce {
         }
     }
 
+    /// Updates the list of asleep grains above h0 after only the grains in
+    /// `changed` (strictly increasing) may have moved or changed status, h0
+    /// being the same as at the last refresh: the same list as
+    /// [`refresh_exposed`](Self::refresh_exposed) in O(list + changed).
+    pub fn update_exposed(&mut self, position: &[DVec3], status: &[Status], changed: &[u32]) {
+        let h0 = self.wind.bed_height();
+        let keep = |i: u32| {
+            let i = i as usize;
+            i < status.len() && status[i] == Status::Asleep && position[i].y > h0
+        };
+        let old = std::mem::take(&mut self.exposed_asleep);
+        merge_filtered(&old, changed, keep, &mut self.exposed_asleep);
+    }
+
+    /// The asleep grains above h0 (ascending) at the last refresh.
+    pub fn exposed(&self) -> &[u32] {
+        &self.exposed_asleep
+    }
+
     /// Whether a force too large for the feedback accumulator was dropped
     /// from the window since the last call (and clears the flag).
     pub fn take_overflow(&mut self) -> bool {
@@ -110,7 +150,11 @@ impl FluidForce {
     #[inline]
     fn one(&mut self, i: usize, p: &ParticleView<'_>, force: &mut [DVec3]) {
         let x = p.position[i];
+        let awake = p.status[i].is_awake();
         if x.y <= self.wind.bed_height() {
+            if awake && let Some(h) = self.held.get_mut(i) {
+                *h = DVec3::ZERO;
+            }
             return;
         }
         let v = p.velocity[i];
@@ -130,8 +174,24 @@ impl FluidForce {
         if self.mode == TurbulenceMode::DirectForce {
             f += p.mass[i] * self.tracer_acceleration[i];
         }
-        force[i] += f;
-        if self.window.add(x.y, f.x).is_err() {
+        let mut fx = f.x;
+        if awake {
+            if let Some(h) = self.held.get_mut(i) {
+                *h = f;
+            }
+            force[i] += f;
+        } else {
+            fx *= f64::from(self.asleep_steps);
+            let held = self.held.get(i).copied().unwrap_or(DVec3::ZERO);
+            let moves = self.wake_change.is_none_or(|a| {
+                let lim = a * p.mass[i];
+                (f - held).length_squared() > lim * lim
+            });
+            if moves {
+                force[i] += f;
+            }
+        }
+        if self.window.add(x.y, fx).is_err() {
             self.overflow = true;
         }
     }
@@ -142,6 +202,7 @@ impl Forcing for FluidForce {
         for &i in ctx.awake {
             self.one(i as usize, p, force);
         }
+        self.visited_asleep = self.check_asleep;
         if self.check_asleep {
             let list = std::mem::take(&mut self.exposed_asleep);
             for &i in &list {
@@ -150,6 +211,47 @@ impl Forcing for FluidForce {
                 }
             }
             self.exposed_asleep = list;
+        }
+    }
+
+    /// The exposed asleep grains on the steps that visit them, none otherwise.
+    fn non_awake_touched(&self) -> Option<&[u32]> {
+        Some(if self.visited_asleep {
+            &self.exposed_asleep
+        } else {
+            &[]
+        })
+    }
+}
+
+/// `out` = the elements of the union of the strictly increasing `a` and `b`
+/// (each once, ascending) for which `keep` holds.
+pub(crate) fn merge_filtered(a: &[u32], b: &[u32], keep: impl Fn(u32) -> bool, out: &mut Vec<u32>) {
+    out.clear();
+    let (mut i, mut j) = (0, 0);
+    loop {
+        let x = match (a.get(i), b.get(j)) {
+            (Some(&x), Some(&y)) if x == y => {
+                i += 1;
+                j += 1;
+                x
+            }
+            (Some(&x), Some(&y)) if x < y => {
+                i += 1;
+                x
+            }
+            (Some(&x), None) => {
+                i += 1;
+                x
+            }
+            (_, Some(&y)) => {
+                j += 1;
+                y
+            }
+            (None, None) => break,
+        };
+        if keep(x) {
+            out.push(x);
         }
     }
 }
@@ -179,6 +281,7 @@ pub struct Feed {
     pub diameter: f64,
     pending: f64,
     launched: u64,
+    launched_now: Vec<u32>,
     rng: Pcg64,
 }
 
@@ -194,6 +297,7 @@ impl Feed {
             diameter,
             pending: 0.0,
             launched: 0,
+            launched_now: Vec::new(),
             rng: Pcg64::seed_from_u64(seed ^ 0xFEED_F00D_u64),
         }
     }
@@ -238,12 +342,14 @@ impl Feed {
             let dv = DVec3::new(0.0, vy, 0.0) - p.velocity[i];
             force[i] += p.mass[i] * dv / ctx.dt;
             self.launched += 1;
+            self.launched_now.push(i as u32);
         }
     }
 }
 
 impl Forcing for Feed {
     fn apply(&mut self, ctx: &ForcingContext<'_>, p: &ParticleView<'_>, force: &mut [DVec3]) {
+        self.launched_now.clear();
         if self.rate <= 0.0 || ctx.step == 0 {
             return;
         }
@@ -253,6 +359,11 @@ impl Forcing for Feed {
             self.pending -= 1.0;
             self.launch_one(ctx, p, force);
         }
+    }
+
+    /// The grains launched by the last call.
+    fn non_awake_touched(&self) -> Option<&[u32]> {
+        Some(&self.launched_now)
     }
 }
 
@@ -268,6 +379,22 @@ pub struct SceneForcing {
     pub feed: Feed,
     /// User forcings.
     pub user: Vec<Box<dyn Forcing>>,
+    touched: Vec<u32>,
+    touched_known: bool,
+}
+
+impl SceneForcing {
+    /// The composition of these forcings, with no user forcing yet.
+    pub fn new(gravity: Gravity, fluid: FluidForce, feed: Feed) -> Self {
+        SceneForcing {
+            gravity,
+            fluid,
+            feed,
+            user: Vec::new(),
+            touched: Vec::new(),
+            touched_known: false,
+        }
+    }
 }
 
 impl std::fmt::Debug for SceneForcing {
@@ -289,6 +416,25 @@ impl Forcing for SceneForcing {
         for f in &mut self.user {
             f.apply(ctx, p, force);
         }
+        // What the parts wrote outside the awake set, so that the engine's
+        // wake check visits only those (not every asleep grain each step).
+        self.touched.clear();
+        self.touched_known = true;
+        let parts: [&dyn Forcing; 3] = [&self.gravity, &self.fluid, &self.feed];
+        for f in parts
+            .into_iter()
+            .chain(self.user.iter().map(|f| &**f as &dyn Forcing))
+        {
+            match f.non_awake_touched() {
+                Some(list) => self.touched.extend_from_slice(list),
+                None if f.touches_non_awake() => self.touched_known = false,
+                None => {}
+            }
+        }
+    }
+
+    fn non_awake_touched(&self) -> Option<&[u32]> {
+        self.touched_known.then_some(&self.touched[..])
     }
 }
 
@@ -397,6 +543,49 @@ mod tests {
         let got = apply(&mut f, &g, &[0])[0];
         assert_relative_eq!(got.x, base.x, max_relative = 1e-12);
         assert_relative_eq!(got.y, base.y + 1.1e-8 * 2.0, max_relative = 1e-9);
+    }
+
+    #[test]
+    fn an_asleep_grain_is_handed_its_force_only_when_the_load_changed() {
+        let mut g = Grains::new(&[20.0 * D], vec![Status::Awake]);
+        let mut f = FluidForce::new(
+            wind(5.0 * D),
+            1,
+            TurbulenceMode::RelativeVelocity,
+            Lift::Off,
+        );
+        f.wake_change = Some(0.981);
+        f.asleep_steps = 10;
+        let awake_force = apply(&mut f, &g, &[0])[0];
+        assert!(
+            awake_force.length() > 0.981 * g.mass[0],
+            "test needs a force above 0.1 g"
+        );
+        let k = f.wind.grid().cell_of(20.0 * D).unwrap();
+        let w_awake = f.window.cell_force(k);
+        // Asleep under the same load: held by the bed, no force handed over,
+        // but the window still counts it, for `asleep_steps` steps.
+        g.status[0] = Status::Asleep;
+        f.refresh_exposed(&g.position, &g.status);
+        f.set_check_asleep(true);
+        assert_eq!(apply(&mut f, &g, &[])[0], DVec3::ZERO);
+        assert_relative_eq!(
+            f.window.cell_force(k) - w_awake,
+            10.0 * awake_force.x,
+            max_relative = 1e-9
+        );
+        // A gust: the load changes by more than 0.1 g, the force is handed over.
+        f.tracer_velocity[0] = DVec3::new(3.0, 0.0, 0.0);
+        let gust = apply(&mut f, &g, &[])[0];
+        assert!(gust.x > awake_force.x);
+        // Without the rule the unchanged load is handed over as well.
+        f.tracer_velocity[0] = DVec3::ZERO;
+        f.wake_change = None;
+        assert_relative_eq!(
+            apply(&mut f, &g, &[])[0].x,
+            awake_force.x,
+            max_relative = 1e-12
+        );
     }
 
     #[test]

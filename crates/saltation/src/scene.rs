@@ -94,8 +94,24 @@ pub struct SceneConfig {
     /// Gravitational acceleration (m/s²).
     pub gravity: f64,
     /// Sleeping of grains at rest (the DEM crate's default thresholds:
-    /// speed 1e-4 m/s, acceleration 0.1 g, 1000 quiet steps). Default on.
+    /// speed 1e-4 m/s for 1000 quiet steps; woken by a moving neighbour or a
+    /// force above 0.1 g). Default on.
     pub sleep: bool,
+    /// With sleeping on: an asleep grain above h0 is woken by the wind only
+    /// when its fluid force differs from the one it fell asleep under by more
+    /// than the wake acceleration (0.1 g), since its neighbours held it
+    /// against that load (decisions.md D6: woken when its fluid force would
+    /// move it). Off: any fluid force above 0.1 g wakes it, so surface grains
+    /// pinned by their neighbours are woken again on every tracer step and
+    /// stay awake. Default on (docs/performance.md, `## saltation`).
+    pub wake_on_load_change: bool,
+    /// Verlet skin of the DEM pair list, in D (default 0.3). A pure speed
+    /// knob: the pair list is rebuilt when a grain has moved half the skin,
+    /// and a larger skin means fewer rebuilds but more pairs per grain. The
+    /// trajectories do not depend on it (bit for bit, measured for 0.1–2 D).
+    /// The DEM's own default, 0.1 D, rebuilds every few steps under
+    /// transport; 0.3 D halves the cost there (docs/performance.md).
+    pub skin_d: f64,
     /// Speed knob, off by default: grains whose centre lies deeper than this
     /// many D below the initial h0 are fixed (never move). Saves the cost of
     /// waking the whole packing under transport; see docs/performance.md.
@@ -208,6 +224,8 @@ impl SceneConfig {
             dt: 1e-6,
             gravity: 9.81,
             sleep: true,
+            wake_on_load_change: true,
+            skin_d: 0.3,
             fixed_depth_d: None,
             air_density: 1.174,
             air_viscosity: 1.87e-5,
@@ -358,6 +376,7 @@ impl SceneConfig {
             ("stiffness_ratio", self.stiffness_ratio),
             ("dt", self.dt),
             ("gravity", self.gravity),
+            ("skin_d", self.skin_d),
             ("air_density", self.air_density),
             ("air_viscosity", self.air_viscosity),
             ("von_karman", self.von_karman),
