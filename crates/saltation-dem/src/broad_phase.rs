@@ -24,6 +24,27 @@ pub trait BroadPhase: Send + std::fmt::Debug {
         skin: f64,
         pairs: &mut Vec<[u32; 2]>,
     );
+
+    /// The same pair set as [`find_pairs`](Self::find_pairs) at the current
+    /// positions, given the list `old` that `find_pairs` returned at the last
+    /// build and `moved[i]`, whether particle `i` has moved since then (same
+    /// radii, box and skin). Pairs of two unmoved particles are kept from
+    /// `old`; only the moved particles' neighbourhoods are searched. The
+    /// default searches everything.
+    #[allow(clippy::too_many_arguments)]
+    fn update_pairs(
+        &mut self,
+        positions: &[DVec3],
+        radii: &[f64],
+        sim_box: &SimBox,
+        skin: f64,
+        moved: &[bool],
+        old: &[[u32; 2]],
+        pairs: &mut Vec<[u32; 2]>,
+    ) {
+        let _ = (moved, old);
+        self.find_pairs(positions, radii, sim_box, skin, pairs);
+    }
 }
 
 /// Which broad phase a [`crate::Simulation`] uses.
@@ -83,6 +104,7 @@ pub struct CellList {
     sorted_pos: Vec<DVec3>,
     sorted_rad: Vec<f64>,
     scratch: Vec<u32>,
+    fresh: Vec<[u32; 2]>,
 }
 
 impl CellList {
@@ -92,20 +114,45 @@ impl CellList {
     }
 }
 
-impl BroadPhase for CellList {
-    fn find_pairs(
-        &mut self,
-        positions: &[DVec3],
-        radii: &[f64],
-        sim_box: &SimBox,
-        skin: f64,
-        pairs: &mut Vec<[u32; 2]>,
-    ) {
-        pairs.clear();
+/// The cell grid of one build: cells of at least `2 r_max + skin` per side.
+#[derive(Debug, Clone, Copy)]
+struct Grid {
+    nx: usize,
+    ny: usize,
+    nz: usize,
+    csx: f64,
+    csz: f64,
+    cs: f64,
+    ymin: f64,
+}
+
+impl Grid {
+    #[inline(always)]
+    fn cell_xyz(&self, p: DVec3) -> (usize, usize, usize) {
+        let ix = ((p.x / self.csx) as usize).min(self.nx - 1);
+        let iz = ((p.z / self.csz) as usize).min(self.nz - 1);
+        let iy = (((p.y - self.ymin) / self.cs) as usize).min(self.ny - 1);
+        (ix, iy, iz)
+    }
+    #[inline(always)]
+    fn key(&self, ix: usize, iy: usize, iz: usize) -> usize {
+        (iy * self.nz + iz) * self.nx + ix
+    }
+}
+
+/// Distinct neighbour offsets per periodic axis (fewer than 3 cells: no duplicates).
+fn offsets(n: usize) -> &'static [i64] {
+    match n {
+        1 => &[0],
+        2 => &[0, 1],
+        _ => &[-1, 0, 1],
+    }
+}
+
+impl CellList {
+    /// Sorts all particles into the cells of a fresh grid (counting sort).
+    fn bin(&mut self, positions: &[DVec3], radii: &[f64], sim_box: &SimBox, skin: f64) -> Grid {
         let n = positions.len();
-        if n < 2 {
-            return;
-        }
         let rmax = radii.iter().copied().fold(0.0, f64::max);
         let cs = 2.0 * rmax + skin;
         let nx = ((sim_box.lx() / cs).floor() as usize).max(1);
@@ -116,23 +163,22 @@ impl BroadPhase for CellList {
                 (a.min(p.y), b.max(p.y))
             });
         let ny = (((ymax - ymin) / cs).floor() as usize + 1).max(1);
-        let csx = sim_box.lx() / nx as f64;
-        let csz = sim_box.lz() / nz as f64;
-        let ncell = nx * ny * nz;
-        let cell_xyz = |p: DVec3| -> (usize, usize, usize) {
-            let ix = ((p.x / csx) as usize).min(nx - 1);
-            let iz = ((p.z / csz) as usize).min(nz - 1);
-            let iy = (((p.y - ymin) / cs) as usize).min(ny - 1);
-            (ix, iy, iz)
+        let g = Grid {
+            nx,
+            ny,
+            nz,
+            csx: sim_box.lx() / nx as f64,
+            csz: sim_box.lz() / nz as f64,
+            cs,
+            ymin,
         };
-        let key = |ix: usize, iy: usize, iz: usize| (iy * nz + iz) * nx + ix;
-        // Counting sort of particles into cells.
+        let ncell = nx * ny * nz;
         self.cell_of.clear();
         self.cell_start.clear();
         self.cell_start.resize(ncell + 1, 0);
         for p in positions {
-            let (ix, iy, iz) = cell_xyz(*p);
-            let k = key(ix, iy, iz) as u32;
+            let (ix, iy, iz) = g.cell_xyz(*p);
+            let k = g.key(ix, iy, iz) as u32;
             self.cell_of.push(k);
             self.cell_start[k as usize + 1] += 1;
         }
@@ -154,53 +200,131 @@ impl BroadPhase for CellList {
             self.sorted_pos.push(positions[i as usize]);
             self.sorted_rad.push(radii[i as usize]);
         }
-        // Distinct neighbour offsets per periodic axis (fewer than 3 cells: no duplicates).
-        let offsets = |n: usize| -> &'static [i64] {
-            match n {
-                1 => &[0],
-                2 => &[0, 1],
-                _ => &[-1, 0, 1],
+        g
+    }
+
+    /// Calls `hit(j)` for every particle `j ≠ i` within `r_i + r_j + skin` of
+    /// particle `i` (at `xi`, radius `ri`), in cell order.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn neighbours(
+        &self,
+        g: &Grid,
+        sim_box: &SimBox,
+        skin: f64,
+        i: usize,
+        xi: DVec3,
+        ri: f64,
+        mut hit: impl FnMut(u32),
+    ) {
+        let (ix, iy, iz) = g.cell_xyz(xi);
+        let (ox, oz) = (offsets(g.nx), offsets(g.nz));
+        for dy in [-1i64, 0, 1] {
+            let y = iy as i64 + dy;
+            if y < 0 || y >= g.ny as i64 {
+                continue;
             }
-        };
-        let (ox, oz) = (offsets(nx), offsets(nz));
-        // Pairs, emitted per particle i in ascending order of i (so the output is sorted).
-        let mut js: Vec<u32> = std::mem::take(&mut self.scratch);
-        for i in 0..n {
-            let xi = positions[i];
-            let ri = radii[i];
-            let (ix, iy, iz) = cell_xyz(xi);
-            js.clear();
-            for dy in [-1i64, 0, 1] {
-                let y = iy as i64 + dy;
-                if y < 0 || y >= ny as i64 {
-                    continue;
-                }
-                for &dz in oz {
-                    let z = wrap_cell(iz as i64 + dz, nz);
-                    for &dx in ox {
-                        let x = wrap_cell(ix as i64 + dx, nx);
-                        let k = key(x, y as usize, z);
-                        let (a, b) = (self.cell_start[k] as usize, self.cell_start[k + 1] as usize);
-                        for s in a..b {
-                            let j = self.sorted[s];
-                            if (j as usize) > i
-                                && within(
-                                    sim_box,
-                                    xi,
-                                    self.sorted_pos[s],
-                                    ri + self.sorted_rad[s] + skin,
-                                )
-                            {
-                                js.push(j);
-                            }
+            for &dz in oz {
+                let z = wrap_cell(iz as i64 + dz, g.nz);
+                for &dx in ox {
+                    let x = wrap_cell(ix as i64 + dx, g.nx);
+                    let k = g.key(x, y as usize, z);
+                    let (a, b) = (self.cell_start[k] as usize, self.cell_start[k + 1] as usize);
+                    for s in a..b {
+                        let j = self.sorted[s];
+                        if j as usize != i
+                            && within(
+                                sim_box,
+                                xi,
+                                self.sorted_pos[s],
+                                ri + self.sorted_rad[s] + skin,
+                            )
+                        {
+                            hit(j);
                         }
                     }
                 }
             }
+        }
+    }
+}
+
+impl BroadPhase for CellList {
+    fn find_pairs(
+        &mut self,
+        positions: &[DVec3],
+        radii: &[f64],
+        sim_box: &SimBox,
+        skin: f64,
+        pairs: &mut Vec<[u32; 2]>,
+    ) {
+        pairs.clear();
+        let n = positions.len();
+        if n < 2 {
+            return;
+        }
+        let g = self.bin(positions, radii, sim_box, skin);
+        // Pairs, emitted per particle i in ascending order of i (so the output is sorted).
+        let mut js: Vec<u32> = std::mem::take(&mut self.scratch);
+        for i in 0..n {
+            js.clear();
+            self.neighbours(&g, sim_box, skin, i, positions[i], radii[i], |j| {
+                if j as usize > i {
+                    js.push(j);
+                }
+            });
             js.sort_unstable();
             pairs.extend(js.iter().map(|&j| [i as u32, j]));
         }
         self.scratch = js;
+    }
+
+    fn update_pairs(
+        &mut self,
+        positions: &[DVec3],
+        radii: &[f64],
+        sim_box: &SimBox,
+        skin: f64,
+        moved: &[bool],
+        old: &[[u32; 2]],
+        pairs: &mut Vec<[u32; 2]>,
+    ) {
+        let n = positions.len();
+        if n < 2 || moved.len() != n {
+            return self.find_pairs(positions, radii, sim_box, skin, pairs);
+        }
+        let g = self.bin(positions, radii, sim_box, skin);
+        // Pairs with at least one moved particle, from the moved particles'
+        // neighbourhoods (a pair of two moved particles found once, from its
+        // first particle).
+        let mut fresh = std::mem::take(&mut self.fresh);
+        fresh.clear();
+        for (i, _) in moved.iter().enumerate().filter(|(_, m)| **m) {
+            self.neighbours(&g, sim_box, skin, i, positions[i], radii[i], |j| {
+                let j = j as usize;
+                if !moved[j] || j > i {
+                    fresh.push([i.min(j) as u32, i.max(j) as u32]);
+                }
+            });
+        }
+        fresh.sort_unstable();
+        // Merge with the kept pairs of two unmoved particles (both sorted, disjoint).
+        pairs.clear();
+        let mut kept = old
+            .iter()
+            .filter(|[i, j]| !moved[*i as usize] && !moved[*j as usize])
+            .peekable();
+        let mut new = fresh.iter().peekable();
+        loop {
+            let next = match (kept.peek(), new.peek()) {
+                (Some(a), Some(b)) if a < b => kept.next(),
+                (Some(_), Some(_)) | (None, Some(_)) => new.next(),
+                (Some(_), None) => kept.next(),
+                (None, None) => break,
+            };
+            pairs.extend(next.copied());
+        }
+        self.fresh = fresh;
     }
 }
 

@@ -133,6 +133,10 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub(crate) x_ref: Vec<DVec3>,
     pub(crate) max_disp2: f64,
     pub(crate) need_rebuild: bool,
+    /// Whether `pairs` is the broad phase's list at `x_ref` (same radii and
+    /// skin), so that the next build may search only the particles that moved.
+    pairs_at_ref: bool,
+    moved: Vec<bool>,
     pub(crate) primed: bool,
     pub(crate) sleep_count: Vec<u32>,
     awake: Vec<u32>,
@@ -312,6 +316,8 @@ impl<L: ContactLaw> Simulation<L> {
             csr_entry: Vec::new(),
             max_disp2: 0.0,
             need_rebuild: true,
+            pairs_at_ref: false,
+            moved: Vec::new(),
             primed: false,
             awake: Vec::new(),
             active_pairs: Vec::new(),
@@ -348,6 +354,7 @@ impl<L: ContactLaw> Simulation<L> {
     /// to re-evaluate them if positions changed.
     pub fn particles_mut(&mut self) -> &mut Particles {
         self.need_rebuild = true;
+        self.pairs_at_ref = false;
         self.sets_dirty = true;
         self.kin_stale = true;
         self.kick_factors.clear();
@@ -579,6 +586,7 @@ impl<L: ContactLaw> Simulation<L> {
         self.wall_const
             .extend((k..n).map(|i| law.pair_constants(p.mass[i], p.radius[i])));
         self.x_ref.resize(n, DVec3::ZERO);
+        self.pairs_at_ref = false;
         if self.rolling.is_some() {
             self.wall_roll_history.resize(n, [DVec3::ZERO; 2]);
         }
@@ -854,13 +862,38 @@ impl<L: ContactLaw> Simulation<L> {
 
     fn rebuild(&mut self) {
         let p = &self.particles;
-        self.broad.find_pairs(
-            &p.position,
-            &p.radius,
-            &self.sim_box,
-            self.skin,
-            &mut self.new_pairs,
-        );
+        // When few particles moved since the last build (most asleep), search
+        // only their neighbourhoods; the pair set is the same either way.
+        let mut partial = false;
+        if self.pairs_at_ref && self.x_ref.len() == p.len() {
+            self.moved.clear();
+            self.moved.extend(
+                p.position
+                    .iter()
+                    .zip(&self.x_ref)
+                    .map(|(x, r)| x.to_array().map(f64::to_bits) != r.to_array().map(f64::to_bits)),
+            );
+            partial = self.moved.iter().filter(|m| **m).count() * 4 < p.len();
+        }
+        if partial {
+            self.broad.update_pairs(
+                &p.position,
+                &p.radius,
+                &self.sim_box,
+                self.skin,
+                &self.moved,
+                &self.pairs,
+                &mut self.new_pairs,
+            );
+        } else {
+            self.broad.find_pairs(
+                &p.position,
+                &p.radius,
+                &self.sim_box,
+                self.skin,
+                &mut self.new_pairs,
+            );
+        }
         // Carry the tangential histories over (both lists are sorted).
         self.new_history.clear();
         self.new_history.resize(self.new_pairs.len(), DVec3::ZERO);
@@ -895,6 +928,7 @@ impl<L: ContactLaw> Simulation<L> {
         self.mark_wall_candidates();
         self.max_disp2 = 0.0;
         self.need_rebuild = false;
+        self.pairs_at_ref = true;
         self.rebuilds += 1;
     }
 

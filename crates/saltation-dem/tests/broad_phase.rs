@@ -137,3 +137,58 @@ fn a_reused_bvh_agrees_with_brute_force_as_grains_move_and_images_change() {
         assert_eq!(pairs, brute(&x, &r, &b, 0.1 * d), "round {round}");
     }
 }
+
+#[test]
+fn updating_the_pairs_of_the_moved_grains_gives_the_full_search_pair_set() {
+    // A dense periodic bed where a few grains move a lot (across cells and the
+    // periodic sides) and the rest stay put: the partial update from the old
+    // list must equal a fresh search, round after round.
+    let d = 2e-4;
+    let b = SimBox::new(12.0 * d, 40.0 * d, 7.5 * d).unwrap();
+    let mut rng = Pcg64::seed_from_u64(7);
+    let mut x: Vec<DVec3> = (0..600)
+        .map(|_| {
+            b.wrap(
+                DVec3::new(
+                    rng.random_range(0.0..12.0),
+                    rng.random_range(0.5..10.0),
+                    rng.random_range(0.0..7.5),
+                ) * d,
+            )
+        })
+        .collect();
+    let r = radii(x.len(), &mut rng, d);
+    let skin = 0.3 * d;
+    let mut cl = CellList::new();
+    let mut old = Vec::new();
+    cl.find_pairs(&x, &r, &b, skin, &mut old);
+    let mut moved_total = 0;
+    for round in 0..20 {
+        let mut moved = vec![false; x.len()];
+        for _ in 0..(5 + round * 3) {
+            let i = rng.random_range(0..x.len());
+            moved[i] = true;
+            let step = DVec3::new(
+                rng.random_range(-3.0..3.0),
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-3.0..3.0),
+            ) * d;
+            let mut y = b.wrap(x[i] + step);
+            y.y = y.y.clamp(0.5 * d, 12.0 * d);
+            x[i] = y;
+        }
+        moved_total += moved.iter().filter(|m| **m).count();
+        let mut updated = Vec::new();
+        cl.update_pairs(&x, &r, &b, skin, &moved, &old, &mut updated);
+        let mut fresh = Vec::new();
+        CellList::new().find_pairs(&x, &r, &b, skin, &mut fresh);
+        assert_eq!(updated, fresh, "round {round}");
+        assert_eq!(updated, brute(&x, &r, &b, skin), "round {round}");
+        // The trait's default (the BVH) searches everything: same set.
+        let mut bvh = Vec::new();
+        ParryBvh::new().update_pairs(&x, &r, &b, skin, &moved, &old, &mut bvh);
+        assert_eq!(bvh, fresh, "round {round} (BVH)");
+        old = updated;
+    }
+    assert!(moved_total > 100);
+}
