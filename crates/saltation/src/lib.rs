@@ -15,7 +15,9 @@
 //! * [`forcing`]: gravity, fluid drag with tracer velocities, lift, feed;
 //! * [`sim::Simulation`]: the coupled step (decisions.md D8, in one place);
 //! * [`bed`]: settled beds, cached per scene and seed;
-//! * [`run`]: the run driver (progress, Ctrl-C, bursts, outputs).
+//! * [`run`]: the run driver (progress, Ctrl-C, bursts, outputs);
+//! * [`saturation`]: block-averaged means with their standard error, the
+//!   saturated flux of a scene, and a scene with stiffer contacts (N8).
 
 pub use saltation_bursts as bursts;
 pub use saltation_dem as dem;
@@ -30,6 +32,7 @@ pub mod forcing;
 pub mod observe;
 pub mod output;
 pub mod run;
+pub mod saturation;
 pub mod scene;
 pub mod schedule;
 pub mod sim;

@@ -1,0 +1,218 @@
+//! Time averages of a run with their statistical error: the mean of a
+//! stationary series with its standard error from block averages, a scene
+//! with stiffer contacts and every step-counted clock rescaled, and the
+//! saturated flux of a scene measured that way. Criterion N8
+//! (saltation_physics.md §3, §10) and the speed-against-error report use them.
+//!
+//! ```
+//! use saltation::saturation::block_mean;
+//! // Two blocks of two samples: block means 1 and 3.
+//! let m = block_mean(&[0.0, 2.0, 2.0, 4.0], 2).unwrap();
+//! assert_eq!(m.blocks, 2);
+//! assert!((m.mean - 2.0).abs() < 1e-12);
+//! assert!((m.standard_error - 1.0).abs() < 1e-12); // sd 1.414 / √2
+//! ```
+
+use std::time::Instant;
+
+use crate::bed::Bed;
+use crate::scene::SceneConfig;
+use crate::sim::{SimError, Simulation};
+
+/// Mean of a series and its standard error from non-overlapping blocks.
+///
+/// The series is cut into `blocks` consecutive blocks of `block_len`
+/// samples (a remainder shorter than a block is dropped, so the mean and its
+/// error use the same samples); the standard error is the sample standard
+/// deviation of the block means over √blocks. It is the standard error of
+/// the mean when blocks are longer than the correlation time of the series;
+/// shorter blocks underestimate it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BlockMean {
+    /// Mean of the samples in the blocks.
+    pub mean: f64,
+    /// Standard error of the mean from the scatter of the block means.
+    pub standard_error: f64,
+    /// Number of blocks.
+    pub blocks: usize,
+    /// Samples per block.
+    pub block_len: usize,
+}
+
+impl BlockMean {
+    /// Standard error over |mean| (∞ for a zero mean).
+    pub fn relative_error(&self) -> f64 {
+        self.standard_error / self.mean.abs()
+    }
+}
+
+/// [`BlockMean`] of `values` in blocks of `block_len` samples; `None` when
+/// there are fewer than two full blocks, `block_len` is 0 or a value used is
+/// not finite.
+pub fn block_mean(values: &[f64], block_len: usize) -> Option<BlockMean> {
+    if block_len == 0 {
+        return None;
+    }
+    let blocks = values.len() / block_len;
+    if blocks < 2 {
+        return None;
+    }
+    let used = &values[..blocks * block_len];
+    if used.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let means: Vec<f64> = used
+        .chunks_exact(block_len)
+        .map(|b| b.iter().sum::<f64>() / block_len as f64)
+        .collect();
+    let mean = means.iter().sum::<f64>() / blocks as f64;
+    let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (blocks - 1) as f64;
+    Some(BlockMean {
+        mean,
+        standard_error: (var / blocks as f64).sqrt(),
+        blocks,
+        block_len,
+    })
+}
+
+/// `scene` with the contact stiffness kn multiplied by `factor` and the time
+/// step divided by √factor, so that tc/dt stays (tc ∝ 1/√kn); the clocks
+/// counted in steps — the wind-feedback window and the tracer step — are
+/// multiplied by √factor (rounded, at least one step) so that they keep their
+/// length in seconds. Everything else is unchanged: kt/kn, e, μ and every
+/// interval given in seconds. `factor` must be finite and > 0 (else the
+/// scene's own validation rejects the result).
+///
+/// ```
+/// let s = saltation::saturation::stiffer(&saltation::SceneConfig::paper(), 4.0);
+/// assert!((s.stiffness - 2000.0).abs() < 1e-9);
+/// assert!((s.dt - 5e-7).abs() < 1e-18);
+/// assert_eq!((s.wind_window_steps, s.tracer_every), (200, 20));
+/// ```
+pub fn stiffer(scene: &SceneConfig, factor: f64) -> SceneConfig {
+    let r = factor.sqrt();
+    let clock = |steps: u64| ((steps as f64 * r).round() as u64).max(1);
+    SceneConfig {
+        stiffness: scene.stiffness * factor,
+        dt: scene.dt / r,
+        wind_window_steps: clock(scene.wind_window_steps),
+        tracer_every: clock(scene.tracer_every),
+        ..scene.clone()
+    }
+}
+
+/// Why a saturated-flux measurement failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SaturationError {
+    /// The averaging window is not usable.
+    #[error("averaging window: {0}")]
+    Window(String),
+    /// The simulation failed.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+}
+
+/// What [`saturated_flux`] measured.
+#[derive(Debug)]
+pub struct FluxRun {
+    /// Block mean of the flux samples q (kg m⁻¹ s⁻¹) after the transient.
+    pub flux: BlockMean,
+    /// Mean airborne count after the transient.
+    pub airborne: f64,
+    /// Wall time of the stepping loop (s).
+    pub wall_s: f64,
+    /// DEM steps taken.
+    pub steps: u64,
+    /// The finished simulation (observers finished): its series, camera and state.
+    pub simulation: Simulation,
+}
+
+/// Runs `scene` from `bed` (tracers and feeder seeded with `seed`) for
+/// `transient + duration` seconds and averages the flux samples of the
+/// built-in transport series taken after the transient, in blocks of
+/// `block` seconds (rounded to whole sampling intervals). At least two blocks
+/// must fit in `duration`.
+pub fn saturated_flux(
+    scene: &SceneConfig,
+    bed: &Bed,
+    seed: u64,
+    transient: f64,
+    duration: f64,
+    block: f64,
+) -> Result<FluxRun, SaturationError> {
+    let finite_pos = |x: f64| x.is_finite() && x > 0.0;
+    if !(transient.is_finite() && transient >= 0.0 && finite_pos(duration) && finite_pos(block)) {
+        return Err(SaturationError::Window(format!(
+            "need transient ≥ 0, duration > 0 and block > 0 s, got {transient}, {duration}, {block}"
+        )));
+    }
+    let block_len = (block / scene.sample_interval).round().max(1.0) as usize;
+    let mut sim = Simulation::new(scene.clone(), bed, seed)?;
+    let steps = scene.steps_in(transient + duration);
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        sim.step()?;
+    }
+    let wall_s = t0.elapsed().as_secs_f64();
+    sim.finish_observers();
+    let series = &sim.observers().series;
+    // Samples strictly after the transient (the sample at t = transient is the first kept).
+    let first = series
+        .time
+        .iter()
+        .position(|&t| t >= transient - 0.5 * scene.sample_interval)
+        .unwrap_or(series.time.len());
+    let flux = block_mean(&series.flux[first..], block_len).ok_or_else(|| {
+        SaturationError::Window(format!(
+            "{} samples after the transient do not make two blocks of {block_len}",
+            series.flux.len() - first
+        ))
+    })?;
+    let kept = &series.airborne[first..first + flux.blocks * flux.block_len];
+    let airborne = kept.iter().sum::<usize>() as f64 / kept.len() as f64;
+    Ok(FluxRun {
+        flux,
+        airborne,
+        wall_s,
+        steps,
+        simulation: sim,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn block_mean_of_white_noise_has_the_standard_error_of_the_mean() {
+        // Alternating ±1 in blocks of 2 averages to 0 in every block: zero error.
+        let alt: Vec<f64> = (0..100)
+            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        let m = block_mean(&alt, 2).unwrap();
+        assert_eq!(m.blocks, 50);
+        assert!(m.mean.abs() < 1e-15 && m.standard_error < 1e-15);
+        // A step series: the remainder is dropped, mean and error from the blocks.
+        let m = block_mean(&[1.0, 1.0, 3.0, 3.0, 100.0], 2).unwrap();
+        assert_eq!((m.blocks, m.block_len), (2, 2));
+        assert!((m.mean - 2.0).abs() < 1e-15);
+        assert!((m.standard_error - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn block_mean_refuses_too_few_blocks_and_non_finite_values() {
+        assert!(block_mean(&[1.0, 2.0, 3.0], 2).is_none());
+        assert!(block_mean(&[1.0, 2.0], 0).is_none());
+        assert!(block_mean(&[1.0, f64::NAN, 3.0, 4.0], 2).is_none());
+    }
+
+    #[test]
+    fn stiffer_keeps_tc_over_dt_and_the_clocks_in_seconds() {
+        let s = SceneConfig::paper();
+        let t = stiffer(&s, 2.0);
+        assert!((t.stiffness - 1000.0).abs() < 1e-12);
+        assert!((t.dt * 2f64.sqrt() - s.dt).abs() < 1e-20);
+        assert_eq!((t.wind_window_steps, t.tracer_every), (141, 14));
+        assert!(t.validate().is_ok());
+    }
+}
