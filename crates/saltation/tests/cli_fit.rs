@@ -1,7 +1,6 @@
 //! `saltation fit` through the built binary: flags, JSON keys, stdin, errors.
 
-use std::io::Write;
-use std::process::{Command, Stdio};
+mod common;
 
 fn sample_text(n: usize) -> String {
     // Deterministic power-law quantiles, alpha = 2.5, xmin = 1, plus a small body.
@@ -17,21 +16,7 @@ fn sample_text(n: usize) -> String {
 }
 
 fn run(args: &[&str], stdin: &str) -> (i32, String, String) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_saltation"))
-        .arg("fit")
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(stdin.as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
+    let out = common::run_saltation("fit", args, stdin);
     (
         out.status.code().unwrap_or(-1),
         String::from_utf8(out.stdout).unwrap(),
