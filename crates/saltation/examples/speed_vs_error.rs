@@ -153,24 +153,29 @@ fn pareto(points: &[Point]) -> Vec<usize> {
     front
 }
 
-/// Log–log scatter of error against cost with the Pareto front and the default marked.
-fn pareto_svg(path: &Path, title: &str, x_desc: &str, y_desc: &str, points: &[Point]) -> Res<()> {
-    let ok: Vec<&Point> = points
-        .iter()
-        .filter(|p| p.cost > 0.0 && p.error > 0.0 && p.cost.is_finite() && p.error.is_finite())
-        .collect();
-    if ok.is_empty() {
-        return Ok(());
-    }
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64);
-    for p in &ok {
-        x0 = x0.min(p.cost);
-        x1 = x1.max(p.cost);
-        y0 = y0.min(p.error);
-        y1 = y1.max(p.error);
-    }
-    let (x0, x1) = (x0 / 1.5, x1 * 1.5);
-    let (y0, y1) = (y0 / 2.0, y1 * 2.0);
+/// A log–log chart as drawn by every figure of the report.
+type LogChart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>;
+
+/// (min / pad, max × pad) of the positive finite `values`; `None` if there are none.
+fn log_range(values: impl Iterator<Item = f64>, pad: f64) -> Option<(f64, f64)> {
+    let (lo, hi) = values
+        .filter(|v| *v > 0.0 && v.is_finite())
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    (hi > 0.0).then_some((lo / pad, hi * pad))
+}
+
+/// The one log–log chart set-up of the report's figures: a 640 × 480 SVG with
+/// a caption, axis descriptions and a legend; `draw` adds the series.
+fn log_log_svg(
+    path: &Path,
+    title: &str,
+    axes: (&str, &str),
+    x: (f64, f64),
+    y: (f64, f64),
+    draw: impl FnOnce(&mut LogChart<'_, '_>) -> Res<()>,
+) -> Res<()> {
     let root = SVGBackend::new(path, (640, 480)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
@@ -178,32 +183,14 @@ fn pareto_svg(path: &Path, title: &str, x_desc: &str, y_desc: &str, points: &[Po
         .margin(12)
         .x_label_area_size(42)
         .y_label_area_size(64)
-        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
+        .build_cartesian_2d((x.0..x.1).log_scale(), (y.0..y.1).log_scale())?;
     chart
         .configure_mesh()
-        .x_desc(x_desc)
-        .y_desc(y_desc)
+        .x_desc(axes.0)
+        .y_desc(axes.1)
         .y_label_formatter(&|v| format!("{v:.0e}"))
         .draw()?;
-    let front: Vec<(f64, f64)> = pareto(points)
-        .into_iter()
-        .map(|i| (points[i].cost, points[i].error))
-        .filter(|(c, e)| *c > 0.0 && *e > 0.0)
-        .collect();
-    chart
-        .draw_series(LineSeries::new(front, RED.stroke_width(2)))?
-        .label("Pareto front")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
-    chart.draw_series(ok.iter().map(|p| {
-        let style = if p.default {
-            GREEN.filled()
-        } else {
-            BLUE.filled()
-        };
-        EmptyElement::at((p.cost, p.error))
-            + Circle::new((0, 0), if p.default { 6 } else { 4 }, style)
-            + Text::new(p.label.clone(), (6, -12), ("sans-serif", 12).into_font())
-    }))?;
+    draw(&mut chart)?;
     chart
         .configure_series_labels()
         .background_style(WHITE)
@@ -211,6 +198,42 @@ fn pareto_svg(path: &Path, title: &str, x_desc: &str, y_desc: &str, points: &[Po
         .draw()?;
     root.present()?;
     Ok(())
+}
+
+/// Log–log scatter of error against cost with the Pareto front and the default marked.
+fn pareto_svg(path: &Path, title: &str, x_desc: &str, y_desc: &str, points: &[Point]) -> Res<()> {
+    let ok: Vec<&Point> = points
+        .iter()
+        .filter(|p| p.cost > 0.0 && p.error > 0.0 && p.cost.is_finite() && p.error.is_finite())
+        .collect();
+    let (Some(x), Some(y)) = (
+        log_range(ok.iter().map(|p| p.cost), 1.5),
+        log_range(ok.iter().map(|p| p.error), 2.0),
+    ) else {
+        return Ok(());
+    };
+    let front: Vec<(f64, f64)> = pareto(points)
+        .into_iter()
+        .map(|i| (points[i].cost, points[i].error))
+        .filter(|(c, e)| *c > 0.0 && *e > 0.0)
+        .collect();
+    log_log_svg(path, title, (x_desc, y_desc), x, y, |chart| {
+        chart
+            .draw_series(LineSeries::new(front, RED.stroke_width(2)))?
+            .label("Pareto front")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+        chart.draw_series(ok.iter().map(|p| {
+            let style = if p.default {
+                GREEN.filled()
+            } else {
+                BLUE.filled()
+            };
+            EmptyElement::at((p.cost, p.error))
+                + Circle::new((0, 0), if p.default { 6 } else { 4 }, style)
+                + Text::new(p.label.clone(), (6, -12), ("sans-serif", 12).into_font())
+        }))?;
+        Ok(())
+    })
 }
 
 // ---------------------------------------------------------------------------
@@ -371,7 +394,7 @@ fn bed_cost(
     Ok((wall, ps, rb))
 }
 
-/// Log-x curves (one per series) of y against x.
+/// Log–log curves (one per series) of y against x.
 fn curve_svg(
     path: &Path,
     title: &str,
@@ -379,53 +402,27 @@ fn curve_svg(
     y_desc: &str,
     series: &[(&str, Vec<(f64, f64)>)],
 ) -> Res<()> {
-    let all: Vec<(f64, f64)> = series
-        .iter()
-        .flat_map(|s| s.1.iter().copied())
-        .filter(|(x, y)| *x > 0.0 && *y > 0.0 && x.is_finite() && y.is_finite())
-        .collect();
-    if all.is_empty() {
+    let ok = |(x, y): &(f64, f64)| *x > 0.0 && *y > 0.0 && x.is_finite() && y.is_finite();
+    let all = || series.iter().flat_map(|s| s.1.iter().copied()).filter(ok);
+    let (Some(x), Some(y)) = (
+        log_range(all().map(|p| p.0), 1.3),
+        log_range(all().map(|p| p.1), 1.5),
+    ) else {
         return Ok(());
-    }
-    let x0 = all.iter().map(|p| p.0).fold(f64::INFINITY, f64::min) / 1.3;
-    let x1 = all.iter().map(|p| p.0).fold(0.0, f64::max) * 1.3;
-    let y0 = all.iter().map(|p| p.1).fold(f64::INFINITY, f64::min) / 1.5;
-    let y1 = all.iter().map(|p| p.1).fold(0.0, f64::max) * 1.5;
-    let root = SVGBackend::new(path, (640, 480)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 18))
-        .margin(12)
-        .x_label_area_size(42)
-        .y_label_area_size(64)
-        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
-    chart
-        .configure_mesh()
-        .x_desc(x_desc)
-        .y_desc(y_desc)
-        .y_label_formatter(&|v| format!("{v:.0e}"))
-        .draw()?;
-    let colors = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
-    for (k, (name, pts)) in series.iter().enumerate() {
-        let c = colors[k % colors.len()];
-        let pts: Vec<(f64, f64)> = pts
-            .iter()
-            .copied()
-            .filter(|(x, y)| *x > 0.0 && *y > 0.0 && x.is_finite() && y.is_finite())
-            .collect();
-        chart
-            .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))?
-            .label(*name)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
-        chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled())))?;
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE)
-        .border_style(BLACK)
-        .draw()?;
-    root.present()?;
-    Ok(())
+    };
+    log_log_svg(path, title, (x_desc, y_desc), x, y, |chart| {
+        let colors = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
+        for (k, (name, pts)) in series.iter().enumerate() {
+            let c = colors[k % colors.len()];
+            let pts: Vec<(f64, f64)> = pts.iter().copied().filter(ok).collect();
+            chart
+                .draw_series(LineSeries::new(pts.clone(), c.stroke_width(2)))?
+                .label(*name)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+            chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, c.filled())))?;
+        }
+        Ok(())
+    })
 }
 
 /// Median of a list (NaN if empty).
@@ -633,7 +630,7 @@ fn kn_why(rows: &[KnRow], l_ref: f64, h_ref: f64, kn_ref: f64, ns_med: f64) -> S
     let per_doubling = find(2.0 * KN).map_or(f64::NAN, |r| r.8 / d.8);
     let per_doubling2 = ns_med;
     format!(
-        "With dt scaled, tc/dt is the same in every row, so the restitution error stays at the sub-per-cent level of the tc/20 row of the time-step table (the differences between rows are the force clip and round-off, not kn); what kn buys is smaller overlaps (∝ v/√kn) and contacts shorter against the flight, and the hop converges to the stiff limit as kn grows (soft contacts last longer and let the tangential spring and friction act longer on an oblique impact). The cost grows as √kn (×{per_doubling:.2} per doubling, from the step count; the measured step cost does not depend on kn: {per_doubling2:.0} ns per particle-step median). **Why the default is kn = 500 N/m** (D5, the lineage's and the paper's value): overlaps of {:.3} D at 2 m/s and {:.3} D at 10 m/s, and a hop within {} (length) and {} (height) of a {:.0}× stiffer contact. It is *not* the cheapest point of the front — softer contacts are cheaper and still have overlaps below 0.1 D at 2 m/s — nor the most accurate; it is kept for fidelity to the paper, and a study of hop statistics that needs them to better than a few per cent should use kn = 2000 N/m ({:.1}× the cost here). The saturated flux of a small box against kn (criterion N8) needs seconds of simulated coupled time per kn and is not in this table (left out).",
+        "With dt scaled, tc/dt is the same in every row, so the restitution error stays at the sub-per-cent level of the tc/20 row of the time-step table (the differences between rows are the force clip and round-off, not kn); what kn buys is smaller overlaps (∝ v/√kn) and contacts shorter against the flight, and the hop converges to the stiff limit as kn grows (soft contacts last longer and let the tangential spring and friction act longer on an oblique impact). The cost grows as √kn (×{per_doubling:.2} per doubling, from the step count; the measured step cost does not depend on kn: {per_doubling2:.0} ns per particle-step median). **Why the default is kn = 500 N/m** (D5, the lineage's and the paper's value): overlaps of {:.3} D at 2 m/s and {:.3} D at 10 m/s, and a hop within {} (length) and {} (height) of a {:.0}× stiffer contact. It is *not* the cheapest point of the front — softer contacts are cheaper and still have overlaps below 0.1 D at 2 m/s — nor the most accurate; it is kept for fidelity to the paper, and a study of hop statistics that needs them to better than a few per cent should use kn = 2000 N/m ({:.1}× the cost here). The saturated flux of a small box is in the next table.",
         d.4 / D,
         d.5 / D,
         pct(rel_err(d.6, l_ref)),
@@ -732,11 +729,211 @@ fn section_kn(c: &Ctx) -> Res<Section> {
             .collect::<Vec<_>>()
             .join(", ")
     )?;
-    writeln!(md, "{}", kn_why(&rows, l_ref, h_ref, kn_ref, ns_med))?;
+    writeln!(md, "{}\n", kn_why(&rows, l_ref, h_ref, kn_ref, ns_med))?;
+    md.push_str(&kn_flux_table(c)?);
     Ok(Section {
         heading: "## Contact stiffness kn (dt scaled)",
         body: md,
     })
+}
+
+/// The N8 scene of tests/validation.rs: the paper's physics in a 10 × 150 × 5 D
+/// box over 3 bed layers (≈ 160 grains) at θ/θc = 12, turbulence off
+/// (⟨ε⟩ = 0, so the runs are deterministic), sleeping on.
+fn n8_scene() -> saltation::SceneConfig {
+    let mut s = saltation::SceneConfig::small(10.0, 5.0, 3.0);
+    s.shields_ratio = saltation::Schedule::constant(12.0);
+    s.dissipation = 0.0;
+    s
+}
+
+/// The folder where the example caches its settled beds.
+fn bed_cache() -> PathBuf {
+    std::env::temp_dir().join("saltation-beds")
+}
+
+/// One saturated-flux run of the kn table.
+struct FluxRow {
+    kn: f64,
+    seed: u64,
+    dt: f64,
+    q: saltation::saturation::BlockMean,
+    airborne: f64,
+    wall: f64,
+    particle_steps: u64,
+}
+
+/// Saturated flux of the N8 box against kn (dt scaled), with the seed spread
+/// at the default kn as the floor. Runs two at a time on two threads (the
+/// results do not depend on it); the cost column is the particle-step count.
+fn kn_flux_table(c: &Ctx) -> Res<String> {
+    use saltation::saturation::{saturated_flux, stiffer};
+    let scene = n8_scene();
+    let (transient, duration, block) = if c.quick {
+        (0.1, 0.2, 0.05)
+    } else {
+        (0.3, 5.0, 0.2)
+    };
+    let kns: &[f64] = if c.quick {
+        &[500.0, 1000.0]
+    } else {
+        &[250.0, 500.0, 1000.0, 2000.0]
+    };
+    let floor_seeds: &[u64] = if c.quick { &[] } else { &[2, 3] };
+    let mut jobs: Vec<(f64, u64)> = kns.iter().map(|&k| (k, 1)).collect();
+    jobs.extend(floor_seeds.iter().map(|&s| (KN, s)));
+    let mut beds = Vec::new();
+    for &seed in std::iter::once(&1).chain(floor_seeds) {
+        beds.push((
+            seed,
+            saltation::bed::settled_bed(&scene, seed, &bed_cache())?.0,
+        ));
+    }
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build()?;
+    let rows: Vec<Res<FluxRow>> = pool.install(|| {
+        use rayon::prelude::*;
+        jobs.par_iter()
+            .map(|&(kn, seed)| {
+                let sc = stiffer(&scene, kn / scene.stiffness);
+                let bed = &beds.iter().find(|b| b.0 == seed).ok_or("no bed")?.1;
+                let r = saturated_flux(&sc, bed, seed, transient, duration, block)?;
+                Ok(FluxRow {
+                    kn,
+                    seed,
+                    dt: sc.dt,
+                    q: r.flux,
+                    airborne: r.airborne,
+                    wall: r.wall_s,
+                    particle_steps: r.simulation.particle_steps(),
+                })
+            })
+            .collect()
+    });
+    let rows = rows.into_iter().collect::<Res<Vec<_>>>()?;
+    let seed1: Vec<&FluxRow> = rows.iter().filter(|r| r.seed == 1).collect();
+    let reference = seed1.last().ok_or("no runs")?;
+    let base = seed1
+        .iter()
+        .find(|r| (r.kn - KN).abs() < 1e-9)
+        .ok_or("no default run")?;
+    // Seed spread at the default kn: standard deviation of the seed means
+    // over their mean, and the standard error of one run (block means).
+    let at_default: Vec<f64> = rows
+        .iter()
+        .filter(|r| (r.kn - KN).abs() < 1e-9)
+        .map(|r| r.q.mean)
+        .collect();
+    let spread = if at_default.len() > 1 {
+        let m = at_default.iter().sum::<f64>() / at_default.len() as f64;
+        let v =
+            at_default.iter().map(|q| (q - m).powi(2)).sum::<f64>() / (at_default.len() - 1) as f64;
+        v.sqrt() / m
+    } else {
+        f64::NAN
+    };
+    let mut md = String::new();
+    writeln!(
+        md,
+        "### Saturated flux of a small box (criterion N8)\n\nThe coupled simulator in the box of the N8 test (`tests/validation.rs`): 10 × 150 × 5 D, 3 bed layers (≈ 160 grains), θ/θc = 12 (u* = {:.3} m/s, well above the threshold so that the flux is steady and large), ⟨ε⟩ = 0 (turbulence off: deterministic runs), sleeping on; kn scaled with `saltation::saturation::stiffer` (dt ∝ 1/√kn, the wind window and tracer clocks kept in seconds), the same settled bed (prepared at kn = 500 N/m) and seed for every kn. q is the mean of the 1 ms flux samples over {duration} s after a {transient} s transient, its standard error from block means of {:.0} ms. Error: |q − q(kn = {:.0})| / q(kn = {:.0}), the stiffest contact as the reference (saltation_physics.md §3 asks for kn = 2000 N/m with dt = 5e-7 s). Cost: awake particle-steps (deterministic) relative to the default; the wall times are of runs two at a time on two threads.\n",
+        scene.shear_velocity(12.0),
+        1e3 * block,
+        reference.kn,
+        reference.kn
+    )?;
+    writeln!(
+        md,
+        "| kn (N/m) | seed | dt (s) | q (kg m⁻¹ s⁻¹) | standard error | mean airborne | difference from kn = {:.0} | particle-steps | relative cost | wall (s) |",
+        reference.kn
+    )?;
+    writeln!(md, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")?;
+    let mut pts = Vec::new();
+    for r in &rows {
+        let diff = rel_err(r.q.mean, reference.q.mean);
+        let diff_se = (r.q.standard_error.powi(2) + reference.q.standard_error.powi(2)).sqrt()
+            / reference.q.mean;
+        let is_ref = r.seed == 1 && (r.kn - reference.kn).abs() < 1e-9;
+        let default = (r.kn - KN).abs() < 1e-9;
+        writeln!(
+            md,
+            "| {:.0}{} | {} | {:.3e} | {:.4e} | {} | {:.1} | {} | {:.3e} | {:.2} | {:.1} |",
+            r.kn,
+            if default && r.seed == 1 {
+                " **(default)**"
+            } else {
+                ""
+            },
+            r.seed,
+            r.dt,
+            r.q.mean,
+            pct(r.q.relative_error()),
+            r.airborne,
+            if is_ref {
+                "reference".to_string()
+            } else if r.seed != 1 {
+                format!("{} (another seed)", pct(diff))
+            } else {
+                format!("{} ± {}", pct(diff), pct(diff_se))
+            },
+            r.particle_steps as f64,
+            r.particle_steps as f64 / base.particle_steps as f64,
+            r.wall
+        )?;
+        if r.seed == 1 && !is_ref {
+            pts.push(Point {
+                cost: r.particle_steps as f64 / base.particle_steps as f64,
+                error: diff,
+                label: format!("{:.0}", r.kn),
+                default,
+            });
+        }
+    }
+    pareto_svg(
+        &c.fig("kn_flux.svg"),
+        &format!(
+            "Saturated flux of the N8 box against kn: difference from kn = {:.0}",
+            reference.kn
+        ),
+        "relative cost (particle-steps)",
+        "relative flux difference",
+        &pts,
+    )?;
+    writeln!(md, "\n![saturated flux against kn](figures/kn_flux.svg)\n")?;
+    let se_run = median(
+        &rows
+            .iter()
+            .map(|r| r.q.relative_error())
+            .collect::<Vec<_>>(),
+    );
+    let diffs: Vec<String> = seed1
+        .iter()
+        .filter(|r| !std::ptr::eq(**r, *reference))
+        .map(|r| {
+            let se = (r.q.standard_error.powi(2) + reference.q.standard_error.powi(2)).sqrt()
+                / reference.q.mean;
+            let d = (r.q.mean - reference.q.mean) / reference.q.mean;
+            format!(
+                "kn = {:.0}: {:+.1} % ± {:.1} % ({})",
+                r.kn,
+                100.0 * d,
+                100.0 * se,
+                if d.abs() > 2.0 * se {
+                    "resolved"
+                } else {
+                    "not resolved"
+                }
+            )
+        })
+        .collect();
+    writeln!(
+        md,
+        "Flux differences from kn = {:.0} (± one standard error of the difference): {}. Floors: the standard error of one run's mean is {} (median over the runs); the spread of the seed means at kn = {KN:.0} (standard deviation over the mean, {} seed(s)) is {}. A difference within about twice the standard error is not resolved by these runs. **The default kn = 500 N/m** is kept (D5): criterion N8 asks only that doubling it change the saturated flux by less than 10 %, which the N8 test checks on the same box (docs/validation.md).",
+        reference.kn,
+        diffs.join("; "),
+        pct(se_run),
+        at_default.len(),
+        pct(spread)
+    )?;
+    Ok(md)
 }
 
 // ---------------------------------------------------------------------------
@@ -1348,6 +1545,29 @@ fn section_sleep(c: &Ctx) -> Res<Section> {
 // Sleeping in the coupled simulator: flux and bursts
 // ---------------------------------------------------------------------------
 
+/// Mean and standard error of the mean of a few values (NaN error for one).
+fn mean_se(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len() as f64;
+    let m = xs.iter().sum::<f64>() / n;
+    if xs.len() < 2 {
+        return (m, f64::NAN);
+    }
+    let v = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
+    (m, (v / n).sqrt())
+}
+
+/// One coupled run of the sleeping comparison.
+struct SleepRun {
+    sleep: bool,
+    q: f64,
+    /// Bursts per second of simulated time.
+    rate: f64,
+    active: f64,
+    awake: f64,
+    grains: usize,
+    wall: f64,
+}
+
 fn section_sleep_flux(c: &Ctx) -> Res<Section> {
     use saltation::bed::settled_bed;
     use saltation::run::detect_bursts;
@@ -1361,25 +1581,25 @@ fn section_sleep_flux(c: &Ctx) -> Res<Section> {
     let (duration, seeds): (f64, Vec<u64>) = if c.quick {
         (0.05, vec![3])
     } else {
-        (0.5, vec![3, 4, 5])
+        (2.0, vec![3, 4, 5, 6])
     };
-    let cache = std::env::temp_dir().join("saltation-beds");
     let mut md = String::new();
     writeln!(
         md,
-        "The coupled simulator (`saltation::Simulation`) on the tiny scene of the facade's validation tests: 10 × 60 × 5 D, 3 bed layers, θ/θc = {}, ⟨ε⟩ = {} kg m⁻¹ s⁻³ (bursty), T_L0 = {} s, camera frames of 5 ms, bursts merged across 20 ms; {duration} s per run, one thread; each seed's settled bed is used for both runs (without its sleep statuses when sleeping is off). Mean flux q over the whole run, number of bursts in the camera, mean awake grains per step, wall time.\n",
+        "The coupled simulator (`saltation::Simulation`) near the threshold, on the tiny scene of the facade's validation tests: 10 × 60 × 5 D, 3 bed layers (≈ 160 grains), θ/θc = {}, ⟨ε⟩ = {} kg m⁻¹ s⁻³ (intermittent transport), T_L0 = {} s; the virtual camera (frames of 5 ms) and the saltation-bursts detector (bursts merged across quiet gaps of at most 20 ms, as in validation test P2); {duration} s per run, seeds {:?}, one thread, runs one after the other. Each seed's settled bed starts both runs (without its sleep statuses when sleeping is off). Per run: mean flux q over the run, bursts per second, the fraction of active camera frames, mean awake grains per step, wall time. The thresholds themselves cannot be set in the coupled simulator today (`Simulation::new` uses `SleepConfig::default()`), so this table compares **off** with the **defaults**; looser thresholds are in the previous table only.\n",
         scene.shields_ratio.value(0.0),
         scene.dissipation,
-        scene.lagrangian_time
+        scene.lagrangian_time,
+        seeds
     )?;
     writeln!(
         md,
-        "| sleeping | seed | q (kg m⁻¹ s⁻¹) | bursts | mean awake grains | grains | wall (s) |"
+        "| sleeping | seed | q (kg m⁻¹ s⁻¹) | bursts | bursts per s | active frames | mean awake grains | grains | wall (s) |"
     )?;
-    writeln!(md, "|---|---:|---:|---:|---:|---:|---:|")?;
+    writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|")?;
     let mut res = Vec::new();
     for &seed in &seeds {
-        let (bed, _) = settled_bed(&scene, seed, &cache)?;
+        let (bed, _) = settled_bed(&scene, seed, &bed_cache())?;
         for sleep in [false, true] {
             let mut sc = scene.clone();
             sc.sleep = sleep;
@@ -1405,43 +1625,103 @@ fn section_sleep_flux(c: &Ctx) -> Res<Section> {
                 sc.burst_quiescence,
             )?
             .count;
-            let awake = sim.particle_steps() as f64 / steps as f64;
+            let active = counts.iter().filter(|&&c| c > sc.camera_threshold).count() as f64
+                / counts.len().max(1) as f64;
+            let run = SleepRun {
+                sleep,
+                q,
+                rate: bursts as f64 / duration,
+                active,
+                awake: sim.particle_steps() as f64 / steps as f64,
+                grains: sim.grain_count(),
+                wall,
+            };
             writeln!(
                 md,
-                "| {} | {seed} | {q:.3e} | {bursts} | {awake:.1} | {} | {wall:.1} |",
+                "| {} | {seed} | {q:.3e} | {bursts} | {:.1} | {active:.3} | {:.1} | {} | {wall:.1} |",
                 if sleep { "on (default)" } else { "off" },
-                sim.grain_count()
+                run.rate,
+                run.awake,
+                run.grains
             )?;
-            res.push((seed, sleep, q, bursts, awake, wall));
+            res.push(run);
         }
     }
-    let get = |seed: u64, sleep: bool| res.iter().find(|r| r.0 == seed && r.1 == sleep);
-    let mut notes = Vec::new();
-    for &seed in &seeds {
-        if let (Some(off), Some(on)) = (get(seed, false), get(seed, true)) {
-            notes.push(format!(
-                "seed {seed}: q changes by {}, bursts {} → {}, speed-up {:.2}×",
-                pct(rel_err(on.2, off.2)),
-                off.3,
-                on.3,
-                off.5 / on.5
-            ));
-        }
-    }
-    let off_q: Vec<f64> = res.iter().filter(|r| !r.1).map(|r| r.2).collect();
-    if off_q.len() > 1 {
-        let mean = off_q.iter().sum::<f64>() / off_q.len() as f64;
-        let spread = off_q.iter().fold(f64::NEG_INFINITY, |a, &b| a.max(b))
-            - off_q.iter().fold(f64::INFINITY, |a, &b| a.min(b));
-        notes.push(format!(
-            "seed-to-seed spread (max − min over the mean) of q with sleeping off, the noise floor of a {duration} s run: {}",
-            pct(spread / mean)
-        ));
-    }
-    writeln!(md, "\n{}.\n", notes.join("; "))?;
+    // Means over the seeds with their standard errors; the difference that
+    // sleeping makes against the seed-to-seed scatter.
+    let stat = |sleep: bool, f: &dyn Fn(&SleepRun) -> f64| {
+        mean_se(
+            &res.iter()
+                .filter(|r| r.sleep == sleep)
+                .map(f)
+                .collect::<Vec<_>>(),
+        )
+    };
+    let mut rows: Vec<(&str, bool)> = Vec::new();
+    type Get = fn(&SleepRun) -> f64;
+    let quantities: [(&str, Get); 4] = [
+        ("mean flux q", |r| r.q),
+        ("bursts per second", |r| r.rate),
+        ("active-frame fraction", |r| r.active),
+        ("wall time", |r| r.wall),
+    ];
     writeln!(
         md,
-        "Runs of {duration} s are far too short for a burst *rate* or a saturated flux: the table compares the change that sleeping makes to q and to the burst count with the seed-to-seed scatter, and shows what it saves in a coupled run (the awake count is the load-independent measure). Longer runs (seconds per case, many seeds) are what a burst-rate error needs; they are not part of this report."
+        "\n| quantity (mean over seeds ± standard error) | sleeping off | sleeping on (default) | change | seed spread with sleeping off (sd / mean) | resolved? |"
+    )?;
+    writeln!(md, "|---|---:|---:|---:|---:|---|")?;
+    for (name, f) in quantities {
+        let (m0, e0) = stat(false, &f);
+        let (m1, e1) = stat(true, &f);
+        let change = (m1 - m0) / m0;
+        let change_se = (e0 * e0 + e1 * e1).sqrt() / m0.abs();
+        let n = seeds.len() as f64;
+        let spread = e0 * n.sqrt() / m0.abs();
+        let resolved = if name == "wall time" {
+            "—".to_string()
+        } else if !change_se.is_finite() {
+            "**no**: one seed, no error estimate".to_string()
+        } else if change.abs() > 2.0 * change_se {
+            "yes (> 2 standard errors)".to_string()
+        } else {
+            "**no**: within 2 standard errors".to_string()
+        };
+        writeln!(
+            md,
+            "| {name} | {m0:.3e} ± {e0:.1e} | {m1:.3e} ± {e1:.1e} | {} ± {} | {} | {resolved} |",
+            if change.is_finite() {
+                format!("{:+.1} %", 100.0 * change)
+            } else {
+                "—".into()
+            },
+            pct(change_se),
+            pct(spread)
+        )?;
+        if name != "wall time" {
+            rows.push((name, change.abs() > 2.0 * change_se));
+        }
+    }
+    let (w0, _) = stat(false, &|r| r.wall);
+    let (w1, _) = stat(true, &|r| r.wall);
+    let (a0, _) = stat(false, &|r| r.awake);
+    let (a1, _) = stat(true, &|r| r.awake);
+    writeln!(
+        md,
+        "\nSpeed-up of the coupled run from sleeping: {:.2}× in wall time (mean awake grains {a0:.1} → {a1:.1}, {:.2}× fewer). Runs of {duration} s with {} seed(s) resolve a change only above about twice its standard error (column \"change\"); below that, sleeping's effect on the flux and the burst rate is smaller than what these runs can see, which is the statement of this table — not that the effect is zero. **Why sleeping is on by default** (with the DEM crate's thresholds): the quiet bed between bursts costs a fraction of the awake bed; {}.",
+        w0 / w1,
+        a0 / a1,
+        seeds.len(),
+        {
+            let resolved: Vec<&str> = rows.iter().filter(|r| r.1).map(|r| r.0).collect();
+            if resolved.is_empty() {
+                "no change in flux, burst rate or activity beyond twice its standard error is seen in these runs".to_string()
+            } else {
+                format!(
+                    "but sleeping changes {} beyond twice the standard error in these runs: read the default with that cost in mind",
+                    resolved.join(", ")
+                )
+            }
+        }
     )?;
     Ok(Section {
         heading: "## Sleeping in the coupled simulator",
@@ -1486,6 +1766,40 @@ fn split_sections(doc: &str) -> (String, Vec<(String, String)>) {
     (pre, out)
 }
 
+/// The UTC date and time now, `YYYY-MM-DD HH:MM UTC` (civil calendar from
+/// the Unix epoch, H. Hinnant's algorithm).
+fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs()) as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02} {:02}:{:02} UTC",
+        rem / 3600,
+        rem % 3600 / 60
+    )
+}
+
+/// The command line that runs this example with the arguments given.
+fn command_line() -> String {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut cmd = "cargo run --release -p saltation --example speed_vs_error".to_string();
+    if !args.is_empty() {
+        cmd.push_str(" -- ");
+        cmd.push_str(&args.join(" "));
+    }
+    cmd
+}
+
 fn load_avg() -> String {
     std::fs::read_to_string("/proc/loadavg")
         .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
@@ -1511,6 +1825,12 @@ fn main() -> Res<()> {
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let load0 = load_avg();
+    let date = utc_now();
+    eprintln!(
+        "{}\nstarted {date}, load average (1, 5, 15 min) {load0}, {} logical CPUs",
+        command_line(),
+        std::thread::available_parallelism().map_or(0, |n| n.get())
+    );
     let t0 = Instant::now();
     let mut sections = Vec::new();
     type Gen = fn(&Ctx) -> Res<Section>;
@@ -1559,10 +1879,19 @@ fn main() -> Res<()> {
     writeln!(md, "## Method and machine\n")?;
     writeln!(
         md,
-        "Command: `cargo run --release -p saltation --example speed_vs_error{}`; total {:.0} s. Machine: the project's shared 2-core box (up to seven sessions compiling at once, so timings are noisy: every timing is the minimum of {} runs, every measurement runs on one rayon thread, and only ratios measured side by side in this one run are meaningful). Load average (1, 5, 15 min) {load0} at the start, {load1} at the end. Errors do not depend on the machine.\n",
-        if args.quick { " -- --quick" } else { "" },
+        "Command: `{}`, run {date}; total {:.0} s. Machine ({} logical CPUs): the project's shared 2-core box (up to seven sessions compiling at once, so timings are noisy: every timing is the minimum of {} runs, every measurement runs on one rayon thread — except the saturated-flux runs of the stiffness table, two at a time, whose cost column is the deterministic particle-step count — and only ratios measured side by side in this one run are meaningful). Load average (1, 5, 15 min) {load0} at the start, {load1} at the end. Errors do not depend on the machine.{}\n",
+        command_line(),
         total,
-        ctx.reps
+        std::thread::available_parallelism().map_or(0, |n| n.get()),
+        ctx.reps,
+        if args.only.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " Only the sections {} were generated by this command; the others are kept from an earlier run (their own text names its settings).",
+                args.only.join(", ")
+            )
+        }
     )?;
     let mut wind_done = false;
     for (k, s) in sections.iter().enumerate() {
