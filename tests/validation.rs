@@ -165,3 +165,78 @@ fn p2_mean_waiting_time_decreases_with_dissipation() {
         "active frame fractions {activity:?}"
     );
 }
+
+/// The N8 scene: the paper's physics in a 10 × 150 × 5 D box over 3 bed
+/// layers (about 160 grains) at θ/θc = 12, turbulence off (⟨ε⟩ = 0: the flux
+/// is carried by the mean wind and the splash alone, and the runs are
+/// deterministic), sleeping on.
+fn n8_scene() -> SceneConfig {
+    let mut s = SceneConfig::small(10.0, 5.0, 3.0);
+    s.shields_ratio = saltation::Schedule::constant(12.0);
+    s.dissipation = 0.0;
+    s
+}
+
+/// N8: the saturated flux changes by less than 10 % when the contact
+/// stiffness doubles (kn = 500 → 1000 N/m, dt = 1e-6 → 7.07e-7 s, the wind
+/// window and tracer clocks kept in seconds), same bed and seed. The flux is
+/// averaged over 2 s after a 0.3 s transient; its standard error comes from
+/// block means of 200 ms (the flux's autocorrelation is still ≈ 0.5 at
+/// 100 ms). In CI's budget the standard error of the change is several per
+/// cent, so this run resolves a kn sensitivity of about twice that, not one
+/// just under 10 % (docs/validation.md; the speed-vs-error report runs longer).
+#[test]
+#[ignore = "slow validation; run in release with --ignored"]
+fn n8_saturated_flux_changes_less_than_ten_percent_when_kn_doubles() {
+    use saltation::saturation::{saturated_flux, stiffer};
+    let scene = n8_scene();
+    let seed = 1;
+    let (bed, _) = settled_bed(&scene, seed, &bed_cache()).unwrap();
+    let stiff = stiffer(&scene, 2.0);
+    let (transient, duration, block) = (0.3, 2.0, 0.2);
+    let (soft, hard) = rayon::join(
+        || saturated_flux(&scene, &bed, seed, transient, duration, block).unwrap(),
+        || saturated_flux(&stiff, &bed, seed, transient, duration, block).unwrap(),
+    );
+    let (q1, q2) = (soft.flux, hard.flux);
+    let mean = 0.5 * (q1.mean + q2.mean);
+    let change = (q2.mean - q1.mean) / mean;
+    // Standard error of the relative change: the runs decorrelate within a
+    // few hops, so their errors add in quadrature.
+    let se = q1.standard_error.hypot(q2.standard_error) / mean;
+    eprintln!(
+        "N8: q(kn = 500) = {:.4e} ± {:.1e}, q(kn = 1000) = {:.4e} ± {:.1e} kg/(m s) \
+         ({} blocks of {} samples); change {:+.2} % ± {:.2} %; airborne {:.1} / {:.1}; \
+         wall {:.1} s / {:.1} s",
+        q1.mean,
+        q1.standard_error,
+        q2.mean,
+        q2.standard_error,
+        q1.blocks,
+        q1.block_len,
+        100.0 * change,
+        100.0 * se,
+        soft.airborne,
+        hard.airborne,
+        soft.wall_s,
+        hard.wall_s
+    );
+    assert!(
+        q1.mean > 0.0 && q2.mean > 0.0 && soft.airborne > 1.0 && hard.airborne > 1.0,
+        "no sustained transport: q = {:.3e}, {:.3e}",
+        q1.mean,
+        q2.mean
+    );
+    // Without this the comparison below could not tell anything apart.
+    assert!(
+        se < 0.10,
+        "standard error of the change {:.1} % is not below the 10 % tolerance",
+        100.0 * se
+    );
+    assert!(
+        change.abs() < 0.10,
+        "saturated flux changes by {:+.1} % (± {:.1} %) when kn doubles",
+        100.0 * change,
+        100.0 * se
+    );
+}
