@@ -904,19 +904,28 @@ fn kn_flux_table(c: &Ctx) -> Res<String> {
             .map(|r| r.q.relative_error())
             .collect::<Vec<_>>(),
     );
+    // A difference of two runs is resolved only beyond twice the larger of
+    // its block standard error and the seed floor (√2 × the seed spread).
+    let floor = if spread.is_finite() {
+        std::f64::consts::SQRT_2 * spread
+    } else {
+        0.0
+    };
+    let resolved = |d: f64, se: f64| d.abs() > 2.0 * se.max(floor);
+    let mut any_resolved = false;
     let diffs: Vec<String> = seed1
         .iter()
         .filter(|r| !std::ptr::eq(**r, *reference))
         .map(|r| {
-            let se = (r.q.standard_error.powi(2) + reference.q.standard_error.powi(2)).sqrt()
-                / reference.q.mean;
+            let se = r.q.standard_error.hypot(reference.q.standard_error) / reference.q.mean;
             let d = (r.q.mean - reference.q.mean) / reference.q.mean;
+            any_resolved |= resolved(d, se);
             format!(
                 "kn = {:.0}: {:+.1} % ± {:.1} % ({})",
                 r.kn,
                 100.0 * d,
                 100.0 * se,
-                if d.abs() > 2.0 * se {
+                if resolved(d, se) {
                     "resolved"
                 } else {
                     "not resolved"
@@ -924,14 +933,61 @@ fn kn_flux_table(c: &Ctx) -> Res<String> {
             )
         })
         .collect();
+    let find = |k: f64| seed1.iter().find(|r| (r.kn - k).abs() < 1e-9);
+    let cost = |k: f64| {
+        find(k).map_or(f64::NAN, |r| {
+            r.particle_steps as f64 / base.particle_steps as f64
+        })
+    };
+    // Criterion N8 itself: the default against its double.
+    let n8 = find(2.0 * KN)
+        .map(|r| {
+            let m = 0.5 * (r.q.mean + base.q.mean);
+            let d = (r.q.mean - base.q.mean) / m;
+            let se = r.q.standard_error.hypot(base.q.standard_error) / m;
+            format!(
+                "Criterion N8 on these runs (kn = {KN:.0} → {:.0}): the flux changes by {:+.1} % ± {:.1} % (block standard error; seed floor of a difference {}), {}.",
+                2.0 * KN,
+                100.0 * d,
+                100.0 * se,
+                pct(if floor > 0.0 { floor } else { f64::NAN }),
+                {
+                    let margin = 2.0 * se.max(floor);
+                    match (d.abs() < 0.10, d.abs() + margin < 0.10, d.abs() - margin > 0.10) {
+                        (true, true, _) => "inside the 10 % tolerance by more than two standard errors",
+                        (true, false, _) => "inside the 10 % tolerance, but not by two standard errors: these runs cannot exclude a change of 10 %",
+                        (false, _, true) => "outside the 10 % tolerance by more than two standard errors",
+                        (false, _, false) => "outside the 10 % tolerance, but within two standard errors of it",
+                    }
+                }
+            )
+        })
+        .unwrap_or_default();
+    let why = if any_resolved {
+        format!(
+            "some differences above are resolved, so the flux of this box does depend on kn at that level; the default is kept for fidelity to the paper, and a flux study that needs better should check its result at kn = 2000 N/m ({:.2}× the cost)",
+            cost(4.0 * KN)
+        )
+    } else {
+        format!(
+            "no difference above is resolved: over kn = {:.0}–{:.0} the saturated flux of this box shows no dependence on kn beyond the statistical floor, so a stiffer contact buys nothing visible in the flux at {:.2}× (kn = {:.0}) or {:.2}× (kn = {:.0}) the cost",
+            kns[0],
+            reference.kn,
+            cost(2.0 * KN),
+            2.0 * KN,
+            cost(4.0 * KN),
+            4.0 * KN
+        )
+    };
     writeln!(
         md,
-        "Flux differences from kn = {:.0} (± one standard error of the difference): {}. Floors: the standard error of one run's mean is {} (median over the runs); the spread of the seed means at kn = {KN:.0} (standard deviation over the mean, {} seed(s)) is {}. A difference within about twice the standard error is not resolved by these runs. **The default kn = 500 N/m** is kept (D5): criterion N8 asks only that doubling it change the saturated flux by less than 10 %, which the N8 test checks on the same box (docs/validation.md).",
+        "Flux differences from kn = {:.0} (± one block standard error of the difference): {}. Floors: the block standard error of one run's mean is {} (median over the runs); the spread of the seed means at kn = {KN:.0} (standard deviation over the mean, {} seeds) is {}, so two runs differ by about {} from the seeds alone. A difference is called resolved only beyond twice the larger of its block standard error and that seed floor. {n8} **Why the default is kn = 500 N/m** (D5, the paper's value): {why}.",
         reference.kn,
         diffs.join("; "),
         pct(se_run),
         at_default.len(),
-        pct(spread)
+        pct(spread),
+        pct(if floor > 0.0 { floor } else { f64::NAN })
     )?;
     Ok(md)
 }
@@ -1527,7 +1583,7 @@ fn section_sleep(c: &Ctx) -> Res<Section> {
     )?;
     writeln!(
         md,
-        "**Why the defaults sit where they do.** A resting bed is where saltation near the threshold spends most of its time, and the speed-up is the fraction of the bed asleep: a bed at rest falls asleep within the quiet-step count and then runs {:.1}× faster. The defaults — speed 1e-4 m/s (the residual-speed criterion of a settled bed, N5) and 1000 quiet steps (1 ms, about a hundred contact times) — put grains to sleep only once they are at rest: under the rain, with {:.0} % of the bed awake on average (impacts 20 ms apart keep a 16 × 16 D bed ringing), they give {ds:.2}× with errors of {} (ejections) and {} (mobile time), against the chaotic noise floor of {} and {}; the gain comes where and when the bed is quiet, which a larger footprint and the long quiet spells near the threshold have more of. Looser thresholds sleep more of the bed and run faster; the rows beyond the noise floor here ({beyond}) put grains to sleep that are still moving, or let them doze through the ringing that follows an impact, and the ejections or the mobile grain-time, the part of the splash that feeds the flux, drift. The speed-ups have the machine noise of single runs (±10–20 %). The DEM crate's `sleep_error` example measures one impact on a sleeping against an awake settled bed, and docs/performance.md (`## saltation-dem`) the throughput of a sleeping 20 000-grain bed; this table sweeps the thresholds. Burst-rate errors need seconds-long coupled runs per threshold and are not measured here (left out); the flux-level effect is bounded by the ejection and mobile-time errors of this table.",
+        "**Why the defaults sit where they do.** A resting bed is where saltation near the threshold spends most of its time, and the speed-up is the fraction of the bed asleep: a bed at rest falls asleep within the quiet-step count and then runs {:.1}× faster. The defaults — speed 1e-4 m/s (the residual-speed criterion of a settled bed, N5) and 1000 quiet steps (1 ms, about a hundred contact times) — put grains to sleep only once they are at rest: under the rain, with {:.0} % of the bed awake on average (impacts 20 ms apart keep a 16 × 16 D bed ringing), they give {ds:.2}× with errors of {} (ejections) and {} (mobile time), against the chaotic noise floor of {} and {}; the gain comes where and when the bed is quiet, which a larger footprint and the long quiet spells near the threshold have more of. Looser thresholds sleep more of the bed and run faster; the rows beyond the noise floor here ({beyond}) put grains to sleep that are still moving, or let them doze through the ringing that follows an impact, and the ejections or the mobile grain-time, the part of the splash that feeds the flux, drift. The speed-ups have the machine noise of single runs (±10–20 %). The DEM crate's `sleep_error` example measures one impact on a sleeping against an awake settled bed, and docs/performance.md (`## saltation-dem`) the throughput of a sleeping 20 000-grain bed; this table sweeps the thresholds. The effect on the flux and the burst rate of a coupled run (sleeping off against these defaults) is measured in the next section; the coupled simulator does not yet let a scene set the thresholds, so the looser ones are measured here only.",
         w_rest_off / w_rest_on,
         100.0 * dawake,
         pct(de),
@@ -1574,19 +1630,21 @@ fn section_sleep_flux(c: &Ctx) -> Res<Section> {
     let mut scene = saltation::SceneConfig::small(10.0, 5.0, 3.0);
     scene.box_d[1] = 60.0;
     scene.camera_window_d = [2.0, 60.0];
-    scene.dissipation = 0.04;
+    // ⟨ε⟩ = 0.06: bursts in most seeds (validation test P2: quiet
+    // stretches of ≈ 0.16 s); at 0.04 half of the seeds stayed quiet for 2 s.
+    scene.dissipation = 0.06;
     scene.camera_frame = 0.005;
     scene.burst_quiescence = 0.02;
     scene.sleep = true;
     let (duration, seeds): (f64, Vec<u64>) = if c.quick {
         (0.05, vec![3])
     } else {
-        (2.0, vec![3, 4, 5, 6])
+        (2.0, vec![3, 4, 5, 6, 7, 8])
     };
     let mut md = String::new();
     writeln!(
         md,
-        "The coupled simulator (`saltation::Simulation`) near the threshold, on the tiny scene of the facade's validation tests: 10 × 60 × 5 D, 3 bed layers (≈ 160 grains), θ/θc = {}, ⟨ε⟩ = {} kg m⁻¹ s⁻³ (intermittent transport), T_L0 = {} s; the virtual camera (frames of 5 ms) and the saltation-bursts detector (bursts merged across quiet gaps of at most 20 ms, as in validation test P2); {duration} s per run, seeds {:?}, one thread, runs one after the other. Each seed's settled bed starts both runs (without its sleep statuses when sleeping is off). Per run: mean flux q over the run, bursts per second, the fraction of active camera frames, mean awake grains per step, wall time. The thresholds themselves cannot be set in the coupled simulator today (`Simulation::new` uses `SleepConfig::default()`), so this table compares **off** with the **defaults**; looser thresholds are in the previous table only.\n",
+        "The coupled simulator (`saltation::Simulation`) near the threshold, on the tiny scene of the facade's validation tests: 10 × 60 × 5 D, 3 bed layers (≈ 160 grains), θ/θc = {}, ⟨ε⟩ = {} kg m⁻¹ s⁻³ (bursty in this box: validation test P2 finds ≈ 30 % active frames at 0.06), T_L0 = {} s; the virtual camera (frames of 5 ms) and the saltation-bursts detector (bursts merged across quiet gaps of at most 20 ms, as in validation test P2); {duration} s per run, seeds {:?}, one thread, runs one after the other. Each seed's settled bed starts both runs (without its sleep statuses when sleeping is off). Per run: mean flux q over the run, bursts per second, the fraction of active camera frames, mean awake grains per step, wall time. The thresholds themselves cannot be set in the coupled simulator today (`Simulation::new` uses `SleepConfig::default()`), so this table compares **off** with the **defaults**; looser thresholds are in the previous table only.\n",
         scene.shields_ratio.value(0.0),
         scene.dissipation,
         scene.lagrangian_time,
