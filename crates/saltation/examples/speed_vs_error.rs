@@ -5,14 +5,16 @@
 //! and the Pareto-front SVGs in `docs/figures/`.
 //!
 //! ```text
-//! cargo run --release -p saltation --example speed_vs_error            # full (≈ 10 min on 2 cores)
+//! cargo run --release -p saltation --example speed_vs_error            # full (≈ 25 min on the shared 2-core box)
 //! cargo run --release -p saltation --example speed_vs_error -- --quick # ≈ 2 min
 //! cargo run --release -p saltation --example speed_vs_error -- --stdout
 //! ```
 //!
 //! Every measurement runs on one rayon thread, so the timings are ratios of
 //! serial work measured side by side in one run; each timing is the minimum
-//! over repeats.
+//! over repeats. The saturated-flux runs of the stiffness table run two at
+//! a time (their cost column is the deterministic particle-step count).
+//! Every error is deterministic (fixed seeds); only wall times vary.
 
 use std::f64::consts::PI;
 use std::fmt::Write as _;
@@ -770,7 +772,7 @@ fn kn_flux_table(c: &Ctx) -> Res<String> {
     use saltation::saturation::{saturated_flux, stiffer};
     let scene = n8_scene();
     let (transient, duration, block) = if c.quick {
-        (0.1, 0.2, 0.05)
+        (0.05, 0.1, 0.025)
     } else {
         (0.3, 5.0, 0.2)
     };
