@@ -80,6 +80,8 @@ pub fn prepare_bed(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
         .with_tangential_stiffness(scene.stiffness_ratio * scene.stiffness)?;
     let config = SimConfig {
         dt: Some(scene.dt),
+        // The DEM's default thresholds, whatever the scene's: a sweep over the
+        // sleeping thresholds shares one packing (they are not in the cache key).
         sleep: scene.sleep.then(SleepConfig::default),
         ..SimConfig::default()
     };

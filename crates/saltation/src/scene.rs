@@ -24,6 +24,7 @@
 //! scene.validate().unwrap();
 //! ```
 
+use saltation_dem::SleepConfig;
 use serde::{Deserialize, Serialize};
 
 use crate::schedule::Schedule;
@@ -93,10 +94,22 @@ pub struct SceneConfig {
     pub dt: f64,
     /// Gravitational acceleration (m/s²).
     pub gravity: f64,
-    /// Sleeping of grains at rest (the DEM crate's default thresholds:
-    /// speed 1e-4 m/s for 1000 quiet steps; woken by a moving neighbour or a
-    /// force above 0.1 g). Default on.
+    /// Sleeping of grains at rest, with the thresholds below (the DEM crate's
+    /// defaults). Default on.
     pub sleep: bool,
+    /// Sleeping: a grain slower than this (m/s, default 1e-4)...
+    pub sleep_speed: f64,
+    /// ...with a net acceleration below this (m/s², default 100)...
+    pub sleep_acceleration: f64,
+    /// ...for this many consecutive steps (default 1000) falls asleep.
+    pub sleep_steps: u32,
+    /// An asleep grain touched by an awake one faster than this (m/s,
+    /// default 1e-3) wakes.
+    pub wake_speed: f64,
+    /// An asleep grain given a forcing acceleration above this (m/s², default
+    /// 0.981 = 0.1 g) wakes; with `wake_on_load_change` the wind compares the
+    /// change of its load with it.
+    pub wake_acceleration: f64,
     /// With sleeping on: an asleep grain above h0 is woken by the wind only
     /// when its fluid force differs from the one it fell asleep under by more
     /// than the wake acceleration (0.1 g), since its neighbours held it
@@ -209,6 +222,7 @@ impl SceneConfig {
     /// The paper's numerical setup (Carneiro, Rasmussen & Herrmann 2015) with
     /// the defaults of saltation_physics.md and decisions.md.
     pub fn paper() -> Self {
+        let dem_sleep = SleepConfig::default();
         SceneConfig {
             box_d: [50.0, 700.0, 7.5],
             bed_layers: 12.0,
@@ -224,6 +238,11 @@ impl SceneConfig {
             dt: 1e-6,
             gravity: 9.81,
             sleep: true,
+            sleep_speed: dem_sleep.speed,
+            sleep_acceleration: dem_sleep.acceleration,
+            sleep_steps: dem_sleep.steps,
+            wake_speed: dem_sleep.wake_speed,
+            wake_acceleration: dem_sleep.wake_acceleration,
             wake_on_load_change: true,
             skin_d: 0.3,
             fixed_depth_d: None,
@@ -356,6 +375,17 @@ impl SceneConfig {
         inputs.build()
     }
 
+    /// The DEM sleeping settings of the scene (`None` with sleeping off).
+    pub fn sleep_config(&self) -> Option<SleepConfig> {
+        self.sleep.then_some(SleepConfig {
+            speed: self.sleep_speed,
+            acceleration: self.sleep_acceleration,
+            steps: self.sleep_steps,
+            wake_speed: self.wake_speed,
+            wake_acceleration: self.wake_acceleration,
+        })
+    }
+
     /// Number of DEM steps in `seconds`, rounded to the nearest step (at least 1).
     pub fn steps_in(&self, seconds: f64) -> u64 {
         ((seconds / self.dt).round() as u64).max(1)
@@ -377,6 +407,11 @@ impl SceneConfig {
             ("dt", self.dt),
             ("gravity", self.gravity),
             ("skin_d", self.skin_d),
+            ("sleep_speed", self.sleep_speed),
+            ("sleep_acceleration", self.sleep_acceleration),
+            ("sleep_steps", f64::from(self.sleep_steps)),
+            ("wake_speed", self.wake_speed),
+            ("wake_acceleration", self.wake_acceleration),
             ("air_density", self.air_density),
             ("air_viscosity", self.air_viscosity),
             ("von_karman", self.von_karman),
@@ -566,6 +601,25 @@ mod tests {
         let mut s = SceneConfig::paper();
         s.dt = -1.0;
         assert_eq!(s.validate().unwrap_err().field, "dt");
+        let mut s = SceneConfig::paper();
+        s.wake_speed = f64::NAN;
+        assert_eq!(s.validate().unwrap_err().field, "wake_speed");
+    }
+
+    #[test]
+    fn sleeping_thresholds_default_to_the_dem_crate_and_form_the_engines_sleep_config() {
+        let mut s = SceneConfig::paper();
+        assert_eq!(s.sleep_config(), Some(SleepConfig::default()));
+        s.sleep_speed = 3e-4;
+        s.sleep_steps = 200;
+        let c = s.sleep_config().unwrap();
+        assert_eq!((c.speed.to_bits(), c.steps), (3e-4f64.to_bits(), 200));
+        s.sleep = false;
+        assert_eq!(s.sleep_config(), None);
+        // A partial JSON configuration keeps the other defaults.
+        let partial: SceneConfig = serde_json::from_str(r#"{"wake_speed": 0.002}"#).unwrap();
+        assert_eq!(partial.sleep_steps, SleepConfig::default().steps);
+        assert_eq!(partial.wake_speed.to_bits(), 0.002f64.to_bits());
     }
 
     #[test]

@@ -20,7 +20,7 @@ use std::path::Path;
 use glam::DVec3;
 use saltation_dem::{
     DemError, Forcing, Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig,
-    Simulation as Dem, SleepConfig, Status,
+    Simulation as Dem, Status,
 };
 use saltation_turbulence::{TracerBatch, TurbulenceError};
 use saltation_wind::{Air, BedRule, Lift, SolidBins, WindConfig, WindError, WindProfile};
@@ -126,7 +126,7 @@ impl Simulation {
             .with_tangential_stiffness(scene.stiffness_ratio * scene.stiffness)?;
         let config = SimConfig {
             dt: Some(scene.dt),
-            sleep: scene.sleep.then(SleepConfig::default),
+            sleep: scene.sleep_config(),
             skin: Some(scene.skin_d * scene.diameter),
             ..SimConfig::default()
         };
@@ -210,8 +210,8 @@ impl Simulation {
         };
         let mut fluid = FluidForce::new(wind, n, mode, lift);
         fluid.asleep_steps = u32::try_from(scene.tracer_every).unwrap_or(u32::MAX);
-        fluid.wake_change = (scene.sleep && scene.wake_on_load_change)
-            .then(|| SleepConfig::default().wake_acceleration);
+        fluid.wake_change =
+            (scene.sleep && scene.wake_on_load_change).then_some(scene.wake_acceleration);
         let tracers = if mode == TurbulenceMode::Off {
             None
         } else {
