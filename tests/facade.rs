@@ -133,6 +133,17 @@ fn a_stopped_run_still_writes_every_output() {
     );
     assert!((meta["scene"]["box_d"][1].as_f64().unwrap() - 60.0).abs() < 1e-12);
     assert!(meta["summary"]["stopped_early"].as_bool().unwrap());
+    // the time resolution of the least resolved contact is recorded beside the reference one
+    let e = &meta["engine"];
+    let (tc, tc_min) = (
+        e["contact_time_over_dt"].as_f64().unwrap(),
+        e["smallest_pair_contact_time_over_dt"].as_f64().unwrap(),
+    );
+    assert!(
+        tc >= 8.0 && tc_min > 0.0 && tc_min <= tc,
+        "tc/dt {tc}, smallest pair {tc_min}"
+    );
+    assert!((meta["scene"]["wake_speed"].as_f64().unwrap() - scene.wake_speed).abs() < 1e-15);
 }
 
 #[test]

@@ -350,6 +350,11 @@ fn write_metadata(
                 "dt": dem.dt(),
                 "skin": dem.skin(),
                 "reference_contact_time": dem.contact_time(),
+                "contact_time_over_dt": dem.contact_time() / dem.dt(),
+                // The two lightest grains of the bed: their contacts are the
+                // least resolved (docs/validation.md, saltation-dem).
+                "smallest_pair_contact_time": dem.min_contact_time(),
+                "smallest_pair_contact_time_over_dt": dem.min_contact_time() / dem.dt(),
                 "pair_list_rebuilds": dem.rebuild_count(),
                 "sleep": dem.sleep_config().map(|c| serde_json::json!({
                     "speed": c.speed,
