@@ -1585,7 +1585,7 @@ fn section_sleep(c: &Ctx) -> Res<Section> {
     )?;
     writeln!(
         md,
-        "**Why the defaults sit where they do.** A resting bed is where saltation near the threshold spends most of its time, and the speed-up is the fraction of the bed asleep: a bed at rest falls asleep within the quiet-step count and then runs {:.1}× faster. The defaults — speed 1e-4 m/s (the residual-speed criterion of a settled bed, N5) and 1000 quiet steps (1 ms, about a hundred contact times) — put grains to sleep only once they are at rest: under the rain, with {:.0} % of the bed awake on average (impacts 20 ms apart keep a 16 × 16 D bed ringing), they give {ds:.2}× with errors of {} (ejections) and {} (mobile time), against the chaotic noise floor of {} and {}; the gain comes where and when the bed is quiet, which a larger footprint and the long quiet spells near the threshold have more of. Looser thresholds sleep more of the bed and run faster; the rows beyond the noise floor here ({beyond}) put grains to sleep that are still moving, or let them doze through the ringing that follows an impact, and the ejections or the mobile grain-time, the part of the splash that feeds the flux, drift. The speed-ups have the machine noise of single runs (±10–20 %). The DEM crate's `sleep_error` example measures one impact on a sleeping against an awake settled bed, and docs/performance.md (`## saltation-dem`) the throughput of a sleeping 20 000-grain bed; this table sweeps the thresholds. The effect on the flux and the burst rate of a coupled run (sleeping off against these defaults) is measured in the next section; the coupled simulator does not yet let a scene set the thresholds, so the looser ones are measured here only.",
+        "**Why the defaults sit where they do.** A resting bed is where saltation near the threshold spends most of its time, and the speed-up is the fraction of the bed asleep: a bed at rest falls asleep within the quiet-step count and then runs {:.1}× faster. The defaults — speed 1e-4 m/s (the residual-speed criterion of a settled bed, N5) and 1000 quiet steps (1 ms, about a hundred contact times) — put grains to sleep only once they are at rest: under the rain, with {:.0} % of the bed awake on average (impacts 20 ms apart keep a 16 × 16 D bed ringing), they give {ds:.2}× with errors of {} (ejections) and {} (mobile time), against the chaotic noise floor of {} and {}; the gain comes where and when the bed is quiet, which a larger footprint and the long quiet spells near the threshold have more of. Looser thresholds sleep more of the bed and run faster; the rows beyond the noise floor here ({beyond}) put grains to sleep that are still moving, or let them doze through the ringing that follows an impact, and the ejections or the mobile grain-time, the part of the splash that feeds the flux, drift. The speed-ups have the machine noise of single runs (±10–20 %). The DEM crate's `sleep_error` example measures one impact on a sleeping against an awake settled bed, and docs/performance.md (`## saltation-dem`) the throughput of a sleeping 20 000-grain bed; this table sweeps the thresholds. The effect on the flux and the burst rate of a coupled run (sleeping off against these defaults and two looser settings) is measured in the next section.",
         w_rest_off / w_rest_on,
         100.0 * dawake,
         pct(de),
@@ -1616,7 +1616,8 @@ fn mean_se(xs: &[f64]) -> (f64, f64) {
 
 /// One coupled run of the sleeping comparison.
 struct SleepRun {
-    sleep: bool,
+    /// Index into the settings of `section_sleep_flux` (0: sleeping off).
+    setting: usize,
     q: f64,
     /// Bursts per second of simulated time.
     rate: f64,
@@ -1624,6 +1625,13 @@ struct SleepRun {
     awake: f64,
     grains: usize,
     wall: f64,
+}
+
+/// A sleeping setting of the coupled comparison: its label and, when
+/// sleeping is on, (speed m/s, quiet steps, wake speed m/s).
+struct SleepSetting {
+    label: &'static str,
+    thresholds: Option<(f64, u32, f64)>,
 }
 
 fn section_sleep_flux(c: &Ctx) -> Res<Section> {
@@ -1638,6 +1646,29 @@ fn section_sleep_flux(c: &Ctx) -> Res<Section> {
     scene.camera_frame = 0.005;
     scene.burst_quiescence = 0.02;
     scene.sleep = true;
+    let d = saltation_dem::SleepConfig::default();
+    // The looser settings: the sleeping table's rain keeps speed 1e-3 m/s and
+    // 100 quiet steps within its noise floor (1e-2 m/s and wake speed 1e-2 m/s
+    // are beyond it), so the coupled run tries 3e-4 and 1e-3 m/s with 300 quiet
+    // steps (0.3 ms, about thirty contact times), wake speed left at its default.
+    let settings = [
+        SleepSetting {
+            label: "off",
+            thresholds: None,
+        },
+        SleepSetting {
+            label: "defaults **(default)**",
+            thresholds: Some((d.speed, d.steps, d.wake_speed)),
+        },
+        SleepSetting {
+            label: "speed 3e-4 m/s, 300 steps",
+            thresholds: Some((3e-4, 300, d.wake_speed)),
+        },
+        SleepSetting {
+            label: "speed 1e-3 m/s, 300 steps",
+            thresholds: Some((1e-3, 300, d.wake_speed)),
+        },
+    ];
     let (duration, seeds): (f64, Vec<u64>) = if c.quick {
         (0.05, vec![3])
     } else {
@@ -1646,11 +1677,16 @@ fn section_sleep_flux(c: &Ctx) -> Res<Section> {
     let mut md = String::new();
     writeln!(
         md,
-        "The coupled simulator (`saltation::Simulation`) near the threshold, on the tiny scene of the facade's validation tests: 10 × 60 × 5 D, 3 bed layers (≈ 160 grains), θ/θc = {}, ⟨ε⟩ = {} kg m⁻¹ s⁻³ (bursty in this box: validation test P2 finds ≈ 30 % active frames at 0.06), T_L0 = {} s; the virtual camera (frames of 5 ms) and the saltation-bursts detector (bursts merged across quiet gaps of at most 20 ms, as in validation test P2); {duration} s per run, seeds {:?}, one thread, runs one after the other. Each seed's settled bed starts both runs (without its sleep statuses when sleeping is off). Per run: mean flux q over the run, bursts per second, the fraction of active camera frames, mean awake grains per step, wall time. The thresholds themselves cannot be set in the coupled simulator today (`Simulation::new` uses `SleepConfig::default()`), so this table compares **off** with the **defaults**; looser thresholds are in the previous table only.\n",
+        "The coupled simulator (`saltation::Simulation`) near the threshold, on the tiny scene of the facade's validation tests: 10 × 60 × 5 D, 3 bed layers (≈ 160 grains), θ/θc = {}, ⟨ε⟩ = {} kg m⁻¹ s⁻³ (bursty in this box: validation test P2 finds ≈ 30 % active frames at 0.06), T_L0 = {} s; the virtual camera (frames of 5 ms) and the saltation-bursts detector (bursts merged across quiet gaps of at most 20 ms, as in validation test P2); {duration} s per run, seeds {:?}, one thread, runs one after the other, one run each. Settings: sleeping off, the defaults (speed {:e} m/s, {} quiet steps, wake speed {:e} m/s, acceleration {} m/s², wake acceleration {} m/s²), and two looser ones set through the scene's `sleep_speed` and `sleep_steps` (the rain of the previous table keeps speed 1e-3 m/s and 100 quiet steps within its noise floor; other thresholds at their defaults). Each seed's settled bed (prepared with the default thresholds) starts every run of that seed (without its sleep statuses when sleeping is off). Per run: mean flux q over the run, bursts per second, the fraction of active camera frames, mean awake grains per step, wall time.\n",
         scene.shields_ratio.value(0.0),
         scene.dissipation,
         scene.lagrangian_time,
-        seeds
+        seeds,
+        d.speed,
+        d.steps,
+        d.wake_speed,
+        d.acceleration,
+        d.wake_acceleration,
     )?;
     writeln!(
         md,
@@ -1660,11 +1696,16 @@ fn section_sleep_flux(c: &Ctx) -> Res<Section> {
     let mut res = Vec::new();
     for &seed in &seeds {
         let (bed, _) = settled_bed(&scene, seed, &bed_cache())?;
-        for sleep in [false, true] {
+        for (k, setting) in settings.iter().enumerate() {
             let mut sc = scene.clone();
-            sc.sleep = sleep;
+            sc.sleep = setting.thresholds.is_some();
+            if let Some((speed, steps, wake)) = setting.thresholds {
+                sc.sleep_speed = speed;
+                sc.sleep_steps = steps;
+                sc.wake_speed = wake;
+            }
             let mut b = bed.clone();
-            if !sleep {
+            if !sc.sleep {
                 b.status = None;
             }
             let mut sim = saltation::Simulation::new(sc.clone(), &b, seed)?;
@@ -1688,7 +1729,7 @@ fn section_sleep_flux(c: &Ctx) -> Res<Section> {
             let active = counts.iter().filter(|&&c| c > sc.camera_threshold).count() as f64
                 / counts.len().max(1) as f64;
             let run = SleepRun {
-                sleep,
+                setting: k,
                 q,
                 rate: bursts as f64 / duration,
                 active,
@@ -1699,89 +1740,129 @@ fn section_sleep_flux(c: &Ctx) -> Res<Section> {
             writeln!(
                 md,
                 "| {} | {seed} | {q:.3e} | {bursts} | {:.1} | {active:.3} | {:.1} | {} | {wall:.1} |",
-                if sleep { "on (default)" } else { "off" },
-                run.rate,
-                run.awake,
-                run.grains
+                setting.label, run.rate, run.awake, run.grains
             )?;
             res.push(run);
         }
     }
     // Means over the seeds with their standard errors; the difference that
-    // sleeping makes against the seed-to-seed scatter.
-    let stat = |sleep: bool, f: &dyn Fn(&SleepRun) -> f64| {
+    // each setting makes against sleeping off, and against the seed scatter.
+    let stat = |k: usize, f: &dyn Fn(&SleepRun) -> f64| {
         mean_se(
             &res.iter()
-                .filter(|r| r.sleep == sleep)
+                .filter(|r| r.setting == k)
                 .map(f)
                 .collect::<Vec<_>>(),
         )
     };
-    let mut rows: Vec<(&str, bool)> = Vec::new();
+    // (change, its standard error, resolved beyond 2 standard errors?)
+    let change = |k: usize, f: &dyn Fn(&SleepRun) -> f64| {
+        let (m0, e0) = stat(0, f);
+        let (m1, e1) = stat(k, f);
+        let ch = (m1 - m0) / m0;
+        let se = (e0 * e0 + e1 * e1).sqrt() / m0.abs();
+        (ch, se, ch.abs() > 2.0 * se)
+    };
+    let fmt_change = |(ch, se, res): (f64, f64, bool)| {
+        let verdict = if !se.is_finite() {
+            "**no** (one seed)"
+        } else if res {
+            "**yes**"
+        } else {
+            "no"
+        };
+        if ch.is_finite() {
+            format!("{:+.1} % ± {} | {verdict}", 100.0 * ch, pct(se))
+        } else {
+            format!("— | {verdict}")
+        }
+    };
     type Get = fn(&SleepRun) -> f64;
-    let quantities: [(&str, Get); 4] = [
-        ("mean flux q", |r| r.q),
-        ("bursts per second", |r| r.rate),
-        ("active-frame fraction", |r| r.active),
-        ("wall time", |r| r.wall),
-    ];
+    let get_q: Get = |r| r.q;
+    let get_rate: Get = |r| r.rate;
+    let get_active: Get = |r| r.active;
+    let get_awake: Get = |r| r.awake;
+    let get_wall: Get = |r| r.wall;
     writeln!(
         md,
-        "\n| quantity (mean over seeds ± standard error) | sleeping off | sleeping on (default) | change | seed spread with sleeping off (sd / mean) | resolved? |"
+        "\nMeans over the seeds ± standard error; \"change\" is against sleeping off, ± its standard error; \"resolved?\" is **yes** where the change exceeds twice its standard error. The seed spread (sd / mean over the seeds, each setting's own) is the scatter that a single run of {duration} s carries.\n"
     )?;
-    writeln!(md, "|---|---:|---:|---:|---:|---|")?;
-    for (name, f) in quantities {
-        let (m0, e0) = stat(false, &f);
-        let (m1, e1) = stat(true, &f);
-        let change = (m1 - m0) / m0;
-        let change_se = (e0 * e0 + e1 * e1).sqrt() / m0.abs();
-        let n = seeds.len() as f64;
-        let spread = e0 * n.sqrt() / m0.abs();
-        let resolved = if name == "wall time" {
-            "—".to_string()
-        } else if !change_se.is_finite() {
-            "**no**: one seed, no error estimate".to_string()
-        } else if change.abs() > 2.0 * change_se {
-            "yes (> 2 standard errors)".to_string()
+    writeln!(
+        md,
+        "| sleeping | q (kg m⁻¹ s⁻¹) | q seed spread | change in q | resolved? | bursts per s | burst-rate seed spread | change in burst rate | resolved? | active frames | change | resolved? | mean awake grains | wall (s) | speed-up |"
+    )?;
+    writeln!(
+        md,
+        "|---|---:|---:|---:|---|---:|---:|---:|---|---:|---:|---|---:|---:|---:|"
+    )?;
+    let n = seeds.len() as f64;
+    let spread = |k: usize, f: Get| {
+        let (m, e) = stat(k, &f);
+        pct(e * n.sqrt() / m.abs())
+    };
+    let (w0, _) = stat(0, &get_wall);
+    let mut unresolved: Vec<(usize, f64)> = Vec::new();
+    let mut resolved_any: Vec<String> = Vec::new();
+    for (k, setting) in settings.iter().enumerate() {
+        let (mq, eq) = stat(k, &get_q);
+        let (mr, er) = stat(k, &get_rate);
+        let (ma, ea) = stat(k, &get_active);
+        let (mw, ew) = stat(k, &get_wall);
+        let (maw, _) = stat(k, &get_awake);
+        let cells = if k == 0 {
+            [
+                "— | —".to_string(),
+                "— | —".to_string(),
+                "— | —".to_string(),
+            ]
         } else {
-            "**no**: within 2 standard errors".to_string()
+            let cq = change(k, &get_q);
+            let cr = change(k, &get_rate);
+            let ca = change(k, &get_active);
+            let res_names: Vec<&str> = [("q", cq.2), ("burst rate", cr.2), ("active frames", ca.2)]
+                .iter()
+                .filter(|x| x.1)
+                .map(|x| x.0)
+                .collect();
+            if res_names.is_empty() {
+                unresolved.push((k, w0 / mw));
+            } else {
+                resolved_any.push(format!("{} ({})", setting.label, res_names.join(", ")));
+            }
+            [fmt_change(cq), fmt_change(cr), fmt_change(ca)]
         };
         writeln!(
             md,
-            "| {name} | {m0:.3e} ± {e0:.1e} | {m1:.3e} ± {e1:.1e} | {} ± {} | {} | {resolved} |",
-            if change.is_finite() {
-                format!("{:+.1} %", 100.0 * change)
-            } else {
-                "—".into()
-            },
-            pct(change_se),
-            pct(spread)
+            "| {} | {mq:.3e} ± {eq:.1e} | {} | {} | {mr:.2} ± {er:.2} | {} | {} | {ma:.3} ± {ea:.3} | {} | {maw:.1} | {mw:.1} ± {ew:.1} | {:.2} |",
+            setting.label,
+            spread(k, get_q),
+            cells[0],
+            spread(k, get_rate),
+            cells[1],
+            cells[2],
+            w0 / mw
         )?;
-        if name != "wall time" {
-            rows.push((name, change.abs() > 2.0 * change_se));
-        }
     }
-    let (w0, _) = stat(false, &|r| r.wall);
-    let (w1, _) = stat(true, &|r| r.wall);
-    let (a0, _) = stat(false, &|r| r.awake);
-    let (a1, _) = stat(true, &|r| r.awake);
+    let (a0, _) = stat(0, &get_awake);
+    let (a1, _) = stat(1, &get_awake);
+    let (w1, _) = stat(1, &get_wall);
+    let fastest = unresolved
+        .iter()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|&(k, s)| format!("{} ({s:.2}× against off)", settings[k].label));
     writeln!(
         md,
-        "\nSpeed-up of the coupled run from sleeping: {:.2}× in wall time (mean awake grains {a0:.1} → {a1:.1}, {:.2}× fewer). Runs of {duration} s with {} seed(s) resolve a change only above about twice its standard error (column \"change\"); below that, sleeping's effect on the flux and the burst rate is smaller than what these runs can see, which is the statement of this table — not that the effect is zero. **Why sleeping is on by default** (with the DEM crate's thresholds): the quiet bed between bursts costs a fraction of the awake bed; {}.",
+        "\nSpeed-up of the coupled run from the default sleeping: {:.2}× in wall time (mean awake grains {a0:.1} → {a1:.1}, {:.2}× fewer). Runs of {duration} s with {} seed(s) resolve a change only above about twice its standard error; below that, a setting's effect on the flux and the burst rate is smaller than what these runs can see, which is the statement of this table — not that the effect is zero. Settings with a change resolved in flux, burst rate or activity: {}. Fastest setting with none resolved: {}. The wall times are single runs on a shared machine (±10–20 %), and the seeds' own scatter (the spread columns) dominates every mean. **Why sleeping is on by default, with the DEM crate's thresholds**: the quiet bed between bursts costs a fraction of the awake bed, and the defaults put to sleep only grains at rest (the previous table); a looser setting is worth making the default only if it is both faster than the defaults beyond the machine noise and unresolved from sleeping off in runs long enough to see a change of the size that matters, which these {} × {duration} s runs are not for changes below the spread shown.",
         w0 / w1,
         a0 / a1,
         seeds.len(),
-        {
-            let resolved: Vec<&str> = rows.iter().filter(|r| r.1).map(|r| r.0).collect();
-            if resolved.is_empty() {
-                "no change in flux, burst rate or activity beyond twice its standard error is seen in these runs".to_string()
-            } else {
-                format!(
-                    "but sleeping changes {} beyond twice the standard error in these runs: read the default with that cost in mind",
-                    resolved.join(", ")
-                )
-            }
-        }
+        if resolved_any.is_empty() {
+            "none".to_string()
+        } else {
+            resolved_any.join("; ")
+        },
+        fastest.unwrap_or_else(|| "none".to_string()),
+        seeds.len(),
     )?;
     Ok(Section {
         heading: "## Sleeping in the coupled simulator",
