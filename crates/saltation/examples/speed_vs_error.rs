@@ -1785,16 +1785,29 @@ fn section_sleep_flux(c: &Ctx) -> Res<Section> {
     let get_wall: Get = |r| r.wall;
     writeln!(
         md,
-        "\nMeans over the seeds ± standard error; \"change\" is against sleeping off, ± its standard error; \"resolved?\" is **yes** where the change exceeds twice its standard error. The seed spread (sd / mean over the seeds, each setting's own) is the scatter that a single run of {duration} s carries.\n"
+        "\nMeans over the seeds ± standard error; \"change\" is against sleeping off, ± its standard error; \"resolved?\" is **yes** where the change exceeds twice its standard error. The seed spread (sd / mean over the seeds, each setting's own) is the scatter that a single run of {duration} s carries. \"Seeds gone quiet\": seeds with bursts when sleeping is off and none with this setting (the bed fell asleep and no fluctuation of the wind woke it within the run).\n"
     )?;
     writeln!(
         md,
-        "| sleeping | q (kg m⁻¹ s⁻¹) | q seed spread | change in q | resolved? | bursts per s | burst-rate seed spread | change in burst rate | resolved? | active frames | change | resolved? | mean awake grains | wall (s) | speed-up |"
+        "| sleeping | q (kg m⁻¹ s⁻¹) | q seed spread | change in q | resolved? | bursts per s | burst-rate seed spread | change in burst rate | resolved? | active frames | change | resolved? | seeds gone quiet | mean awake grains | wall (s) | speed-up |"
     )?;
     writeln!(
         md,
-        "|---|---:|---:|---:|---|---:|---:|---:|---|---:|---:|---|---:|---:|---:|"
+        "|---|---:|---:|---:|---|---:|---:|---:|---|---:|---:|---|---:|---:|---:|---:|"
     )?;
+    // Seeds whose run with sleeping off has bursts and whose run with this
+    // setting has none: a bed that fell asleep and stayed asleep.
+    let gone_quiet = |k: usize| {
+        seeds
+            .iter()
+            .enumerate()
+            .filter(|&(i, _)| {
+                let per = settings.len();
+                res[i * per].rate > 0.0 && res[i * per + k].rate <= 0.0
+            })
+            .map(|(_, &s)| s.to_string())
+            .collect::<Vec<_>>()
+    };
     let n = seeds.len() as f64;
     let spread = |k: usize, f: Get| {
         let (m, e) = stat(k, &f);
@@ -1833,13 +1846,23 @@ fn section_sleep_flux(c: &Ctx) -> Res<Section> {
         };
         writeln!(
             md,
-            "| {} | {mq:.3e} ± {eq:.1e} | {} | {} | {mr:.2} ± {er:.2} | {} | {} | {ma:.3} ± {ea:.3} | {} | {maw:.1} | {mw:.1} ± {ew:.1} | {:.2} |",
+            "| {} | {mq:.3e} ± {eq:.1e} | {} | {} | {mr:.2} ± {er:.2} | {} | {} | {ma:.3} ± {ea:.3} | {} | {} | {maw:.1} | {mw:.1} ± {ew:.1} | {:.2} |",
             setting.label,
             spread(k, get_q),
             cells[0],
             spread(k, get_rate),
             cells[1],
             cells[2],
+            if k == 0 {
+                "—".to_string()
+            } else {
+                let g = gone_quiet(k);
+                if g.is_empty() {
+                    "0".to_string()
+                } else {
+                    format!("{} (seed {})", g.len(), g.join(", "))
+                }
+            },
             w0 / mw
         )?;
     }
