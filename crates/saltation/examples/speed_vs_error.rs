@@ -1844,9 +1844,23 @@ fn section_sleep_flux(c: &Ctx) -> Res<Section> {
             }
             [fmt_change(cq), fmt_change(cr), fmt_change(ca)]
         };
+        // A standard error needs two seeds; with one (`--quick`) it is left out.
+        let pm = |e: f64, text: String| {
+            if e.is_finite() {
+                format!(" ± {text}")
+            } else {
+                String::new()
+            }
+        };
+        let (eq, er, ea, ew) = (
+            pm(eq, format!("{eq:.1e}")),
+            pm(er, format!("{er:.2}")),
+            pm(ea, format!("{ea:.3}")),
+            pm(ew, format!("{ew:.1}")),
+        );
         writeln!(
             md,
-            "| {} | {mq:.3e} ± {eq:.1e} | {} | {} | {mr:.2} ± {er:.2} | {} | {} | {ma:.3} ± {ea:.3} | {} | {} | {maw:.1} | {mw:.1} ± {ew:.1} | {:.2} |",
+            "| {} | {mq:.3e}{eq} | {} | {} | {mr:.2}{er} | {} | {} | {ma:.3}{ea} | {} | {} | {maw:.1} | {mw:.1}{ew} | {:.2} |",
             setting.label,
             spread(k, get_q),
             cells[0],
