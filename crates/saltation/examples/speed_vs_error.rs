@@ -138,6 +138,15 @@ struct Point {
     default: bool,
 }
 
+/// The labels of the Pareto-optimal points, comma-separated.
+fn pareto_labels(points: &[Point]) -> String {
+    pareto(points)
+        .iter()
+        .map(|&i| points[i].label.clone())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// Indices of the Pareto-optimal points (no other point is both cheaper and more accurate).
 fn pareto(points: &[Point]) -> Vec<usize> {
     let mut idx: Vec<usize> = (0..points.len())
@@ -602,15 +611,7 @@ fn section_dt(c: &Ctx) -> Res<Section> {
         &pts,
     )?;
     writeln!(md, "\n![time step Pareto front](figures/dt_pareto.svg)\n")?;
-    writeln!(
-        md,
-        "Pareto-optimal tc/dt: {}.\n",
-        pareto(&pts)
-            .iter()
-            .map(|&i| pts[i].label.clone())
-            .collect::<Vec<_>>()
-            .join(", ")
-    )?;
+    writeln!(md, "Pareto-optimal tc/dt: {}.\n", pareto_labels(&pts))?;
     writeln!(md, "{}", dt_why(&rows, e_ref, tc_ref, l_ref, h_ref))?;
     Ok(Section {
         heading: "## Time step tc/dt",
@@ -722,15 +723,7 @@ fn section_kn(c: &Ctx) -> Res<Section> {
         &pts,
     )?;
     writeln!(md, "\n![stiffness Pareto front](figures/kn_pareto.svg)\n")?;
-    writeln!(
-        md,
-        "Pareto-optimal kn: {}.\n",
-        pareto(&pts)
-            .iter()
-            .map(|&i| pts[i].label.clone())
-            .collect::<Vec<_>>()
-            .join(", ")
-    )?;
+    writeln!(md, "Pareto-optimal kn: {}.\n", pareto_labels(&pts))?;
     writeln!(md, "{}\n", kn_why(&rows, l_ref, h_ref, kn_ref, ns_med))?;
     md.push_str(&kn_flux_table(c)?);
     Ok(Section {
