@@ -1,63 +1,35 @@
 //! Checkpoint round trip: a restarted run continues bit-identically; bad files are typed errors.
 
 use glam::DVec3;
-use rand::{RngExt, SeedableRng};
-use rand_pcg::Pcg64;
-use saltation_dem::{
-    DemError, Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig, Simulation, SleepConfig,
-};
+use saltation_dem::{DemError, Gravity, LinearSpringDashpot, SimBox, SimConfig, Simulation};
 
-const D: f64 = 2e-4;
+mod common;
+use common::{D, Lattice, loose_sleep, state_bits as bits};
 
 fn law() -> LinearSpringDashpot {
     LinearSpringDashpot::new(500.0, 0.9, 0.5).unwrap()
 }
 
 fn scene() -> Simulation {
-    let mut rng = Pcg64::seed_from_u64(7);
+    let p = Lattice {
+        seed: 7,
+        cells: [7, 10, 7],
+        pitch: DVec3::ONE,
+        offset: DVec3::splat(0.6),
+        scale: 1.1,
+        radius: 0.8..1.0,
+        speed: 0.3,
+        spin: 0.0,
+    }
+    .particles();
     let b = SimBox::new(8.0 * D, 40.0 * D, 8.0 * D)
         .unwrap()
         .with_top_wall(true);
-    let mut p = Particles::new();
-    for iy in 0..10 {
-        for iz in 0..7 {
-            for ix in 0..7 {
-                let x = DVec3::new(ix as f64 + 0.6, iy as f64 + 0.6, iz as f64 + 0.6) * D * 1.1;
-                let i = p
-                    .push(x, 0.5 * D * rng.random_range(0.8..1.0), 2650.0)
-                    .unwrap();
-                p.velocity_mut()[i] = DVec3::new(
-                    rng.random_range(-0.3..0.3),
-                    rng.random_range(-0.3..0.3),
-                    rng.random_range(-0.3..0.3),
-                );
-            }
-        }
-    }
     let config = SimConfig {
-        sleep: Some(SleepConfig {
-            speed: 0.05,
-            acceleration: 50.0,
-            steps: 20,
-            ..SleepConfig::default()
-        }),
+        sleep: Some(loose_sleep(0.05)),
         ..SimConfig::default()
     };
     Simulation::new(p, b, law(), config).unwrap()
-}
-
-fn bits(sim: &Simulation) -> Vec<u64> {
-    let p = sim.particles();
-    p.position()
-        .iter()
-        .chain(p.velocity())
-        .chain(p.angular_velocity())
-        .chain(p.force())
-        .chain(sim.contact_histories())
-        .flat_map(|v| v.to_array())
-        .map(f64::to_bits)
-        .chain([sim.time().to_bits(), sim.step_count()])
-        .collect()
 }
 
 #[test]

@@ -1,43 +1,29 @@
 //! Bit-identical trajectories for 1, 2 and 16 rayon threads.
 
 use glam::DVec3;
-use rand::{RngExt, SeedableRng};
-use rand_pcg::Pcg64;
-use saltation_dem::{
-    Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig, Simulation, SleepConfig,
-};
+use saltation_dem::{Gravity, LinearSpringDashpot, SimBox, SimConfig, Simulation};
 
-const D: f64 = 2e-4;
+mod common;
+use common::{D, Lattice, loose_sleep};
 
 /// A dense, agitated, frictional, polydisperse packing falling onto the bottom wall.
 pub fn agitated_scene(sleep: bool) -> Simulation {
-    let mut rng = Pcg64::seed_from_u64(42);
-    let b = SimBox::new(16.0 * D, 60.0 * D, 8.0 * D).unwrap();
-    let mut p = Particles::new();
-    for iy in 0..24 {
-        for iz in 0..8 {
-            for ix in 0..16 {
-                let x = DVec3::new(ix as f64 + 0.5, iy as f64 * 0.97 + 0.55, iz as f64 + 0.5) * D;
-                let i = p
-                    .push(x, 0.5 * D * rng.random_range(0.85..1.0), 2650.0)
-                    .unwrap();
-                p.velocity_mut()[i] = DVec3::new(
-                    rng.random_range(-0.2..0.2),
-                    rng.random_range(-0.2..0.2),
-                    rng.random_range(-0.2..0.2),
-                );
-            }
-        }
+    let p = Lattice {
+        seed: 42,
+        cells: [16, 24, 8],
+        pitch: DVec3::new(1.0, 0.97, 1.0),
+        offset: DVec3::new(0.5, 0.55, 0.5),
+        scale: 1.0,
+        radius: 0.85..1.0,
+        speed: 0.2,
+        spin: 0.0,
     }
+    .particles();
+    let b = SimBox::new(16.0 * D, 60.0 * D, 8.0 * D).unwrap();
     let law = LinearSpringDashpot::new(500.0, 0.9, 0.5).unwrap();
     let config = SimConfig {
-        sleep: sleep.then(|| SleepConfig {
-            // Loose thresholds so that grains fall asleep and are woken during the short run.
-            speed: 0.1,
-            acceleration: 50.0,
-            steps: 20,
-            ..SleepConfig::default()
-        }),
+        // Loose thresholds so that grains fall asleep and are woken during the short run.
+        sleep: sleep.then(|| loose_sleep(0.1)),
         ..SimConfig::default()
     };
     Simulation::new(p, b, law, config).unwrap()

@@ -3,14 +3,14 @@
 //! with rolling springs, bit-identity across thread counts, no effect when off.
 
 use glam::DVec3;
-use rand::{RngExt, SeedableRng};
-use rand_pcg::Pcg64;
 use saltation_dem::{
     ContactLaw, Gravity, LinearSpringDashpot, Particles, RollingResistance, SimBox, SimConfig,
     Simulation,
 };
 
-const D: f64 = 2e-4;
+mod common;
+use common::{D, Lattice, state_bits as bits};
+
 const G: f64 = 9.81;
 const MU_R: f64 = 0.1;
 
@@ -111,45 +111,20 @@ fn packing() -> Simulation {
 }
 
 fn packing_without_rolling() -> Simulation {
-    let mut rng = Pcg64::seed_from_u64(11);
-    let b = SimBox::new(12.0 * D, 40.0 * D, 8.0 * D).unwrap();
-    let mut p = Particles::new();
-    for iy in 0..16 {
-        for iz in 0..8 {
-            for ix in 0..12 {
-                let x = DVec3::new(ix as f64 + 0.5, iy as f64 * 0.97 + 0.55, iz as f64 + 0.5) * D;
-                let i = p
-                    .push(x, 0.5 * D * rng.random_range(0.85..1.0), 2650.0)
-                    .unwrap();
-                p.velocity_mut()[i] = DVec3::new(
-                    rng.random_range(-0.2..0.2),
-                    rng.random_range(-0.2..0.2),
-                    rng.random_range(-0.2..0.2),
-                );
-                p.angular_velocity_mut()[i] = DVec3::new(
-                    rng.random_range(-500.0..500.0),
-                    rng.random_range(-500.0..500.0),
-                    rng.random_range(-500.0..500.0),
-                );
-            }
-        }
+    let p = Lattice {
+        seed: 11,
+        cells: [12, 16, 8],
+        pitch: DVec3::new(1.0, 0.97, 1.0),
+        offset: DVec3::new(0.5, 0.55, 0.5),
+        scale: 1.0,
+        radius: 0.85..1.0,
+        speed: 0.2,
+        spin: 500.0,
     }
+    .particles();
+    let b = SimBox::new(12.0 * D, 40.0 * D, 8.0 * D).unwrap();
     let law = LinearSpringDashpot::new(500.0, 0.9, 0.5).unwrap();
     Simulation::new(p, b, law, SimConfig::default()).unwrap()
-}
-
-fn bits(sim: &Simulation) -> Vec<u64> {
-    let p = sim.particles();
-    p.position()
-        .iter()
-        .chain(p.velocity())
-        .chain(p.angular_velocity())
-        .chain(p.torque())
-        .chain(sim.contact_histories())
-        .chain(sim.rolling_histories())
-        .flat_map(|v| v.to_array())
-        .map(f64::to_bits)
-        .collect()
 }
 
 #[test]

@@ -2,44 +2,32 @@
 //! targeted wake check of forcings that list the sleepers they touched.
 
 use glam::DVec3;
-use rand::{RngExt, SeedableRng};
-use rand_pcg::Pcg64;
 use saltation_dem::{
-    Forcing, ForcingContext, Gravity, LinearSpringDashpot, ParticleView, Particles, SimBox,
-    SimConfig, Simulation, SleepConfig, Status,
+    Forcing, ForcingContext, Gravity, LinearSpringDashpot, ParticleView, SimBox, SimConfig,
+    Simulation, Status,
 };
 
-const D: f64 = 2e-4;
+mod common;
+use common::{D, Lattice, loose_sleep};
 
 /// A small agitated packing with loose sleeping thresholds, so that grains
 /// fall asleep and wake many times in a short run.
 fn scene() -> Simulation {
-    let mut rng = Pcg64::seed_from_u64(7);
-    let b = SimBox::new(10.0 * D, 40.0 * D, 6.0 * D).unwrap();
-    let mut p = Particles::new();
-    for iy in 0..10 {
-        for iz in 0..6 {
-            for ix in 0..10 {
-                let x = DVec3::new(ix as f64 + 0.5, iy as f64 * 0.97 + 0.55, iz as f64 + 0.5) * D;
-                let i = p
-                    .push(x, 0.5 * D * rng.random_range(0.85..1.0), 2650.0)
-                    .unwrap();
-                p.velocity_mut()[i] = DVec3::new(
-                    rng.random_range(-0.05..0.05),
-                    rng.random_range(-0.05..0.05),
-                    rng.random_range(-0.05..0.05),
-                );
-            }
-        }
+    let p = Lattice {
+        seed: 7,
+        cells: [10, 10, 6],
+        pitch: DVec3::new(1.0, 0.97, 1.0),
+        offset: DVec3::new(0.5, 0.55, 0.5),
+        scale: 1.0,
+        radius: 0.85..1.0,
+        speed: 0.05,
+        spin: 0.0,
     }
+    .particles();
+    let b = SimBox::new(10.0 * D, 40.0 * D, 6.0 * D).unwrap();
     let law = LinearSpringDashpot::new(500.0, 0.5, 0.5).unwrap();
     let config = SimConfig {
-        sleep: Some(SleepConfig {
-            speed: 0.05,
-            acceleration: 50.0,
-            steps: 20,
-            ..SleepConfig::default()
-        }),
+        sleep: Some(loose_sleep(0.05)),
         ..SimConfig::default()
     };
     Simulation::new(p, b, law, config).unwrap()
