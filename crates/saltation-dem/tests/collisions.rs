@@ -37,13 +37,28 @@ fn binary(r1: f64, r2: f64, e: f64) -> (f64, f64, f64) {
         let x = s.particles().position();
         r1 + r2 - (x[1] - x[0]).length()
     };
+    let steps = (20.0 * tc / dt) as usize;
+    let (e_meas, tc_meas) =
+        head_on_outcome(&mut sim, overlap, v, |s| s.step_count() < steps as u64);
+    (e_meas, tc_meas, tc)
+}
+
+/// Steps a head-on collision of particles 0 and 1 while `go` holds; returns
+/// the measured restitution (relative speed after / `v`) and the contact time
+/// (zero crossings of `overlap`, linearly interpolated between steps).
+fn head_on_outcome<L: ContactLaw>(
+    sim: &mut Simulation<L>,
+    overlap: impl Fn(&Simulation<L>) -> f64,
+    v: f64,
+    go: impl Fn(&Simulation<L>) -> bool,
+) -> (f64, f64) {
+    let dt = sim.dt();
     let (mut t_in, mut t_out) = (None, None);
-    let mut prev = overlap(&sim);
-    for _ in 0..(20.0 * tc / dt) as usize {
+    let mut prev = overlap(sim);
+    while go(sim) {
         sim.step(&mut []);
-        let o = overlap(&sim);
+        let o = overlap(sim);
         let t = sim.time();
-        // Linear interpolation of the zero crossings of the overlap.
         if prev <= 0.0 && o > 0.0 && t_in.is_none() {
             t_in = Some(t - dt * o / (o - prev));
         }
@@ -53,7 +68,7 @@ fn binary(r1: f64, r2: f64, e: f64) -> (f64, f64, f64) {
         prev = o;
     }
     let vrel = sim.particles().velocity()[1].x - sim.particles().velocity()[0].x;
-    (vrel / v, t_out.unwrap() - t_in.unwrap(), tc)
+    (vrel / v, t_out.unwrap() - t_in.unwrap())
 }
 
 #[test]
@@ -249,22 +264,9 @@ fn binary_hertz(e: f64, v: f64) -> (f64, f64, f64) {
     let overlap = |s: &Simulation<HertzMindlin>| {
         2.0 * r - (s.particles().position()[1] - s.particles().position()[0]).length()
     };
-    let (mut t_in, mut t_out) = (None, None);
-    let mut prev = overlap(&sim);
-    while sim.time() < 10.0 * tc + 0.001 * D / v {
-        sim.step(&mut []);
-        let o = overlap(&sim);
-        let t = sim.time();
-        if prev <= 0.0 && o > 0.0 && t_in.is_none() {
-            t_in = Some(t - dt * o / (o - prev));
-        }
-        if prev > 0.0 && o <= 0.0 && t_in.is_some() && t_out.is_none() {
-            t_out = Some(t - dt * o / (o - prev));
-        }
-        prev = o;
-    }
-    let vrel = sim.particles().velocity()[1].x - sim.particles().velocity()[0].x;
-    (vrel / v, t_out.unwrap() - t_in.unwrap(), tc)
+    let until = 10.0 * tc + 0.001 * D / v;
+    let (e_meas, tc_meas) = head_on_outcome(&mut sim, overlap, v, |s| s.time() < until);
+    (e_meas, tc_meas, tc)
 }
 
 #[test]
