@@ -9,7 +9,9 @@
 //!
 //! Built in: [`TransportSeries`] (flux q, airborne count, h0 as time series),
 //! [`HeightProfiles`] (time-averaged concentration, velocity, mass-flux
-//! density, τg, τa, u), [`HopObserver`] (lift-off → impact statistics) and
+//! density, τg, τa, u), [`HopObserver`] (lift-off → impact statistics),
+//! [`SplashObserver`] (ejecta per impact, from the hop observer's crossings),
+//! [`BedHeightComparison`] (the two h0 rules side by side) and
 //! [`VirtualCamera`] (a vertical laser sheet counting grains crossing it per
 //! frame: the activity series the burst detector reads as it reads video).
 //!
@@ -32,6 +34,7 @@
 //!     diameter: 2e-4,
 //!     shields_ratio: 1.02,
 //!     wind: None,
+//!     lineage_bed_height: None,
 //! };
 //! // q = Σ m vx / (Lx Lz)
 //! assert!((flux(&mass, &velocity, 0.01 * 0.0015) - 2e-8 / 1.5e-5).abs() < 1e-15);
@@ -123,6 +126,10 @@ pub struct Snapshot<'a> {
     pub shields_ratio: f64,
     /// The wind profile, when there is one.
     pub wind: Option<WindView<'a>>,
+    /// h0 by the lineage's wind-speed rule at the last profile update (m),
+    /// beside the solid-fraction `bed_height` (saltation_physics.md §6.3);
+    /// `None` before the first update of a run.
+    pub lineage_bed_height: Option<f64>,
 }
 
 impl Snapshot<'_> {
@@ -165,6 +172,9 @@ pub struct TransportSeries {
     pub bed_height: Vec<f64>,
     /// θ/θc.
     pub shields_ratio: Vec<f64>,
+    /// h0 by the lineage's wind-speed rule at the last profile update (m);
+    /// `None` before the first update.
+    pub lineage_bed_height: Vec<Option<f64>>,
 }
 
 impl TransportSeries {
@@ -206,6 +216,7 @@ impl Observer for TransportSeries {
         ));
         self.bed_height.push(s.bed_height);
         self.shields_ratio.push(s.shields_ratio);
+        self.lineage_bed_height.push(s.lineage_bed_height);
     }
 }
 
@@ -365,6 +376,7 @@ pub struct HopObserver {
     seen_upto: usize,
     flying: Vec<u32>,
     visit: Vec<u32>,
+    crossings: Vec<Crossing>,
     /// Completed hops, in the order they ended.
     pub hops: Vec<Hop>,
 }
@@ -387,6 +399,7 @@ impl HopObserver {
             self.observe(s);
             return;
         }
+        self.crossings.clear();
         let mut visit = std::mem::take(&mut self.visit);
         crate::forcing::merge_filtered(&self.flying, moved, |i| (i as usize) < n, &mut visit);
         for &i in &visit {
@@ -397,6 +410,13 @@ impl HopObserver {
         self.flying
             .extend(visit.iter().copied().filter(|&i| state[i as usize].flying));
         self.visit = visit;
+    }
+
+    /// The lift-offs and impacts found by the last call to
+    /// [`observe`](Observer::observe) or [`observe_moved`](Self::observe_moved),
+    /// in particle order: what [`SplashObserver`] reads.
+    pub fn crossings(&self) -> &[Crossing] {
+        &self.crossings
     }
 
     #[inline]
@@ -422,6 +442,13 @@ impl HopObserver {
             st.max_y = st.max_y.max(p.y);
             if !above {
                 st.flying = false;
+                self.crossings.push(Crossing {
+                    particle: i,
+                    kind: CrossingKind::Impact,
+                    time: s.time,
+                    position: p,
+                    velocity: v,
+                });
                 self.hops.push(Hop {
                     particle: i,
                     lift_off_time: st.start,
@@ -441,6 +468,13 @@ impl HopObserver {
             st.max_y = p.y;
             st.lift_speed = v.length();
             st.lift_angle = angle_deg(v);
+            self.crossings.push(Crossing {
+                particle: i,
+                kind: CrossingKind::LiftOff,
+                time: s.time,
+                position: p,
+                velocity: v,
+            });
         }
     }
 }
@@ -461,6 +495,7 @@ impl Observer for HopObserver {
             self.state.resize(n, HopState::default());
         }
         self.flying.clear();
+        self.crossings.clear();
         for i in 0..n {
             self.visit_one(s, i);
             if self.state[i].flying {
@@ -468,6 +503,357 @@ impl Observer for HopObserver {
             }
         }
         self.seen_upto = self.seen_upto.max(n);
+    }
+}
+
+/// What a grain did when it crossed the hop level h0 + D.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CrossingKind {
+    /// Upward crossing with an upward velocity: the start of a hop.
+    LiftOff,
+    /// The next downward crossing of a grain in flight: the end of its hop.
+    Impact,
+}
+
+/// One crossing of the hop level h0 + D, as the [`HopObserver`] saw it at a
+/// sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Crossing {
+    /// Particle index.
+    pub particle: usize,
+    /// Lift-off or impact.
+    pub kind: CrossingKind,
+    /// Time of the sample that saw it (s).
+    pub time: f64,
+    /// Centre at that sample (m).
+    pub position: DVec3,
+    /// Velocity at that sample (m/s).
+    pub velocity: DVec3,
+}
+
+/// The two parameters of the splash statistics (saltation_physics.md §9).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SplashConfig {
+    /// A lift-off counts for an impact when it comes later by at most this
+    /// time (s; default 10 ms).
+    pub window: f64,
+    /// ... and lies within this periodic horizontal (x, z) distance of the
+    /// impact point, in mean diameters D (default 5).
+    pub radius_d: f64,
+}
+
+impl Default for SplashConfig {
+    fn default() -> Self {
+        SplashConfig {
+            window: 0.01,
+            radius_d: 5.0,
+        }
+    }
+}
+
+/// One impact with its splash.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Impact {
+    /// The impacting particle.
+    pub particle: usize,
+    /// Time of the impact (s): the sample at which the grain was first seen
+    /// below h0 + D.
+    pub time: f64,
+    /// Streamwise position of the impact point (m).
+    pub x: f64,
+    /// Spanwise position of the impact point (m).
+    pub z: f64,
+    /// Impact speed (m/s).
+    pub speed: f64,
+    /// Impact angle below the horizontal (degrees).
+    pub angle: f64,
+    /// Number of ejecta: other grains lifting off within the window and the
+    /// radius, each counted for one impact only.
+    pub ejecta: u32,
+    /// Mean lift-off speed of the ejecta (m/s); `None` without ejecta.
+    pub ejecta_mean_speed: Option<f64>,
+    /// Lift-off speed of the impactor itself when it took off again within
+    /// the window (the rebound, anywhere); `None` if it did not.
+    pub rebound_speed: Option<f64>,
+    /// Whether the whole window was observed (false for impacts in the last
+    /// `window` of a run).
+    pub complete: bool,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct OpenImpact {
+    impact: Impact,
+    ejecta_speed_sum: f64,
+}
+
+/// Splash statistics (saltation_physics.md §9): an impact is the end of a
+/// hop (a downward crossing of h0 + D, from the [`HopObserver`]'s
+/// crossings); its ejecta are the **other** grains that lift off (upward
+/// crossing of h0 + D) at most [`SplashConfig::window`] later and within
+/// [`SplashConfig::radius_d`] D of the impact point, in periodic horizontal
+/// distance. The impactor's own next lift-off in the window is its rebound,
+/// never an ejectum, and a grain whose own impact is still in its window
+/// cannot be ejected by another.
+///
+/// **One impact per ejectum**: a lift-off near several open impacts is
+/// counted for the most recent of them (the splash follows the impact
+/// within a few contact times); equal times go to the nearest, then to the
+/// first impact recorded.
+///
+/// ```
+/// use glam::DVec3;
+/// use saltation::observe::{Crossing, CrossingKind, Snapshot, SplashConfig, SplashObserver};
+///
+/// let (p, v, r, m) = ([DVec3::ZERO; 0], [DVec3::ZERO; 0], [0.0; 0], [0.0; 0]);
+/// let at = |time| Snapshot {
+///     time, position: &p, velocity: &v, radius: &r, mass: &m,
+///     box_size: [0.01, 0.1, 0.002], bed_height: 2e-3, diameter: 2e-4,
+///     shields_ratio: 1.0, wind: None, lineage_bed_height: None,
+/// };
+/// let cross = |particle, kind, time, x: f64, vy: f64| Crossing {
+///     particle, kind, time,
+///     position: DVec3::new(x, 2.2e-3, 1e-3),
+///     velocity: DVec3::new(1.0, vy, 0.0),
+/// };
+/// let mut splash = SplashObserver::new(SplashConfig::default());
+/// splash.observe_crossings(&at(0.0), &[cross(0, CrossingKind::Impact, 0.0, 5e-3, -1.0)]);
+/// // a bed grain 2 D downwind lifts off 1 ms later: one ejectum
+/// splash.observe_crossings(&at(0.001), &[cross(7, CrossingKind::LiftOff, 0.001, 5.4e-3, 0.5)]);
+/// splash.finish();
+/// assert_eq!(splash.impacts[0].ejecta, 1);
+/// ```
+#[derive(Debug, Clone)]
+pub struct SplashObserver {
+    config: SplashConfig,
+    open: std::collections::VecDeque<OpenImpact>,
+    /// Sequence number of `open[0]`.
+    first_open: u64,
+    recorded: u64,
+    /// Per particle: 1 + the sequence number of its last impact (0 = none).
+    last_impact: Vec<u64>,
+    /// Impacts whose window has closed, in the order they happened.
+    pub impacts: Vec<Impact>,
+}
+
+impl SplashObserver {
+    /// An observer with no impacts yet.
+    pub fn new(config: SplashConfig) -> Self {
+        SplashObserver {
+            config,
+            open: std::collections::VecDeque::new(),
+            first_open: 0,
+            recorded: 0,
+            last_impact: Vec::new(),
+            impacts: Vec::new(),
+        }
+    }
+
+    /// The parameters.
+    pub fn config(&self) -> SplashConfig {
+        self.config
+    }
+
+    /// Reads the crossings of one sample (all at `s.time`, e.g.
+    /// [`HopObserver::crossings`] after the hop observer saw `s`): closes
+    /// the impacts whose window has passed, counts the lift-offs as rebounds
+    /// or ejecta, then opens the new impacts. Only the crossings are
+    /// visited.
+    pub fn observe_crossings(&mut self, s: &Snapshot<'_>, crossings: &[Crossing]) {
+        self.close_before(s.time - self.config.window, true);
+        let radius = self.config.radius_d * s.diameter;
+        let (lx, lz) = (s.box_size[0], s.box_size[2]);
+        for c in crossings.iter().filter(|c| c.kind == CrossingKind::LiftOff) {
+            let speed = c.velocity.length();
+            if let Some(k) = self.open_impact_of(c.particle) {
+                let own = &mut self.open[k].impact;
+                own.rebound_speed = Some(speed);
+                self.last_impact[c.particle] = 0;
+                continue;
+            }
+            // the most recent earlier impact in range; ties: nearest, then first
+            let mut best: Option<(usize, f64, f64)> = None;
+            for (k, o) in self.open.iter().enumerate() {
+                let imp = &o.impact;
+                if imp.particle == c.particle || imp.time >= c.time {
+                    continue;
+                }
+                let dx = minimal_image(c.position.x - imp.x, lx);
+                let dz = minimal_image(c.position.z - imp.z, lz);
+                let d = (dx * dx + dz * dz).sqrt();
+                if d > radius {
+                    continue;
+                }
+                let better = match best {
+                    None => true,
+                    Some((_, t, dist)) => {
+                        imp.time > t || (imp.time.to_bits() == t.to_bits() && d < dist)
+                    }
+                };
+                if better {
+                    best = Some((k, imp.time, d));
+                }
+            }
+            if let Some((k, _, _)) = best {
+                let o = &mut self.open[k];
+                o.impact.ejecta += 1;
+                o.ejecta_speed_sum += speed;
+            }
+        }
+        for c in crossings.iter().filter(|c| c.kind == CrossingKind::Impact) {
+            if self.last_impact.len() <= c.particle {
+                self.last_impact.resize(c.particle + 1, 0);
+            }
+            self.open.push_back(OpenImpact {
+                impact: Impact {
+                    particle: c.particle,
+                    time: c.time,
+                    x: c.position.x,
+                    z: c.position.z,
+                    speed: c.velocity.length(),
+                    angle: angle_deg(c.velocity),
+                    ejecta: 0,
+                    ejecta_mean_speed: None,
+                    rebound_speed: None,
+                    complete: false,
+                },
+                ejecta_speed_sum: 0.0,
+            });
+            self.recorded += 1;
+            self.last_impact[c.particle] = self.recorded;
+        }
+    }
+
+    /// Index in `open` of the impact of `particle` still in its window.
+    fn open_impact_of(&self, particle: usize) -> Option<usize> {
+        let id = *self.last_impact.get(particle)?;
+        (id > self.first_open).then(|| (id - 1 - self.first_open) as usize)
+    }
+
+    /// Moves the open impacts that happened before `t` to [`Self::impacts`].
+    fn close_before(&mut self, t: f64, complete: bool) {
+        while let Some(o) = self.open.front() {
+            if complete && o.impact.time >= t {
+                break;
+            }
+            let Some(o) = self.open.pop_front() else {
+                break;
+            };
+            self.first_open += 1;
+            let mut imp = o.impact;
+            imp.complete = complete;
+            imp.ejecta_mean_speed =
+                (imp.ejecta > 0).then(|| o.ejecta_speed_sum / f64::from(imp.ejecta));
+            self.impacts.push(imp);
+        }
+    }
+
+    /// Ends the run: the impacts still in their window are recorded with
+    /// what was seen so far, marked incomplete.
+    pub fn finish(&mut self) {
+        self.close_before(f64::INFINITY, false);
+    }
+
+    /// Means over the recorded impacts (see [`SplashSummary`]).
+    pub fn summary(&self) -> SplashSummary {
+        let done: Vec<&Impact> = self.impacts.iter().filter(|i| i.complete).collect();
+        let mean = |v: &mut dyn Iterator<Item = f64>| {
+            let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+            (n > 0).then(|| s / n as f64)
+        };
+        let ejecta: u64 = done.iter().map(|i| u64::from(i.ejecta)).sum();
+        let rebounds: Vec<f64> = done
+            .iter()
+            .filter_map(|i| i.rebound_speed.map(|r| r / i.speed))
+            .collect();
+        SplashSummary {
+            impacts: self.impacts.len() + self.open.len(),
+            complete_impacts: done.len(),
+            ejecta,
+            ejecta_per_impact: (!done.is_empty()).then(|| ejecta as f64 / done.len() as f64),
+            impact_speed_mean: mean(&mut done.iter().map(|i| i.speed)),
+            impact_angle_mean: mean(&mut done.iter().map(|i| i.angle)),
+            ejecta_speed_mean: (ejecta > 0).then(|| {
+                done.iter()
+                    .filter_map(|i| i.ejecta_mean_speed.map(|m| m * f64::from(i.ejecta)))
+                    .sum::<f64>()
+                    / ejecta as f64
+            }),
+            rebound_fraction: (!done.is_empty()).then(|| rebounds.len() as f64 / done.len() as f64),
+            rebound_ratio_mean: mean(&mut rebounds.iter().copied()),
+        }
+    }
+}
+
+/// The splash statistics of a run, over the impacts whose window was
+/// observed whole (`None` where there is nothing to average).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct SplashSummary {
+    /// Impacts recorded (incomplete ones included).
+    pub impacts: usize,
+    /// Impacts with their whole window observed.
+    pub complete_impacts: usize,
+    /// Ejecta of the complete impacts.
+    pub ejecta: u64,
+    /// Mean number of ejecta per complete impact.
+    pub ejecta_per_impact: Option<f64>,
+    /// Mean impact speed (m/s).
+    pub impact_speed_mean: Option<f64>,
+    /// Mean impact angle below the horizontal (degrees).
+    pub impact_angle_mean: Option<f64>,
+    /// Mean lift-off speed of the ejecta (m/s).
+    pub ejecta_speed_mean: Option<f64>,
+    /// Fraction of the impacts whose impactor took off again within the window.
+    pub rebound_fraction: Option<f64>,
+    /// Mean rebound speed / impact speed over the impacts with a rebound.
+    pub rebound_ratio_mean: Option<f64>,
+}
+
+/// The two bed heights of saltation_physics.md §6.3, compared at each
+/// profile update: the solid-fraction rule (the default, the h0 the run
+/// uses) and the lineage's wind-speed rule (lowest level where the wind
+/// integrated over one cell with the window's air stress exceeds 0.1 u*).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BedHeightComparison {
+    /// Profile updates compared.
+    pub updates: u64,
+    sum_difference: f64,
+    sum_abs_difference: f64,
+    within_half_d: u64,
+    last_lineage: Option<f64>,
+}
+
+impl BedHeightComparison {
+    /// Records one update: the solid-fraction h0 and the lineage h0 (m), in
+    /// units of the mean diameter `diameter` for the "within 0.5 D" count.
+    pub fn record(&mut self, solid_fraction: f64, lineage: f64, diameter: f64) {
+        let d = lineage - solid_fraction;
+        self.updates += 1;
+        self.sum_difference += d;
+        self.sum_abs_difference += d.abs();
+        if d.abs() <= 0.5 * diameter {
+            self.within_half_d += 1;
+        }
+        self.last_lineage = Some(lineage);
+    }
+
+    /// The lineage h0 of the last update (m).
+    pub fn last_lineage(&self) -> Option<f64> {
+        self.last_lineage
+    }
+
+    /// Mean of lineage − solid-fraction h0 over the updates (m).
+    pub fn mean_difference(&self) -> Option<f64> {
+        (self.updates > 0).then(|| self.sum_difference / self.updates as f64)
+    }
+
+    /// Mean |lineage − solid-fraction h0| over the updates (m).
+    pub fn mean_abs_difference(&self) -> Option<f64> {
+        (self.updates > 0).then(|| self.sum_abs_difference / self.updates as f64)
+    }
+
+    /// Fraction of the updates where the two agree within 0.5 D.
+    pub fn fraction_within_half_d(&self) -> Option<f64> {
+        (self.updates > 0).then(|| self.within_half_d as f64 / self.updates as f64)
     }
 }
 
@@ -619,6 +1005,7 @@ mod tests {
             diameter: 0.1,
             shields_ratio: 1.0,
             wind: None,
+            lineage_bed_height: None,
         }
     }
 
@@ -678,7 +1065,7 @@ mod tests {
     }
 
     #[test]
-    fn observing_only_the_moved_grains_gives_the_hops_and_counts_of_a_full_pass() {
+    fn observing_only_the_moved_grains_gives_the_hops_splashes_and_counts_of_a_full_pass() {
         // 40 grains; each sample only some move (hopping across the sheet and
         // the lift-off level), the others rest; h0 moves now and then, which
         // lands grains in flight without their moving.
@@ -692,6 +1079,11 @@ mod tests {
         let (mut full_h, mut part_h) = (HopObserver::new(), HopObserver::new());
         let mut full_c = VirtualCamera::new(0.5, [0.0, 50.0], 0.5);
         let mut part_c = full_c.clone();
+        let mut full_s = SplashObserver::new(SplashConfig {
+            window: 0.1,
+            radius_d: 3.0,
+        });
+        let mut part_s = full_s.clone();
         let mut moved = Vec::new();
         for k in 0..400u64 {
             moved.clear();
@@ -713,6 +1105,8 @@ mod tests {
             full_c.observe(&sn);
             part_h.observe_moved(&sn, &moved);
             part_c.observe_moved(&sn, &moved);
+            full_s.observe_crossings(&sn, full_h.crossings());
+            part_s.observe_crossings(&sn, part_h.crossings());
             // the samples after a move: the grain rests (not in `moved`) but
             // its velocity was zeroed, which the full pass sees too
         }
@@ -720,6 +1114,149 @@ mod tests {
         assert_eq!(full_h.hops, part_h.hops);
         assert!(full_c.counts.iter().sum::<u64>() > 5);
         assert_eq!(full_c.counts, part_c.counts);
+        full_s.finish();
+        part_s.finish();
+        assert_eq!(full_s.impacts.len(), full_h.hops.len());
+        assert!(full_s.impacts.iter().map(|i| i.ejecta).sum::<u32>() > 0);
+        assert_eq!(full_s.impacts, part_s.impacts);
+    }
+
+    /// Drives a HopObserver + SplashObserver over a scripted sequence of
+    /// states: `path(k)` gives the (position, velocity) of every grain at
+    /// sample k (times k·dt), in the test box (Lx = Lz = 1, h0 = 1, D = 0.1,
+    /// so the hop level is y = 1.1 and 5 D = 0.5).
+    fn splash_run(
+        n: usize,
+        samples: usize,
+        dt: f64,
+        config: SplashConfig,
+        path: impl Fn(usize, usize) -> (DVec3, DVec3),
+    ) -> SplashObserver {
+        let r = vec![0.05; n];
+        let m = vec![1.0; n];
+        let mut hops = HopObserver::new();
+        let mut splash = SplashObserver::new(config);
+        for k in 0..samples {
+            let (p, v): (Vec<DVec3>, Vec<DVec3>) = (0..n).map(|i| path(i, k)).unzip();
+            let sn = snap(k as f64 * dt, &p, &v, &r, &m);
+            hops.observe(&sn);
+            splash.observe_crossings(&sn, hops.crossings());
+        }
+        splash.finish();
+        splash
+    }
+
+    /// A grain at rest at (x, 1.0, z) until sample `k0`, then above the hop
+    /// level moving up at `speed` (one lift-off at k0).
+    fn lifts_at(x: f64, z: f64, k0: usize, k: usize, speed: f64) -> (DVec3, DVec3) {
+        if k < k0 {
+            (DVec3::new(x, 1.0, z), DVec3::ZERO)
+        } else {
+            (DVec3::new(x, 1.2, z), DVec3::new(0.0, speed, 0.0))
+        }
+    }
+
+    /// A grain at rest at (x, 1.0, z) at sample 0, rising above the hop level
+    /// at sample 1, falling at y = 1.5 until sample `k0`, then landed at
+    /// (x, 1.0, z) with velocity (2, -1, 0) at k0 (one impact at k0), resting
+    /// after.
+    fn lands_at(x: f64, z: f64, k0: usize, k: usize) -> (DVec3, DVec3) {
+        let at = |y| DVec3::new(x, y, z);
+        match k {
+            0 => (at(1.0), DVec3::ZERO),
+            1 => (at(1.5), DVec3::new(2.0, 1.0, 0.0)),
+            k if k < k0 => (at(1.5), DVec3::new(2.0, -1.0, 0.0)),
+            k if k == k0 => (at(1.0), DVec3::new(2.0, -1.0, 0.0)),
+            _ => (at(1.0), DVec3::ZERO),
+        }
+    }
+
+    #[test]
+    fn splash_counts_the_ejecta_in_time_and_periodic_range_of_an_impact() {
+        // dt = 1 ms, window 10 ms, radius 5 D = 0.5. Grain 0 lifts off at
+        // k = 1 and lands at x = 0.95, z = 0.5 at k = 5.
+        // Ejecta candidates (lift-off sample, x, z):
+        //  1: k = 8,  x = 0.15 (periodic distance 0.2)       -> ejectum
+        //  2: k = 14, x = 0.95, z = 0.1 (z distance 0.4)      -> ejectum
+        //  3: k = 16, x = 0.95 (11 ms after: out of window)   -> not
+        //  4: k = 9,  x = 0.35 (0.35 - 0.95 = -0.6: image distance 0.4) -> ejectum
+        //  5: k = 9,  x = 0.50 (distance 0.45 + z 0.3 -> 0.54) -> not
+        //  6: k = 5,  same sample as the impact                -> not
+        let path = |i: usize, k: usize| match i {
+            0 => lands_at(0.95, 0.5, 5, k),
+            1 => lifts_at(0.15, 0.5, 8, k, 0.3),
+            2 => lifts_at(0.95, 0.1, 14, k, 0.5),
+            3 => lifts_at(0.95, 0.5, 16, k, 0.7),
+            4 => lifts_at(0.35, 0.5, 9, k, 0.4),
+            5 => lifts_at(0.50, 0.8, 9, k, 0.9),
+            _ => lifts_at(0.95, 0.5, 5, k, 0.9),
+        };
+        let s = splash_run(7, 30, 1e-3, SplashConfig::default(), path);
+        assert_eq!(s.impacts.len(), 1);
+        let imp = s.impacts[0];
+        assert_eq!(imp.particle, 0);
+        assert!(imp.complete);
+        assert_relative_eq!(imp.time, 5e-3);
+        assert_relative_eq!(imp.x, 0.95);
+        assert_relative_eq!(imp.speed, 5.0_f64.sqrt());
+        assert_relative_eq!(imp.angle, 0.5_f64.atan().to_degrees(), epsilon = 1e-12);
+        assert_eq!(imp.ejecta, 3);
+        assert_relative_eq!(imp.ejecta_mean_speed.unwrap(), (0.3 + 0.5 + 0.4) / 3.0);
+        assert_eq!(imp.rebound_speed, None);
+        let sum = s.summary();
+        assert_eq!((sum.impacts, sum.complete_impacts, sum.ejecta), (1, 1, 3));
+        assert_relative_eq!(sum.ejecta_per_impact.unwrap(), 3.0);
+        // a narrower window and radius drop the late and far ones
+        let narrow = SplashConfig {
+            window: 0.0035,
+            radius_d: 2.5,
+        };
+        let s = splash_run(7, 30, 1e-3, narrow, path);
+        assert_eq!(s.impacts[0].ejecta, 1, "only grain 1 (3 ms, 0.2 away)");
+    }
+
+    #[test]
+    fn an_ejectum_near_two_impacts_counts_once_for_the_most_recent() {
+        // Impacts of grains 0 (k = 3, x = 0.5) and 1 (k = 6, x = 0.7); grain 2
+        // lifts off at k = 8, x = 0.6: within range of both, counted for the
+        // later impact (grain 1) only. Grain 3 lifts off at k = 4, x = 0.3:
+        // only impact 0 is earlier and in range. Grain 0 lifts off again at
+        // k = 9: its rebound, not an ejectum of impact 1.
+        let path = |i: usize, k: usize| match i {
+            0 if k <= 3 => lands_at(0.5, 0.5, 3, k),
+            0 => lifts_at(0.5, 0.5, 9, k, 1.2),
+            1 => lands_at(0.7, 0.5, 6, k),
+            2 => lifts_at(0.6, 0.5, 8, k, 0.2),
+            _ => lifts_at(0.3, 0.5, 4, k, 0.3),
+        };
+        let s = splash_run(4, 40, 1e-3, SplashConfig::default(), path);
+        assert_eq!(s.impacts.len(), 2);
+        let (a, b) = (s.impacts[0], s.impacts[1]);
+        assert_eq!((a.particle, b.particle), (0, 1));
+        assert_eq!((a.ejecta, b.ejecta), (1, 1));
+        assert_relative_eq!(a.ejecta_mean_speed.unwrap(), 0.3);
+        assert_relative_eq!(b.ejecta_mean_speed.unwrap(), 0.2);
+        assert_relative_eq!(a.rebound_speed.unwrap(), 1.2);
+        assert_eq!(b.rebound_speed, None);
+        let sum = s.summary();
+        assert_eq!(sum.ejecta, 2, "each ejectum once");
+        assert_relative_eq!(sum.rebound_fraction.unwrap(), 0.5);
+        assert_relative_eq!(sum.rebound_ratio_mean.unwrap(), 1.2 / 5.0_f64.sqrt());
+    }
+
+    #[test]
+    fn impacts_still_in_their_window_at_the_end_are_marked_incomplete() {
+        let path = |i: usize, k: usize| match i {
+            0 => lands_at(0.5, 0.5, 5, k),
+            _ => lifts_at(0.5, 0.6, 7, k, 0.5),
+        };
+        let s = splash_run(2, 9, 1e-3, SplashConfig::default(), path);
+        assert_eq!(s.impacts.len(), 1);
+        assert!(!s.impacts[0].complete);
+        assert_eq!(s.impacts[0].ejecta, 1);
+        let sum = s.summary();
+        assert_eq!((sum.impacts, sum.complete_impacts), (1, 0));
+        assert_eq!(sum.ejecta_per_impact, None);
     }
 
     #[test]

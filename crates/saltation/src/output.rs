@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 use plotters::prelude::*;
 
-use crate::observe::{Hop, ProfileRow};
+use crate::observe::{Hop, Impact, ProfileRow};
 
 /// Writing an output file failed.
 #[derive(Debug, thiserror::Error)]
@@ -151,6 +151,39 @@ pub fn write_hops_csv(path: &Path, hops: &[Hop]) -> Result<(), OutputError> {
             h.lift_off_angle,
             h.impact_speed,
             h.impact_angle
+        )
+        .map_err(&e)?;
+    }
+    w.flush().map_err(&e)
+}
+
+/// Writes the splash statistics as CSV, one row per impact: `time, particle,
+/// x, z, impact_speed, impact_angle` (degrees below the horizontal),
+/// `ejecta, ejecta_mean_speed, rebound_speed` (empty when there is none) and
+/// `complete` (1 when the whole ejection window was observed).
+pub fn write_splash_csv(path: &Path, impacts: &[Impact]) -> Result<(), OutputError> {
+    let mut w = create(path)?;
+    let e = io_err(path);
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
+    writeln!(
+        w,
+        "time,particle,x,z,impact_speed,impact_angle,ejecta,ejecta_mean_speed,rebound_speed,complete"
+    )
+    .map_err(&e)?;
+    for i in impacts {
+        writeln!(
+            w,
+            "{},{},{},{},{},{},{},{},{},{}",
+            i.time,
+            i.particle,
+            i.x,
+            i.z,
+            i.speed,
+            i.angle,
+            i.ejecta,
+            opt(i.ejecta_mean_speed),
+            opt(i.rebound_speed),
+            u8::from(i.complete)
         )
         .map_err(&e)?;
     }

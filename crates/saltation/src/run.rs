@@ -22,7 +22,7 @@ use saltation_bursts::{Activity, Config as BurstConfig, Merge, Rational, detect_
 use serde::Serialize;
 
 use crate::bed::{BedError, settled_bed};
-use crate::observe::TransportSeries;
+use crate::observe::{SplashSummary, TransportSeries};
 use crate::output::{self, CcdfFit, OutputError};
 use crate::scene::{ConfigError, SceneConfig};
 use crate::sim::{SimError, Simulation};
@@ -179,6 +179,18 @@ pub struct RunSummary {
     pub lagrangian_time: f64,
     /// Whether the settled bed came from the cache.
     pub bed_from_cache: bool,
+    /// Impacts recorded by the splash statistics (ends of hops).
+    pub impacts: usize,
+    /// Mean number of ejecta per impact (impacts with their whole window
+    /// observed); `None` without such impacts.
+    pub ejecta_per_impact: Option<f64>,
+    /// The splash statistics in full.
+    pub splash: SplashSummary,
+    /// Mean of (lineage h0 − solid-fraction h0) over the profile updates, in
+    /// D (saltation_physics.md §6.3: they should agree within ≈ 0.5 D).
+    pub lineage_bed_height_difference_d: Option<f64>,
+    /// Fraction of the profile updates where the two h0 agree within 0.5 D.
+    pub bed_heights_within_half_d: Option<f64>,
 }
 
 /// Everything a run measured.
@@ -267,6 +279,8 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
 
     let obs = sim.observers();
     let series = obs.series.clone();
+    let splash = obs.splash.summary();
+    let d = scene.diameter;
     let counts: Vec<f64> = obs.camera.counts.iter().map(|&c| c as f64).collect();
     let bursts = detect_bursts(
         &counts,
@@ -290,6 +304,11 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
         dissipation: scene.dissipation,
         lagrangian_time: scene.lagrangian_time,
         bed_from_cache: from_cache,
+        impacts: splash.impacts,
+        ejecta_per_impact: splash.ejecta_per_impact,
+        splash,
+        lineage_bed_height_difference_d: obs.bed_rules.mean_difference().map(|m| m / d),
+        bed_heights_within_half_d: obs.bed_rules.fraction_within_half_d(),
     };
     let report = RunReport {
         summary,
@@ -369,6 +388,25 @@ fn write_metadata(
                 "feed_launched_grains": r.simulation.forcing().feed.launched(),
             })
         }),
+        "bed_height_rules": report.map(|r| {
+            let c = &r.simulation.observers().bed_rules;
+            let d = scene.diameter;
+            serde_json::json!({
+                "solid_fraction": "h0 where the solid fraction drops below bed_fraction_drop x bulk (the h0 the run uses)",
+                "lineage": "lowest face where the wind over one cell with the window's air stress exceeds 0.1 u* (series.csv lineage_bed_height)",
+                "updates": c.updates,
+                "mean_difference_m": c.mean_difference(),
+                "mean_difference_d": c.mean_difference().map(|m| m / d),
+                "mean_abs_difference_d": c.mean_abs_difference().map(|m| m / d),
+                "fraction_within_half_d": c.fraction_within_half_d(),
+            })
+        }),
+        "splash": report.map(|r| serde_json::json!({
+            "window_s": scene.splash_window,
+            "radius_d": scene.splash_radius_d,
+            "ejectum_rule": "a lift-off of another grain within the window after and the radius of an impact; counted for the most recent such impact (ties: nearest, then first); the impactor's own lift-off is its rebound",
+            "summary": r.summary.splash,
+        })),
         "bursts": report.map(|r| serde_json::json!({
             "count": r.bursts.count,
             "mean_waiting_time": r.bursts.mean_waiting_time(),
@@ -381,6 +419,7 @@ fn write_metadata(
             "bursts": "bursts.csv",
             "profiles": "profiles.csv",
             "hops": "hops.csv",
+            "splash": "splash.csv",
             "plots": ["flux.svg", "airborne.svg", "burst_sizes.svg", "waiting_times.svg"],
             "snapshots": "snapshots/particles_NNNNN.vtk",
         },
@@ -409,6 +448,12 @@ fn write_outputs(
     let scale = scene.flux_scale();
     let q_star: Vec<f64> = s.flux.iter().map(|q| q / scale).collect();
     let airborne: Vec<f64> = s.airborne.iter().map(|&a| a as f64).collect();
+    // NaN before the first profile update
+    let lineage: Vec<f64> = s
+        .lineage_bed_height
+        .iter()
+        .map(|h| h.unwrap_or(f64::NAN))
+        .collect();
     output::write_columns_csv(
         &dir.join("series.csv"),
         &[
@@ -418,6 +463,7 @@ fn write_outputs(
             "q_star",
             "airborne",
             "bed_height",
+            "lineage_bed_height",
         ],
         &[
             &s.time,
@@ -426,6 +472,7 @@ fn write_outputs(
             &q_star,
             &airborne,
             &s.bed_height,
+            &lineage,
         ],
     )?;
     let counts: Vec<f64> = r.camera.1.iter().map(|&c| c as f64).collect();
@@ -447,6 +494,7 @@ fn write_outputs(
     let obs = r.simulation.observers();
     output::write_profiles_csv(&dir.join("profiles.csv"), &obs.profiles.rows())?;
     output::write_hops_csv(&dir.join("hops.csv"), &obs.hops.hops)?;
+    output::write_splash_csv(&dir.join("splash.csv"), &obs.splash.impacts)?;
     output::plot_series_svg(
         &dir.join("flux.svg"),
         "flux q(t)",

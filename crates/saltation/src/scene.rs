@@ -210,6 +210,12 @@ pub struct SceneConfig {
     pub transient: f64,
     /// Interval of VTK snapshots (s); 0 = none. Default 0.
     pub snapshot_interval: f64,
+    /// Splash statistics (saltation_physics.md §9): a lift-off counts as an
+    /// ejectum of an impact at most this long after it (s). Default 10 ms.
+    pub splash_window: f64,
+    /// ... and within this periodic horizontal distance of the impact point,
+    /// in D. Default 5.
+    pub splash_radius_d: f64,
 }
 
 impl Default for SceneConfig {
@@ -278,6 +284,8 @@ impl SceneConfig {
             burst_quiescence: 0.25,
             transient: 0.0,
             snapshot_interval: 0.0,
+            splash_window: 0.01,
+            splash_radius_d: 5.0,
         }
     }
 
@@ -427,6 +435,8 @@ impl SceneConfig {
             ("sample_interval", self.sample_interval),
             ("camera_frame", self.camera_frame),
             ("burst_quiescence", self.burst_quiescence),
+            ("splash_window", self.splash_window),
+            ("splash_radius_d", self.splash_radius_d),
         ];
         for (field, v) in positive {
             if !(v.is_finite() && v > 0.0) {

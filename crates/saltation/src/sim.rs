@@ -28,7 +28,8 @@ use saltation_wind::{Air, BedRule, Lift, SolidBins, WindConfig, WindError, WindP
 use crate::bed::Bed;
 use crate::forcing::{Feed, FluidForce, SceneForcing};
 use crate::observe::{
-    HeightProfiles, HopObserver, Observer, Snapshot, TransportSeries, VirtualCamera, WindView,
+    BedHeightComparison, HeightProfiles, HopObserver, Observer, Snapshot, SplashObserver,
+    TransportSeries, VirtualCamera, WindView,
 };
 use crate::output::{self, OutputError};
 use crate::scene::{ConfigError, SceneConfig, TurbulenceMode};
@@ -69,6 +70,11 @@ pub struct Observers {
     pub hops: HopObserver,
     /// The virtual camera, every `tracer_every` steps.
     pub camera: VirtualCamera,
+    /// Splash statistics from the hop observer's crossings, every
+    /// `tracer_every` steps.
+    pub splash: SplashObserver,
+    /// The solid-fraction and lineage h0 at every profile update.
+    pub bed_rules: BedHeightComparison,
 }
 
 /// The saltation simulator of one scene (see the module docs).
@@ -239,6 +245,11 @@ impl Simulation {
             profiles: HeightProfiles::new(cell, (ly / cell).ceil() as usize),
             hops: HopObserver::new(),
             camera: VirtualCamera::new(0.5 * lx, scene.camera_window_d, scene.camera_frame),
+            splash: SplashObserver::new(crate::observe::SplashConfig {
+                window: scene.splash_window,
+                radius_d: scene.splash_radius_d,
+            }),
+            bed_rules: BedHeightComparison::default(),
         };
         let mut sim = Simulation {
             sample_every: scene.steps_in(scene.sample_interval),
@@ -363,7 +374,14 @@ impl Simulation {
             let i = i as usize;
             self.solid.add_sphere(pos[i].y, rad[i])?;
         }
-        fluid.wind.update(Some(&self.solid))?;
+        let report = fluid.wind.update(Some(&self.solid))?;
+        self.observers.bed_rules.record(
+            report
+                .solid_fraction_bed_height
+                .unwrap_or(report.bed_height),
+            report.wind_speed_bed_height,
+            self.scene.diameter,
+        );
         self.forcing.feed.bed_height = fluid.wind.bed_height();
         Ok(())
     }
@@ -423,13 +441,14 @@ impl Simulation {
         }
         // τa is refreshed on the coarse interval; user observers between
         // samples see the last refreshed values.
-        let snap = snapshot(
+        let mut snap = snapshot(
             &self.dem,
             &self.forcing.fluid.wind,
             &self.scene,
             self.shields_ratio,
             Some(&self.air_stress),
         );
+        snap.lineage_bed_height = self.observers.bed_rules.last_lineage();
         if coarse {
             self.observers.series.observe(&snap);
             self.observers.profiles.observe(&snap);
@@ -459,6 +478,8 @@ impl Simulation {
         );
         let moved = self.moved_fine.list();
         self.observers.hops.observe_moved(&snap, moved);
+        let crossings = self.observers.hops.crossings();
+        self.observers.splash.observe_crossings(&snap, crossings);
         self.observers.camera.observe_moved(&snap, moved);
     }
 
@@ -489,6 +510,7 @@ impl Simulation {
     /// Closes the observers' partial intervals (the camera's last frame).
     pub fn finish_observers(&mut self) {
         self.observers.camera.finish();
+        self.observers.splash.finish();
     }
 
     /// The built-in observers.
@@ -694,6 +716,7 @@ fn snapshot<'a>(
         bed_height: wind.bed_height(),
         diameter: scene.diameter,
         shields_ratio,
+        lineage_bed_height: None,
         wind: air_stress.map(|air_stress| WindView {
             bottom: grid.bottom(),
             cell: grid.dy(),

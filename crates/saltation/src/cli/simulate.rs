@@ -3,7 +3,9 @@
 //!
 //! With `--json` it prints one JSON object with the keys `duration`,
 //! `mean_flux`, `airborne_mean`, `bursts`, `mean_waiting_time`, `wall_s`,
-//! `particle_steps` and `threads` (a fixed contract; more keys may follow).
+//! `particle_steps` and `threads` (a fixed contract; more keys follow, e.g.
+//! `impacts`, `ejecta_per_impact`, `rebound_ratio` from the splash
+//! statistics and `lineage_bed_height_difference_d`).
 //! With `--out DIR` it writes the time series, profiles, hops, camera
 //! activity, bursts, metadata, plots and snapshots there.
 
@@ -68,6 +70,14 @@ pub struct SimulateArgs {
     /// [default: the scene's, 0].
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub snapshot_interval: Option<f64>,
+    /// Splash statistics: a lift-off is an ejectum of an impact at most this
+    /// long after it (s) [default: the scene's, 0.01].
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub splash_window: Option<f64>,
+    /// Splash statistics: ... and within this periodic horizontal distance
+    /// of the impact point, in mean diameters D [default: the scene's, 5].
+    #[arg(long, value_name = "D", allow_negative_numbers = true)]
+    pub splash_radius: Option<f64>,
     /// Print one JSON object instead of the text report.
     #[arg(long)]
     pub json: bool,
@@ -143,6 +153,22 @@ impl SimulateArgs {
             }
             scene.lagrangian_time = tl;
         }
+        if let Some(w) = self.splash_window {
+            if !w.is_finite() || w <= 0.0 {
+                return Err(CliError::Input(format!(
+                    "--splash-window must be a finite number of seconds > 0, got {w}"
+                )));
+            }
+            scene.splash_window = w;
+        }
+        if let Some(r) = self.splash_radius {
+            if !r.is_finite() || r <= 0.0 {
+                return Err(CliError::Input(format!(
+                    "--splash-radius must be a finite number of diameters > 0, got {r}"
+                )));
+            }
+            scene.splash_radius_d = r;
+        }
         if let Some(mode) = &self.turbulence {
             scene.turbulence_mode = match mode.as_str() {
                 "relative-velocity" => TurbulenceMode::RelativeVelocity,
@@ -180,6 +206,12 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
         "dissipation": s.dissipation,
         "lagrangian_time": s.lagrangian_time,
         "bed_from_cache": s.bed_from_cache,
+        "impacts": s.impacts,
+        "ejecta_per_impact": s.ejecta_per_impact,
+        "impact_speed_mean": s.splash.impact_speed_mean,
+        "impact_angle_mean": s.splash.impact_angle_mean,
+        "rebound_ratio": s.splash.rebound_ratio_mean,
+        "lineage_bed_height_difference_d": s.lineage_bed_height_difference_d,
     })
 }
 
@@ -238,6 +270,12 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
         writeln!(out, "mean flux        {:.4e} kg m⁻¹ s⁻¹", s.mean_flux).map_err(io)?;
         writeln!(out, "mean airborne    {:.3} grains", s.airborne_mean).map_err(io)?;
         writeln!(out, "bursts           {}", s.bursts).map_err(io)?;
+        match s.ejecta_per_impact {
+            Some(e) => {
+                writeln!(out, "impacts          {} ({e:.2} ejecta each)", s.impacts).map_err(io)?
+            }
+            None => writeln!(out, "impacts          {}", s.impacts).map_err(io)?,
+        }
         match s.mean_waiting_time {
             Some(w) => writeln!(out, "mean waiting     {w:.3} s").map_err(io)?,
             None => writeln!(out, "mean waiting     - (fewer than two bursts)").map_err(io)?,
