@@ -119,6 +119,7 @@ fn a_stopped_run_still_writes_every_output() {
         "bursts.csv",
         "profiles.csv",
         "hops.csv",
+        "splash.csv",
         "flux.svg",
         "burst_sizes.svg",
         "waiting_times.svg",
@@ -257,4 +258,102 @@ fn config_file_values_hold_unless_a_flag_overrides_them() {
     let s = scene(&["--dissipation", "0.01", "--shields-ratio", "0.9"]);
     assert!((s.dissipation - 0.01).abs() < 1e-15);
     assert!((s.shields_ratio.value(0.0) - 0.9).abs() < 1e-15);
+}
+
+#[test]
+fn a_run_records_the_splash_statistics_and_both_bed_heights() {
+    // A tiny bed under a strong wind, so that grains hop and splash.
+    let mut scene = tiny_scene();
+    scene.shields_ratio = Schedule::constant(12.0);
+    scene.dissipation = 0.05;
+    let dir = out_dir("splash_and_bed_heights");
+    let mut options = RunOptions::new(0.06);
+    options.seed = 3;
+    options.out_dir = Some(dir.clone());
+    options.bed_cache = Some(bed_cache());
+    let report = run_scene(&scene, &options).unwrap();
+    let s = &report.summary;
+    let obs = report.simulation.observers();
+    // splash: one row per impact, every hop's end is an impact
+    assert!(s.impacts > 0, "no impacts: the test exercised nothing");
+    assert_eq!(s.impacts, obs.hops.hops.len());
+    assert_eq!(s.impacts, obs.splash.impacts.len());
+    let csv = std::fs::read_to_string(dir.join("splash.csv")).unwrap();
+    assert_eq!(csv.lines().count(), s.impacts + 1);
+    assert!(csv.starts_with("time,particle,x,z,impact_speed,impact_angle,ejecta,"));
+    assert!(
+        s.ejecta_per_impact
+            .is_some_and(|e| e.is_finite() && e >= 0.0)
+    );
+    // both h0 at every profile update (every 100 steps), the lineage one
+    // appended as the last series column
+    assert_eq!(obs.bed_rules.updates, report.simulation.steps() / 100);
+    assert_eq!(report.series.lineage_bed_height[0], None);
+    assert!(
+        report.series.lineage_bed_height[1..]
+            .iter()
+            .all(|h| h.is_some())
+    );
+    let series = std::fs::read_to_string(dir.join("series.csv")).unwrap();
+    assert_eq!(
+        series.lines().next(),
+        Some("time,shields_ratio,flux,q_star,airborne,bed_height,lineage_bed_height")
+    );
+    let meta: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("metadata.json")).unwrap()).unwrap();
+    assert!(meta["bed_height_rules"]["mean_difference_d"].is_number());
+    assert_eq!(meta["summary"]["impacts"].as_u64(), Some(s.impacts as u64));
+    assert!((meta["splash"]["window_s"].as_f64().unwrap() - 0.01).abs() < 1e-15);
+    let json = saltation::cli::simulate::summary_json(s);
+    for key in [
+        "impacts",
+        "ejecta_per_impact",
+        "rebound_ratio",
+        "lineage_bed_height_difference_d",
+    ] {
+        assert!(json.get(key).is_some(), "missing {key}");
+    }
+}
+
+#[test]
+fn splash_flags_are_checked() {
+    for (flag, value) in [
+        ("--splash-window", "0"),
+        ("--splash-window", "NaN"),
+        ("--splash-radius", "-1"),
+        ("--splash-radius", "inf"),
+    ] {
+        let (r, _) = simulate(&[flag, value, "--duration", "0.001"]);
+        let e = r.unwrap_err();
+        assert_eq!(e.exit_code(), 2, "{flag} {value}: {e}");
+        assert!(e.to_string().contains(flag), "{e}");
+    }
+}
+#[test]
+fn on_a_quiet_bed_the_lineage_bed_height_falls_to_the_floor_not_to_the_solid_fraction_one() {
+    // saltation_physics.md §6.3 expects the two rules to agree within 0.5 D.
+    // They do not here (docs/validation.md): grains below h0 feel no wind
+    // (D6), so the window's grain stress below h0 stops at what the exposed
+    // grains take (τg(0) < τ), the air stress there stays positive and the
+    // lineage rule's one-cell wind exceeds 0.1 u* from the floor up.
+    let mut scene = tiny_scene();
+    scene.dissipation = 0.01; // θ/θc = 1.02: the bed stays put
+    let (bed, _) = settled_bed(&scene, 3, &bed_cache()).unwrap();
+    let mut sim = Simulation::new(scene.clone(), &bed, 3).unwrap();
+    for _ in 0..5_000 {
+        sim.step().unwrap();
+    }
+    let c = sim.observers().bed_rules;
+    let d = scene.diameter;
+    assert_eq!(c.updates, 50);
+    let w = sim.wind();
+    assert!(w.grain_stress()[0] < w.shear_stress());
+    assert_eq!(c.last_lineage(), Some(0.0));
+    let diff = c.mean_difference().unwrap() / d;
+    assert!(
+        (diff + sim.bed_height() / d).abs() < 0.05,
+        "lineage − solid-fraction h0 = {diff} D, h0 = {} D",
+        sim.bed_height() / d
+    );
+    assert_eq!(c.fraction_within_half_d(), Some(0.0));
 }
