@@ -330,12 +330,13 @@ fn splash_flags_are_checked() {
     }
 }
 #[test]
-fn on_a_quiet_bed_the_lineage_bed_height_falls_to_the_floor_not_to_the_solid_fraction_one() {
-    // saltation_physics.md §6.3 expects the two rules to agree within 0.5 D.
-    // They do not here (docs/validation.md): grains below h0 feel no wind
-    // (D6), so the window's grain stress below h0 stops at what the exposed
-    // grains take (τg(0) < τ), the air stress there stays positive and the
-    // lineage rule's one-cell wind exceeds 0.1 u* from the floor up.
+fn on_a_settled_bed_under_wind_the_lineage_and_solid_fraction_bed_heights_agree_within_half_a_diameter()
+ {
+    // saltation_physics.md §6.3: "they should agree within ≈ 0.5 D". They do
+    // on this bed, where the exposed grains above h0 carry the whole imposed
+    // stress (τg(0) ≥ τ). Where they carry less, the air stress below h0
+    // stays positive (grains below h0 feel no wind, D6) and the lineage
+    // rule falls to the floor instead: docs/validation.md gives both cases.
     let mut scene = tiny_scene();
     scene.dissipation = 0.01; // θ/θc = 1.02: the bed stays put
     let (bed, _) = settled_bed(&scene, 3, &bed_cache()).unwrap();
@@ -346,14 +347,121 @@ fn on_a_quiet_bed_the_lineage_bed_height_falls_to_the_floor_not_to_the_solid_fra
     let c = sim.observers().bed_rules;
     let d = scene.diameter;
     assert_eq!(c.updates, 50);
-    let w = sim.wind();
-    assert!(w.grain_stress()[0] < w.shear_stress());
-    assert_eq!(c.last_lineage(), Some(0.0));
     let diff = c.mean_difference().unwrap() / d;
-    assert!(
-        (diff + sim.bed_height() / d).abs() < 0.05,
-        "lineage − solid-fraction h0 = {diff} D, h0 = {} D",
-        sim.bed_height() / d
+    assert!(diff.abs() < 0.5, "lineage − solid-fraction h0 = {diff} D");
+    assert_eq!(c.fraction_within_half_d(), Some(1.0));
+    let w = sim.wind();
+    assert!(w.grain_stress()[0] >= w.shear_stress());
+}
+
+/// Bit patterns of the state a run carries on (positions, velocities,
+/// spins, statuses, tangential springs by pair).
+fn engine_fingerprint(dem: &saltation::dem::Simulation) -> Vec<u64> {
+    let p = dem.particles();
+    let mut f: Vec<u64> = Vec::new();
+    for v in p
+        .position()
+        .iter()
+        .chain(p.velocity())
+        .chain(p.angular_velocity())
+    {
+        f.extend(v.to_array().map(f64::to_bits));
+    }
+    f.extend(p.status().iter().map(|s| *s as u64));
+    for ([i, j], h) in dem.pairs().iter().zip(dem.contact_histories()) {
+        if *h != glam::DVec3::ZERO {
+            f.push(u64::from(*i) << 32 | u64::from(*j));
+            f.extend(h.to_array().map(f64::to_bits));
+        }
+    }
+    f
+}
+
+#[test]
+fn a_run_from_the_cached_bed_equals_the_run_from_the_bed_prepared_in_memory() {
+    let mut scene = tiny_scene();
+    scene.shields_ratio = Schedule::constant(12.0);
+    scene.dissipation = 0.05;
+    let dir = out_dir("bed_state_cache");
+    let (in_memory, from_cache) = settled_bed(&scene, 11, &dir).unwrap();
+    assert!(!from_cache, "a fresh cache folder prepares the bed");
+    let (cached, from_cache) = settled_bed(&scene, 11, &dir).unwrap();
+    assert!(from_cache);
+    assert!(in_memory.state.is_some());
+    assert_eq!(cached, in_memory);
+    let mut a = Simulation::new(scene.clone(), &in_memory, 11).unwrap();
+    let mut b = Simulation::new(scene, &cached, 11).unwrap();
+    // the run starts with the settled bed's tangential springs loaded
+    let loaded = a
+        .dem()
+        .contact_histories()
+        .iter()
+        .filter(|h| h.length() > 0.0)
+        .count();
+    assert!(loaded > 50, "{loaded} loaded tangential springs");
+    assert_eq!(a.time().to_bits(), 0f64.to_bits());
+    for k in 0..3_000 {
+        a.step().unwrap();
+        b.step().unwrap();
+        if k % 500 == 499 {
+            assert_eq!(engine_fingerprint(a.dem()), engine_fingerprint(b.dem()));
+        }
+    }
+    assert!(a.awake_count() > 0);
+    let (sa, sb) = (&a.observers().series, &b.observers().series);
+    assert_eq!(
+        sa.flux.iter().map(|q| q.to_bits()).collect::<Vec<_>>(),
+        sb.flux.iter().map(|q| q.to_bits()).collect::<Vec<_>>()
     );
-    assert_eq!(c.fraction_within_half_d(), Some(0.0));
+}
+
+#[test]
+fn the_restored_engine_continues_the_settled_engine_bit_for_bit() {
+    use saltation::bed::{prepare_engine, restore_engine};
+    use saltation::dem::{Gravity, LinearSpringDashpot, SimConfig};
+    let scene = tiny_scene();
+    let prepared = prepare_engine(&scene, 12).unwrap();
+    let mut settled = prepared.simulation;
+    let mut state = Vec::new();
+    settled.save_checkpoint(&mut state).unwrap();
+    let law = || {
+        LinearSpringDashpot::new(scene.stiffness, scene.restitution, scene.friction)
+            .unwrap()
+            .with_tangential_stiffness(scene.stiffness_ratio * scene.stiffness)
+            .unwrap()
+    };
+    // the run's engine: the scene's box height, skin and sleeping thresholds
+    let config = SimConfig {
+        dt: Some(scene.dt),
+        sleep: scene.sleep_config(),
+        skin: Some(scene.skin_d * scene.diameter),
+        ..SimConfig::default()
+    };
+    let n = settled.particles().len();
+    let mut run = restore_engine(&scene, &state, n, law(), config).unwrap();
+    assert_eq!((run.time().to_bits(), run.step_count()), (0, 0));
+    assert!(run.sim_box().ly() > settled.sim_box().ly());
+    assert!(
+        run.skin() > settled.skin(),
+        "the run's skin rebuilds the pair list"
+    );
+    let mut g1 = Gravity::new(glam::DVec3::new(0.0, -scene.gravity, 0.0));
+    let mut g2 = g1.clone();
+    for _ in 0..20_000 {
+        settled.step(&mut [&mut g1]);
+        run.step(&mut [&mut g2]);
+    }
+    // the larger skin adds pairs with no spring; the loaded springs and all
+    // the motion are the same bits
+    assert_eq!(engine_fingerprint(&settled), engine_fingerprint(&run));
+    assert!(
+        settled.contact_histories().iter().any(|h| h.length() > 0.0),
+        "no spring was loaded: the test exercised nothing"
+    );
+    // a bed state that does not fit the scene is refused, not misread
+    let mut other = scene.clone();
+    other.box_d[0] *= 2.0;
+    assert!(restore_engine(&other, &state, n, law(), config).is_err());
+    assert!(restore_engine(&scene, &state, n + 1, law(), config).is_err());
+    assert!(restore_engine(&scene, &state[..60], n, law(), config).is_err());
 }

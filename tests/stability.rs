@@ -390,6 +390,7 @@ mod coupled {
             status: None,
             settled: true,
             settling_time: 0.0,
+            state: None,
         };
         (s, bed)
     }

@@ -3,6 +3,13 @@
 //! disk per scene and seed so that a sweep reuses one packing and varies only
 //! the tracer streams.
 //!
+//! A prepared bed keeps the engine's whole state at the end of settling (the
+//! DEM checkpoint: residual velocities and spins, the pair list with its
+//! tangential springs, the wall springs, the sleeping counters), and so does
+//! the cache: a run from a cached bed is bit for bit the run from the bed
+//! prepared in memory, and both continue the settling with the springs it
+//! left loaded (not from zero tangential springs).
+//!
 //! ```no_run
 //! use saltation::bed::settled_bed;
 //! use saltation::SceneConfig;
@@ -18,14 +25,15 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 use saltation_dem::{
-    BedSpec, DemError, LinearSpringDashpot, SimConfig, SleepConfig, Status,
-    prepare_bed as dem_prepare_bed,
+    BedSpec, BroadPhaseKind, DemError, LinearSpringDashpot, PreparedBed, SimConfig, SleepConfig,
+    Status, prepare_bed as dem_prepare_bed,
 };
 
 use crate::scene::SceneConfig;
 
 /// A packing: centres, radii and (optionally) the engine statuses at the end
-/// of settling (asleep grains start asleep).
+/// of settling (asleep grains start asleep), and (optionally) the engine's
+/// whole state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bed {
     /// Centres (m).
@@ -39,6 +47,14 @@ pub struct Bed {
     pub settled: bool,
     /// Simulated settling time (s).
     pub settling_time: f64,
+    /// The DEM checkpoint at the end of settling (`saltation_dem`'s format:
+    /// velocities, spins, the pair list with the tangential springs, the wall
+    /// springs, the sleeping counters). When present, a
+    /// [`Simulation`](crate::Simulation) continues from it exactly — its
+    /// clock set to 0 and its box height to the scene's — and `position`,
+    /// `radius` and `status` are copies of its particles, for reading; when
+    /// absent the run starts from the positions at rest with no springs.
+    pub state: Option<Vec<u8>>,
 }
 
 /// Why the bed could not be prepared or loaded.
@@ -58,6 +74,10 @@ pub enum BedError {
     /// The scene leaves no room for the bed.
     #[error("bed preparation: {0}")]
     Geometry(String),
+    /// The bed's engine state does not fit the scene (another footprint,
+    /// skin or grain count) or is not a checkpoint this build reads.
+    #[error("bed state: {0}")]
+    State(String),
 }
 
 /// Settles the scene's bed with the DEM crate's pour-and-settle
@@ -67,6 +87,27 @@ pub enum BedError {
 /// 0.1 s; done when the fastest grain is slower than 1e-4 m/s and the kinetic
 /// energy below 1e-3 N m g D (an error after `bed_max_time`).
 pub fn prepare_bed(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
+    let prepared = prepare_engine(scene, seed)?;
+    let p = prepared.simulation.particles();
+    let mut state = Vec::new();
+    prepared.simulation.save_checkpoint(&mut state)?;
+    Ok(Bed {
+        position: p.position().to_vec(),
+        radius: p.radius().to_vec(),
+        status: Some(p.status().to_vec()),
+        settled: true,
+        settling_time: prepared.settle_time,
+        state: Some(state),
+    })
+}
+
+/// The DEM crate's prepared bed behind [`prepare_bed`] (the settled engine
+/// itself, with its packing fraction and residual speeds), e.g. to continue
+/// the settling in memory.
+pub fn prepare_engine(
+    scene: &SceneConfig,
+    seed: u64,
+) -> Result<PreparedBed<LinearSpringDashpot>, BedError> {
     let [lx, ly, lz] = scene.box_size();
     let mut spec = BedSpec::paper(lx, lz, seed);
     spec.layers = scene.bed_layers;
@@ -98,13 +139,135 @@ pub fn prepare_bed(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
             "the settled bed reaches {top} m, too close to the box top {ly} m"
         )));
     }
-    Ok(Bed {
-        position: p.position().to_vec(),
-        radius: p.radius().to_vec(),
-        status: Some(p.status().to_vec()),
-        settled: true,
-        settling_time: prepared.settle_time,
-    })
+    Ok(prepared)
+}
+
+// Fixed offsets of the first sections of a saltation-dem checkpoint (magic,
+// version, `CLCK` time step dt skin, `BOX ` lx ly lz top-wall, `SLEP` ...):
+// see saltation_dem's checkpoint module.
+const CK_VERSION: usize = 8;
+const CK_CLOCK: usize = 12;
+const CK_BOX: usize = 48;
+const CK_SLEEP: usize = 77;
+
+fn ck_f64(b: &[u8], at: usize) -> f64 {
+    let mut x = [0u8; 8];
+    x.copy_from_slice(&b[at..at + 8]);
+    f64::from_bits(u64::from_le_bytes(x))
+}
+
+fn ck_put(b: &mut [u8], at: usize, bits: u64) {
+    b[at..at + 8].copy_from_slice(&bits.to_le_bytes());
+}
+
+/// The byte offset of the `need_rebuild` flag of a checkpoint whose broad
+/// phase kind byte is at `kind_at`, walking its sections (tags checked).
+fn need_rebuild_offset(b: &[u8], kind_at: usize) -> Option<usize> {
+    let u64_at = |at: usize| -> Option<usize> {
+        let v = b.get(at..at + 8)?;
+        usize::try_from(u64::from_le_bytes(v.try_into().ok()?)).ok()
+    };
+    let tag = |at: usize, t: &[u8; 4]| b.get(at..at + 4) == Some(&t[..]);
+    let mut at = kind_at + 1;
+    if !tag(at, b"PART") {
+        return None;
+    }
+    at += 4;
+    let n = u64_at(at)?;
+    // position, velocity, spin, radius, mass, inertia, force, torque, status
+    at = at.checked_add(5 * (8 + 24 * n) + 3 * (8 + 8 * n) + 8 + n)?;
+    if !tag(at, b"PAIR") {
+        return None;
+    }
+    let np = u64_at(at + 4)?;
+    at = at.checked_add(4 + 8 + 8 * np + 8 + 24 * np)?;
+    if !tag(at, b"WALL") {
+        return None;
+    }
+    at = at.checked_add(4 + 8 + n * (8 + 48))?;
+    if !tag(at, b"VERL") {
+        return None;
+    }
+    let flag = at.checked_add(4 + 8 + 24 * n + 8)?;
+    (flag < b.len()).then_some(flag)
+}
+
+/// The engine a run of `scene` starts from, restored from a bed's `state`
+/// (a saltation-dem checkpoint of `grains` grains) with the run's `law` and
+/// `config`: the clock is reset to t = 0 (step 0); the time step, box height,
+/// broad phase, skin and sleeping thresholds become the run's (a different
+/// skin rebuilds the pair list at the first step, carrying the tangential
+/// springs over); the footprint must be the run's. Everything else —
+/// velocities, spins, statuses, tangential and wall springs, sleeping
+/// counters (when the thresholds are the same) — continues bit for bit.
+pub fn restore_engine(
+    scene: &SceneConfig,
+    state: &[u8],
+    grains: usize,
+    law: LinearSpringDashpot,
+    config: SimConfig,
+) -> Result<saltation_dem::Simulation<LinearSpringDashpot>, BedError> {
+    let bad = |m: String| BedError::State(m);
+    let ok_layout = state.len() > CK_SLEEP + 2
+        && state.starts_with(b"SALTDEM\0")
+        && &state[CK_CLOCK..CK_CLOCK + 4] == b"CLCK"
+        && &state[CK_BOX..CK_BOX + 4] == b"BOX "
+        && &state[CK_SLEEP..CK_SLEEP + 4] == b"SLEP";
+    let version = state
+        .get(CK_VERSION..CK_VERSION + 4)
+        .map(|v| u32::from_le_bytes([v[0], v[1], v[2], v[3]]));
+    if !ok_layout || !matches!(version, Some(1 | 2)) {
+        return Err(bad(format!(
+            "not a saltation-dem checkpoint of version 1 or 2 (version {version:?})"
+        )));
+    }
+    let mut b = state.to_vec();
+    let [lx, ly, lz] = scene.box_size();
+    let skin = config.skin.unwrap_or(scene.skin_d * scene.diameter);
+    let (s_skin, s_lx, s_lz) = (
+        ck_f64(&b, CK_CLOCK + 28),
+        ck_f64(&b, CK_BOX + 4),
+        ck_f64(&b, CK_BOX + 20),
+    );
+    if s_lx.to_bits() != lx.to_bits() || s_lz.to_bits() != lz.to_bits() {
+        return Err(bad(format!(
+            "the bed's footprint is {s_lx} × {s_lz} m, the scene's {lx} × {lz} m"
+        )));
+    }
+    let dt = config.dt.unwrap_or(scene.dt);
+    ck_put(&mut b, CK_CLOCK + 4, 0f64.to_bits()); // time
+    ck_put(&mut b, CK_CLOCK + 12, 0); // step
+    ck_put(&mut b, CK_CLOCK + 20, dt.to_bits());
+    ck_put(&mut b, CK_BOX + 12, ly.to_bits());
+    let kind_at = CK_SLEEP + 5 + if b[CK_SLEEP + 4] == 1 { 36 } else { 0 };
+    if kind_at >= b.len() {
+        return Err(bad("truncated checkpoint".to_owned()));
+    }
+    b[kind_at] = match config.broad_phase {
+        BroadPhaseKind::CellList => 0,
+        BroadPhaseKind::ParryBvh => 1,
+    };
+    if s_skin.to_bits() != skin.to_bits() {
+        // The stored pair list holds the pairs within the old skin only.
+        if !(skin.is_finite() && skin > 0.0) {
+            return Err(bad(format!("skin {skin} m")));
+        }
+        let flag = need_rebuild_offset(&b, kind_at)
+            .ok_or_else(|| bad("unexpected checkpoint layout".to_owned()))?;
+        ck_put(&mut b, CK_CLOCK + 28, skin.to_bits());
+        b[flag] = 1;
+    }
+    let mut dem = saltation_dem::Simulation::load_checkpoint(&b[..], law)?;
+    if dem.particles().len() != grains {
+        return Err(bad(format!(
+            "the state holds {} grains, the bed {grains}",
+            dem.particles().len()
+        )));
+    }
+    if dem.sleep_config() != config.sleep.as_ref() {
+        dem.set_sleep(config.sleep);
+    }
+    Ok(dem)
 }
 
 /// The parameters a packing depends on, as a stable text key.
@@ -125,7 +288,8 @@ fn cache_key(scene: &SceneConfig, seed: u64) -> String {
         "gravity": scene.gravity,
         "sleep": scene.sleep,
         "seed": seed,
-        "format": 2,
+        // 3: the engine state (contact histories) is cached, not only positions
+        "format": 3,
     });
     key.to_string()
 }
@@ -139,13 +303,15 @@ fn fnv1a(text: &str) -> u64 {
 /// The cache file of a scene's bed for `seed`.
 pub fn cache_path(scene: &SceneConfig, seed: u64, cache_dir: &Path) -> PathBuf {
     cache_dir.join(format!(
-        "bed-{:016x}-seed{seed}.csv",
+        "bed-{:016x}-seed{seed}.bed",
         fnv1a(&cache_key(scene, seed))
     ))
 }
 
-/// Writes a bed as CSV (`diameter,x,y,z,status`, SI) with the key as a
-/// comment line.
+/// Writes a bed to `path` (atomically, through a temporary file): two text
+/// lines (the key, the settling outcome), then either `state N` and the N
+/// bytes of the engine checkpoint, or — for a bed without state — CSV rows
+/// `diameter,x,y,z,status` (SI).
 pub fn save_bed(bed: &Bed, key: &str, path: &Path) -> Result<(), BedError> {
     let err = |e: std::io::Error| BedError::Cache {
         path: path.to_owned(),
@@ -159,14 +325,30 @@ pub fn save_bed(bed: &Bed, key: &str, path: &Path) -> Result<(), BedError> {
         let mut w = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(err)?);
         writeln!(w, "# saltation settled bed; key {key}").map_err(err)?;
         writeln!(w, "# settled {} after {} s", bed.settled, bed.settling_time).map_err(err)?;
-        writeln!(w, "diameter,x,y,z,status").map_err(err)?;
-        for (i, (p, r)) in bed.position.iter().zip(&bed.radius).enumerate() {
-            let s = bed.status.as_ref().map_or(0, |s| s[i] as u8);
-            writeln!(w, "{},{},{},{},{}", 2.0 * r, p.x, p.y, p.z, s).map_err(err)?;
+        match &bed.state {
+            Some(state) => {
+                writeln!(w, "state {}", state.len()).map_err(err)?;
+                w.write_all(state).map_err(err)?;
+            }
+            None => {
+                writeln!(w, "diameter,x,y,z,status").map_err(err)?;
+                for (i, (p, r)) in bed.position.iter().zip(&bed.radius).enumerate() {
+                    let s = bed.status.as_ref().map_or(0, |s| s[i] as u8);
+                    writeln!(w, "{},{},{},{},{}", 2.0 * r, p.x, p.y, p.z, s).map_err(err)?;
+                }
+            }
         }
         w.flush().map_err(err)?;
     }
     std::fs::rename(&tmp, path).map_err(err)
+}
+
+/// Splits off the first line of `b` (without its newline).
+fn split_line(b: &[u8]) -> (&[u8], &[u8]) {
+    match b.iter().position(|&c| c == b'\n') {
+        Some(i) => (&b[..i], &b[i + 1..]),
+        None => (b, &[]),
+    }
 }
 
 /// Reads a bed written by [`save_bed`]; the key line must match `key`.
@@ -175,28 +357,56 @@ pub fn load_bed(key: &str, path: &Path) -> Result<Bed, BedError> {
         path: path.to_owned(),
         message,
     };
-    let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
-    let mut lines = text.lines();
-    let first = lines.next().unwrap_or("");
+    let bytes = std::fs::read(path).map_err(|e| bad(e.to_string()))?;
+    let (first, rest) = split_line(&bytes);
+    let first = String::from_utf8_lossy(first);
     if first.strip_prefix("# saltation settled bed; key ") != Some(key) {
         return Err(bad("key mismatch".to_owned()));
     }
-    let info = lines.next().unwrap_or("");
+    let (info, rest) = split_line(rest);
+    let info = String::from_utf8_lossy(info);
     let settled = info.contains("settled true");
     let settling_time = info
         .rsplit(" after ")
         .next()
         .and_then(|t| t.trim_end_matches(" s").parse().ok())
         .unwrap_or(0.0);
-    let _header = lines.next();
+    let (header, body) = split_line(rest);
+    if let Some(len) = header.strip_prefix(b"state ") {
+        let len: usize = std::str::from_utf8(len)
+            .ok()
+            .and_then(|l| l.trim().parse().ok())
+            .ok_or_else(|| bad("bad state length".to_owned()))?;
+        if body.len() != len {
+            return Err(bad(format!(
+                "state of {} bytes, the header says {len}",
+                body.len()
+            )));
+        }
+        // Any valid law reads the particles (the law is not stored).
+        let law = LinearSpringDashpot::new(1.0, 0.5, 0.0)?;
+        let dem = saltation_dem::Simulation::load_checkpoint(body, law)
+            .map_err(|e| bad(e.to_string()))?;
+        let p = dem.particles();
+        return Ok(Bed {
+            position: p.position().to_vec(),
+            radius: p.radius().to_vec(),
+            status: Some(p.status().to_vec()),
+            settled,
+            settling_time,
+            state: Some(body.to_vec()),
+        });
+    }
+    let text = std::str::from_utf8(body).map_err(|e| bad(e.to_string()))?;
     let mut bed = Bed {
         position: Vec::new(),
         radius: Vec::new(),
         status: Some(Vec::new()),
         settled,
         settling_time,
+        state: None,
     };
-    for (k, line) in lines.enumerate() {
+    for (k, line) in text.lines().enumerate() {
         let f: Vec<&str> = line.split(',').collect();
         let num = |i: usize| -> Result<f64, BedError> {
             f.get(i)
@@ -255,6 +465,7 @@ mod tests {
             status: Some(vec![Status::Asleep, Status::Awake]),
             settled: true,
             settling_time: 0.25,
+            state: None,
         };
         let path = dir.join("b.csv");
         save_bed(&bed, "k1", &path).unwrap();

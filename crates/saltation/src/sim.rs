@@ -43,6 +43,9 @@ pub enum SimError {
     /// The DEM engine rejected the setup.
     #[error("DEM: {0}")]
     Dem(#[from] DemError),
+    /// The bed's engine state does not fit the scene.
+    #[error(transparent)]
+    Bed(#[from] crate::bed::BedError),
     /// The wind profile rejected an input.
     #[error("wind: {0}")]
     Wind(#[from] WindError),
@@ -136,7 +139,11 @@ impl Simulation {
             skin: Some(scene.skin_d * scene.diameter),
             ..SimConfig::default()
         };
-        let mut dem = Dem::new(particles, SimBox::new(lx, ly, lz)?, law, config)?;
+        let mut dem = match &bed.state {
+            // the settled engine itself, springs and all (crate::bed)
+            Some(state) => crate::bed::restore_engine(&scene, state, n, law, config)?,
+            None => Dem::new(particles, SimBox::new(lx, ly, lz)?, law, config)?,
+        };
         if let Some(status) = &bed.status {
             dem.particles_mut().status_mut().copy_from_slice(status);
         }
