@@ -446,7 +446,7 @@ fn the_restored_engine_continues_the_settled_engine_bit_for_bit() {
         "the run's skin rebuilds the pair list"
     );
     let mut g1 = Gravity::new(glam::DVec3::new(0.0, -scene.gravity, 0.0));
-    let mut g2 = g1.clone();
+    let mut g2 = g1;
     for _ in 0..20_000 {
         settled.step(&mut [&mut g1]);
         run.step(&mut [&mut g2]);
