@@ -494,13 +494,14 @@ impl Simulation {
     /// Useful to observe a stretch of a run chosen by the caller.
     pub fn observe_now(&mut self, observer: &mut dyn Observer) {
         self.refresh_air_stress();
-        let snap = snapshot(
+        let mut snap = snapshot(
             &self.dem,
             &self.forcing.fluid.wind,
             &self.scene,
             self.shields_ratio,
             Some(&self.air_stress),
         );
+        snap.lineage_bed_height = self.observers.bed_rules.last_lineage();
         observer.observe(&snap);
     }
 
