@@ -465,3 +465,10 @@ fn the_restored_engine_continues_the_settled_engine_bit_for_bit() {
     assert!(restore_engine(&scene, &state, n + 1, law(), config).is_err());
     assert!(restore_engine(&scene, &state[..60], n, law(), config).is_err());
 }
+
+#[test]
+fn progress_and_no_progress_are_refused_together() {
+    let r = Cli::try_parse_from(["saltation", "simulate", "--progress", "--no-progress"]);
+    assert!(r.is_err());
+    assert!(Cli::try_parse_from(["saltation", "simulate", "--no-progress"]).is_ok());
+}

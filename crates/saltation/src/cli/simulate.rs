@@ -81,9 +81,13 @@ pub struct SimulateArgs {
     /// Print one JSON object instead of the text report.
     #[arg(long)]
     pub json: bool,
-    /// Show a progress bar on stderr.
-    #[arg(long)]
+    /// Show a progress bar on stderr (simulated time, speed, awake grains);
+    /// shown anyway when stderr is a terminal, unless --no-progress.
+    #[arg(long, conflicts_with = "no_progress")]
     pub progress: bool,
+    /// Never show the progress bar.
+    #[arg(long)]
+    pub no_progress: bool,
 }
 
 impl SimulateArgs {
@@ -231,7 +235,8 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
         seed: args.seed,
         out_dir: args.out.clone(),
         bed_cache: args.bed_cache.clone(),
-        progress: args.progress,
+        progress: !args.no_progress
+            && (args.progress || std::io::IsTerminal::is_terminal(&std::io::stderr())),
         stop: Some(stop),
     };
     let report = run_scene(&scene, &options).map_err(|e| match e {
