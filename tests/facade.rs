@@ -447,7 +447,16 @@ fn the_restored_engine_continues_the_settled_engine_bit_for_bit() {
     );
     let mut g1 = Gravity::new(glam::DVec3::new(0.0, -scene.gravity, 0.0));
     let mut g2 = g1;
-    for _ in 0..20_000 {
+    let rebuilds = run.rebuild_count();
+    settled.step(&mut [&mut g1]);
+    run.step(&mut [&mut g2]);
+    assert_eq!(
+        run.rebuild_count(),
+        rebuilds + 1,
+        "the new skin rebuilds the pair list"
+    );
+    assert!(run.pairs().len() > settled.pairs().len());
+    for _ in 1..20_000 {
         settled.step(&mut [&mut g1]);
         run.step(&mut [&mut g2]);
     }
