@@ -52,6 +52,72 @@ pub enum BedHeightRule {
     SolidFraction,
 }
 
+/// Sleeping on displacement ([`SceneConfig::still_sleep`]): checked every
+/// `every` steps, an awake grain whose centre has stayed
+/// within `displacement_d` D of where it was `steps` steps ago (its anchor,
+/// re-set whenever it strays further or wakes) and whose speed and |ω| r are
+/// below `max_speed` is put to sleep (velocities zeroed, as the engine does).
+/// A grain that creeps faster than `displacement_d · D / (steps · dt)` never
+/// qualifies, while one that only vibrates in its cage does, whatever its
+/// instantaneous speed below `max_speed`. It acts alongside the engine's own
+/// speed rule and needs `sleep` on; the engine's wake rules are unchanged.
+///
+/// ```
+/// use saltation::scene::{SceneConfig, StillSleep};
+///
+/// let mut scene = SceneConfig::paper();
+/// scene.still_sleep = Some(StillSleep::default());
+/// assert!(scene.validate().is_ok());
+/// let parsed: SceneConfig = serde_json::from_str(r#"{"still_sleep": {"steps": 300}}"#).unwrap();
+/// assert_eq!(parsed.still_sleep.unwrap().steps, 300);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct StillSleep {
+    /// Largest displacement of a grain that stays put, in D (default 1e-4).
+    pub displacement_d: f64,
+    /// Steps it must stay within that displacement (default 300; counted
+    /// from the check at which its anchor was set).
+    pub steps: u64,
+    /// Largest speed (and |ω| r) at which it may fall asleep, m/s (default 1e-2).
+    pub max_speed: f64,
+    /// Steps between checks (default 300). Each check that puts grains to
+    /// sleep changes statuses from outside the engine, which then rebuilds
+    /// its pair list in full (≈ 1 ms for the paper bed), so checks are sparse.
+    pub every: u64,
+}
+
+impl Default for StillSleep {
+    fn default() -> Self {
+        StillSleep {
+            displacement_d: 1e-4,
+            steps: 300,
+            max_speed: 1e-2,
+            every: 300,
+        }
+    }
+}
+
+impl StillSleep {
+    fn validate(&self) -> Result<(), ConfigError> {
+        for (field, v) in [
+            ("still_sleep.displacement_d", self.displacement_d),
+            ("still_sleep.max_speed", self.max_speed),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ConfigError::new(field, v, "must be finite and > 0"));
+            }
+        }
+        if self.steps == 0 {
+            return Err(ConfigError::new("still_sleep.steps", 0.0, "must be >= 1"));
+        }
+        if self.every == 0 {
+            return Err(ConfigError::new("still_sleep.every", 0.0, "must be >= 1"));
+        }
+        Ok(())
+    }
+}
+
 /// Every parameter of a run. [`SceneConfig::paper`] (= `Default`) is the
 /// paper's numerical setup with the defaults of `saltation_physics.md`; each
 /// field is recorded in the run's metadata JSON.
@@ -129,6 +195,13 @@ pub struct SceneConfig {
     /// many D below the initial h0 are fixed (never move). Saves the cost of
     /// waking the whole packing under transport; see docs/performance.md.
     pub fixed_depth_d: Option<f64>,
+    /// Speed knob, off by default: a second way for a grain to fall asleep,
+    /// on its displacement instead of its instantaneous speed (see
+    /// [`StillSleep`]). Behind an impact the elastic waves of the packing
+    /// keep bed grains that have stopped going anywhere above the 1e-4 m/s
+    /// sleep speed for many milliseconds; this rule puts them to sleep once
+    /// their centre has stayed put. Measured in docs/performance.md.
+    pub still_sleep: Option<StillSleep>,
 
     // --- air and wind (§5, §6) ------------------------------------------
     /// Air density ρa (kg/m³). Paper: 1.174.
@@ -246,6 +319,7 @@ impl SceneConfig {
             wake_on_load_change: true,
             skin_d: 0.3,
             fixed_depth_d: None,
+            still_sleep: None,
             air_density: 1.174,
             air_viscosity: 1.87e-5,
             von_karman: 0.4,
@@ -491,6 +565,9 @@ impl SceneConfig {
                 d,
                 "must be finite and >= 0",
             ));
+        }
+        if let Some(r) = &self.still_sleep {
+            r.validate()?;
         }
         let [lo, hi] = self.camera_window_d;
         if !(lo.is_finite() && hi.is_finite() && hi > lo) {

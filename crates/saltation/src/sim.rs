@@ -31,7 +31,7 @@ use crate::observe::{
     HeightProfiles, HopObserver, Observer, Snapshot, TransportSeries, VirtualCamera, WindView,
 };
 use crate::output::{self, OutputError};
-use crate::scene::{ConfigError, SceneConfig, TurbulenceMode};
+use crate::scene::{ConfigError, SceneConfig, StillSleep, TurbulenceMode};
 
 /// Why the simulation failed.
 #[derive(Debug, thiserror::Error)]
@@ -100,6 +100,22 @@ pub struct Simulation {
     shields_ratio: f64,
     feed_rate: f64,
     air_stress: Vec<f64>,
+    still: Option<StillState>,
+}
+
+/// The displacement sleeping rule's per-grain state ([`StillSleep`]).
+#[derive(Debug, Clone)]
+struct StillState {
+    rule: StillSleep,
+    /// (displacement_d · D)².
+    tol2: f64,
+    /// Where each grain was when its still period began, and the step.
+    anchor: Vec<DVec3>,
+    since: Vec<u64>,
+    /// The last check at which the grain was awake (`u64::MAX`: never).
+    seen: Vec<u64>,
+    put: Vec<u32>,
+    slept: u64,
 }
 
 impl std::fmt::Debug for Simulation {
@@ -264,7 +280,20 @@ impl Simulation {
             shields_ratio,
             feed_rate: 0.0,
             air_stress: Vec::new(),
+            still: None,
         };
+        if let Some(rule) = sim.scene.still_sleep.filter(|_| sim.scene.sleep) {
+            let tol = rule.displacement_d * sim.scene.diameter;
+            sim.still = Some(StillState {
+                rule,
+                tol2: tol * tol,
+                anchor: vec![DVec3::ZERO; n],
+                since: vec![0; n],
+                seen: vec![u64::MAX; n],
+                put: Vec::new(),
+                slept: 0,
+            });
+        }
         sim.air_stress = vec![0.0; sim.forcing.fluid.wind.grid().cells() + 1];
         sim.refresh_tracer_subset();
         {
@@ -316,7 +345,56 @@ impl Simulation {
         if step.is_multiple_of(self.fine_every) {
             self.moved_fine.restart(&self.awake_now);
         }
+        // 9. The displacement sleeping rule (off by default), on its clock.
+        if let Some(every) = self.still.as_ref().map(|s| s.rule.every)
+            && step.is_multiple_of(every)
+        {
+            self.sleep_still(step);
+        }
         Ok(())
+    }
+
+    /// Puts to sleep the awake grains that stayed put ([`StillSleep`]). The
+    /// grains were awake at this step's end, so the activity sets already
+    /// hold them: the solid bins and the tracer lists pick up the change.
+    fn sleep_still(&mut self, step: u64) {
+        let Some(st) = &mut self.still else { return };
+        let prev = step.checked_sub(st.rule.every);
+        st.put.clear();
+        {
+            let p = self.dem.particles();
+            let b = self.dem.sim_box();
+            let vmax2 = st.rule.max_speed * st.rule.max_speed;
+            for &i in &self.awake_now {
+                let i = i as usize;
+                let x = p.position()[i];
+                let fresh = Some(st.seen[i]) != prev;
+                st.seen[i] = step;
+                if fresh || b.minimum_image(x - st.anchor[i]).length_squared() > st.tol2 {
+                    st.anchor[i] = x;
+                    st.since[i] = step;
+                    continue;
+                }
+                let r = p.radius()[i];
+                if step - st.since[i] >= st.rule.steps
+                    && p.velocity()[i].length_squared() < vmax2
+                    && p.angular_velocity()[i].length_squared() * r * r < vmax2
+                {
+                    st.put.push(i as u32);
+                }
+            }
+        }
+        if st.put.is_empty() {
+            return;
+        }
+        let p = self.dem.particles_mut();
+        for &i in &st.put {
+            let i = i as usize;
+            p.status_mut()[i] = Status::Asleep;
+            p.velocity_mut()[i] = DVec3::ZERO;
+            p.angular_velocity_mut()[i] = DVec3::ZERO;
+        }
+        st.slept += st.put.len() as u64;
     }
 
     fn apply_schedules(&mut self) -> Result<(), SimError> {
@@ -556,6 +634,12 @@ impl Simulation {
         self.particle_steps
     }
 
+    /// Grains put to sleep by the displacement rule
+    /// ([`SceneConfig::still_sleep`]) so far (0 when it is off).
+    pub fn still_slept(&self) -> u64 {
+        self.still.as_ref().map_or(0, |s| s.slept)
+    }
+
     /// θ/θc now.
     pub fn shields_ratio(&self) -> f64 {
         self.shields_ratio
@@ -711,14 +795,74 @@ mod tests {
     use crate::bed::settled_bed;
     use crate::schedule::Schedule;
 
-    #[test]
-    fn incremental_solid_bins_and_tracer_lists_equal_a_full_recount() {
+    fn windy_tiny_scene() -> SceneConfig {
         // A tiny bed under a strong wind: grains move, fall asleep and wake.
         let mut scene = SceneConfig::small(10.0, 5.0, 3.0);
         scene.box_d[1] = 60.0;
         scene.camera_window_d = [2.0, 60.0];
         scene.shields_ratio = Schedule::constant(3.0);
         scene.dissipation = 0.05;
+        scene
+    }
+
+    #[test]
+    fn incremental_solid_bins_and_tracer_lists_equal_a_full_recount() {
+        check_incremental_sets(windy_tiny_scene());
+    }
+
+    #[test]
+    fn still_sleep_puts_grains_to_sleep_and_keeps_the_incremental_sets_exact() {
+        let mut scene = windy_tiny_scene();
+        // Loose enough that the tiny bed's grains qualify within 10 ms.
+        scene.still_sleep = Some(StillSleep {
+            displacement_d: 1e-3,
+            steps: 200,
+            max_speed: 1e-2,
+            every: 100,
+        });
+        let sim = check_incremental_sets(scene);
+        assert!(sim.still_slept() > 0, "the rule put nobody to sleep");
+    }
+
+    #[test]
+    fn still_sleep_rejects_bad_thresholds() {
+        let mut scene = SceneConfig::paper();
+        for (rule, field) in [
+            (
+                StillSleep {
+                    displacement_d: f64::NAN,
+                    ..StillSleep::default()
+                },
+                "still_sleep.displacement_d",
+            ),
+            (
+                StillSleep {
+                    max_speed: 0.0,
+                    ..StillSleep::default()
+                },
+                "still_sleep.max_speed",
+            ),
+            (
+                StillSleep {
+                    steps: 0,
+                    ..StillSleep::default()
+                },
+                "still_sleep.steps",
+            ),
+            (
+                StillSleep {
+                    every: 0,
+                    ..StillSleep::default()
+                },
+                "still_sleep.every",
+            ),
+        ] {
+            scene.still_sleep = Some(rule);
+            assert_eq!(scene.validate().unwrap_err().field, field);
+        }
+    }
+
+    fn check_incremental_sets(scene: SceneConfig) -> Simulation {
         let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
             .join("saltation-test-beds");
         let (bed, _) = settled_bed(&scene, 3, &cache).unwrap();
@@ -757,5 +901,6 @@ mod tests {
             sim.awake_count() < sim.grain_count(),
             "nobody asleep: the incremental paths were not exercised"
         );
+        sim
     }
 }

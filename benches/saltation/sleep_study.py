@@ -1,0 +1,108 @@
+#!/usr/bin/env python3
+"""Speed against error of sleeping settings in the paper scene under transport.
+
+Runs `saltation simulate --json` (one rayon thread each, `--jobs` at a time) for
+every setting x seed, plus the chaotic baseline (the default setting with
+theta/theta_c perturbed by 1e-7 relative), and prints a table: wall time, mean
+awake grains (particle_steps / steps), mean flux, airborne, bursts, and the
+change of each against the default run of the same seed.
+
+    cargo build --release -p saltation
+    python3 benches/saltation/sleep_study.py --seeds 1 2 3 4 --duration 0.2 --jobs 2
+
+Raw results are appended to --out (JSON lines), so a study can be resumed.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+
+SETTINGS = {
+    "default": {},
+    "steps300": {"sleep_steps": 300},
+    "steps100": {"sleep_steps": 100},
+    "speed3e-4": {"sleep_speed": 3e-4},
+    "speed1e-3": {"sleep_speed": 1e-3},
+    "speed3e-4_steps300": {"sleep_speed": 3e-4, "sleep_steps": 300},
+    "wake3e-3": {"wake_speed": 3e-3},
+    "wake1e-2": {"wake_speed": 1e-2},
+    # The displacement rule (SceneConfig::still_sleep, its defaults).
+    "still": {"still_sleep": {}},
+}
+
+
+def run(binary, name, cfg, seed, duration, dissipation, shields):
+    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
+        json.dump(cfg, f)
+        path = f.name
+    cmd = [binary, "simulate", "--config", path, "--dissipation", str(dissipation),
+           "--duration", str(duration), "--seed", str(seed),
+           "--shields-ratio", repr(shields), "--json"]
+    env = dict(os.environ, RAYON_NUM_THREADS="1")
+    out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True).stdout
+    os.unlink(path)
+    d = json.loads(out)
+    d.update(setting=name, seed=seed, shields=shields, config=cfg)
+    return d
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--binary", default="target/release/saltation")
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3, 4])
+    ap.add_argument("--duration", type=float, default=0.2)
+    ap.add_argument("--dissipation", type=float, default=0.02)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--settings", nargs="+", default=list(SETTINGS))
+    ap.add_argument("--out", default="target/sleep_study.jsonl")
+    ap.add_argument("--report-only", action="store_true")
+    ap.add_argument("--perturb", nargs="*", default=["default"],
+                    help="settings also run with theta/theta_c x (1 + 1e-7)")
+    a = ap.parse_args()
+    base = 1.02
+    perturbed = base * (1 + 1e-7)
+    done = []
+    if os.path.exists(a.out):
+        done = [json.loads(l) for l in open(a.out) if l.strip()]
+    key = lambda d: (d["setting"], d["seed"], d["shields"], d["duration"] if "duration" in d else None)
+    have = {(d["setting"], d["seed"], d["shields"]) for d in done
+            if abs(d["duration"] - a.duration) < 1e-9}
+    jobs = []
+    for seed in a.seeds:
+        todo = [(n, base) for n in a.settings] + [(n, perturbed) for n in a.perturb]
+        for n, s in todo:
+            if (n, seed, s) not in have:
+                jobs.append((n, SETTINGS[n], seed, s))
+    if not a.report_only and jobs:
+        with ThreadPoolExecutor(a.jobs) as ex, open(a.out, "a") as out:
+            futs = [ex.submit(run, a.binary, n, c, seed, a.duration, a.dissipation, s)
+                    for n, c, seed, s in jobs]
+            for f in futs:
+                d = f.result()
+                out.write(json.dumps(d) + "\n")
+                out.flush()
+                done.append(d)
+                print(f"{d['setting']:>20} seed {d['seed']} theta {d['shields']}: "
+                      f"wall {d['wall_s']:.1f} s, flux {d['mean_flux']:.4g}", file=sys.stderr)
+    rows = [d for d in done if abs(d["duration"] - a.duration) < 1e-9 and d["seed"] in a.seeds]
+    ref = {d["seed"]: d for d in rows if d["setting"] == "default" and d["shields"] == base}
+    print(f"duration {a.duration} s, dissipation {a.dissipation}, seeds {a.seeds}")
+    print("| setting | seed | wall s | mean awake | mean_flux | change | airborne | bursts |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    order = [(n, base) for n in a.settings] + [(n, perturbed) for n in a.perturb]
+    for n, s in order:
+        for seed in a.seeds:
+            for d in rows:
+                if d["setting"] == n and d["seed"] == seed and d["shields"] == s:
+                    r = ref.get(seed)
+                    ch = (d["mean_flux"] / r["mean_flux"] - 1) * 100 if r and r["mean_flux"] > 0 else float("nan")
+                    label = n if s == base else f"{n}, theta x (1 + 1e-7)"
+                    print(f"| {label} | {seed} | {d['wall_s']:.1f} | {d['particle_steps'] / d['steps']:.0f} | "
+                          f"{d['mean_flux']:.3e} | {ch:+.0f} % | {d['airborne_mean']:.2f} | {d['bursts']} |")
+
+
+if __name__ == "__main__":
+    main()
