@@ -70,30 +70,39 @@ pub enum BedHeightRule {
 /// assert!(scene.validate().is_ok());
 /// let parsed: SceneConfig = serde_json::from_str(r#"{"still_sleep": {"steps": 300}}"#).unwrap();
 /// assert_eq!(parsed.still_sleep.unwrap().steps, 300);
+/// assert_eq!(parsed.still_sleep.unwrap().every, StillSleep::default().every);
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct StillSleep {
     /// Largest displacement of a grain that stays put, in D (default 1e-4).
     pub displacement_d: f64,
-    /// Steps it must stay within that displacement (default 300; counted
-    /// from the check at which its anchor was set).
+    /// Steps it must stay within that displacement (default 1000, the
+    /// engine's quiet-step count, so that only grains whose mean speed over
+    /// those steps is below 1e-4 D / 1 ms = 2e-5 m/s qualify: the rule adds
+    /// the vibrating grains to the engine's rule, not the creeping ones;
+    /// counted from the check at which the anchor was set).
     pub steps: u64,
     /// Largest speed (and |ω| r) at which it may fall asleep, m/s (default 1e-2).
     pub max_speed: f64,
-    /// Steps between checks (default 300). Each check that puts grains to
+    /// Steps between checks (default 250). Each check that puts grains to
     /// sleep changes statuses from outside the engine, which then rebuilds
     /// its pair list in full (≈ 1 ms for the paper bed), so checks are sparse.
     pub every: u64,
+    /// A check puts grains to sleep only when at least this many qualify
+    /// (default 16: fewer would not pay for the engine's full rebuild; the
+    /// engine's own rule puts the rest to sleep).
+    pub min_grains: usize,
 }
 
 impl Default for StillSleep {
     fn default() -> Self {
         StillSleep {
             displacement_d: 1e-4,
-            steps: 300,
+            steps: 1000,
             max_speed: 1e-2,
-            every: 300,
+            every: 250,
+            min_grains: 16,
         }
     }
 }

@@ -327,6 +327,16 @@ impl Simulation {
         // The grains that can have moved since the last fine sample / window.
         self.record_activity();
         self.particle_steps += self.awake_now.len() as u64;
+        // The displacement sleeping rule (off by default), on its clock: the
+        // grains it puts to sleep are in the activity sets already, so the
+        // solid bins and the tracer lists below pick up their new status.
+        if let Some(every) = self.still.as_ref().map(|s| s.rule.every)
+            && step.is_multiple_of(every)
+            && self.sleep_still(step)
+        {
+            self.awake_now.clear();
+            self.awake_now.extend_from_slice(self.dem.awake());
+        }
 
         // 6. Observers on their own intervals.
         self.observe_all(step.is_multiple_of(self.sample_every));
@@ -345,20 +355,15 @@ impl Simulation {
         if step.is_multiple_of(self.fine_every) {
             self.moved_fine.restart(&self.awake_now);
         }
-        // 9. The displacement sleeping rule (off by default), on its clock.
-        if let Some(every) = self.still.as_ref().map(|s| s.rule.every)
-            && step.is_multiple_of(every)
-        {
-            self.sleep_still(step);
-        }
         Ok(())
     }
 
-    /// Puts to sleep the awake grains that stayed put ([`StillSleep`]). The
-    /// grains were awake at this step's end, so the activity sets already
-    /// hold them: the solid bins and the tracer lists pick up the change.
-    fn sleep_still(&mut self, step: u64) {
-        let Some(st) = &mut self.still else { return };
+    /// Puts to sleep the awake grains that stayed put ([`StillSleep`]);
+    /// whether it did.
+    fn sleep_still(&mut self, step: u64) -> bool {
+        let Some(st) = &mut self.still else {
+            return false;
+        };
         let prev = step.checked_sub(st.rule.every);
         st.put.clear();
         {
@@ -384,8 +389,8 @@ impl Simulation {
                 }
             }
         }
-        if st.put.is_empty() {
-            return;
+        if st.put.is_empty() || st.put.len() < st.rule.min_grains {
+            return false;
         }
         let p = self.dem.particles_mut();
         for &i in &st.put {
@@ -395,6 +400,7 @@ impl Simulation {
             p.angular_velocity_mut()[i] = DVec3::ZERO;
         }
         st.slept += st.put.len() as u64;
+        true
     }
 
     fn apply_schedules(&mut self) -> Result<(), SimError> {
@@ -819,6 +825,7 @@ mod tests {
             steps: 200,
             max_speed: 1e-2,
             every: 100,
+            min_grains: 1,
         });
         let sim = check_incremental_sets(scene);
         assert!(sim.still_slept() > 0, "the rule put nobody to sleep");
