@@ -102,6 +102,24 @@ def main():
                     label = n if s == base else f"{n}, theta x (1 + 1e-7)"
                     print(f"| {label} | {seed} | {d['wall_s']:.1f} | {d['particle_steps'] / d['steps']:.0f} | "
                           f"{d['mean_flux']:.3e} | {ch:+.0f} % | {d['airborne_mean']:.2f} | {d['bursts']} |")
+    # Summary per setting: mean awake relative to the default (summed over the
+    # seeds), and the rms of the per-seed log flux ratio to the default run;
+    # the perturbed-theta rows of the default give the chaos floor.
+    import math
+    print()
+    print("| setting | awake grain-steps / default's | rms log flux ratio to default (seeds with flux > 1e-5) | mean airborne |")
+    print("|---|---:|---:|---:|")
+    for n, s in order:
+        sel = [d for d in rows if d["setting"] == n and d["shields"] == s and d["seed"] in ref]
+        if not sel:
+            continue
+        aw = sum(d["particle_steps"] for d in sel) / sum(ref[d["seed"]]["particle_steps"] for d in sel)
+        lr = [math.log(d["mean_flux"] / ref[d["seed"]]["mean_flux"]) for d in sel
+              if ref[d["seed"]]["mean_flux"] > 1e-5]
+        rms = math.sqrt(sum(x * x for x in lr) / len(lr)) if lr else float("nan")
+        air = sum(d["airborne_mean"] for d in sel) / len(sel)
+        label = n if s == base else f"{n}, theta x (1 + 1e-7)"
+        print(f"| {label} | {aw:.2f} | {rms:.2f} (n = {len(lr)}) | {air:.2f} |")
 
 
 if __name__ == "__main__":

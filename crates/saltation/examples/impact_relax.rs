@@ -11,17 +11,18 @@
 //!
 //! Rules: `off`, `default`, or `+`-joined changes of the defaults: `speedV`, `stepsN`, `wakeV`,
 //! e.g. `steps300`, `speed1e-3+steps300`,
-//! `wake3e-3`, `wake1e-2`, `disp` (a displacement criterion emulated from
-//! outside the engine: an awake bed grain whose centre stayed within 1e-4 D
-//! of an anchor for 500 steps, moving slower than 1e-2 m/s, is put to sleep;
-//! checked every 50 steps; its cost here is the awake grain-steps, not the
-//! wall time, since each external status change makes the engine rebuild).
+//! `wake3e-3`, `wake1e-2`, and `still`: the facade's displacement rule
+//! (`SceneConfig::still_sleep` with `StillSleep::default()`, applied here the
+//! same way from outside the engine: an awake bed grain whose centre stayed
+//! within 1e-4 D of its anchor for 1000 steps, slower than 1e-2 m/s, is put
+//! to sleep, checked every 250 steps, at least 16 at a time).
 #![allow(clippy::print_stdout)]
 
 use std::time::Instant;
 
 use glam::DVec3;
 use saltation::SceneConfig;
+use saltation::scene::StillSleep;
 use saltation::bed::settled_bed;
 use saltation_dem::{
     Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig, Simulation, SleepConfig, Status,
@@ -49,7 +50,7 @@ fn rule(name: &str) -> Result<(Option<SleepConfig>, bool), String> {
     for t in name.split('+') {
         let bad = || format!("bad rule token {t}");
         if t == "default" {
-        } else if t == "disp" {
+        } else if t == "still" {
             disp = true;
         } else if let Some(v) = t.strip_prefix("speed") {
             s.speed = v.parse().map_err(|_| bad())?;
@@ -104,6 +105,7 @@ fn impact(
     )?;
     let x_start: Vec<DVec3> = sim.particles().position()[..n_bed].to_vec();
     let mut ejected = vec![false; n_bed];
+    let still = StillSleep::default();
     let mut anchor = x_start.clone();
     let mut since = vec![0u64; n_bed];
     let mut was_awake = vec![false; n_bed];
@@ -130,8 +132,10 @@ fn impact(
         if hit && rebound.is_nan() && vk.y > 0.0 && xk.y > top + 1.5 * d {
             rebound = vk.length();
         }
-        if disp_rule && s % 50 == 0 {
-            let tol2 = (1e-4 * d) * (1e-4 * d);
+        if disp_rule && s % still.every == 0 {
+            let tol = still.displacement_d * d;
+            let tol2 = tol * tol;
+            let vmax2 = still.max_speed * still.max_speed;
             let mut put = Vec::new();
             for &i in &awake {
                 let i = i as usize;
@@ -144,14 +148,17 @@ fn impact(
                 {
                     anchor[i] = x;
                     since[i] = s;
-                } else if s - since[i] >= 500 && p.velocity()[i].length() < 1e-2 {
+                } else if s - since[i] >= still.steps
+                    && p.velocity()[i].length_squared() < vmax2
+                    && p.angular_velocity()[i].length_squared() * p.radius()[i].powi(2) < vmax2
+                {
                     put.push(i);
                 }
             }
             for (i, w) in was_awake.iter_mut().enumerate() {
                 *w = p.status()[i].is_awake();
             }
-            if !put.is_empty() {
+            if put.len() >= still.min_grains {
                 let pm = sim.particles_mut();
                 for &i in &put {
                     pm.status_mut()[i] = Status::Asleep;
@@ -195,7 +202,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "speed1e-3",
         "wake3e-3",
         "wake1e-2",
-        "disp",
+        "still",
     ]
     .map(String::from)
     .to_vec();
@@ -224,9 +231,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         bed.radius.len()
     );
     println!(
-        "| rule | impact x (D) | awake grain-steps | wall s | rebound m/s | ejected | moved > 0.1 D | moved > 0.5 D | busy until ms | rms displacement vs off (D) |"
+        "| rule | impact x (D) | awake grain-steps | wall s | rebound m/s | ejected | moved > 0.1 D | moved > 0.5 D | busy until ms | rms displacement vs off (D) | vs default (D) |"
     );
-    let mut sums: Vec<(String, [f64; 7], usize)> = Vec::new();
+    let mut sums: Vec<(String, [f64; 8], usize)> = Vec::new();
     for m in 0..impacts {
         let x0 = (m as f64 + 0.1) / impacts as f64 * lx;
         let off = impact(
@@ -261,6 +268,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 )?,
             ));
         }
+        let (sc, _) = rule("default")?;
+        cases.push((
+            "default, v x (1 + 1e-9)".into(),
+            impact(&scene, &bed.position, &bed.radius, &status, sc, false, x0, 1e-9, steps)?,
+        ));
         cases.push((
             "off, v x (1 + 1e-9)".into(),
             impact(
@@ -278,18 +290,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut all = vec![("off".to_string(), off)];
         all.extend(cases);
         let off_disp = all[0].1.disp.clone();
-        for (name, o) in &all {
-            let rms = (o
-                .disp
-                .iter()
-                .zip(&off_disp)
-                .map(|(a, b)| (*a - *b).length_squared())
-                .sum::<f64>()
-                / o.disp.len() as f64)
+        let def_disp = all
+            .iter()
+            .find(|(n, _)| n == "default")
+            .map_or_else(|| off_disp.clone(), |(_, o)| o.disp.clone());
+        let rms_of = |a: &[DVec3], b: &[DVec3]| {
+            (a.iter().zip(b).map(|(x, y)| (*x - *y).length_squared()).sum::<f64>()
+                / a.len() as f64)
                 .sqrt()
-                / scene.diameter;
+                / scene.diameter
+        };
+        for (name, o) in &all {
+            let rms = rms_of(&o.disp, &off_disp);
+            let rms_def = rms_of(&o.disp, &def_disp);
             println!(
-                "| {name} | {:.1} | {:.3e} | {:.2} | {:.4} | {} | {} | {} | {:.1} | {:.4} |",
+                "| {name} | {:.1} | {:.3e} | {:.2} | {:.4} | {} | {} | {} | {:.1} | {:.4} | {:.4} |",
                 x0 / scene.diameter,
                 o.awake_steps,
                 o.wall,
@@ -298,7 +313,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 o.moved01,
                 o.moved05,
                 o.last_busy_ms,
-                rms
+                rms,
+                rms_def
             );
             let row = [
                 o.awake_steps as f64,
@@ -308,6 +324,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 o.moved01 as f64,
                 o.moved05 as f64,
                 rms,
+                rms_def,
             ];
             match sums.iter_mut().find(|s| &s.0 == name) {
                 Some(s) => {
@@ -322,19 +339,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     println!("\nmeans over the impacts:");
     println!(
-        "| rule | awake grain-steps | wall s | rebound m/s | ejected | moved > 0.1 D | moved > 0.5 D | rms displacement vs off (D) |"
+        "| rule | awake grain-steps | wall s | rebound m/s | ejected | moved > 0.1 D | moved > 0.5 D | rms displacement vs off (D) | vs default (D) |"
     );
     for (name, s, n) in &sums {
         let k = *n as f64;
         println!(
-            "| {name} | {:.3e} | {:.2} | {:.4} | {:.2} | {:.1} | {:.1} | {:.4} |",
+            "| {name} | {:.3e} | {:.2} | {:.4} | {:.2} | {:.1} | {:.1} | {:.4} | {:.4} |",
             s[0] / k,
             s[1] / k,
             s[2] / k,
             s[3] / k,
             s[4] / k,
             s[5] / k,
-            s[6] / k
+            s[6] / k,
+            s[7] / k
         );
     }
     Ok(())

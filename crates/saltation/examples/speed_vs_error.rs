@@ -1625,6 +1625,8 @@ struct SleepRun {
 struct SleepSetting {
     label: &'static str,
     thresholds: Option<(f64, u32, f64)>,
+    /// The displacement rule (`SceneConfig::still_sleep`) on top.
+    still: bool,
 }
 
 fn section_sleep_flux(c: &Ctx) -> Res<Section> {
@@ -1648,18 +1650,27 @@ fn section_sleep_flux(c: &Ctx) -> Res<Section> {
         SleepSetting {
             label: "off",
             thresholds: None,
+            still: false,
         },
         SleepSetting {
             label: "defaults **(default)**",
             thresholds: Some((d.speed, d.steps, d.wake_speed)),
+            still: false,
         },
         SleepSetting {
             label: "speed 3e-4 m/s, 300 steps",
             thresholds: Some((3e-4, 300, d.wake_speed)),
+            still: false,
         },
         SleepSetting {
             label: "speed 1e-3 m/s, 300 steps",
             thresholds: Some((1e-3, 300, d.wake_speed)),
+            still: false,
+        },
+        SleepSetting {
+            label: "defaults + displacement rule (`still_sleep`)",
+            thresholds: Some((d.speed, d.steps, d.wake_speed)),
+            still: true,
         },
     ];
     let (duration, seeds): (f64, Vec<u64>) = if c.quick {
@@ -1670,7 +1681,7 @@ fn section_sleep_flux(c: &Ctx) -> Res<Section> {
     let mut md = String::new();
     writeln!(
         md,
-        "The coupled simulator (`saltation::Simulation`) near the threshold, on the tiny scene of the facade's validation tests: 10 × 60 × 5 D, 3 bed layers (≈ 160 grains), θ/θc = {}, ⟨ε⟩ = {} kg m⁻¹ s⁻³ (bursty in this box: validation test P2 finds ≈ 30 % active frames at 0.06), T_L0 = {} s; the virtual camera (frames of 5 ms) and the saltation-bursts detector (bursts merged across quiet gaps of at most 20 ms, as in validation test P2); {duration} s per run, seeds {:?}, one thread, runs one after the other, one run each. Settings: sleeping off, the defaults (speed {:e} m/s, {} quiet steps, wake speed {:e} m/s, acceleration {} m/s², wake acceleration {} m/s²), and two looser ones set through the scene's `sleep_speed` and `sleep_steps` (the rain of the previous table keeps speed 1e-3 m/s and 100 quiet steps within its noise floor; other thresholds at their defaults). Each seed's settled bed (prepared with the default thresholds) starts every run of that seed (without its sleep statuses when sleeping is off). Per run: mean flux q over the run, bursts per second, the fraction of active camera frames, mean awake grains per step, wall time.\n",
+        "The coupled simulator (`saltation::Simulation`) near the threshold, on the tiny scene of the facade's validation tests: 10 × 60 × 5 D, 3 bed layers (≈ 160 grains), θ/θc = {}, ⟨ε⟩ = {} kg m⁻¹ s⁻³ (bursty in this box: validation test P2 finds ≈ 30 % active frames at 0.06), T_L0 = {} s; the virtual camera (frames of 5 ms) and the saltation-bursts detector (bursts merged across quiet gaps of at most 20 ms, as in validation test P2); {duration} s per run, seeds {:?}, one thread, runs one after the other, one run each. Settings: sleeping off, the defaults (speed {:e} m/s, {} quiet steps, wake speed {:e} m/s, acceleration {} m/s², wake acceleration {} m/s²), two looser ones set through the scene's `sleep_speed` and `sleep_steps` (the rain of the previous table keeps speed 1e-3 m/s and 100 quiet steps within its noise floor; other thresholds at their defaults), and the defaults plus the displacement rule `SceneConfig::still_sleep` with its defaults (an awake grain whose centre stayed within 1e-4 D for 1000 steps, slower than 1e-2 m/s, falls asleep; docs/performance.md, `## saltation`). Each seed's settled bed (prepared with the default thresholds) starts every run of that seed (without its sleep statuses when sleeping is off). Per run: mean flux q over the run, bursts per second, the fraction of active camera frames, mean awake grains per step, wall time.\n",
         scene.shields_ratio.value(0.0),
         scene.dissipation,
         scene.lagrangian_time,
@@ -1696,6 +1707,9 @@ fn section_sleep_flux(c: &Ctx) -> Res<Section> {
                 sc.sleep_speed = speed;
                 sc.sleep_steps = steps;
                 sc.wake_speed = wake;
+            }
+            if setting.still {
+                sc.still_sleep = Some(saltation::scene::StillSleep::default());
             }
             let mut b = bed.clone();
             if !sc.sleep {
