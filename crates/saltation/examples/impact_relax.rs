@@ -22,8 +22,8 @@ use std::time::Instant;
 
 use glam::DVec3;
 use saltation::SceneConfig;
-use saltation::scene::StillSleep;
 use saltation::bed::settled_bed;
+use saltation::scene::StillSleep;
 use saltation_dem::{
     Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig, Simulation, SleepConfig, Status,
 };
@@ -271,7 +271,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let (sc, _) = rule("default")?;
         cases.push((
             "default, v x (1 + 1e-9)".into(),
-            impact(&scene, &bed.position, &bed.radius, &status, sc, false, x0, 1e-9, steps)?,
+            impact(
+                &scene,
+                &bed.position,
+                &bed.radius,
+                &status,
+                sc,
+                false,
+                x0,
+                1e-9,
+                steps,
+            )?,
         ));
         cases.push((
             "off, v x (1 + 1e-9)".into(),
@@ -295,7 +305,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .find(|(n, _)| n == "default")
             .map_or_else(|| off_disp.clone(), |(_, o)| o.disp.clone());
         let rms_of = |a: &[DVec3], b: &[DVec3]| {
-            (a.iter().zip(b).map(|(x, y)| (*x - *y).length_squared()).sum::<f64>()
+            (a.iter()
+                .zip(b)
+                .map(|(x, y)| (*x - *y).length_squared())
+                .sum::<f64>()
                 / a.len() as f64)
                 .sqrt()
                 / scene.diameter

@@ -54,8 +54,9 @@ pub enum BedHeightRule {
 
 /// Sleeping on displacement ([`SceneConfig::still_sleep`]): checked every
 /// `every` steps, an awake grain whose centre has stayed
-/// within `displacement_d` D of where it was `steps` steps ago (its anchor,
-/// re-set whenever it strays further or wakes) and whose speed and |ω| r are
+/// within `displacement_d` D of its anchor for `steps` steps (the anchor is
+/// re-set whenever the grain strays further, or was not awake at the
+/// previous check) and whose speed and |ω| r are
 /// below `max_speed` is put to sleep (velocities zeroed, as the engine does).
 /// A grain that creeps faster than `displacement_d · D / (steps · dt)` never
 /// qualifies, while one that only vibrates in its cage does, whatever its
