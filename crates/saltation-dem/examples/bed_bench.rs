@@ -122,15 +122,12 @@ fn run(
     if let Some(s) = sleep {
         warm = warm.max(u64::from(s.steps) + 2_000);
     }
-    for _ in 0..warm {
-        sim.step(&mut [&mut g]);
-    }
+    sim.run(warm, &mut [&mut g]);
     let rebuilds0 = sim.rebuild_count();
     let cpu0 = process_cpu_seconds();
     let t0 = Instant::now();
-    for _ in 0..args.steps {
-        sim.step(&mut [&mut g]);
-    }
+    // `run` = `steps` calls of `step`, bit for bit (it fuses passes where it can).
+    sim.run(args.steps, &mut [&mut g]);
     let wall = t0.elapsed().as_secs_f64();
     let cpu = process_cpu_seconds().zip(cpu0).map(|(a, b)| a - b);
     let n = sim.particles().len();

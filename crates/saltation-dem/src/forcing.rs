@@ -83,6 +83,21 @@ pub trait Forcing: Send {
     fn non_awake_touched(&self) -> Option<&[u32]> {
         None
     }
+
+    /// `Some(g)` when [`apply`](Self::apply) adds exactly `m_i * g` (the
+    /// product `f64 * DVec3`) to the force of every awake particle `i` and
+    /// nothing else, and a call has no other effect. The engine may then skip
+    /// the call and add `m_i * g` itself inside a pass it makes anyway (the
+    /// same product and sum, so the same bits). Default `None`.
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// use saltation_dem::{Forcing, Gravity};
+    /// assert_eq!(Gravity::earth().uniform_acceleration(), Some(DVec3::new(0.0, -9.81, 0.0)));
+    /// ```
+    fn uniform_acceleration(&self) -> Option<DVec3> {
+        None
+    }
 }
 
 /// Uniform gravitational acceleration (`F = m g`) on awake particles.
@@ -133,6 +148,10 @@ impl Forcing for Gravity {
 
     fn touches_non_awake(&self) -> bool {
         false
+    }
+
+    fn uniform_acceleration(&self) -> Option<DVec3> {
+        Some(self.g)
     }
 }
 

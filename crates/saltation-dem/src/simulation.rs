@@ -117,6 +117,8 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     kin_stale: bool,
     /// The all-awake drift packed `kin` for the next force evaluation.
     kin_fresh: bool,
+    /// `acc` holds zeros (left so by [`finish_fused`](Self::finish_fused)).
+    acc_zeroed: bool,
     pair_mark: Vec<u32>,
     /// `[dt / (2 m), dt / (2 I)]` per particle: the factors `half_kick` computes.
     kick_factors: Vec<[f64; 2]>,
@@ -171,6 +173,31 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
 fn half_kick(v: &mut DVec3, w: &mut DVec3, f: DVec3, t: DVec3, m: f64, inertia: f64, hdt: f64) {
     *v += f * (hdt / m);
     *w += t * (hdt / inertia);
+}
+
+/// The one-thread all-awake drift of one particle: the first half-kick of
+/// `(v, w)` by `(f, t)` with the precomputed factors `kf` (the products
+/// [`half_kick`] forms), the move and wrap; stores the new position and
+/// velocities and the pair kernel's record, keeping the new values in registers
+/// (no reload of what was just stored). Returns the squared displacement since
+/// `xr`.
+#[inline(always)]
+fn drift_one(
+    b: &SimBox,
+    dt: f64,
+    kf: [f64; 2],
+    (v, w, f, t): (DVec3, DVec3, DVec3, DVec3),
+    (xo, vo, wo, ko): (&mut DVec3, &mut DVec3, &mut DVec3, &mut Kin),
+    xr: DVec3,
+    r: f64,
+) -> f64 {
+    let [qm, qi] = kf;
+    let vi = v + f * qm;
+    let wi = w + t * qi;
+    let xi = b.wrap(*xo + vi * dt);
+    (*xo, *vo, *wo) = (xi, vi, wi);
+    *ko = Kin::new(xi, r, vi, wi);
+    b.minimum_image(xi - xr).length_squared()
 }
 
 /// Tangential-contact helper: forces of a wall contact on particle `i`.
@@ -307,6 +334,7 @@ impl<L: ContactLaw> Simulation<L> {
             wall_candidates: Vec::new(),
             kin_stale: true,
             kin_fresh: false,
+            acc_zeroed: false,
             pair_mark: Vec::new(),
             acc: Vec::new(),
             kick_factors: Vec::new(),
@@ -786,19 +814,19 @@ impl<L: ContactLaw> Simulation<L> {
             // so the result does not depend on the grouping).
             let mut m4 = [0.0f64; 4];
             for i in 0..n {
-                // half_kick with its factors precomputed (the same products);
-                // new values kept in registers (no reload of what was just stored).
-                let [qm, qi] = kf[i];
-                let vi = v[i] + f[i] * qm;
-                let wi = w[i] + t[i] * qi;
-                let xi = b.wrap(x[i] + vi * dt);
-                (x[i], v[i], w[i]) = (xi, vi, wi);
-                let dd = b.minimum_image(xi - xr[i]).length_squared();
+                let dd = drift_one(
+                    &b,
+                    dt,
+                    kf[i],
+                    (v[i], w[i], f[i], t[i]),
+                    (&mut x[i], &mut v[i], &mut w[i], &mut kin[i]),
+                    xr[i],
+                    r[i],
+                );
                 let slot = &mut m4[i & 3];
                 if dd > *slot {
                     *slot = dd;
                 }
-                kin[i] = Kin::new(xi, r[i], vi, wi);
             }
             let d2 = m4[0].max(m4[1]).max(m4[2].max(m4[3]));
             self.kin_fresh = true;
@@ -1041,6 +1069,14 @@ impl<L: ContactLaw> Simulation<L> {
     /// Contact forces and torques (pairs and walls) of the awake particles at
     /// the current positions. Overwrites `force` and `torque` of awake particles.
     pub fn compute_contacts(&mut self) {
+        self.contacts_inner(false);
+    }
+
+    /// [`compute_contacts`](Self::compute_contacts); with `keep_acc`, the
+    /// one-thread all-awake path (rolling resistance off) leaves its sums in
+    /// `acc` for [`finish_fused`](Self::finish_fused) instead of copying them
+    /// to `force` and `torque`. Returns whether the sums are in `acc`.
+    fn contacts_inner(&mut self, keep_acc: bool) -> bool {
         if self.need_rebuild {
             self.rebuild();
         }
@@ -1234,7 +1270,7 @@ impl<L: ContactLaw> Simulation<L> {
                     }
                     (*fo, *to) = (f, t);
                 });
-            return;
+            return false;
         }
         let serial = rayon::current_num_threads() == 1 || self.awake.len() * 4 < n_particles;
         if serial {
@@ -1244,8 +1280,11 @@ impl<L: ContactLaw> Simulation<L> {
                 // Walls of the wall candidates, then the pairs LANES at a time
                 // (SIMD), scattered in pair-list order.
                 let acc = &mut self.acc;
-                acc.clear();
-                acc.resize(n_particles, [DVec3::ZERO; 2]);
+                if !(self.acc_zeroed && acc.len() == n_particles) {
+                    acc.clear();
+                    acc.resize(n_particles, [DVec3::ZERO; 2]);
+                }
+                self.acc_zeroed = false;
                 for &i in &self.wall_candidates {
                     let i = i as usize;
                     let (f, t) = walls(i, &mut self.wall_history[i]);
@@ -1272,6 +1311,9 @@ impl<L: ContactLaw> Simulation<L> {
                             aj[1] -= cj.lane(l);
                         }
                     });
+                }
+                if keep_acc {
+                    return true;
                 }
                 for ((f, t), a) in force.iter_mut().zip(torque.iter_mut()).zip(acc.iter()) {
                     (*f, *t) = (a[0], a[1]);
@@ -1300,7 +1342,7 @@ impl<L: ContactLaw> Simulation<L> {
                     }
                 }
             }
-            return;
+            return false;
         }
         if all_awake {
             // Per-pair forces, touching pairs LANES at a time (SIMD); bit-identical
@@ -1370,6 +1412,7 @@ impl<L: ContactLaw> Simulation<L> {
                     (*fo, *to) = (f, t);
                 }
             });
+        false
     }
 
     /// Lets one forcing add its force. Forces on asleep particles wake them
@@ -1488,6 +1531,12 @@ impl<L: ContactLaw> Simulation<L> {
                     });
             }
         }
+        self.sleep_bookkeeping();
+    }
+
+    /// After the second half-kick: counts the quiet steps of the awake
+    /// particles and puts those quiet for long enough to sleep.
+    fn sleep_bookkeeping(&mut self) {
         let p = &mut self.particles;
         if let Some(sc) = self.sleep {
             let (v2, a2) = (sc.speed * sc.speed, sc.acceleration * sc.acceleration);
@@ -1531,17 +1580,182 @@ impl<L: ContactLaw> Simulation<L> {
     }
 
     /// One full step in the order of decisions.md D8 (primes the forces first if needed).
+    ///
+    /// When every forcing is a [`uniform_acceleration`](Forcing::uniform_acceleration)
+    /// (at most one, e.g. [`Gravity`](crate::Gravity)) and the one-thread
+    /// all-awake contact path runs, the engine adds `m g` and the second
+    /// half-kick in one pass over the contact sums instead of calling the
+    /// forcing: the same operations in the same order, so the same bits.
     pub fn step(&mut self, forcings: &mut [&mut dyn Forcing]) {
         if !self.primed {
             self.prime(forcings);
         }
         self.drift();
         self.update_broad_phase();
-        self.compute_contacts();
+        self.contacts_forcings_kick(forcings, false);
+    }
+
+    /// Advances `steps` steps: the same state, bit for bit, as `steps` calls
+    /// of [`step`](Self::step) with the same forcings (which must not depend on
+    /// being called between the steps, as none of the engine's do).
+    ///
+    /// With sleeping and rolling resistance off, one rayon thread, everyone
+    /// awake and only uniform accelerations as forcings (the LAMMPS
+    /// comparison's scene), the second half-kick of each step and the first
+    /// half-kick and drift of the next run in one pass over the particles
+    /// (the full-step velocity is not stored in between); otherwise this is a
+    /// loop over `step`.
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// use saltation_dem::{Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig, Simulation};
+    /// let build = || -> Result<_, saltation_dem::DemError> {
+    ///     let mut p = Particles::new();
+    ///     p.push(DVec3::new(5e-4, 1.5e-4, 5e-4), 1e-4, 2650.0)?;
+    ///     p.push(DVec3::new(5.5e-4, 3.5e-4, 5e-4), 1e-4, 2650.0)?;
+    ///     let law = LinearSpringDashpot::new(500.0, 0.5, 0.5)?;
+    ///     Simulation::new(p, SimBox::new(2e-3, 1e-2, 2e-3)?, law, SimConfig::default())
+    /// };
+    /// let (mut a, mut b) = (build()?, build()?);
+    /// let mut g = Gravity::earth();
+    /// a.run(5_000, &mut [&mut g]);
+    /// for _ in 0..5_000 {
+    ///     b.step(&mut [&mut g]);
+    /// }
+    /// assert_eq!(a.particles().position(), b.particles().position());
+    /// assert_eq!(a.particles().velocity(), b.particles().velocity());
+    /// # Ok::<(), saltation_dem::DemError>(())
+    /// ```
+    pub fn run(&mut self, steps: u64, forcings: &mut [&mut dyn Forcing]) {
+        if steps == 0 {
+            return;
+        }
+        if !self.primed {
+            self.prime(forcings);
+        }
+        self.refresh_sets();
+        let fused = self.sleep.is_none()
+            && self.rolling.is_none()
+            && rayon::current_num_threads() == 1
+            && self.awake.len() == self.particles.len()
+            && uniform_forcing(forcings).is_some();
+        if !fused {
+            for _ in 0..steps {
+                self.step(forcings);
+            }
+            return;
+        }
+        self.drift();
+        for k in 0..steps {
+            self.update_broad_phase();
+            let last = k + 1 == steps;
+            if self.contacts_forcings_kick(forcings, !last) == Fused::Kicked && !last {
+                // The fused pass did not drift (it could not): drift as `step` does.
+                self.drift();
+            }
+        }
+    }
+
+    /// Contacts, forcings and the second half-kick of one step; with
+    /// `drift_next`, where the fused pass runs, also the first half-kick and
+    /// drift of the next step.
+    fn contacts_forcings_kick(
+        &mut self,
+        forcings: &mut [&mut dyn Forcing],
+        drift_next: bool,
+    ) -> Fused {
+        match uniform_forcing(forcings) {
+            Some(g) => {
+                if self.contacts_inner(true) {
+                    let drift = drift_next && self.sleep.is_none();
+                    self.finish_fused(g, drift);
+                    return if drift { Fused::Drifted } else { Fused::Kicked };
+                }
+                // The sums went to `force` and `torque` as usual.
+            }
+            None => self.compute_contacts(),
+        }
         for f in forcings.iter_mut() {
             self.apply_forcing(&mut **f);
         }
         self.kick();
+        Fused::Kicked
+    }
+
+    /// After [`contacts_inner`](Self::contacts_inner) left the contact sums
+    /// in `acc` (one thread, all awake): `force = acc + m g` (the forcing's
+    /// own product and sum), `torque = acc`, the second half-kick (the
+    /// products of [`kick`](Self::kick)), the sleeping bookkeeping; `acc` is
+    /// left zeroed for the next step. With `drift_next` (sleeping off), the
+    /// next step's [`drift`](Self::drift) follows in the same pass, and force
+    /// and torque are not stored (the next contact pass overwrites them).
+    fn finish_fused(&mut self, g: Option<DVec3>, drift_next: bool) {
+        self.ensure_kick_factors();
+        let p = &mut self.particles;
+        let n = p.len();
+        let acc = &mut self.acc[..n];
+        let kf = &self.kick_factors[..n];
+        let (x, v, w, f, t, m, r) = (
+            &mut p.position[..n],
+            &mut p.velocity[..n],
+            &mut p.angular_velocity[..n],
+            &mut p.force[..n],
+            &mut p.torque[..n],
+            &p.mass[..n],
+            &p.radius[..n],
+        );
+        let total = |a: DVec3, m: f64| match g {
+            Some(g) => a + m * g,
+            None => a,
+        };
+        if drift_next {
+            let b = self.sim_box;
+            let dt = self.dt;
+            if self.kin.len() != n {
+                self.kin.resize(n, Kin::default());
+            }
+            let kin = &mut self.kin[..n];
+            let xr = &self.x_ref[..n];
+            let mut m4 = [0.0f64; 4];
+            for i in 0..n {
+                let [fa, ta] = std::mem::take(&mut acc[i]);
+                let fi = total(fa, m[i]);
+                let [qm, qi] = kf[i];
+                // Full-step velocities (the kick), then the next drift.
+                let v1 = v[i] + fi * qm;
+                let w1 = w[i] + ta * qi;
+                let dd = drift_one(
+                    &b,
+                    dt,
+                    kf[i],
+                    (v1, w1, fi, ta),
+                    (&mut x[i], &mut v[i], &mut w[i], &mut kin[i]),
+                    xr[i],
+                    r[i],
+                );
+                let slot = &mut m4[i & 3];
+                if dd > *slot {
+                    *slot = dd;
+                }
+            }
+            let d2 = m4[0].max(m4[1]).max(m4[2].max(m4[3]));
+            self.kin_fresh = true;
+            self.kin_stale = false;
+            self.max_disp2 = self.max_disp2.max(d2);
+            self.time += self.dt;
+            self.step += 1;
+        } else {
+            for i in 0..n {
+                let [fa, ta] = std::mem::take(&mut acc[i]);
+                let fi = total(fa, m[i]);
+                let [qm, qi] = kf[i];
+                (f[i], t[i]) = (fi, ta);
+                v[i] += fi * qm;
+                w[i] += ta * qi;
+            }
+            self.sleep_bookkeeping();
+        }
+        self.acc_zeroed = true;
     }
 
     /// Elastic energy stored in the normal springs (walls, and the pairs of the
@@ -1574,5 +1788,24 @@ impl<L: ContactLaw> Simulation<L> {
             }
         }
         e
+    }
+}
+
+/// What [`Simulation::contacts_forcings_kick`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Fused {
+    /// The step is complete (velocities at the full step).
+    Kicked,
+    /// The step is complete and the next step's drift is done too.
+    Drifted,
+}
+
+/// `Some(g)` when the forcings can be folded into the engine's own pass: none
+/// (`Some(None)`) or one uniform acceleration (`Some(Some(g))`).
+fn uniform_forcing(forcings: &[&mut dyn Forcing]) -> Option<Option<DVec3>> {
+    match forcings {
+        [] => Some(None),
+        [f] => f.uniform_acceleration().map(Some),
+        _ => None,
     }
 }

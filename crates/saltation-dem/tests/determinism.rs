@@ -1,7 +1,10 @@
 //! Bit-identical trajectories for 1, 2 and 16 rayon threads.
 
 use glam::DVec3;
-use saltation_dem::{Gravity, LinearSpringDashpot, SimBox, SimConfig, Simulation};
+use saltation_dem::{
+    Forcing, ForcingContext, Gravity, LinearSpringDashpot, ParticleView, SimBox, SimConfig,
+    Simulation,
+};
 
 mod common;
 use common::{D, Lattice, loose_sleep};
@@ -78,4 +81,59 @@ fn trajectories_with_sleeping_are_bit_identical_for_1_2_and_16_threads() {
     let one = run(1, true);
     assert_eq!(one, run(2, true), "1 vs 2 threads");
     assert_eq!(one, run(16, true), "1 vs 16 threads");
+}
+
+/// Gravity that does not declare itself a uniform acceleration, so that the
+/// engine calls it as any forcing (no fused pass).
+struct OpaqueGravity(Gravity);
+
+impl Forcing for OpaqueGravity {
+    fn apply(&mut self, ctx: &ForcingContext<'_>, p: &ParticleView<'_>, force: &mut [DVec3]) {
+        self.0.apply(ctx, p, force);
+    }
+    fn touches_non_awake(&self) -> bool {
+        false
+    }
+}
+
+/// State after 600 steps on one thread: `run` (fused passes), `step` with
+/// gravity (the folded m g and kick), or `step` with the opaque gravity.
+fn one_thread(sleep: bool, how: &str) -> (Vec<u64>, u64) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut sim = agitated_scene(sleep);
+        let mut g = Gravity::earth();
+        let mut opaque = OpaqueGravity(Gravity::earth());
+        match how {
+            "run" => {
+                // In pieces, so that `run` also restarts from a finished step.
+                sim.run(250, &mut [&mut g]);
+                sim.run(1, &mut [&mut g]);
+                sim.run(349, &mut [&mut g]);
+            }
+            "step" => (0..600).for_each(|_| sim.step(&mut [&mut g])),
+            _ => (0..600).for_each(|_| sim.step(&mut [&mut opaque])),
+        }
+        (common::state_bits(&sim), sim.rebuild_count())
+    })
+}
+
+#[test]
+fn run_and_folded_gravity_give_the_bits_of_unfused_steps() {
+    for sleep in [false, true] {
+        let (reference, rebuilds) = one_thread(sleep, "opaque");
+        assert!(
+            rebuilds > 3,
+            "{rebuilds} pair-list builds: too few to exercise rebuilds mid-run"
+        );
+        assert_eq!(
+            reference,
+            one_thread(sleep, "step").0,
+            "step, sleep {sleep}"
+        );
+        assert_eq!(reference, one_thread(sleep, "run").0, "run, sleep {sleep}");
+    }
 }
