@@ -387,13 +387,12 @@ pub(crate) struct PairLanes {
     pub rj: F,
 }
 
-/// Pairs per chunk of the dense loop ([`pair_chunk`]).
-pub(crate) const CHUNK: usize = 256;
-
-/// Bit `l` set when pair `l` is out of contact: [`pair_lanes`]'s own test,
+/// Bit `l` set when pair `l` is further apart than `margin`
+/// (`|d|² ≥ (r_i + r_j + margin)²`); with `margin = 0` this is
+/// [`pair_lanes`]'s own out-of-contact test (`r_i + r_j + 0` is `r_i + r_j`),
 /// on the positions and radii only.
 #[inline(always)]
-fn apart_bits(kin: &[Kin], pairs: &[[u32; 2]; LANES], pb: &Periodic) -> u32 {
+fn apart_bits(kin: &[Kin], pairs: &[[u32; 2]; LANES], pb: &Periodic, margin: f64) -> u32 {
     let a = [
         &kin[pairs[0][0] as usize],
         &kin[pairs[1][0] as usize],
@@ -412,8 +411,31 @@ fn apart_bits(kin: &[Kin], pairs: &[[u32; 2]; LANES], pb: &Periodic) -> u32 {
     d.x = min_image1(d.x, pb.lx, pb.hx);
     d.z = min_image1(d.z, pb.lz, pb.hz);
     let rs = F::new([a[0].r, a[1].r, a[2].r, a[3].r]) + F::new([c[0].r, c[1].r, c[2].r, c[3].r]);
+    let rs = if margin > 0.0 {
+        rs + F::splat(margin)
+    } else {
+        rs
+    };
     d.dot(d).simd_ge(rs * rs).to_bitmask()
 }
+
+/// Calls `f(batch, first, len)` for the batches of [`LANES`] pairs of a list,
+/// in order; a shorter last batch is padded with copies of its last pair.
+#[inline(always)]
+fn for_batches(pairs: &[[u32; 2]], mut f: impl FnMut(&[[u32; 2]; LANES], usize, usize)) {
+    let (p4, pt) = pairs.as_chunks::<LANES>();
+    for (b, p) in p4.iter().enumerate() {
+        f(p, b * LANES, LANES);
+    }
+    if !pt.is_empty() {
+        let t = pt.len();
+        let p: [[u32; 2]; LANES] = std::array::from_fn(|l| pt[l.min(t - 1)]);
+        f(&p, pairs.len() - t, t);
+    }
+}
+
+/// Pairs per chunk of the dense loop ([`pair_chunk`]).
+pub(crate) const CHUNK: usize = 256;
 
 /// Forces of up to [`CHUNK`] pairs, updating their histories. A cheap distance
 /// test first sorts out the pairs out of contact (their history becomes zero,
@@ -437,7 +459,7 @@ pub(crate) fn pair_chunk<L: ContactLaw>(
     hist: &mut [DVec3],
     pb: &Periodic,
     dt: f64,
-    mut sink: impl FnMut(&[usize; LANES], &PairLanes, usize),
+    sink: impl FnMut(&[usize; LANES], &PairLanes, usize),
 ) {
     let n = pairs.len();
     debug_assert!(n <= CHUNK && consts.len() == n && hist.len() == n);
@@ -450,42 +472,164 @@ pub(crate) fn pair_chunk<L: ContactLaw>(
             let apart = (bits >> l) & 1;
             idx[m] = (base + l) as u16;
             m += (apart ^ 1) as usize;
-            let keep = u64::from(apart).wrapping_sub(1);
-            *h = DVec3::new(
-                f64::from_bits(h.x.to_bits() & keep),
-                f64::from_bits(h.y.to_bits() & keep),
-                f64::from_bits(h.z.to_bits() & keep),
-            );
+            *h = keep_if_zero(apart, *h);
         }
     };
     let (h4, ht) = hist.as_chunks_mut::<LANES>();
     for (b, (p, h)) in p4.iter().zip(h4.iter_mut()).enumerate() {
-        push(apart_bits(kin, p, pb), b * LANES, h);
+        push(apart_bits(kin, p, pb, 0.0), b * LANES, h);
     }
     if !pt.is_empty() {
         let t = pt.len();
         let p: [[u32; 2]; LANES] = std::array::from_fn(|l| pt[l.min(t - 1)]);
-        push(apart_bits(kin, &p, pb), n - t, ht);
+        push(apart_bits(kin, &p, pb, 0.0), n - t, ht);
     }
+    touching_batches(
+        law,
+        kin,
+        pairs,
+        &idx[..m],
+        |l| l,
+        consts,
+        hist,
+        pb,
+        dt,
+        sink,
+    );
+}
+
+/// [`pair_chunk`] over a chunk of the near list: `pairs` are near-list
+/// entries, pair `l` of the chunk has its constants and history at
+/// `slot[l]` of `consts` and `hist` (the whole list's).
+#[inline(always)]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "hot inline kernel on plain slices"
+)]
+pub(crate) fn pair_chunk_near<L: ContactLaw>(
+    law: &L,
+    kin: &[Kin],
+    pairs: &[[u32; 2]],
+    slot: &[u32],
+    consts: &[L::PairConstants],
+    hist: &mut [DVec3],
+    pb: &Periodic,
+    dt: f64,
+    sink: impl FnMut(&[usize; LANES], &PairLanes, usize),
+) {
+    let n = pairs.len();
+    debug_assert!(n <= CHUNK && slot.len() == n);
+    let mut idx = [0u16; CHUNK + LANES];
+    let mut m = 0usize;
+    let (p4, pt) = pairs.as_chunks::<LANES>();
+    let (s4, st) = slot.as_chunks::<LANES>();
+    let mut push = |bits: u32, base: usize, ss: &[u32]| {
+        for (l, &q) in ss.iter().enumerate() {
+            let apart = (bits >> l) & 1;
+            idx[m] = (base + l) as u16;
+            m += (apart ^ 1) as usize;
+            let h = &mut hist[q as usize];
+            *h = keep_if_zero(apart, *h);
+        }
+    };
+    for (b, (p, s)) in p4.iter().zip(s4).enumerate() {
+        push(apart_bits(kin, p, pb, 0.0), b * LANES, s);
+    }
+    if !pt.is_empty() {
+        let t = pt.len();
+        let p: [[u32; 2]; LANES] = std::array::from_fn(|l| pt[l.min(t - 1)]);
+        push(apart_bits(kin, &p, pb, 0.0), n - t, st);
+    }
+    touching_batches(
+        law,
+        kin,
+        pairs,
+        &idx[..m],
+        |l| slot[l] as usize,
+        consts,
+        hist,
+        pb,
+        dt,
+        sink,
+    );
+}
+
+/// `h` when `apart == 0`, else zero (branch-free).
+#[inline(always)]
+fn keep_if_zero(apart: u32, h: DVec3) -> DVec3 {
+    let keep = u64::from(apart).wrapping_sub(1);
+    DVec3::new(
+        f64::from_bits(h.x.to_bits() & keep),
+        f64::from_bits(h.y.to_bits() & keep),
+        f64::from_bits(h.z.to_bits() & keep),
+    )
+}
+
+/// The touching pairs `idx` (indices into `pairs`, ascending) through
+/// [`pair_lanes`], [`LANES`] at a time; pair `l` has its constants and
+/// history at `slot(l)`.
+#[inline(always)]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "hot inline kernel on plain slices"
+)]
+fn touching_batches<L: ContactLaw>(
+    law: &L,
+    kin: &[Kin],
+    pairs: &[[u32; 2]],
+    idx: &[u16],
+    slot: impl Fn(usize) -> usize,
+    consts: &[L::PairConstants],
+    hist: &mut [DVec3],
+    pb: &Periodic,
+    dt: f64,
+    mut sink: impl FnMut(&[usize; LANES], &PairLanes, usize),
+) {
+    let m = idx.len();
     let mut s = 0;
     while s < m {
         let e = (s + LANES).min(m);
         let sel: [usize; LANES] = std::array::from_fn(|l| idx[(s + l).min(e - 1)] as usize);
+        let g: [usize; LANES] = std::array::from_fn(|l| slot(sel[l]));
         let p = [pairs[sel[0]], pairs[sel[1]], pairs[sel[2]], pairs[sel[3]]];
-        let k = [
-            consts[sel[0]],
-            consts[sel[1]],
-            consts[sel[2]],
-            consts[sel[3]],
-        ];
-        let mut h = [hist[sel[0]], hist[sel[1]], hist[sel[2]], hist[sel[3]]];
+        let k = [consts[g[0]], consts[g[1]], consts[g[2]], consts[g[3]]];
+        let mut h = [hist[g[0]], hist[g[1]], hist[g[2]], hist[g[3]]];
         let res = pair_lanes(law, kin, &p, &k, &mut h, pb, dt);
         for l in 0..e - s {
-            hist[sel[l]] = h[l];
+            hist[g[l]] = h[l];
         }
         sink(&sel, &res, e - s);
         s = e;
     }
+}
+
+/// The near list of `pairs` at the positions of `kin`: the indices (ascending)
+/// and the pairs closer than `margin` to contact (`|d| < r_i + r_j + margin`).
+/// The histories of the others are zeroed: they are out of contact, as
+/// [`pair_chunk`] would find them. While no grain has moved more than
+/// `margin / 2` since, a pair left out is still out of contact.
+pub(crate) fn near_filter(
+    kin: &[Kin],
+    pairs: &[[u32; 2]],
+    hist: &mut [DVec3],
+    pb: &Periodic,
+    margin: f64,
+    near_idx: &mut Vec<u32>,
+    near_pairs: &mut Vec<[u32; 2]>,
+) {
+    near_idx.clear();
+    near_pairs.clear();
+    for_batches(pairs, |p, base, t| {
+        let bits = apart_bits(kin, p, pb, margin);
+        for l in 0..t {
+            if (bits >> l) & 1 == 0 {
+                near_idx.push((base + l) as u32);
+                near_pairs.push(p[l]);
+            } else {
+                hist[base + l] = DVec3::ZERO;
+            }
+        }
+    });
 }
 
 #[cfg(test)]

@@ -6,10 +6,16 @@ use rayon::prelude::*;
 use crate::broad_phase::{BroadPhase, BroadPhaseKind};
 use crate::contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 use crate::forcing::{Forcing, ForcingContext, ParticleView};
-use crate::lanes::{CHUNK, Kin, PairForce, Periodic, pair_chunk, pair_one, pair_one_detail};
+use crate::lanes::{
+    CHUNK, Kin, LANES, PairForce, PairLanes, Periodic, near_filter, pair_chunk, pair_chunk_near,
+    pair_one, pair_one_detail,
+};
 use crate::particles::positive;
 use crate::rolling::{RollConst, RollingResistance};
 use crate::{DemError, Particles, SimBox, Status};
+
+/// Steps after which the near list is refiltered (and its margin reconsidered).
+const NEAR_MAX_AGE: u32 = 256;
 
 /// Hard lower limit of `tc / dt` (saltation_physics.md §4).
 pub const MIN_STEPS_PER_CONTACT: f64 = 8.0;
@@ -119,6 +125,18 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     kin_fresh: bool,
     /// `acc` holds zeros (left so by [`finish_fused`](Self::finish_fused)).
     acc_zeroed: bool,
+    /// The near list: indices (ascending) and pairs of the entries of `pairs`
+    /// closer than `near_margin` to contact at the last filter. The one-thread
+    /// all-awake pair pass tests only these while `near_valid` and no grain
+    /// can have moved `near_margin / 2` since (`near_travel`, a bound of the
+    /// distance any grain moved since the filter, below `0.45 near_margin`).
+    near_idx: Vec<u32>,
+    near_pairs: Vec<[u32; 2]>,
+    near_valid: bool,
+    near_margin: f64,
+    near_travel: f64,
+    /// Steps since the last filter.
+    near_age: u32,
     pair_mark: Vec<u32>,
     /// `[dt / (2 m), dt / (2 I)]` per particle: the factors `half_kick` computes.
     kick_factors: Vec<[f64; 2]>,
@@ -180,7 +198,7 @@ fn half_kick(v: &mut DVec3, w: &mut DVec3, f: DVec3, t: DVec3, m: f64, inertia: 
 /// [`half_kick`] forms), the move and wrap; stores the new position and
 /// velocities and the pair kernel's record, keeping the new values in registers
 /// (no reload of what was just stored). Returns the squared displacement since
-/// `xr`.
+/// `xr` and the squared speed of the move.
 #[inline(always)]
 fn drift_one(
     b: &SimBox,
@@ -190,14 +208,17 @@ fn drift_one(
     (xo, vo, wo, ko): (&mut DVec3, &mut DVec3, &mut DVec3, &mut Kin),
     xr: DVec3,
     r: f64,
-) -> f64 {
+) -> (f64, f64) {
     let [qm, qi] = kf;
     let vi = v + f * qm;
     let wi = w + t * qi;
     let xi = b.wrap(*xo + vi * dt);
     (*xo, *vo, *wo) = (xi, vi, wi);
     *ko = Kin::new(xi, r, vi, wi);
-    b.minimum_image(xi - xr).length_squared()
+    (
+        b.minimum_image(xi - xr).length_squared(),
+        vi.length_squared(),
+    )
 }
 
 /// Tangential-contact helper: forces of a wall contact on particle `i`.
@@ -335,6 +356,12 @@ impl<L: ContactLaw> Simulation<L> {
             kin_stale: true,
             kin_fresh: false,
             acc_zeroed: false,
+            near_idx: Vec::new(),
+            near_pairs: Vec::new(),
+            near_valid: false,
+            near_margin: skin / 64.0,
+            near_travel: 0.0,
+            near_age: 0,
             pair_mark: Vec::new(),
             acc: Vec::new(),
             kick_factors: Vec::new(),
@@ -774,6 +801,7 @@ impl<L: ContactLaw> Simulation<L> {
             b.minimum_image(*x - xr).length_squared()
         };
         let d2 = if sparse {
+            self.near_valid = false;
             let mut d2 = 0.0f64;
             for &i in &self.awake {
                 let i = i as usize;
@@ -813,8 +841,9 @@ impl<L: ContactLaw> Simulation<L> {
             // Four running maxima break the loop-carried dependency (max is exact,
             // so the result does not depend on the grouping).
             let mut m4 = [0.0f64; 4];
+            let mut s4 = [0.0f64; 4];
             for i in 0..n {
-                let dd = drift_one(
+                let (dd, ss) = drift_one(
                     &b,
                     dt,
                     kf[i],
@@ -827,12 +856,18 @@ impl<L: ContactLaw> Simulation<L> {
                 if dd > *slot {
                     *slot = dd;
                 }
+                let slot = &mut s4[i & 3];
+                if ss > *slot {
+                    *slot = ss;
+                }
             }
             let d2 = m4[0].max(m4[1]).max(m4[2].max(m4[3]));
+            self.note_travel(s4[0].max(s4[1]).max(s4[2].max(s4[3])));
             self.kin_fresh = true;
             self.kin_stale = false;
             d2
         } else {
+            self.near_valid = false;
             let all_awake = self.awake.len() == p.position.len();
             if self.kin.len() != p.position.len() {
                 self.kin.resize(p.position.len(), Kin::default());
@@ -874,6 +909,13 @@ impl<L: ContactLaw> Simulation<L> {
         self.max_disp2 = self.max_disp2.max(d2);
         self.time += self.dt;
         self.step += 1;
+    }
+
+    /// After a drift with largest squared speed `v2`: the bound of the
+    /// distance any grain moved since the near list was filtered.
+    fn note_travel(&mut self, v2: f64) {
+        self.near_travel += v2.sqrt() * self.dt;
+        self.near_age = self.near_age.saturating_add(1);
     }
 
     /// Rebuilds the pair list when some particle has moved more than half the
@@ -956,6 +998,7 @@ impl<L: ContactLaw> Simulation<L> {
         self.mark_wall_candidates();
         self.max_disp2 = 0.0;
         self.need_rebuild = false;
+        self.near_valid = false;
         self.pairs_at_ref = true;
         self.rebuilds += 1;
     }
@@ -1290,27 +1333,80 @@ impl<L: ContactLaw> Simulation<L> {
                     let (f, t) = walls(i, &mut self.wall_history[i]);
                     acc[i] = [f, t];
                 }
-                for ((prs, gcs), hs) in self
-                    .pairs
-                    .chunks(CHUNK)
-                    .zip(pair_const.chunks(CHUNK))
-                    .zip(self.history.chunks_mut(CHUNK))
+                // The near list, refiltered when it may have gone stale, and
+                // every NEAR_MAX_AGE steps; its margin adapts so that a filter
+                // (about one distance pass) lasts NEAR_MAX_AGE / 8 to NEAR_MAX_AGE steps.
+                let travel_limit = 0.45 * self.near_margin;
+                if !self.near_valid
+                    || self.near_travel > travel_limit
+                    || self.near_age >= NEAR_MAX_AGE
                 {
-                    pair_chunk(law, kin, prs, gcs, hs, &pb, dt, |qs, out, m| {
-                        // Touching pairs only, in pair order (the others add +0).
-                        let ci = out.c.scale(out.ri);
-                        let cj = out.c.scale(out.rj);
-                        for (l, &q) in qs.iter().enumerate().take(m) {
-                            let pr = prs[q];
-                            let f = out.f.lane(l);
-                            let ai = &mut acc[pr[0] as usize];
-                            ai[0] += f;
-                            ai[1] -= ci.lane(l);
-                            let aj = &mut acc[pr[1] as usize];
-                            aj[0] -= f;
-                            aj[1] -= cj.lane(l);
+                    if self.near_valid {
+                        if self.near_age < NEAR_MAX_AGE / 8 {
+                            self.near_margin = (2.0 * self.near_margin).min(0.5 * self.skin);
+                        } else if self.near_travel < 0.5 * travel_limit {
+                            self.near_margin = (0.5 * self.near_margin).max(self.skin / 65536.0);
                         }
-                    });
+                    }
+                    near_filter(
+                        kin,
+                        &self.pairs,
+                        &mut self.history,
+                        &pb,
+                        self.near_margin,
+                        &mut self.near_idx,
+                        &mut self.near_pairs,
+                    );
+                    self.near_valid = true;
+                    self.near_travel = 0.0;
+                    self.near_age = 0;
+                }
+                // Touching pairs only, in pair order (the others add +0).
+                let scatter = |prs: &[[u32; 2]], qs: &[usize; LANES], out: &PairLanes, m: usize| {
+                    let ci = out.c.scale(out.ri);
+                    let cj = out.c.scale(out.rj);
+                    for (l, &q) in qs.iter().enumerate().take(m) {
+                        let pr = prs[q];
+                        let f = out.f.lane(l);
+                        let ai = &mut acc[pr[0] as usize];
+                        ai[0] += f;
+                        ai[1] -= ci.lane(l);
+                        let aj = &mut acc[pr[1] as usize];
+                        aj[0] -= f;
+                        aj[1] -= cj.lane(l);
+                    }
+                };
+                let mut scatter = scatter;
+                if self.near_idx.len() * 10 < self.pairs.len() * 9 {
+                    for (prs, slots) in self
+                        .near_pairs
+                        .chunks(CHUNK)
+                        .zip(self.near_idx.chunks(CHUNK))
+                    {
+                        let hs = &mut self.history;
+                        pair_chunk_near(
+                            law,
+                            kin,
+                            prs,
+                            slots,
+                            pair_const,
+                            hs,
+                            &pb,
+                            dt,
+                            |qs, out, m| scatter(prs, qs, out, m),
+                        );
+                    }
+                } else {
+                    for ((prs, gcs), hs) in self
+                        .pairs
+                        .chunks(CHUNK)
+                        .zip(pair_const.chunks(CHUNK))
+                        .zip(self.history.chunks_mut(CHUNK))
+                    {
+                        pair_chunk(law, kin, prs, gcs, hs, &pb, dt, |qs, out, m| {
+                            scatter(prs, qs, out, m)
+                        });
+                    }
                 }
                 if keep_acc {
                     return true;
@@ -1717,6 +1813,7 @@ impl<L: ContactLaw> Simulation<L> {
             let kin = &mut self.kin[..n];
             let xr = &self.x_ref[..n];
             let mut m4 = [0.0f64; 4];
+            let mut s4 = [0.0f64; 4];
             for i in 0..n {
                 let [fa, ta] = std::mem::take(&mut acc[i]);
                 let fi = total(fa, m[i]);
@@ -1724,7 +1821,7 @@ impl<L: ContactLaw> Simulation<L> {
                 // Full-step velocities (the kick), then the next drift.
                 let v1 = v[i] + fi * qm;
                 let w1 = w[i] + ta * qi;
-                let dd = drift_one(
+                let (dd, ss) = drift_one(
                     &b,
                     dt,
                     kf[i],
@@ -1737,8 +1834,13 @@ impl<L: ContactLaw> Simulation<L> {
                 if dd > *slot {
                     *slot = dd;
                 }
+                let slot = &mut s4[i & 3];
+                if ss > *slot {
+                    *slot = ss;
+                }
             }
             let d2 = m4[0].max(m4[1]).max(m4[2].max(m4[3]));
+            self.note_travel(s4[0].max(s4[1]).max(s4[2].max(s4[3])));
             self.kin_fresh = true;
             self.kin_stale = false;
             self.max_disp2 = self.max_disp2.max(d2);
@@ -1807,5 +1909,105 @@ fn uniform_forcing(forcings: &[&mut dyn Forcing]) -> Option<Option<DVec3>> {
         [] => Some(None),
         [f] => f.uniform_acceleration().map(Some),
         _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Gravity, LinearSpringDashpot};
+    use rand::{RngExt, SeedableRng};
+
+    /// Two layers of grains on the bottom wall, each top grain resting on the
+    /// grain below it (tiny overlap), the top ones sliding sideways slowly: the
+    /// vertical pairs touch, most lateral pairs of the Verlet list are apart
+    /// and some of them close in and collide during the run.
+    fn stack() -> Simulation {
+        let d = 2e-4;
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let mut p = Particles::new();
+        let n = 10;
+        for ix in 0..n {
+            for iz in 0..n {
+                let (x, z) = ((ix as f64 + 0.5) * d, (iz as f64 + 0.5) * d);
+                let r0 = 0.5 * d * rng.random_range(0.9..1.0);
+                let r1 = 0.5 * d * rng.random_range(0.9..1.0);
+                p.push(DVec3::new(x, r0, z), r0, 2650.0).unwrap();
+                let j = p
+                    .push(DVec3::new(x, 2.0 * r0 + r1 - 1e-10, z), r1, 2650.0)
+                    .unwrap();
+                p.velocity_mut()[j] = DVec3::new(
+                    rng.random_range(-0.02..0.02),
+                    0.0,
+                    rng.random_range(-0.02..0.02),
+                );
+            }
+        }
+        let b = SimBox::new(n as f64 * d, 20.0 * d, n as f64 * d).unwrap();
+        let law = LinearSpringDashpot::new(500.0, 0.9, 0.5).unwrap();
+        Simulation::new(p, b, law, SimConfig::default()).unwrap()
+    }
+
+    fn bits(sim: &Simulation) -> Vec<u64> {
+        let p = sim.particles();
+        p.position()
+            .iter()
+            .chain(p.velocity())
+            .chain(p.angular_velocity())
+            .chain(p.force())
+            .chain(p.torque())
+            .chain(sim.contact_histories())
+            .flat_map(|v| v.to_array())
+            .map(f64::to_bits)
+            .collect()
+    }
+
+    #[test]
+    fn near_list_skips_pairs_apart_and_keeps_the_bits_of_the_full_list() {
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut sim = stack();
+                let mut g = Gravity::earth();
+                let (mut in_use, mut filters, mut new_contacts) = (0, 0, 0);
+                let touching = |s: &Simulation| {
+                    s.contact_histories()
+                        .iter()
+                        .filter(|h| **h != DVec3::ZERO)
+                        .count()
+                };
+                let mut last_touching = 0;
+                for _ in 0..2000 {
+                    sim.step(&mut [&mut g]);
+                    if sim.near_valid && sim.near_idx.len() < sim.pairs.len() {
+                        in_use += 1;
+                        if sim.near_age == 0 {
+                            filters += 1;
+                        }
+                    }
+                    let t = touching(&sim);
+                    new_contacts += t.saturating_sub(last_touching);
+                    last_touching = t;
+                }
+                (
+                    bits(&sim),
+                    in_use,
+                    filters,
+                    new_contacts,
+                    sim.rebuild_count(),
+                )
+            })
+        };
+        let (one, in_use, filters, new_contacts, rebuilds) = run(1);
+        assert!(in_use > 1500, "near list in use in {in_use} of 2000 steps");
+        assert!(filters > 5, "{filters} refilters");
+        assert!(new_contacts > 10, "{new_contacts} new contacts");
+        assert!(rebuilds > 1, "{rebuilds} pair-list builds");
+        let (two, in_use2, ..) = run(2);
+        assert_eq!(in_use2, 0, "the two-thread run uses the whole list");
+        assert_eq!(one, two, "near list (1 thread) vs whole list (2 threads)");
     }
 }
