@@ -92,6 +92,7 @@ fn min_image_scalar(d: f64, l: f64, h: f64) -> f64 {
 }
 
 /// The force of one pair (the scalar kernel), updating its history.
+#[cfg(test)]
 #[inline(always)]
 pub(crate) fn pair_one<L: ContactLaw>(
     law: &L,
@@ -446,6 +447,9 @@ pub(crate) const CHUNK: usize = 256;
 /// pair order. Each result equals the scalar kernel's, bit for bit; a pair out
 /// of contact has the force +0 there, so leaving it out of a sum changes no
 /// bit (a sum of finite terms started at +0 is never −0).
+///
+/// Pairs for which `inactive(pair)` holds (neither grain awake) are left
+/// alone: no call, history untouched.
 #[inline(always)]
 #[allow(
     clippy::too_many_arguments,
@@ -455,6 +459,7 @@ pub(crate) fn pair_chunk<L: ContactLaw>(
     law: &L,
     kin: &[Kin],
     pairs: &[[u32; 2]],
+    inactive: impl Fn(&[u32; 2]) -> bool,
     consts: &[L::PairConstants],
     hist: &mut [DVec3],
     pb: &Periodic,
@@ -469,10 +474,11 @@ pub(crate) fn pair_chunk<L: ContactLaw>(
     // Note the touching pairs; zero the histories of the others (branch-free).
     let mut push = |bits: u32, base: usize, hs: &mut [DVec3]| {
         for (l, h) in hs.iter_mut().enumerate() {
+            let off = u32::from(inactive(&pairs[base + l]));
             let apart = (bits >> l) & 1;
             idx[m] = (base + l) as u16;
-            m += (apart ^ 1) as usize;
-            *h = keep_if_zero(apart, *h);
+            m += ((apart | off) ^ 1) as usize;
+            *h = keep_if_zero(apart & (off ^ 1), *h);
         }
     };
     let (h4, ht) = hist.as_chunks_mut::<LANES>();
@@ -710,14 +716,24 @@ mod tests {
             .zip(hv[..m].chunks_mut(CHUNK))
             .enumerate()
         {
-            pair_chunk(law, &kin, p, k, h, &pb, 1e-7, |q, out, len| {
-                for l in 0..len {
-                    lanes[c * CHUNK + q[l]] = PairForce {
-                        f: out.f.lane(l),
-                        c: out.c.lane(l),
-                    };
-                }
-            });
+            pair_chunk(
+                law,
+                &kin,
+                p,
+                |_| false,
+                k,
+                h,
+                &pb,
+                1e-7,
+                |q, out, len| {
+                    for l in 0..len {
+                        lanes[c * CHUNK + q[l]] = PairForce {
+                            f: out.f.lane(l),
+                            c: out.c.lane(l),
+                        };
+                    }
+                },
+            );
         }
         let touching = scalar[..m].iter().filter(|f| f.f != DVec3::ZERO).count();
         assert!(

@@ -8,7 +8,7 @@ use crate::contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 use crate::forcing::{Forcing, ForcingContext, ParticleView};
 use crate::lanes::{
     CHUNK, Kin, LANES, PairForce, PairLanes, Periodic, near_filter, pair_chunk, pair_chunk_near,
-    pair_one, pair_one_detail,
+    pair_one_detail,
 };
 use crate::particles::positive;
 use crate::rolling::{RollConst, RollingResistance};
@@ -161,6 +161,8 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub(crate) sleep_count: Vec<u32>,
     awake: Vec<u32>,
     active_pairs: Vec<u32>,
+    /// The pairs of `active_pairs`, in its order.
+    active_list: Vec<[u32; 2]>,
     n_asleep: usize,
     n_fixed: usize,
     /// The awake set must be recounted from the statuses (external change).
@@ -376,6 +378,7 @@ impl<L: ContactLaw> Simulation<L> {
             primed: false,
             awake: Vec::new(),
             active_pairs: Vec::new(),
+            active_list: Vec::new(),
             n_asleep: 0,
             n_fixed: 0,
             sets_dirty: true,
@@ -754,6 +757,10 @@ impl<L: ContactLaw> Simulation<L> {
                 }
             }
         }
+        self.active_list.clear();
+        let pairs = &self.pairs;
+        self.active_list
+            .extend(self.active_pairs.iter().map(|&q| pairs[q as usize]));
     }
 
     /// Brings `kick_factors` up to date with the particle arrays.
@@ -818,13 +825,20 @@ impl<L: ContactLaw> Simulation<L> {
                 d2 = d2.max(d);
             }
             d2
-        } else if rayon::current_num_threads() == 1 && self.awake.len() == p.position.len() {
-            // One thread, everyone awake: a plain zipped loop (same arithmetic per
-            // particle) that also packs the pair kernel's kinematics.
+        } else if rayon::current_num_threads() == 1 {
+            // One thread, many awake: a plain zipped loop (same arithmetic per
+            // particle) that also packs the pair kernel's kinematics. The
+            // records of the others stay current (they do not move), once packed.
             let n = p.position.len();
-            if self.kin.len() != n {
+            let all_awake = self.awake.len() == n;
+            if self.kin.len() != n || (self.kin_stale && !all_awake) {
                 self.kin.resize(n, Kin::default());
+                let (x, r, v, w) = (&p.position, &p.radius, &p.velocity, &p.angular_velocity);
+                for (i, k) in self.kin.iter_mut().enumerate() {
+                    *k = Kin::new(x[i], r[i], v[i], w[i]);
+                }
             }
+            let st = &p.status[..n];
             let kf = &self.kick_factors[..n];
             let (x, v, w) = (
                 &mut p.position[..n],
@@ -843,6 +857,9 @@ impl<L: ContactLaw> Simulation<L> {
             let mut m4 = [0.0f64; 4];
             let mut s4 = [0.0f64; 4];
             for i in 0..n {
+                if !(all_awake || st[i].is_awake()) {
+                    continue;
+                }
                 let (dd, ss) = drift_one(
                     &b,
                     dt,
@@ -1153,8 +1170,8 @@ impl<L: ContactLaw> Simulation<L> {
         let pack = |i: usize| Kin::new(pos[i], rad[i], vel[i], ang[i]);
         let fresh = std::mem::take(&mut self.kin_fresh);
         let all_awake = self.awake.len() == n_particles;
-        if all_awake && fresh && !self.kin_stale && self.kin.len() == n_particles {
-            // The all-awake drift packed the records already.
+        if fresh && !self.kin_stale && self.kin.len() == n_particles {
+            // The one-thread drift packed the records already.
         } else if self.kin_stale
             || self.kin.len() != n_particles
             || self.awake.len() * 4 >= n_particles
@@ -1174,9 +1191,6 @@ impl<L: ContactLaw> Simulation<L> {
         let (lx, lz) = (b.lx(), b.lz());
         let (hx, hz) = (0.5 * lx, 0.5 * lz);
         let pb = Periodic { lx, lz, hx, hz };
-        let pair_kernel = |pr: &[u32; 2], gc: &L::PairConstants, h: &mut DVec3| -> PairForce {
-            pair_one(law, kin, pr, gc, h, &pb, dt)
-        };
         let ly = b.ly();
         let top = b.top_wall();
         // Wall forces on particle i.
@@ -1403,9 +1417,17 @@ impl<L: ContactLaw> Simulation<L> {
                         .zip(pair_const.chunks(CHUNK))
                         .zip(self.history.chunks_mut(CHUNK))
                     {
-                        pair_chunk(law, kin, prs, gcs, hs, &pb, dt, |qs, out, m| {
-                            scatter(prs, qs, out, m)
-                        });
+                        pair_chunk(
+                            law,
+                            kin,
+                            prs,
+                            |_| false,
+                            gcs,
+                            hs,
+                            &pb,
+                            dt,
+                            |qs, out, m| scatter(prs, qs, out, m),
+                        );
                     }
                 }
                 if keep_acc {
@@ -1415,67 +1437,93 @@ impl<L: ContactLaw> Simulation<L> {
                     (*f, *t) = (a[0], a[1]);
                 }
             } else {
+                // Sums in `acc`, which is zero outside the awake grains' entries.
+                let acc = &mut self.acc;
+                if !(self.acc_zeroed && acc.len() == n_particles) {
+                    acc.clear();
+                    acc.resize(n_particles, [DVec3::ZERO; 2]);
+                }
+                self.acc_zeroed = false;
                 for &i in &self.awake {
                     let i = i as usize;
-                    (force[i], torque[i]) = if self.wall_candidate[i] {
-                        walls(i, &mut self.wall_history[i])
-                    } else {
-                        (DVec3::ZERO, DVec3::ZERO)
-                    };
-                }
-                for &q in &self.active_pairs {
-                    let q = q as usize;
-                    let pr = &self.pairs[q];
-                    let pf = pair_kernel(pr, &pair_const[q], &mut self.history[q]);
-                    let (i, j) = (pr[0] as usize, pr[1] as usize);
-                    if st[i].is_awake() {
-                        force[i] += pf.f;
-                        torque[i] -= rad[i] * pf.c;
-                    }
-                    if st[j].is_awake() {
-                        force[j] -= pf.f;
-                        torque[j] -= rad[j] * pf.c;
+                    if self.wall_candidate[i] {
+                        let (f, t) = walls(i, &mut self.wall_history[i]);
+                        acc[i] = [f, t];
                     }
                 }
+                // The active pairs LANES at a time (SIMD), each added to its
+                // awake grains in active-list order (pair order when many are
+                // awake): the sums of the scalar kernel, bit for bit.
+                for (prs, slots) in self
+                    .active_list
+                    .chunks(CHUNK)
+                    .zip(self.active_pairs.chunks(CHUNK))
+                {
+                    let hs = &mut self.history;
+                    pair_chunk_near(
+                        law,
+                        kin,
+                        prs,
+                        slots,
+                        pair_const,
+                        hs,
+                        &pb,
+                        dt,
+                        |qs, out, m| {
+                            let ci = out.c.scale(out.ri);
+                            let cj = out.c.scale(out.rj);
+                            for (l, &q) in qs.iter().enumerate().take(m) {
+                                let [i, j] = prs[q].map(|k| k as usize);
+                                let f = out.f.lane(l);
+                                if st[i].is_awake() {
+                                    let ai = &mut acc[i];
+                                    ai[0] += f;
+                                    ai[1] -= ci.lane(l);
+                                }
+                                if st[j].is_awake() {
+                                    let aj = &mut acc[j];
+                                    aj[0] -= f;
+                                    aj[1] -= cj.lane(l);
+                                }
+                            }
+                        },
+                    );
+                }
+                if keep_acc {
+                    return true;
+                }
+                for &i in &self.awake {
+                    let i = i as usize;
+                    [force[i], torque[i]] = std::mem::take(&mut acc[i]);
+                }
+                self.acc_zeroed = true;
             }
             return false;
         }
-        if all_awake {
-            // Per-pair forces, touching pairs LANES at a time (SIMD); bit-identical
-            // per pair to the scalar kernel and to the serial path.
-            (
-                self.pairs.par_chunks(CHUNK),
-                pair_const.par_chunks(CHUNK),
-                self.history.par_chunks_mut(CHUNK),
-                self.pair_force.par_chunks_mut(CHUNK),
-            )
-                .into_par_iter()
-                .for_each(|(prs, gcs, hs, outs)| {
-                    outs.fill(PairForce::default());
-                    pair_chunk(law, kin, prs, gcs, hs, &pb, dt, |qs, out, m| {
-                        for (l, &q) in qs.iter().enumerate().take(m) {
-                            outs[q] = PairForce {
-                                f: out.f.lane(l),
-                                c: out.c.lane(l),
-                            };
-                        }
-                    });
-                });
-        } else {
-            (
-                self.pairs.par_iter(),
-                pair_const.par_iter(),
-                self.history.par_iter_mut(),
-                self.pair_force.par_iter_mut(),
-            )
-                .into_par_iter()
-                .with_min_len(512)
-                .for_each(|(pr, gc, h, out)| {
-                    if st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake() {
-                        *out = pair_kernel(pr, gc, h);
+        // Per-pair forces, touching pairs LANES at a time (SIMD), pairs with no
+        // awake grain left alone; bit-identical per pair to the scalar kernel
+        // and to the serial path.
+        let inactive = |pr: &[u32; 2]| {
+            !(all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake())
+        };
+        (
+            self.pairs.par_chunks(CHUNK),
+            pair_const.par_chunks(CHUNK),
+            self.history.par_chunks_mut(CHUNK),
+            self.pair_force.par_chunks_mut(CHUNK),
+        )
+            .into_par_iter()
+            .for_each(|(prs, gcs, hs, outs)| {
+                outs.fill(PairForce::default());
+                pair_chunk(law, kin, prs, inactive, gcs, hs, &pb, dt, |qs, out, m| {
+                    for (l, &q) in qs.iter().enumerate().take(m) {
+                        outs[q] = PairForce {
+                            f: out.f.lane(l),
+                            c: out.c.lane(l),
+                        };
                     }
                 });
-        }
+            });
         // Gather per particle: walls first, then pairs in pair-list order.
         let pf = &self.pair_force;
         let (off, ent) = (&self.csr_offset, &self.csr_entry);
@@ -1763,7 +1811,9 @@ impl<L: ContactLaw> Simulation<L> {
         match uniform_forcing(forcings) {
             Some(g) => {
                 if self.contacts_inner(true) {
-                    let drift = drift_next && self.sleep.is_none();
+                    let drift = drift_next
+                        && self.sleep.is_none()
+                        && self.awake.len() == self.particles.len();
                     self.finish_fused(g, drift);
                     return if drift { Fused::Drifted } else { Fused::Kicked };
                 }
@@ -1779,7 +1829,7 @@ impl<L: ContactLaw> Simulation<L> {
     }
 
     /// After [`contacts_inner`](Self::contacts_inner) left the contact sums
-    /// in `acc` (one thread, all awake): `force = acc + m g` (the forcing's
+    /// in `acc` (one thread or few awake): `force = acc + m g` (the forcing's
     /// own product and sum), `torque = acc`, the second half-kick (the
     /// products of [`kick`](Self::kick)), the sleeping bookkeeping; `acc` is
     /// left zeroed for the next step. With `drift_next` (sleeping off), the
@@ -1847,15 +1897,57 @@ impl<L: ContactLaw> Simulation<L> {
             self.time += self.dt;
             self.step += 1;
         } else {
-            for i in 0..n {
+            // The awake grains (the others' sums are zero and stay so): from
+            // the awake list when few are awake, else by status; then the
+            // sleeping bookkeeping of `sleep_bookkeeping`, in the same order.
+            let (awake, st) = (&self.awake, &mut p.status[..n]);
+            let (sleep_count, kin, changes) = (
+                &mut self.sleep_count,
+                &mut self.kin,
+                &mut self.status_changes,
+            );
+            let all_awake = awake.len() == n;
+            let sparse = awake.len() * 4 < n;
+            let sleep = self.sleep;
+            let (v2, a2) = sleep.map_or((0.0, 0.0), |sc| {
+                (sc.speed * sc.speed, sc.acceleration * sc.acceleration)
+            });
+            #[allow(
+                clippy::needless_range_loop,
+                reason = "one loop over the awake list or over all grains"
+            )]
+            for k in 0..if sparse { awake.len() } else { n } {
+                let i = if sparse { awake[k] as usize } else { k };
+                if !(sparse || all_awake || st[i].is_awake()) {
+                    continue;
+                }
                 let [fa, ta] = std::mem::take(&mut acc[i]);
                 let fi = total(fa, m[i]);
                 let [qm, qi] = kf[i];
-                (f[i], t[i]) = (fi, ta);
-                v[i] += fi * qm;
-                w[i] += ta * qi;
+                let vi = v[i] + fi * qm;
+                let wi = w[i] + ta * qi;
+                (f[i], t[i], v[i], w[i]) = (fi, ta, vi, wi);
+                let Some(sc) = sleep else { continue };
+                let (ri, mi) = (r[i], m[i]);
+                let quiet = vi.length_squared() < v2
+                    && wi.length_squared() * ri * ri < v2
+                    && fi.length_squared() < a2 * mi * mi;
+                if quiet {
+                    sleep_count[i] += 1;
+                    if sleep_count[i] >= sc.steps {
+                        st[i] = Status::Asleep;
+                        (v[i], w[i], f[i], t[i]) =
+                            (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+                        if let Some(k) = kin.get_mut(i) {
+                            k.v = DVec3::ZERO;
+                            k.w = DVec3::ZERO;
+                        }
+                        changes.push(i as u32);
+                    }
+                } else {
+                    sleep_count[i] = 0;
+                }
             }
-            self.sleep_bookkeeping();
         }
         self.acc_zeroed = true;
     }
