@@ -48,6 +48,9 @@ struct Args {
     /// With --sleep: damping rate (1/s) of the settling phase.
     #[arg(long, default_value_t = 1e5)]
     settle_damping: f64,
+    /// Time a loop of `step` instead of `run` (no pass fused across steps).
+    #[arg(long)]
+    step_loop: bool,
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
@@ -127,7 +130,13 @@ fn run(
     let cpu0 = process_cpu_seconds();
     let t0 = Instant::now();
     // `run` = `steps` calls of `step`, bit for bit (it fuses passes where it can).
-    sim.run(args.steps, &mut [&mut g]);
+    if args.step_loop {
+        for _ in 0..args.steps {
+            sim.step(&mut [&mut g]);
+        }
+    } else {
+        sim.run(args.steps, &mut [&mut g]);
+    }
     let wall = t0.elapsed().as_secs_f64();
     let cpu = process_cpu_seconds().zip(cpu0).map(|(a, b)| a - b);
     let n = sim.particles().len();
@@ -143,6 +152,7 @@ fn run(
         "dt": dt,
         "broad_phase": args.broad_phase,
         "sleep": args.sleep,
+        "step_loop": args.step_loop,
         "awake_at_end": awake,
         "rebuilds": sim.rebuild_count() - rebuilds0,
         "pairs": sim.pairs().len(),

@@ -504,8 +504,8 @@ pub(crate) fn pair_chunk<L: ContactLaw>(
     );
 }
 
-/// [`pair_chunk`] over a chunk of the near list: `pairs` are near-list
-/// entries, pair `l` of the chunk has its constants and history at
+/// [`pair_chunk`] over a chunk of a sublist of the pair list (the near list,
+/// the active pairs): pair `l` of the chunk has its constants and history at
 /// `slot[l]` of `consts` and `hist` (the whole list's).
 #[inline(always)]
 #[allow(
@@ -517,6 +517,7 @@ pub(crate) fn pair_chunk_near<L: ContactLaw>(
     kin: &[Kin],
     pairs: &[[u32; 2]],
     slot: &[u32],
+    inactive: impl Fn(&[u32; 2]) -> bool,
     consts: &[L::PairConstants],
     hist: &mut [DVec3],
     pb: &Periodic,
@@ -531,11 +532,12 @@ pub(crate) fn pair_chunk_near<L: ContactLaw>(
     let (s4, st) = slot.as_chunks::<LANES>();
     let mut push = |bits: u32, base: usize, ss: &[u32]| {
         for (l, &q) in ss.iter().enumerate() {
+            let off = u32::from(inactive(&pairs[base + l]));
             let apart = (bits >> l) & 1;
             idx[m] = (base + l) as u16;
-            m += (apart ^ 1) as usize;
+            m += ((apart | off) ^ 1) as usize;
             let h = &mut hist[q as usize];
-            *h = keep_if_zero(apart, *h);
+            *h = keep_if_zero(apart & (off ^ 1), *h);
         }
     };
     for (b, (p, s)) in p4.iter().zip(s4).enumerate() {
@@ -610,14 +612,15 @@ fn touching_batches<L: ContactLaw>(
 }
 
 /// The near list of `pairs` at the positions of `kin`: the indices (ascending)
-/// and the pairs closer than `margin` to contact (`|d| < r_i + r_j + margin`).
-/// The histories of the others are zeroed: they are out of contact, as
-/// [`pair_chunk`] would find them. While no grain has moved more than
-/// `margin / 2` since, a pair left out is still out of contact.
+/// and the pairs that are closer than `margin` to contact
+/// (`|d| < r_i + r_j + margin`) or hold a tangential history other than +0.
+/// A pair left out is out of contact with the history the kernel would give
+/// it (+0), and stays out of contact while no grain has moved `margin / 2`,
+/// whatever the statuses: leaving it out changes no bit.
 pub(crate) fn near_filter(
     kin: &[Kin],
     pairs: &[[u32; 2]],
-    hist: &mut [DVec3],
+    hist: &[DVec3],
     pb: &Periodic,
     margin: f64,
     near_idx: &mut Vec<u32>,
@@ -628,11 +631,11 @@ pub(crate) fn near_filter(
     for_batches(pairs, |p, base, t| {
         let bits = apart_bits(kin, p, pb, margin);
         for l in 0..t {
-            if (bits >> l) & 1 == 0 {
+            let h = hist[base + l];
+            let zero = (h.x.to_bits() | h.y.to_bits() | h.z.to_bits()) == 0;
+            if (bits >> l) & 1 == 0 || !zero {
                 near_idx.push((base + l) as u32);
                 near_pairs.push(p[l]);
-            } else {
-                hist[base + l] = DVec3::ZERO;
             }
         }
     });

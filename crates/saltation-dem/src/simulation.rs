@@ -1331,22 +1331,30 @@ impl<L: ContactLaw> Simulation<L> {
         }
         let serial = rayon::current_num_threads() == 1 || self.awake.len() * 4 < n_particles;
         if serial {
-            // Walls, then pairs in pair-list order, scattered to both particles: per
-            // particle this is the same sequence of additions as the parallel gather.
-            if all_awake {
-                // Walls of the wall candidates, then the pairs LANES at a time
-                // (SIMD), scattered in pair-list order.
-                let acc = &mut self.acc;
-                if !(self.acc_zeroed && acc.len() == n_particles) {
-                    acc.clear();
-                    acc.resize(n_particles, [DVec3::ZERO; 2]);
-                }
-                self.acc_zeroed = false;
-                for &i in &self.wall_candidates {
-                    let i = i as usize;
+            // Walls, then pairs in pair order (in the active list's order when
+            // few are awake), added to their awake grains: per particle the same
+            // sequence of additions as the parallel gather. Sums in `acc`,
+            // which is zero outside the awake grains' entries between steps.
+            let sparse = self.awake.len() * 4 < n_particles;
+            let acc = &mut self.acc;
+            if !(self.acc_zeroed && acc.len() == n_particles) {
+                acc.clear();
+                acc.resize(n_particles, [DVec3::ZERO; 2]);
+            }
+            self.acc_zeroed = false;
+            let wall_candidates = if all_awake {
+                &self.wall_candidates
+            } else {
+                &self.awake
+            };
+            for &i in wall_candidates {
+                let i = i as usize;
+                if self.wall_candidate[i] {
                     let (f, t) = walls(i, &mut self.wall_history[i]);
                     acc[i] = [f, t];
                 }
+            }
+            if !sparse {
                 // The near list, refiltered when it may have gone stale, and
                 // every NEAR_MAX_AGE steps; its margin adapts so that a filter
                 // (about one distance pass) lasts NEAR_MAX_AGE / 8 to NEAR_MAX_AGE steps.
@@ -1365,7 +1373,7 @@ impl<L: ContactLaw> Simulation<L> {
                     near_filter(
                         kin,
                         &self.pairs,
-                        &mut self.history,
+                        &self.history,
                         &pb,
                         self.near_margin,
                         &mut self.near_idx,
@@ -1375,129 +1383,104 @@ impl<L: ContactLaw> Simulation<L> {
                     self.near_travel = 0.0;
                     self.near_age = 0;
                 }
-                // Touching pairs only, in pair order (the others add +0).
-                let scatter = |prs: &[[u32; 2]], qs: &[usize; LANES], out: &PairLanes, m: usize| {
-                    let ci = out.c.scale(out.ri);
-                    let cj = out.c.scale(out.rj);
-                    for (l, &q) in qs.iter().enumerate().take(m) {
-                        let pr = prs[q];
-                        let f = out.f.lane(l);
-                        let ai = &mut acc[pr[0] as usize];
+            }
+            // Touching pairs only (the others add +0), to their awake grains.
+            let mut scatter = |prs: &[[u32; 2]], qs: &[usize; LANES], out: &PairLanes, m: usize| {
+                let ci = out.c.scale(out.ri);
+                let cj = out.c.scale(out.rj);
+                for (l, &q) in qs.iter().enumerate().take(m) {
+                    let [i, j] = prs[q].map(|k| k as usize);
+                    let f = out.f.lane(l);
+                    if all_awake || st[i].is_awake() {
+                        let ai = &mut acc[i];
                         ai[0] += f;
                         ai[1] -= ci.lane(l);
-                        let aj = &mut acc[pr[1] as usize];
+                    }
+                    if all_awake || st[j].is_awake() {
+                        let aj = &mut acc[j];
                         aj[0] -= f;
                         aj[1] -= cj.lane(l);
                     }
-                };
-                let mut scatter = scatter;
-                if self.near_idx.len() * 10 < self.pairs.len() * 9 {
-                    for (prs, slots) in self
-                        .near_pairs
-                        .chunks(CHUNK)
-                        .zip(self.near_idx.chunks(CHUNK))
-                    {
-                        let hs = &mut self.history;
-                        pair_chunk_near(
-                            law,
-                            kin,
-                            prs,
-                            slots,
-                            pair_const,
-                            hs,
-                            &pb,
-                            dt,
-                            |qs, out, m| scatter(prs, qs, out, m),
-                        );
-                    }
-                } else {
-                    for ((prs, gcs), hs) in self
-                        .pairs
-                        .chunks(CHUNK)
-                        .zip(pair_const.chunks(CHUNK))
-                        .zip(self.history.chunks_mut(CHUNK))
-                    {
-                        pair_chunk(
-                            law,
-                            kin,
-                            prs,
-                            |_| false,
-                            gcs,
-                            hs,
-                            &pb,
-                            dt,
-                            |qs, out, m| scatter(prs, qs, out, m),
-                        );
-                    }
                 }
-                if keep_acc {
-                    return true;
-                }
-                for ((f, t), a) in force.iter_mut().zip(torque.iter_mut()).zip(acc.iter()) {
-                    (*f, *t) = (a[0], a[1]);
-                }
-            } else {
-                // Sums in `acc`, which is zero outside the awake grains' entries.
-                let acc = &mut self.acc;
-                if !(self.acc_zeroed && acc.len() == n_particles) {
-                    acc.clear();
-                    acc.resize(n_particles, [DVec3::ZERO; 2]);
-                }
-                self.acc_zeroed = false;
-                for &i in &self.awake {
-                    let i = i as usize;
-                    if self.wall_candidate[i] {
-                        let (f, t) = walls(i, &mut self.wall_history[i]);
-                        acc[i] = [f, t];
-                    }
-                }
-                // The active pairs LANES at a time (SIMD), each added to its
-                // awake grains in active-list order (pair order when many are
-                // awake): the sums of the scalar kernel, bit for bit.
+            };
+            let inactive = |pr: &[u32; 2]| {
+                !(all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake())
+            };
+            let hs = &mut self.history;
+            if !sparse && self.near_idx.len() * 10 < self.pairs.len() * 9 {
+                // The near list (pair order), pairs with no awake grain left alone.
                 for (prs, slots) in self
-                    .active_list
+                    .near_pairs
                     .chunks(CHUNK)
-                    .zip(self.active_pairs.chunks(CHUNK))
+                    .zip(self.near_idx.chunks(CHUNK))
                 {
-                    let hs = &mut self.history;
                     pair_chunk_near(
                         law,
                         kin,
                         prs,
                         slots,
+                        inactive,
                         pair_const,
                         hs,
                         &pb,
                         dt,
-                        |qs, out, m| {
-                            let ci = out.c.scale(out.ri);
-                            let cj = out.c.scale(out.rj);
-                            for (l, &q) in qs.iter().enumerate().take(m) {
-                                let [i, j] = prs[q].map(|k| k as usize);
-                                let f = out.f.lane(l);
-                                if st[i].is_awake() {
-                                    let ai = &mut acc[i];
-                                    ai[0] += f;
-                                    ai[1] -= ci.lane(l);
-                                }
-                                if st[j].is_awake() {
-                                    let aj = &mut acc[j];
-                                    aj[0] -= f;
-                                    aj[1] -= cj.lane(l);
-                                }
-                            }
-                        },
+                        |qs, out, m| scatter(prs, qs, out, m),
                     );
                 }
-                if keep_acc {
-                    return true;
+            } else if all_awake {
+                for ((prs, gcs), hs) in self
+                    .pairs
+                    .chunks(CHUNK)
+                    .zip(pair_const.chunks(CHUNK))
+                    .zip(hs.chunks_mut(CHUNK))
+                {
+                    pair_chunk(
+                        law,
+                        kin,
+                        prs,
+                        |_| false,
+                        gcs,
+                        hs,
+                        &pb,
+                        dt,
+                        |qs, out, m| scatter(prs, qs, out, m),
+                    );
                 }
+            } else {
+                // The active pairs (pair order when many are awake).
+                for (prs, slots) in self
+                    .active_list
+                    .chunks(CHUNK)
+                    .zip(self.active_pairs.chunks(CHUNK))
+                {
+                    pair_chunk_near(
+                        law,
+                        kin,
+                        prs,
+                        slots,
+                        |_| false,
+                        pair_const,
+                        hs,
+                        &pb,
+                        dt,
+                        |qs, out, m| scatter(prs, qs, out, m),
+                    );
+                }
+            }
+            if keep_acc {
+                return true;
+            }
+            if all_awake {
+                for ((f, t), a) in force.iter_mut().zip(torque.iter_mut()).zip(acc.iter_mut()) {
+                    [*f, *t] = std::mem::take(a);
+                }
+            } else {
                 for &i in &self.awake {
                     let i = i as usize;
                     [force[i], torque[i]] = std::mem::take(&mut acc[i]);
                 }
-                self.acc_zeroed = true;
             }
+            self.acc_zeroed = true;
             return false;
         }
         // Per-pair forces, touching pairs LANES at a time (SIMD), pairs with no
@@ -2014,7 +1997,7 @@ mod tests {
     /// grain below it (tiny overlap), the top ones sliding sideways slowly: the
     /// vertical pairs touch, most lateral pairs of the Verlet list are apart
     /// and some of them close in and collide during the run.
-    fn stack() -> Simulation {
+    fn stack(sleep: bool) -> Simulation {
         let d = 2e-4;
         let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
         let mut p = Particles::new();
@@ -2037,7 +2020,19 @@ mod tests {
         }
         let b = SimBox::new(n as f64 * d, 20.0 * d, n as f64 * d).unwrap();
         let law = LinearSpringDashpot::new(500.0, 0.9, 0.5).unwrap();
-        Simulation::new(p, b, law, SimConfig::default()).unwrap()
+        // With sleeping on, thresholds that put the bottom layer to sleep
+        // and keep the sliding top grains awake.
+        let sleep = sleep.then_some(SleepConfig {
+            speed: 1e-3,
+            acceleration: 50.0,
+            steps: 20,
+            ..SleepConfig::default()
+        });
+        let config = SimConfig {
+            sleep,
+            ..SimConfig::default()
+        };
+        Simulation::new(p, b, law, config).unwrap()
     }
 
     fn bits(sim: &Simulation) -> Vec<u64> {
@@ -2054,52 +2049,56 @@ mod tests {
             .collect()
     }
 
+    /// State bits, steps with the near list in use, refilters, contacts
+    /// formed, pair-list builds, steps with a partly asleep bed (a quarter
+    /// or more awake) of 2000 steps of the stack on `threads` threads.
+    fn near_run(threads: usize, sleep: bool) -> (Vec<u64>, [usize; 5]) {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sim = stack(sleep);
+            let mut g = Gravity::earth();
+            let mut c = [0usize; 5];
+            let touching = |s: &Simulation| {
+                s.contact_histories()
+                    .iter()
+                    .filter(|h| **h != DVec3::ZERO)
+                    .count()
+            };
+            let mut last_touching = 0;
+            for _ in 0..2000 {
+                sim.step(&mut [&mut g]);
+                if sim.near_valid && sim.near_idx.len() < sim.pairs.len() {
+                    c[0] += 1;
+                    c[1] += usize::from(sim.near_age == 0);
+                }
+                let t = touching(&sim);
+                c[2] += t.saturating_sub(last_touching);
+                last_touching = t;
+                let (awake, n) = (sim.awake().len(), sim.particles().len());
+                c[4] += usize::from(awake < n && 4 * awake >= n);
+            }
+            c[3] = sim.rebuild_count() as usize;
+            (bits(&sim), c)
+        })
+    }
+
     #[test]
     fn near_list_skips_pairs_apart_and_keeps_the_bits_of_the_full_list() {
-        let run = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| {
-                let mut sim = stack();
-                let mut g = Gravity::earth();
-                let (mut in_use, mut filters, mut new_contacts) = (0, 0, 0);
-                let touching = |s: &Simulation| {
-                    s.contact_histories()
-                        .iter()
-                        .filter(|h| **h != DVec3::ZERO)
-                        .count()
-                };
-                let mut last_touching = 0;
-                for _ in 0..2000 {
-                    sim.step(&mut [&mut g]);
-                    if sim.near_valid && sim.near_idx.len() < sim.pairs.len() {
-                        in_use += 1;
-                        if sim.near_age == 0 {
-                            filters += 1;
-                        }
-                    }
-                    let t = touching(&sim);
-                    new_contacts += t.saturating_sub(last_touching);
-                    last_touching = t;
-                }
-                (
-                    bits(&sim),
-                    in_use,
-                    filters,
-                    new_contacts,
-                    sim.rebuild_count(),
-                )
-            })
-        };
-        let (one, in_use, filters, new_contacts, rebuilds) = run(1);
-        assert!(in_use > 1500, "near list in use in {in_use} of 2000 steps");
-        assert!(filters > 5, "{filters} refilters");
-        assert!(new_contacts > 10, "{new_contacts} new contacts");
-        assert!(rebuilds > 1, "{rebuilds} pair-list builds");
-        let (two, in_use2, ..) = run(2);
-        assert_eq!(in_use2, 0, "the two-thread run uses the whole list");
-        assert_eq!(one, two, "near list (1 thread) vs whole list (2 threads)");
+        for sleep in [false, true] {
+            let (one, [in_use, filters, new_contacts, builds, partly]) = near_run(1, sleep);
+            assert!(in_use > 1500, "near list in use in {in_use} of 2000 steps");
+            assert!(filters > 5, "{filters} refilters");
+            assert!(new_contacts > 10, "{new_contacts} new contacts");
+            assert!(builds > 1, "{builds} pair-list builds");
+            if sleep {
+                assert!(partly > 1000, "partly asleep in {partly} of 2000 steps");
+            }
+            let (two, [in_use2, ..]) = near_run(2, sleep);
+            assert_eq!(in_use2, 0, "the two-thread run uses the whole list");
+            assert_eq!(one, two, "near list vs whole list, sleep {sleep}");
+        }
     }
 }
