@@ -48,6 +48,11 @@ struct Args {
     /// With --sleep: damping rate (1/s) of the settling phase.
     #[arg(long, default_value_t = 1e5)]
     settle_damping: f64,
+    /// Put this fraction of the grains (every grain whose index hashes below
+    /// it) to sleep at the start, with sleeping on but no grain falling asleep
+    /// or waking (a fixed awake fraction; replaces --sleep).
+    #[arg(long)]
+    asleep_fraction: Option<f64>,
     /// Time a loop of `step` instead of `run` (no pass fused across steps).
     #[arg(long)]
     step_loop: bool,
@@ -105,7 +110,13 @@ fn run(
         "bvh" => BroadPhaseKind::ParryBvh,
         other => return Err(format!("unknown broad phase `{other}` (cell or bvh)").into()),
     };
-    let sleep = args.sleep.then(SleepConfig::default);
+    let frozen = args.asleep_fraction.map(|_| SleepConfig {
+        steps: u32::MAX,
+        wake_speed: 1e9,
+        wake_acceleration: 1e9,
+        ..SleepConfig::default()
+    });
+    let sleep = frozen.or(args.sleep.then(SleepConfig::default));
     let config = SimConfig {
         dt: Some(dt),
         skin: Some(0.1 * d),
@@ -113,8 +124,21 @@ fn run(
         sleep,
     };
     let mut sim = Simulation::new(p, sim_box, law, config)?;
+    if let Some(f) = args.asleep_fraction {
+        let st = sim.particles_mut().status_mut();
+        for (i, s) in st.iter_mut().enumerate() {
+            // A fixed pseudo-random pattern (splitmix64 of the index).
+            let mut z = (i as u64).wrapping_add(0x9e37_79b9_7f4a_7c15);
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^= z >> 31;
+            if ((z >> 11) as f64) < f * (1u64 << 53) as f64 {
+                *s = saltation_dem::Status::Asleep;
+            }
+        }
+    }
     let mut g = Gravity::new(DVec3::new(0.0, -9.81, 0.0));
-    if sleep.is_some() {
+    if args.sleep && frozen.is_none() {
         // Let the bed come to rest first: damped settling, then undamped until it sleeps.
         let mut damp = ViscousDamping::new(args.settle_damping)?;
         for _ in 0..args.settle_steps {
@@ -122,8 +146,8 @@ fn run(
         }
     }
     let mut warm = args.warmup;
-    if let Some(s) = sleep {
-        warm = warm.max(u64::from(s.steps) + 2_000);
+    if args.sleep && frozen.is_none() {
+        warm = warm.max(u64::from(SleepConfig::default().steps) + 2_000);
     }
     sim.run(warm, &mut [&mut g]);
     let rebuilds0 = sim.rebuild_count();
@@ -151,7 +175,8 @@ fn run(
         "threads": threads,
         "dt": dt,
         "broad_phase": args.broad_phase,
-        "sleep": args.sleep,
+        "sleep": sleep.is_some(),
+        "asleep_fraction": args.asleep_fraction,
         "step_loop": args.step_loop,
         "awake_at_end": awake,
         "rebuilds": sim.rebuild_count() - rebuilds0,

@@ -14,6 +14,13 @@ use crate::particles::positive;
 use crate::rolling::{RollConst, RollingResistance};
 use crate::{DemError, Particles, SimBox, Status};
 
+/// The awake set counts as sparse (the per-step work walks the awake list
+/// and the active pairs gathered from their pair lists) when fewer than
+/// `1 / SPARSE_BELOW` of the grains are awake; otherwise the passes run over
+/// all grains with a status check and over the near list with the status
+/// filter. Measured crossover: docs/performance.md (`## saltation-dem`).
+const SPARSE_BELOW: usize = 2;
+
 /// Steps after which the near list is refiltered (and its margin reconsidered).
 const NEAR_MAX_AGE: u32 = 256;
 
@@ -729,7 +736,7 @@ impl<L: ContactLaw> Simulation<L> {
         if self.pairs.is_empty() || self.need_rebuild || self.csr_offset.len() != st.len() + 1 {
             // No (current) pair list yet: the rebuild refreshes the sets again.
             self.active_dirty = true;
-        } else if self.awake.len() * 4 < st.len() {
+        } else if self.awake.len() * SPARSE_BELOW < st.len() {
             // Few awake: collect their pairs from the per-particle lists.
             // Each pair once, in a deterministic order (awake particles ascending,
             // then their pair lists); marks use an epoch so they never need clearing.
@@ -780,7 +787,7 @@ impl<L: ContactLaw> Simulation<L> {
 
     #[inline]
     fn sparse(&self) -> bool {
-        self.awake.len() * 4 < self.particles.len()
+        self.awake.len() * SPARSE_BELOW < self.particles.len()
     }
 
     /// First half-kick, drift and periodic wrap of the awake particles; advances
@@ -1174,7 +1181,7 @@ impl<L: ContactLaw> Simulation<L> {
             // The one-thread drift packed the records already.
         } else if self.kin_stale
             || self.kin.len() != n_particles
-            || self.awake.len() * 4 >= n_particles
+            || self.awake.len() * SPARSE_BELOW >= n_particles
         {
             self.kin.resize(n_particles, Kin::default());
             for ((((k, x), r), v), w) in self.kin.iter_mut().zip(pos).zip(rad).zip(vel).zip(ang) {
@@ -1329,13 +1336,14 @@ impl<L: ContactLaw> Simulation<L> {
                 });
             return false;
         }
-        let serial = rayon::current_num_threads() == 1 || self.awake.len() * 4 < n_particles;
+        let serial =
+            rayon::current_num_threads() == 1 || self.awake.len() * SPARSE_BELOW < n_particles;
         if serial {
             // Walls, then pairs in pair order (in the active list's order when
             // few are awake), added to their awake grains: per particle the same
             // sequence of additions as the parallel gather. Sums in `acc`,
             // which is zero outside the awake grains' entries between steps.
-            let sparse = self.awake.len() * 4 < n_particles;
+            let sparse = self.awake.len() * SPARSE_BELOW < n_particles;
             let acc = &mut self.acc;
             if !(self.acc_zeroed && acc.len() == n_particles) {
                 acc.clear();
@@ -1604,7 +1612,7 @@ impl<L: ContactLaw> Simulation<L> {
         let hdt = 0.5 * self.dt;
         let p = &mut self.particles;
         let all_awake = self.awake.len() == p.len();
-        if self.awake.len() * 4 < p.len() {
+        if self.awake.len() * SPARSE_BELOW < p.len() {
             for &i in &self.awake {
                 let i = i as usize;
                 half_kick(
@@ -1890,7 +1898,7 @@ impl<L: ContactLaw> Simulation<L> {
                 &mut self.status_changes,
             );
             let all_awake = awake.len() == n;
-            let sparse = awake.len() * 4 < n;
+            let sparse = awake.len() * SPARSE_BELOW < n;
             let sleep = self.sleep;
             let (v2, a2) = sleep.map_or((0.0, 0.0), |sc| {
                 (sc.speed * sc.speed, sc.acceleration * sc.acceleration)
@@ -2078,7 +2086,7 @@ mod tests {
                 c[2] += t.saturating_sub(last_touching);
                 last_touching = t;
                 let (awake, n) = (sim.awake().len(), sim.particles().len());
-                c[4] += usize::from(awake < n && 4 * awake >= n);
+                c[4] += usize::from(awake < n && SPARSE_BELOW * awake >= n);
             }
             c[3] = sim.rebuild_count() as usize;
             (bits(&sim), c)
