@@ -271,18 +271,16 @@ fn min_image1(d: F, l: f64, h: f64) -> F {
     d - (d.simd_gt(hp) & l) + (d.simd_lt(hm) & l)
 }
 
-/// Forces of [`LANES`] pairs, updating their histories; pairs out of contact
-/// get a zero force and history.
+/// The records of the grains of [`LANES`] pairs, their minimum-image
+/// separations `x_i − x_j` and their radii: the gather of [`pair_lanes`] and
+/// of the distance pass.
 #[inline(always)]
-pub(crate) fn pair_lanes<L: ContactLaw>(
-    law: &L,
-    kin: &[Kin],
+#[allow(clippy::type_complexity, reason = "a private tuple of lane batches")]
+fn separation<'k>(
+    kin: &'k [Kin],
     pairs: &[[u32; 2]; LANES],
-    consts: &[L::PairConstants; LANES],
-    hist: &mut [DVec3; LANES],
     pb: &Periodic,
-    dt: f64,
-) -> PairLanes {
+) -> ([&'k Kin; LANES], [&'k Kin; LANES], V3, F, F) {
     let a = [
         &kin[pairs[0][0] as usize],
         &kin[pairs[1][0] as usize],
@@ -302,6 +300,22 @@ pub(crate) fn pair_lanes<L: ContactLaw>(
     d.z = min_image1(d.z, pb.lz, pb.hz);
     let ri = F::new([a[0].r, a[1].r, a[2].r, a[3].r]);
     let rj = F::new([c[0].r, c[1].r, c[2].r, c[3].r]);
+    (a, c, d, ri, rj)
+}
+
+/// Forces of [`LANES`] pairs, updating their histories; pairs out of contact
+/// get a zero force and history.
+#[inline(always)]
+pub(crate) fn pair_lanes<L: ContactLaw>(
+    law: &L,
+    kin: &[Kin],
+    pairs: &[[u32; 2]; LANES],
+    consts: &[L::PairConstants; LANES],
+    hist: &mut [DVec3; LANES],
+    pb: &Periodic,
+    dt: f64,
+) -> PairLanes {
+    let (a, c, d, ri, rj) = separation(kin, pairs, pb);
     let rs = ri + rj;
     let dist2 = d.dot(d);
     // Scalar kernel: `if dist2 >= rs²` → no contact (NaN stays "in contact").
@@ -394,24 +408,8 @@ pub(crate) struct PairLanes {
 /// on the positions and radii only.
 #[inline(always)]
 fn apart_bits(kin: &[Kin], pairs: &[[u32; 2]; LANES], pb: &Periodic, margin: f64) -> u32 {
-    let a = [
-        &kin[pairs[0][0] as usize],
-        &kin[pairs[1][0] as usize],
-        &kin[pairs[2][0] as usize],
-        &kin[pairs[3][0] as usize],
-    ];
-    let c = [
-        &kin[pairs[0][1] as usize],
-        &kin[pairs[1][1] as usize],
-        &kin[pairs[2][1] as usize],
-        &kin[pairs[3][1] as usize],
-    ];
-    let ax = V3::from_dvec3s(&[a[0].x, a[1].x, a[2].x, a[3].x]);
-    let cx = V3::from_dvec3s(&[c[0].x, c[1].x, c[2].x, c[3].x]);
-    let mut d = ax.sub(cx);
-    d.x = min_image1(d.x, pb.lx, pb.hx);
-    d.z = min_image1(d.z, pb.lz, pb.hz);
-    let rs = F::new([a[0].r, a[1].r, a[2].r, a[3].r]) + F::new([c[0].r, c[1].r, c[2].r, c[3].r]);
+    let (_, _, d, ri, rj) = separation(kin, pairs, pb);
+    let rs = ri + rj;
     let rs = if margin > 0.0 {
         rs + F::splat(margin)
     } else {

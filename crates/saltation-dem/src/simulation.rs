@@ -133,10 +133,11 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     /// `acc` holds zeros (left so by [`finish_fused`](Self::finish_fused)).
     acc_zeroed: bool,
     /// The near list: indices (ascending) and pairs of the entries of `pairs`
-    /// closer than `near_margin` to contact at the last filter. The one-thread
-    /// all-awake pair pass tests only these while `near_valid` and no grain
-    /// can have moved `near_margin / 2` since (`near_travel`, a bound of the
-    /// distance any grain moved since the filter, below `0.45 near_margin`).
+    /// closer than `near_margin` to contact (or with a history other than +0)
+    /// at the last filter. The one-thread pass over many awake grains tests
+    /// only these while `near_valid` and no grain can have moved
+    /// `near_margin / 2` since (`near_travel`, a bound of the distance any
+    /// grain moved since the filter, stays below `0.45 near_margin`).
     near_idx: Vec<u32>,
     near_pairs: Vec<[u32; 2]>,
     near_valid: bool,
@@ -202,7 +203,7 @@ fn half_kick(v: &mut DVec3, w: &mut DVec3, f: DVec3, t: DVec3, m: f64, inertia: 
     *w += t * (hdt / inertia);
 }
 
-/// The one-thread all-awake drift of one particle: the first half-kick of
+/// The one-thread drift of one awake particle: the first half-kick of
 /// `(v, w)` by `(f, t)` with the precomputed factors `kf` (the products
 /// [`half_kick`] forms), the move and wrap; stores the new position and
 /// velocities and the pair kernel's record, keeping the new values in registers
@@ -1140,9 +1141,9 @@ impl<L: ContactLaw> Simulation<L> {
     }
 
     /// [`compute_contacts`](Self::compute_contacts); with `keep_acc`, the
-    /// one-thread all-awake path (rolling resistance off) leaves its sums in
-    /// `acc` for [`finish_fused`](Self::finish_fused) instead of copying them
-    /// to `force` and `torque`. Returns whether the sums are in `acc`.
+    /// serial path (one thread, or few awake; rolling resistance off) leaves
+    /// its sums in `acc` for [`finish_fused`](Self::finish_fused) instead of
+    /// copying them to `force` and `torque`. Returns whether the sums are in `acc`.
     fn contacts_inner(&mut self, keep_acc: bool) -> bool {
         if self.need_rebuild {
             self.rebuild();
@@ -1717,10 +1718,11 @@ impl<L: ContactLaw> Simulation<L> {
     /// One full step in the order of decisions.md D8 (primes the forces first if needed).
     ///
     /// When every forcing is a [`uniform_acceleration`](Forcing::uniform_acceleration)
-    /// (at most one, e.g. [`Gravity`](crate::Gravity)) and the one-thread
-    /// all-awake contact path runs, the engine adds `m g` and the second
-    /// half-kick in one pass over the contact sums instead of calling the
-    /// forcing: the same operations in the same order, so the same bits.
+    /// (at most one, e.g. [`Gravity`](crate::Gravity)) and the serial contact
+    /// path runs (one thread, or few awake), the engine adds `m g`, the
+    /// second half-kick and the sleeping bookkeeping in one pass over the
+    /// contact sums instead of calling the forcing: the same operations in
+    /// the same order, so the same bits.
     pub fn step(&mut self, forcings: &mut [&mut dyn Forcing]) {
         if !self.primed {
             self.prime(forcings);
