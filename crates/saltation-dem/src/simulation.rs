@@ -168,6 +168,9 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub(crate) primed: bool,
     pub(crate) sleep_count: Vec<u32>,
     awake: Vec<u32>,
+    /// While few are awake (sparse): the pairs with an awake grain, gathered
+    /// from the awake grains' pair lists (awake grains ascending, then their
+    /// lists); empty otherwise.
     active_pairs: Vec<u32>,
     /// The pairs of `active_pairs`, in its order.
     active_list: Vec<[u32; 2]>,
@@ -758,13 +761,8 @@ impl<L: ContactLaw> Simulation<L> {
                     }
                 }
             }
-        } else if self.awake.len() < st.len() {
-            for (p, [i, j]) in self.pairs.iter().enumerate() {
-                if st[*i as usize].is_awake() || st[*j as usize].is_awake() {
-                    self.active_pairs.push(p as u32);
-                }
-            }
         }
+        // Many awake: no list (the passes filter the whole or the near list by status).
         self.active_list.clear();
         let pairs = &self.pairs;
         self.active_list
@@ -1436,27 +1434,20 @@ impl<L: ContactLaw> Simulation<L> {
                         |qs, out, m| scatter(prs, qs, out, m),
                     );
                 }
-            } else if all_awake {
+            } else if !sparse {
+                // The whole list (pair order), filtered by status.
                 for ((prs, gcs), hs) in self
                     .pairs
                     .chunks(CHUNK)
                     .zip(pair_const.chunks(CHUNK))
                     .zip(hs.chunks_mut(CHUNK))
                 {
-                    pair_chunk(
-                        law,
-                        kin,
-                        prs,
-                        |_| false,
-                        gcs,
-                        hs,
-                        &pb,
-                        dt,
-                        |qs, out, m| scatter(prs, qs, out, m),
-                    );
+                    pair_chunk(law, kin, prs, inactive, gcs, hs, &pb, dt, |qs, out, m| {
+                        scatter(prs, qs, out, m)
+                    });
                 }
             } else {
-                // The active pairs (pair order when many are awake).
+                // The active pairs gathered from the awake grains' pair lists.
                 for (prs, slots) in self
                     .active_list
                     .chunks(CHUNK)
