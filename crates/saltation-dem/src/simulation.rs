@@ -145,6 +145,9 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     near_travel: f64,
     /// Steps since the last filter.
     near_age: u32,
+    /// The near list is off until the next pair-list build (it expired too
+    /// fast even at its largest margin).
+    near_off: bool,
     pair_mark: Vec<u32>,
     /// `[dt / (2 m), dt / (2 I)]` per particle: the factors `half_kick` computes.
     kick_factors: Vec<[f64; 2]>,
@@ -375,6 +378,7 @@ impl<L: ContactLaw> Simulation<L> {
             near_margin: skin / 64.0,
             near_travel: 0.0,
             near_age: 0,
+            near_off: false,
             pair_mark: Vec::new(),
             acc: Vec::new(),
             kick_factors: Vec::new(),
@@ -1022,6 +1026,7 @@ impl<L: ContactLaw> Simulation<L> {
         self.max_disp2 = 0.0;
         self.need_rebuild = false;
         self.near_valid = false;
+        self.near_off = false;
         self.pairs_at_ref = true;
         self.rebuilds += 1;
     }
@@ -1361,22 +1366,29 @@ impl<L: ContactLaw> Simulation<L> {
                     acc[i] = [f, t];
                 }
             }
-            if !sparse {
+            if !sparse && !self.near_off {
                 // The near list, refiltered when it may have gone stale, and
                 // every NEAR_MAX_AGE steps; its margin adapts so that a filter
                 // (about one distance pass) lasts NEAR_MAX_AGE / 8 to NEAR_MAX_AGE steps.
+                // When it does not last that long even at the largest margin
+                // (fast grains), it is off until the next pair-list build.
                 let travel_limit = 0.45 * self.near_margin;
                 if !self.near_valid
                     || self.near_travel > travel_limit
                     || self.near_age >= NEAR_MAX_AGE
                 {
+                    let max_margin = 0.5 * self.skin;
                     if self.near_valid {
                         if self.near_age < NEAR_MAX_AGE / 8 {
-                            self.near_margin = (2.0 * self.near_margin).min(0.5 * self.skin);
+                            self.near_off = self.near_margin >= max_margin;
+                            self.near_margin = (2.0 * self.near_margin).min(max_margin);
                         } else if self.near_travel < 0.5 * travel_limit {
                             self.near_margin = (0.5 * self.near_margin).max(self.skin / 65536.0);
                         }
                     }
+                    self.near_valid = false;
+                }
+                if !(self.near_valid || self.near_off) {
                     near_filter(
                         kin,
                         &self.pairs,
@@ -1414,7 +1426,7 @@ impl<L: ContactLaw> Simulation<L> {
                 !(all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake())
             };
             let hs = &mut self.history;
-            if !sparse && self.near_idx.len() * 10 < self.pairs.len() * 9 {
+            if !sparse && self.near_valid && self.near_idx.len() * 10 < self.pairs.len() * 9 {
                 // The near list (pair order), pairs with no awake grain left alone.
                 for (prs, slots) in self
                     .near_pairs
