@@ -528,23 +528,34 @@ pub(crate) fn pair_chunk_near<L: ContactLaw>(
     let mut m = 0usize;
     let (p4, pt) = pairs.as_chunks::<LANES>();
     let (s4, st) = slot.as_chunks::<LANES>();
-    let mut push = |bits: u32, base: usize, ss: &[u32]| {
+    // Note the touching pairs; zero the histories of the others (branch-free).
+    #[inline(always)]
+    fn push(
+        (bits, base, ss): (u32, usize, &[u32]),
+        pairs: &[[u32; 2]],
+        inactive: &impl Fn(&[u32; 2]) -> bool,
+        hist: &mut [DVec3],
+        idx: &mut [u16; CHUNK + LANES],
+        m: &mut usize,
+    ) {
         for (l, &q) in ss.iter().enumerate() {
             let off = u32::from(inactive(&pairs[base + l]));
             let apart = (bits >> l) & 1;
-            idx[m] = (base + l) as u16;
-            m += ((apart | off) ^ 1) as usize;
+            idx[*m] = (base + l) as u16;
+            *m += ((apart | off) ^ 1) as usize;
             let h = &mut hist[q as usize];
             *h = keep_if_zero(apart & (off ^ 1), *h);
         }
-    };
+    }
     for (b, (p, s)) in p4.iter().zip(s4).enumerate() {
-        push(apart_bits(kin, p, pb, 0.0), b * LANES, s);
+        let batch = (apart_bits(kin, p, pb, 0.0), b * LANES, &s[..]);
+        push(batch, pairs, &inactive, hist, &mut idx, &mut m);
     }
     if !pt.is_empty() {
         let t = pt.len();
         let p: [[u32; 2]; LANES] = std::array::from_fn(|l| pt[l.min(t - 1)]);
-        push(apart_bits(kin, &p, pb, 0.0), n - t, st);
+        let batch = (apart_bits(kin, &p, pb, 0.0), n - t, st);
+        push(batch, pairs, &inactive, hist, &mut idx, &mut m);
     }
     touching_batches(
         law,

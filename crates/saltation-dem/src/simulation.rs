@@ -145,8 +145,8 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     near_travel: f64,
     /// Steps since the last filter.
     near_age: u32,
-    /// The near list is off until the next pair-list build (it expired too
-    /// fast even at its largest margin).
+    /// The near list is off for NEAR_MAX_AGE steps (it expired too fast even
+    /// at its largest margin).
     near_off: bool,
     pair_mark: Vec<u32>,
     /// `[dt / (2 m), dt / (2 I)]` per particle: the factors `half_kick` computes.
@@ -1026,7 +1026,6 @@ impl<L: ContactLaw> Simulation<L> {
         self.max_disp2 = 0.0;
         self.need_rebuild = false;
         self.near_valid = false;
-        self.near_off = false;
         self.pairs_at_ref = true;
         self.rebuilds += 1;
     }
@@ -1366,12 +1365,16 @@ impl<L: ContactLaw> Simulation<L> {
                     acc[i] = [f, t];
                 }
             }
+            if self.near_off && self.near_age >= NEAR_MAX_AGE {
+                // Try again (grains may have slowed down).
+                self.near_off = false;
+            }
             if !sparse && !self.near_off {
                 // The near list, refiltered when it may have gone stale, and
                 // every NEAR_MAX_AGE steps; its margin adapts so that a filter
                 // (about one distance pass) lasts NEAR_MAX_AGE / 8 to NEAR_MAX_AGE steps.
                 // When it does not last that long even at the largest margin
-                // (fast grains), it is off until the next pair-list build.
+                // (fast grains), it is off for NEAR_MAX_AGE steps.
                 let travel_limit = 0.45 * self.near_margin;
                 if !self.near_valid
                     || self.near_travel > travel_limit
@@ -1381,6 +1384,7 @@ impl<L: ContactLaw> Simulation<L> {
                     if self.near_valid {
                         if self.near_age < NEAR_MAX_AGE / 8 {
                             self.near_off = self.near_margin >= max_margin;
+                            self.near_age = 0;
                             self.near_margin = (2.0 * self.near_margin).min(max_margin);
                         } else if self.near_travel < 0.5 * travel_limit {
                             self.near_margin = (0.5 * self.near_margin).max(self.skin / 65536.0);
