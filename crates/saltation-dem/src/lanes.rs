@@ -92,6 +92,7 @@ fn min_image_scalar(d: f64, l: f64, h: f64) -> f64 {
 }
 
 /// The force of one pair (the scalar kernel), updating its history.
+#[cfg(test)]
 #[inline(always)]
 pub(crate) fn pair_one<L: ContactLaw>(
     law: &L,
@@ -270,18 +271,16 @@ fn min_image1(d: F, l: f64, h: f64) -> F {
     d - (d.simd_gt(hp) & l) + (d.simd_lt(hm) & l)
 }
 
-/// Forces of [`LANES`] pairs, updating their histories; pairs out of contact
-/// get a zero force and history.
+/// The records of the grains of [`LANES`] pairs, their minimum-image
+/// separations `x_i − x_j` and their radii: the gather of [`pair_lanes`] and
+/// of the distance pass.
 #[inline(always)]
-pub(crate) fn pair_lanes<L: ContactLaw>(
-    law: &L,
-    kin: &[Kin],
+#[allow(clippy::type_complexity, reason = "a private tuple of lane batches")]
+fn separation<'k>(
+    kin: &'k [Kin],
     pairs: &[[u32; 2]; LANES],
-    consts: &[L::PairConstants; LANES],
-    hist: &mut [DVec3; LANES],
     pb: &Periodic,
-    dt: f64,
-) -> PairLanes {
+) -> ([&'k Kin; LANES], [&'k Kin; LANES], V3, F, F) {
     let a = [
         &kin[pairs[0][0] as usize],
         &kin[pairs[1][0] as usize],
@@ -301,6 +300,22 @@ pub(crate) fn pair_lanes<L: ContactLaw>(
     d.z = min_image1(d.z, pb.lz, pb.hz);
     let ri = F::new([a[0].r, a[1].r, a[2].r, a[3].r]);
     let rj = F::new([c[0].r, c[1].r, c[2].r, c[3].r]);
+    (a, c, d, ri, rj)
+}
+
+/// Forces of [`LANES`] pairs, updating their histories; pairs out of contact
+/// get a zero force and history.
+#[inline(always)]
+pub(crate) fn pair_lanes<L: ContactLaw>(
+    law: &L,
+    kin: &[Kin],
+    pairs: &[[u32; 2]; LANES],
+    consts: &[L::PairConstants; LANES],
+    hist: &mut [DVec3; LANES],
+    pb: &Periodic,
+    dt: f64,
+) -> PairLanes {
+    let (a, c, d, ri, rj) = separation(kin, pairs, pb);
     let rs = ri + rj;
     let dist2 = d.dot(d);
     // Scalar kernel: `if dist2 >= rs²` → no contact (NaN stays "in contact").
@@ -387,33 +402,39 @@ pub(crate) struct PairLanes {
     pub rj: F,
 }
 
-/// Pairs per chunk of the dense loop ([`pair_chunk`]).
-pub(crate) const CHUNK: usize = 256;
-
-/// Bit `l` set when pair `l` is out of contact: [`pair_lanes`]'s own test,
+/// Bit `l` set when pair `l` is further apart than `margin`
+/// (`|d|² ≥ (r_i + r_j + margin)²`); with `margin = 0` this is
+/// [`pair_lanes`]'s own out-of-contact test (`r_i + r_j + 0` is `r_i + r_j`),
 /// on the positions and radii only.
 #[inline(always)]
-fn apart_bits(kin: &[Kin], pairs: &[[u32; 2]; LANES], pb: &Periodic) -> u32 {
-    let a = [
-        &kin[pairs[0][0] as usize],
-        &kin[pairs[1][0] as usize],
-        &kin[pairs[2][0] as usize],
-        &kin[pairs[3][0] as usize],
-    ];
-    let c = [
-        &kin[pairs[0][1] as usize],
-        &kin[pairs[1][1] as usize],
-        &kin[pairs[2][1] as usize],
-        &kin[pairs[3][1] as usize],
-    ];
-    let ax = V3::from_dvec3s(&[a[0].x, a[1].x, a[2].x, a[3].x]);
-    let cx = V3::from_dvec3s(&[c[0].x, c[1].x, c[2].x, c[3].x]);
-    let mut d = ax.sub(cx);
-    d.x = min_image1(d.x, pb.lx, pb.hx);
-    d.z = min_image1(d.z, pb.lz, pb.hz);
-    let rs = F::new([a[0].r, a[1].r, a[2].r, a[3].r]) + F::new([c[0].r, c[1].r, c[2].r, c[3].r]);
+fn apart_bits(kin: &[Kin], pairs: &[[u32; 2]; LANES], pb: &Periodic, margin: f64) -> u32 {
+    let (_, _, d, ri, rj) = separation(kin, pairs, pb);
+    let rs = ri + rj;
+    let rs = if margin > 0.0 {
+        rs + F::splat(margin)
+    } else {
+        rs
+    };
     d.dot(d).simd_ge(rs * rs).to_bitmask()
 }
+
+/// Calls `f(batch, first, len)` for the batches of [`LANES`] pairs of a list,
+/// in order; a shorter last batch is padded with copies of its last pair.
+#[inline(always)]
+fn for_batches(pairs: &[[u32; 2]], mut f: impl FnMut(&[[u32; 2]; LANES], usize, usize)) {
+    let (p4, pt) = pairs.as_chunks::<LANES>();
+    for (b, p) in p4.iter().enumerate() {
+        f(p, b * LANES, LANES);
+    }
+    if !pt.is_empty() {
+        let t = pt.len();
+        let p: [[u32; 2]; LANES] = std::array::from_fn(|l| pt[l.min(t - 1)]);
+        f(&p, pairs.len() - t, t);
+    }
+}
+
+/// Pairs per chunk of the dense loop ([`pair_chunk`]).
+pub(crate) const CHUNK: usize = 256;
 
 /// Forces of up to [`CHUNK`] pairs, updating their histories. A cheap distance
 /// test first sorts out the pairs out of contact (their history becomes zero,
@@ -424,6 +445,9 @@ fn apart_bits(kin: &[Kin], pairs: &[[u32; 2]; LANES], pb: &Periodic) -> u32 {
 /// pair order. Each result equals the scalar kernel's, bit for bit; a pair out
 /// of contact has the force +0 there, so leaving it out of a sum changes no
 /// bit (a sum of finite terms started at +0 is never −0).
+///
+/// Pairs for which `inactive(pair)` holds (neither grain awake) are left
+/// alone: no call, history untouched.
 #[inline(always)]
 #[allow(
     clippy::too_many_arguments,
@@ -433,11 +457,12 @@ pub(crate) fn pair_chunk<L: ContactLaw>(
     law: &L,
     kin: &[Kin],
     pairs: &[[u32; 2]],
+    inactive: impl Fn(&[u32; 2]) -> bool,
     consts: &[L::PairConstants],
     hist: &mut [DVec3],
     pb: &Periodic,
     dt: f64,
-    mut sink: impl FnMut(&[usize; LANES], &PairLanes, usize),
+    sink: impl FnMut(&[usize; LANES], &PairLanes, usize),
 ) {
     let n = pairs.len();
     debug_assert!(n <= CHUNK && consts.len() == n && hist.len() == n);
@@ -447,45 +472,182 @@ pub(crate) fn pair_chunk<L: ContactLaw>(
     // Note the touching pairs; zero the histories of the others (branch-free).
     let mut push = |bits: u32, base: usize, hs: &mut [DVec3]| {
         for (l, h) in hs.iter_mut().enumerate() {
+            let off = u32::from(inactive(&pairs[base + l]));
             let apart = (bits >> l) & 1;
             idx[m] = (base + l) as u16;
-            m += (apart ^ 1) as usize;
-            let keep = u64::from(apart).wrapping_sub(1);
-            *h = DVec3::new(
-                f64::from_bits(h.x.to_bits() & keep),
-                f64::from_bits(h.y.to_bits() & keep),
-                f64::from_bits(h.z.to_bits() & keep),
-            );
+            m += ((apart | off) ^ 1) as usize;
+            *h = keep_if_zero(apart & (off ^ 1), *h);
         }
     };
     let (h4, ht) = hist.as_chunks_mut::<LANES>();
     for (b, (p, h)) in p4.iter().zip(h4.iter_mut()).enumerate() {
-        push(apart_bits(kin, p, pb), b * LANES, h);
+        push(apart_bits(kin, p, pb, 0.0), b * LANES, h);
     }
     if !pt.is_empty() {
         let t = pt.len();
         let p: [[u32; 2]; LANES] = std::array::from_fn(|l| pt[l.min(t - 1)]);
-        push(apart_bits(kin, &p, pb), n - t, ht);
+        push(apart_bits(kin, &p, pb, 0.0), n - t, ht);
     }
+    touching_batches(
+        law,
+        kin,
+        pairs,
+        &idx[..m],
+        |l| l,
+        consts,
+        hist,
+        pb,
+        dt,
+        sink,
+    );
+}
+
+/// [`pair_chunk`] over a chunk of a sublist of the pair list (the near list,
+/// the active pairs): pair `l` of the chunk has its constants and history at
+/// `slot[l]` of `consts` and `hist` (the whole list's).
+#[inline(always)]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "hot inline kernel on plain slices"
+)]
+pub(crate) fn pair_chunk_near<L: ContactLaw>(
+    law: &L,
+    kin: &[Kin],
+    pairs: &[[u32; 2]],
+    slot: &[u32],
+    inactive: impl Fn(&[u32; 2]) -> bool,
+    consts: &[L::PairConstants],
+    hist: &mut [DVec3],
+    pb: &Periodic,
+    dt: f64,
+    sink: impl FnMut(&[usize; LANES], &PairLanes, usize),
+) {
+    let n = pairs.len();
+    debug_assert!(n <= CHUNK && slot.len() == n);
+    let mut idx = [0u16; CHUNK + LANES];
+    let mut m = 0usize;
+    let (p4, pt) = pairs.as_chunks::<LANES>();
+    let (s4, st) = slot.as_chunks::<LANES>();
+    // Note the touching pairs; zero the histories of the others (branch-free).
+    #[inline(always)]
+    fn push(
+        (bits, base, ss): (u32, usize, &[u32]),
+        pairs: &[[u32; 2]],
+        inactive: &impl Fn(&[u32; 2]) -> bool,
+        hist: &mut [DVec3],
+        idx: &mut [u16; CHUNK + LANES],
+        m: &mut usize,
+    ) {
+        for (l, &q) in ss.iter().enumerate() {
+            let off = u32::from(inactive(&pairs[base + l]));
+            let apart = (bits >> l) & 1;
+            idx[*m] = (base + l) as u16;
+            *m += ((apart | off) ^ 1) as usize;
+            let h = &mut hist[q as usize];
+            *h = keep_if_zero(apart & (off ^ 1), *h);
+        }
+    }
+    for (b, (p, s)) in p4.iter().zip(s4).enumerate() {
+        let batch = (apart_bits(kin, p, pb, 0.0), b * LANES, &s[..]);
+        push(batch, pairs, &inactive, hist, &mut idx, &mut m);
+    }
+    if !pt.is_empty() {
+        let t = pt.len();
+        let p: [[u32; 2]; LANES] = std::array::from_fn(|l| pt[l.min(t - 1)]);
+        let batch = (apart_bits(kin, &p, pb, 0.0), n - t, st);
+        push(batch, pairs, &inactive, hist, &mut idx, &mut m);
+    }
+    touching_batches(
+        law,
+        kin,
+        pairs,
+        &idx[..m],
+        |l| slot[l] as usize,
+        consts,
+        hist,
+        pb,
+        dt,
+        sink,
+    );
+}
+
+/// `h` when `apart == 0`, else zero (branch-free).
+#[inline(always)]
+fn keep_if_zero(apart: u32, h: DVec3) -> DVec3 {
+    let keep = u64::from(apart).wrapping_sub(1);
+    DVec3::new(
+        f64::from_bits(h.x.to_bits() & keep),
+        f64::from_bits(h.y.to_bits() & keep),
+        f64::from_bits(h.z.to_bits() & keep),
+    )
+}
+
+/// The touching pairs `idx` (indices into `pairs`, ascending) through
+/// [`pair_lanes`], [`LANES`] at a time; pair `l` has its constants and
+/// history at `slot(l)`.
+#[inline(always)]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "hot inline kernel on plain slices"
+)]
+fn touching_batches<L: ContactLaw>(
+    law: &L,
+    kin: &[Kin],
+    pairs: &[[u32; 2]],
+    idx: &[u16],
+    slot: impl Fn(usize) -> usize,
+    consts: &[L::PairConstants],
+    hist: &mut [DVec3],
+    pb: &Periodic,
+    dt: f64,
+    mut sink: impl FnMut(&[usize; LANES], &PairLanes, usize),
+) {
+    let m = idx.len();
     let mut s = 0;
     while s < m {
         let e = (s + LANES).min(m);
         let sel: [usize; LANES] = std::array::from_fn(|l| idx[(s + l).min(e - 1)] as usize);
+        let g: [usize; LANES] = std::array::from_fn(|l| slot(sel[l]));
         let p = [pairs[sel[0]], pairs[sel[1]], pairs[sel[2]], pairs[sel[3]]];
-        let k = [
-            consts[sel[0]],
-            consts[sel[1]],
-            consts[sel[2]],
-            consts[sel[3]],
-        ];
-        let mut h = [hist[sel[0]], hist[sel[1]], hist[sel[2]], hist[sel[3]]];
+        let k = [consts[g[0]], consts[g[1]], consts[g[2]], consts[g[3]]];
+        let mut h = [hist[g[0]], hist[g[1]], hist[g[2]], hist[g[3]]];
         let res = pair_lanes(law, kin, &p, &k, &mut h, pb, dt);
         for l in 0..e - s {
-            hist[sel[l]] = h[l];
+            hist[g[l]] = h[l];
         }
         sink(&sel, &res, e - s);
         s = e;
     }
+}
+
+/// The near list of `pairs` at the positions of `kin`: the indices (ascending)
+/// and the pairs that are closer than `margin` to contact
+/// (`|d| < r_i + r_j + margin`) or hold a tangential history other than +0.
+/// A pair left out is out of contact with the history the kernel would give
+/// it (+0), and stays out of contact while no grain has moved `margin / 2`,
+/// whatever the statuses: leaving it out changes no bit.
+pub(crate) fn near_filter(
+    kin: &[Kin],
+    pairs: &[[u32; 2]],
+    hist: &[DVec3],
+    pb: &Periodic,
+    margin: f64,
+    near_idx: &mut Vec<u32>,
+    near_pairs: &mut Vec<[u32; 2]>,
+) {
+    near_idx.clear();
+    near_pairs.clear();
+    for_batches(pairs, |p, base, t| {
+        let bits = apart_bits(kin, p, pb, margin);
+        for l in 0..t {
+            let h = hist[base + l];
+            let zero = (h.x.to_bits() | h.y.to_bits() | h.z.to_bits()) == 0;
+            if (bits >> l) & 1 == 0 || !zero {
+                near_idx.push((base + l) as u32);
+                near_pairs.push(p[l]);
+            }
+        }
+    });
 }
 
 #[cfg(test)]
@@ -566,14 +728,24 @@ mod tests {
             .zip(hv[..m].chunks_mut(CHUNK))
             .enumerate()
         {
-            pair_chunk(law, &kin, p, k, h, &pb, 1e-7, |q, out, len| {
-                for l in 0..len {
-                    lanes[c * CHUNK + q[l]] = PairForce {
-                        f: out.f.lane(l),
-                        c: out.c.lane(l),
-                    };
-                }
-            });
+            pair_chunk(
+                law,
+                &kin,
+                p,
+                |_| false,
+                k,
+                h,
+                &pb,
+                1e-7,
+                |q, out, len| {
+                    for l in 0..len {
+                        lanes[c * CHUNK + q[l]] = PairForce {
+                            f: out.f.lane(l),
+                            c: out.c.lane(l),
+                        };
+                    }
+                },
+            );
         }
         let touching = scalar[..m].iter().filter(|f| f.f != DVec3::ZERO).count();
         assert!(

@@ -6,10 +6,23 @@ use rayon::prelude::*;
 use crate::broad_phase::{BroadPhase, BroadPhaseKind};
 use crate::contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 use crate::forcing::{Forcing, ForcingContext, ParticleView};
-use crate::lanes::{CHUNK, Kin, PairForce, Periodic, pair_chunk, pair_one, pair_one_detail};
+use crate::lanes::{
+    CHUNK, Kin, LANES, PairForce, PairLanes, Periodic, near_filter, pair_chunk, pair_chunk_near,
+    pair_one_detail,
+};
 use crate::particles::positive;
 use crate::rolling::{RollConst, RollingResistance};
 use crate::{DemError, Particles, SimBox, Status};
+
+/// The awake set counts as sparse (the per-step work walks the awake list
+/// and the active pairs gathered from their pair lists) when fewer than
+/// `1 / SPARSE_BELOW` of the grains are awake; otherwise the passes run over
+/// all grains with a status check and over the near list with the status
+/// filter. Measured crossover: docs/performance.md (`## saltation-dem`).
+const SPARSE_BELOW: usize = 2;
+
+/// Steps after which the near list is refiltered (and its margin reconsidered).
+const NEAR_MAX_AGE: u32 = 256;
 
 /// Hard lower limit of `tc / dt` (saltation_physics.md §4).
 pub const MIN_STEPS_PER_CONTACT: f64 = 8.0;
@@ -117,6 +130,24 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     kin_stale: bool,
     /// The all-awake drift packed `kin` for the next force evaluation.
     kin_fresh: bool,
+    /// `acc` holds zeros (left so by [`finish_fused`](Self::finish_fused)).
+    acc_zeroed: bool,
+    /// The near list: indices (ascending) and pairs of the entries of `pairs`
+    /// closer than `near_margin` to contact (or with a history other than +0)
+    /// at the last filter. The one-thread pass over many awake grains tests
+    /// only these while `near_valid` and no grain can have moved
+    /// `near_margin / 2` since (`near_travel`, a bound of the distance any
+    /// grain moved since the filter, stays below `0.45 near_margin`).
+    near_idx: Vec<u32>,
+    near_pairs: Vec<[u32; 2]>,
+    near_valid: bool,
+    near_margin: f64,
+    near_travel: f64,
+    /// Steps since the last filter.
+    near_age: u32,
+    /// The near list is off for NEAR_MAX_AGE steps (it expired too fast even
+    /// at its largest margin).
+    near_off: bool,
     pair_mark: Vec<u32>,
     /// `[dt / (2 m), dt / (2 I)]` per particle: the factors `half_kick` computes.
     kick_factors: Vec<[f64; 2]>,
@@ -140,7 +171,12 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub(crate) primed: bool,
     pub(crate) sleep_count: Vec<u32>,
     awake: Vec<u32>,
+    /// While few are awake (sparse): the pairs with an awake grain, gathered
+    /// from the awake grains' pair lists (awake grains ascending, then their
+    /// lists); empty otherwise.
     active_pairs: Vec<u32>,
+    /// The pairs of `active_pairs`, in its order.
+    active_list: Vec<[u32; 2]>,
     n_asleep: usize,
     n_fixed: usize,
     /// The awake set must be recounted from the statuses (external change).
@@ -171,6 +207,34 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
 fn half_kick(v: &mut DVec3, w: &mut DVec3, f: DVec3, t: DVec3, m: f64, inertia: f64, hdt: f64) {
     *v += f * (hdt / m);
     *w += t * (hdt / inertia);
+}
+
+/// The one-thread drift of one awake particle: the first half-kick of
+/// `(v, w)` by `(f, t)` with the precomputed factors `kf` (the products
+/// [`half_kick`] forms), the move and wrap; stores the new position and
+/// velocities and the pair kernel's record, keeping the new values in registers
+/// (no reload of what was just stored). Returns the squared displacement since
+/// `xr` and the squared speed of the move.
+#[inline(always)]
+fn drift_one(
+    b: &SimBox,
+    dt: f64,
+    kf: [f64; 2],
+    (v, w, f, t): (DVec3, DVec3, DVec3, DVec3),
+    (xo, vo, wo, ko): (&mut DVec3, &mut DVec3, &mut DVec3, &mut Kin),
+    xr: DVec3,
+    r: f64,
+) -> (f64, f64) {
+    let [qm, qi] = kf;
+    let vi = v + f * qm;
+    let wi = w + t * qi;
+    let xi = b.wrap(*xo + vi * dt);
+    (*xo, *vo, *wo) = (xi, vi, wi);
+    *ko = Kin::new(xi, r, vi, wi);
+    (
+        b.minimum_image(xi - xr).length_squared(),
+        vi.length_squared(),
+    )
 }
 
 /// Tangential-contact helper: forces of a wall contact on particle `i`.
@@ -307,6 +371,14 @@ impl<L: ContactLaw> Simulation<L> {
             wall_candidates: Vec::new(),
             kin_stale: true,
             kin_fresh: false,
+            acc_zeroed: false,
+            near_idx: Vec::new(),
+            near_pairs: Vec::new(),
+            near_valid: false,
+            near_margin: skin / 64.0,
+            near_travel: 0.0,
+            near_age: 0,
+            near_off: false,
             pair_mark: Vec::new(),
             acc: Vec::new(),
             kick_factors: Vec::new(),
@@ -321,6 +393,7 @@ impl<L: ContactLaw> Simulation<L> {
             primed: false,
             awake: Vec::new(),
             active_pairs: Vec::new(),
+            active_list: Vec::new(),
             n_asleep: 0,
             n_fixed: 0,
             sets_dirty: true,
@@ -671,7 +744,7 @@ impl<L: ContactLaw> Simulation<L> {
         if self.pairs.is_empty() || self.need_rebuild || self.csr_offset.len() != st.len() + 1 {
             // No (current) pair list yet: the rebuild refreshes the sets again.
             self.active_dirty = true;
-        } else if self.awake.len() * 4 < st.len() {
+        } else if self.awake.len() * SPARSE_BELOW < st.len() {
             // Few awake: collect their pairs from the per-particle lists.
             // Each pair once, in a deterministic order (awake particles ascending,
             // then their pair lists); marks use an epoch so they never need clearing.
@@ -692,13 +765,12 @@ impl<L: ContactLaw> Simulation<L> {
                     }
                 }
             }
-        } else if self.awake.len() < st.len() {
-            for (p, [i, j]) in self.pairs.iter().enumerate() {
-                if st[*i as usize].is_awake() || st[*j as usize].is_awake() {
-                    self.active_pairs.push(p as u32);
-                }
-            }
         }
+        // Many awake: no list (the passes filter the whole or the near list by status).
+        self.active_list.clear();
+        let pairs = &self.pairs;
+        self.active_list
+            .extend(self.active_pairs.iter().map(|&q| pairs[q as usize]));
     }
 
     /// Brings `kick_factors` up to date with the particle arrays.
@@ -718,7 +790,7 @@ impl<L: ContactLaw> Simulation<L> {
 
     #[inline]
     fn sparse(&self) -> bool {
-        self.awake.len() * 4 < self.particles.len()
+        self.awake.len() * SPARSE_BELOW < self.particles.len()
     }
 
     /// First half-kick, drift and periodic wrap of the awake particles; advances
@@ -746,6 +818,7 @@ impl<L: ContactLaw> Simulation<L> {
             b.minimum_image(*x - xr).length_squared()
         };
         let d2 = if sparse {
+            self.near_valid = false;
             let mut d2 = 0.0f64;
             for &i in &self.awake {
                 let i = i as usize;
@@ -762,13 +835,20 @@ impl<L: ContactLaw> Simulation<L> {
                 d2 = d2.max(d);
             }
             d2
-        } else if rayon::current_num_threads() == 1 && self.awake.len() == p.position.len() {
-            // One thread, everyone awake: a plain zipped loop (same arithmetic per
-            // particle) that also packs the pair kernel's kinematics.
+        } else if rayon::current_num_threads() == 1 {
+            // One thread, many awake: a plain zipped loop (same arithmetic per
+            // particle) that also packs the pair kernel's kinematics. The
+            // records of the others stay current (they do not move), once packed.
             let n = p.position.len();
-            if self.kin.len() != n {
+            let all_awake = self.awake.len() == n;
+            if self.kin.len() != n || (self.kin_stale && !all_awake) {
                 self.kin.resize(n, Kin::default());
+                let (x, r, v, w) = (&p.position, &p.radius, &p.velocity, &p.angular_velocity);
+                for (i, k) in self.kin.iter_mut().enumerate() {
+                    *k = Kin::new(x[i], r[i], v[i], w[i]);
+                }
             }
+            let st = &p.status[..n];
             let kf = &self.kick_factors[..n];
             let (x, v, w) = (
                 &mut p.position[..n],
@@ -785,26 +865,36 @@ impl<L: ContactLaw> Simulation<L> {
             // Four running maxima break the loop-carried dependency (max is exact,
             // so the result does not depend on the grouping).
             let mut m4 = [0.0f64; 4];
+            let mut s4 = [0.0f64; 4];
             for i in 0..n {
-                // half_kick with its factors precomputed (the same products);
-                // new values kept in registers (no reload of what was just stored).
-                let [qm, qi] = kf[i];
-                let vi = v[i] + f[i] * qm;
-                let wi = w[i] + t[i] * qi;
-                let xi = b.wrap(x[i] + vi * dt);
-                (x[i], v[i], w[i]) = (xi, vi, wi);
-                let dd = b.minimum_image(xi - xr[i]).length_squared();
+                if !(all_awake || st[i].is_awake()) {
+                    continue;
+                }
+                let (dd, ss) = drift_one(
+                    &b,
+                    dt,
+                    kf[i],
+                    (v[i], w[i], f[i], t[i]),
+                    (&mut x[i], &mut v[i], &mut w[i], &mut kin[i]),
+                    xr[i],
+                    r[i],
+                );
                 let slot = &mut m4[i & 3];
                 if dd > *slot {
                     *slot = dd;
                 }
-                kin[i] = Kin::new(xi, r[i], vi, wi);
+                let slot = &mut s4[i & 3];
+                if ss > *slot {
+                    *slot = ss;
+                }
             }
             let d2 = m4[0].max(m4[1]).max(m4[2].max(m4[3]));
+            self.note_travel(s4[0].max(s4[1]).max(s4[2].max(s4[3])));
             self.kin_fresh = true;
             self.kin_stale = false;
             d2
         } else {
+            self.near_valid = false;
             let all_awake = self.awake.len() == p.position.len();
             if self.kin.len() != p.position.len() {
                 self.kin.resize(p.position.len(), Kin::default());
@@ -846,6 +936,13 @@ impl<L: ContactLaw> Simulation<L> {
         self.max_disp2 = self.max_disp2.max(d2);
         self.time += self.dt;
         self.step += 1;
+    }
+
+    /// After a drift with largest squared speed `v2`: the bound of the
+    /// distance any grain moved since the near list was filtered.
+    fn note_travel(&mut self, v2: f64) {
+        self.near_travel += v2.sqrt() * self.dt;
+        self.near_age = self.near_age.saturating_add(1);
     }
 
     /// Rebuilds the pair list when some particle has moved more than half the
@@ -928,6 +1025,7 @@ impl<L: ContactLaw> Simulation<L> {
         self.mark_wall_candidates();
         self.max_disp2 = 0.0;
         self.need_rebuild = false;
+        self.near_valid = false;
         self.pairs_at_ref = true;
         self.rebuilds += 1;
     }
@@ -1041,6 +1139,14 @@ impl<L: ContactLaw> Simulation<L> {
     /// Contact forces and torques (pairs and walls) of the awake particles at
     /// the current positions. Overwrites `force` and `torque` of awake particles.
     pub fn compute_contacts(&mut self) {
+        self.contacts_inner(false);
+    }
+
+    /// [`compute_contacts`](Self::compute_contacts); with `keep_acc`, the
+    /// serial path (one thread, or few awake; rolling resistance off) leaves
+    /// its sums in `acc` for [`finish_fused`](Self::finish_fused) instead of
+    /// copying them to `force` and `torque`. Returns whether the sums are in `acc`.
+    fn contacts_inner(&mut self, keep_acc: bool) -> bool {
         if self.need_rebuild {
             self.rebuild();
         }
@@ -1074,11 +1180,11 @@ impl<L: ContactLaw> Simulation<L> {
         let pack = |i: usize| Kin::new(pos[i], rad[i], vel[i], ang[i]);
         let fresh = std::mem::take(&mut self.kin_fresh);
         let all_awake = self.awake.len() == n_particles;
-        if all_awake && fresh && !self.kin_stale && self.kin.len() == n_particles {
-            // The all-awake drift packed the records already.
+        if fresh && !self.kin_stale && self.kin.len() == n_particles {
+            // The one-thread drift packed the records already.
         } else if self.kin_stale
             || self.kin.len() != n_particles
-            || self.awake.len() * 4 >= n_particles
+            || self.awake.len() * SPARSE_BELOW >= n_particles
         {
             self.kin.resize(n_particles, Kin::default());
             for ((((k, x), r), v), w) in self.kin.iter_mut().zip(pos).zip(rad).zip(vel).zip(ang) {
@@ -1095,9 +1201,6 @@ impl<L: ContactLaw> Simulation<L> {
         let (lx, lz) = (b.lx(), b.lz());
         let (hx, hz) = (0.5 * lx, 0.5 * lz);
         let pb = Periodic { lx, lz, hx, hz };
-        let pair_kernel = |pr: &[u32; 2], gc: &L::PairConstants, h: &mut DVec3| -> PairForce {
-            pair_one(law, kin, pr, gc, h, &pb, dt)
-        };
         let ly = b.ly();
         let top = b.top_wall();
         // Wall forces on particle i.
@@ -1234,110 +1337,192 @@ impl<L: ContactLaw> Simulation<L> {
                     }
                     (*fo, *to) = (f, t);
                 });
-            return;
+            return false;
         }
-        let serial = rayon::current_num_threads() == 1 || self.awake.len() * 4 < n_particles;
+        let serial =
+            rayon::current_num_threads() == 1 || self.awake.len() * SPARSE_BELOW < n_particles;
         if serial {
-            // Walls, then pairs in pair-list order, scattered to both particles: per
-            // particle this is the same sequence of additions as the parallel gather.
-            if all_awake {
-                // Walls of the wall candidates, then the pairs LANES at a time
-                // (SIMD), scattered in pair-list order.
-                let acc = &mut self.acc;
+            // Walls, then pairs in pair order (in the active list's order when
+            // few are awake), added to their awake grains: per particle the same
+            // sequence of additions as the parallel gather. Sums in `acc`,
+            // which is zero outside the awake grains' entries between steps.
+            let sparse = self.awake.len() * SPARSE_BELOW < n_particles;
+            let acc = &mut self.acc;
+            if !(self.acc_zeroed && acc.len() == n_particles) {
                 acc.clear();
                 acc.resize(n_particles, [DVec3::ZERO; 2]);
-                for &i in &self.wall_candidates {
-                    let i = i as usize;
+            }
+            self.acc_zeroed = false;
+            let wall_candidates = if all_awake {
+                &self.wall_candidates
+            } else {
+                &self.awake
+            };
+            for &i in wall_candidates {
+                let i = i as usize;
+                if self.wall_candidate[i] {
                     let (f, t) = walls(i, &mut self.wall_history[i]);
                     acc[i] = [f, t];
                 }
+            }
+            if self.near_off && self.near_age >= NEAR_MAX_AGE {
+                // Try again (grains may have slowed down).
+                self.near_off = false;
+            }
+            if !sparse && !self.near_off {
+                // The near list, refiltered when it may have gone stale, and
+                // every NEAR_MAX_AGE steps; its margin adapts so that a filter
+                // (about one distance pass) lasts NEAR_MAX_AGE / 8 to NEAR_MAX_AGE steps.
+                // When it does not last that long even at the largest margin
+                // (fast grains), it is off for NEAR_MAX_AGE steps.
+                let travel_limit = 0.45 * self.near_margin;
+                if !self.near_valid
+                    || self.near_travel > travel_limit
+                    || self.near_age >= NEAR_MAX_AGE
+                {
+                    let max_margin = 0.5 * self.skin;
+                    if self.near_valid {
+                        if self.near_age < NEAR_MAX_AGE / 8 {
+                            self.near_off = self.near_margin >= max_margin;
+                            self.near_age = 0;
+                            self.near_margin = (2.0 * self.near_margin).min(max_margin);
+                        } else if self.near_travel < 0.5 * travel_limit {
+                            self.near_margin = (0.5 * self.near_margin).max(self.skin / 65536.0);
+                        }
+                    }
+                    self.near_valid = false;
+                }
+                if !(self.near_valid || self.near_off) {
+                    near_filter(
+                        kin,
+                        &self.pairs,
+                        &self.history,
+                        &pb,
+                        self.near_margin,
+                        &mut self.near_idx,
+                        &mut self.near_pairs,
+                    );
+                    self.near_valid = true;
+                    self.near_travel = 0.0;
+                    self.near_age = 0;
+                }
+            }
+            // Touching pairs only (the others add +0), to their awake grains.
+            let mut scatter = |prs: &[[u32; 2]], qs: &[usize; LANES], out: &PairLanes, m: usize| {
+                let ci = out.c.scale(out.ri);
+                let cj = out.c.scale(out.rj);
+                for (l, &q) in qs.iter().enumerate().take(m) {
+                    let [i, j] = prs[q].map(|k| k as usize);
+                    let f = out.f.lane(l);
+                    if all_awake || st[i].is_awake() {
+                        let ai = &mut acc[i];
+                        ai[0] += f;
+                        ai[1] -= ci.lane(l);
+                    }
+                    if all_awake || st[j].is_awake() {
+                        let aj = &mut acc[j];
+                        aj[0] -= f;
+                        aj[1] -= cj.lane(l);
+                    }
+                }
+            };
+            let inactive = |pr: &[u32; 2]| {
+                !(all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake())
+            };
+            let hs = &mut self.history;
+            if !sparse && self.near_valid && self.near_idx.len() * 10 < self.pairs.len() * 9 {
+                // The near list (pair order), pairs with no awake grain left alone.
+                for (prs, slots) in self
+                    .near_pairs
+                    .chunks(CHUNK)
+                    .zip(self.near_idx.chunks(CHUNK))
+                {
+                    pair_chunk_near(
+                        law,
+                        kin,
+                        prs,
+                        slots,
+                        inactive,
+                        pair_const,
+                        hs,
+                        &pb,
+                        dt,
+                        |qs, out, m| scatter(prs, qs, out, m),
+                    );
+                }
+            } else if !sparse {
+                // The whole list (pair order), filtered by status.
                 for ((prs, gcs), hs) in self
                     .pairs
                     .chunks(CHUNK)
                     .zip(pair_const.chunks(CHUNK))
-                    .zip(self.history.chunks_mut(CHUNK))
+                    .zip(hs.chunks_mut(CHUNK))
                 {
-                    pair_chunk(law, kin, prs, gcs, hs, &pb, dt, |qs, out, m| {
-                        // Touching pairs only, in pair order (the others add +0).
-                        let ci = out.c.scale(out.ri);
-                        let cj = out.c.scale(out.rj);
-                        for (l, &q) in qs.iter().enumerate().take(m) {
-                            let pr = prs[q];
-                            let f = out.f.lane(l);
-                            let ai = &mut acc[pr[0] as usize];
-                            ai[0] += f;
-                            ai[1] -= ci.lane(l);
-                            let aj = &mut acc[pr[1] as usize];
-                            aj[0] -= f;
-                            aj[1] -= cj.lane(l);
-                        }
+                    pair_chunk(law, kin, prs, inactive, gcs, hs, &pb, dt, |qs, out, m| {
+                        scatter(prs, qs, out, m)
                     });
                 }
-                for ((f, t), a) in force.iter_mut().zip(torque.iter_mut()).zip(acc.iter()) {
-                    (*f, *t) = (a[0], a[1]);
+            } else {
+                // The active pairs gathered from the awake grains' pair lists.
+                for (prs, slots) in self
+                    .active_list
+                    .chunks(CHUNK)
+                    .zip(self.active_pairs.chunks(CHUNK))
+                {
+                    pair_chunk_near(
+                        law,
+                        kin,
+                        prs,
+                        slots,
+                        |_| false,
+                        pair_const,
+                        hs,
+                        &pb,
+                        dt,
+                        |qs, out, m| scatter(prs, qs, out, m),
+                    );
+                }
+            }
+            if keep_acc {
+                return true;
+            }
+            if all_awake {
+                for ((f, t), a) in force.iter_mut().zip(torque.iter_mut()).zip(acc.iter_mut()) {
+                    [*f, *t] = std::mem::take(a);
                 }
             } else {
                 for &i in &self.awake {
                     let i = i as usize;
-                    (force[i], torque[i]) = if self.wall_candidate[i] {
-                        walls(i, &mut self.wall_history[i])
-                    } else {
-                        (DVec3::ZERO, DVec3::ZERO)
-                    };
-                }
-                for &q in &self.active_pairs {
-                    let q = q as usize;
-                    let pr = &self.pairs[q];
-                    let pf = pair_kernel(pr, &pair_const[q], &mut self.history[q]);
-                    let (i, j) = (pr[0] as usize, pr[1] as usize);
-                    if st[i].is_awake() {
-                        force[i] += pf.f;
-                        torque[i] -= rad[i] * pf.c;
-                    }
-                    if st[j].is_awake() {
-                        force[j] -= pf.f;
-                        torque[j] -= rad[j] * pf.c;
-                    }
+                    [force[i], torque[i]] = std::mem::take(&mut acc[i]);
                 }
             }
-            return;
+            self.acc_zeroed = true;
+            return false;
         }
-        if all_awake {
-            // Per-pair forces, touching pairs LANES at a time (SIMD); bit-identical
-            // per pair to the scalar kernel and to the serial path.
-            (
-                self.pairs.par_chunks(CHUNK),
-                pair_const.par_chunks(CHUNK),
-                self.history.par_chunks_mut(CHUNK),
-                self.pair_force.par_chunks_mut(CHUNK),
-            )
-                .into_par_iter()
-                .for_each(|(prs, gcs, hs, outs)| {
-                    outs.fill(PairForce::default());
-                    pair_chunk(law, kin, prs, gcs, hs, &pb, dt, |qs, out, m| {
-                        for (l, &q) in qs.iter().enumerate().take(m) {
-                            outs[q] = PairForce {
-                                f: out.f.lane(l),
-                                c: out.c.lane(l),
-                            };
-                        }
-                    });
-                });
-        } else {
-            (
-                self.pairs.par_iter(),
-                pair_const.par_iter(),
-                self.history.par_iter_mut(),
-                self.pair_force.par_iter_mut(),
-            )
-                .into_par_iter()
-                .with_min_len(512)
-                .for_each(|(pr, gc, h, out)| {
-                    if st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake() {
-                        *out = pair_kernel(pr, gc, h);
+        // Per-pair forces, touching pairs LANES at a time (SIMD), pairs with no
+        // awake grain left alone; bit-identical per pair to the scalar kernel
+        // and to the serial path.
+        let inactive = |pr: &[u32; 2]| {
+            !(all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake())
+        };
+        (
+            self.pairs.par_chunks(CHUNK),
+            pair_const.par_chunks(CHUNK),
+            self.history.par_chunks_mut(CHUNK),
+            self.pair_force.par_chunks_mut(CHUNK),
+        )
+            .into_par_iter()
+            .for_each(|(prs, gcs, hs, outs)| {
+                outs.fill(PairForce::default());
+                pair_chunk(law, kin, prs, inactive, gcs, hs, &pb, dt, |qs, out, m| {
+                    for (l, &q) in qs.iter().enumerate().take(m) {
+                        outs[q] = PairForce {
+                            f: out.f.lane(l),
+                            c: out.c.lane(l),
+                        };
                     }
                 });
-        }
+            });
         // Gather per particle: walls first, then pairs in pair-list order.
         let pf = &self.pair_force;
         let (off, ent) = (&self.csr_offset, &self.csr_entry);
@@ -1370,6 +1555,7 @@ impl<L: ContactLaw> Simulation<L> {
                     (*fo, *to) = (f, t);
                 }
             });
+        false
     }
 
     /// Lets one forcing add its force. Forces on asleep particles wake them
@@ -1434,7 +1620,7 @@ impl<L: ContactLaw> Simulation<L> {
         let hdt = 0.5 * self.dt;
         let p = &mut self.particles;
         let all_awake = self.awake.len() == p.len();
-        if self.awake.len() * 4 < p.len() {
+        if self.awake.len() * SPARSE_BELOW < p.len() {
             for &i in &self.awake {
                 let i = i as usize;
                 half_kick(
@@ -1488,6 +1674,12 @@ impl<L: ContactLaw> Simulation<L> {
                     });
             }
         }
+        self.sleep_bookkeeping();
+    }
+
+    /// After the second half-kick: counts the quiet steps of the awake
+    /// particles and puts those quiet for long enough to sleep.
+    fn sleep_bookkeeping(&mut self) {
         let p = &mut self.particles;
         if let Some(sc) = self.sleep {
             let (v2, a2) = (sc.speed * sc.speed, sc.acceleration * sc.acceleration);
@@ -1531,17 +1723,233 @@ impl<L: ContactLaw> Simulation<L> {
     }
 
     /// One full step in the order of decisions.md D8 (primes the forces first if needed).
+    ///
+    /// When every forcing is a [`uniform_acceleration`](Forcing::uniform_acceleration)
+    /// (at most one, e.g. [`Gravity`](crate::Gravity)) and the serial contact
+    /// path runs (one thread, or few awake), the engine adds `m g`, the
+    /// second half-kick and the sleeping bookkeeping in one pass over the
+    /// contact sums instead of calling the forcing: the same operations in
+    /// the same order, so the same bits.
     pub fn step(&mut self, forcings: &mut [&mut dyn Forcing]) {
         if !self.primed {
             self.prime(forcings);
         }
         self.drift();
         self.update_broad_phase();
-        self.compute_contacts();
+        self.contacts_forcings_kick(forcings, false);
+    }
+
+    /// Advances `steps` steps: the same state, bit for bit, as `steps` calls
+    /// of [`step`](Self::step) with the same forcings (which must not depend on
+    /// being called between the steps, as none of the engine's do).
+    ///
+    /// With sleeping and rolling resistance off, one rayon thread, everyone
+    /// awake and only uniform accelerations as forcings (the LAMMPS
+    /// comparison's scene), the second half-kick of each step and the first
+    /// half-kick and drift of the next run in one pass over the particles
+    /// (the full-step velocity is not stored in between); otherwise this is a
+    /// loop over `step`.
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// use saltation_dem::{Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig, Simulation};
+    /// let build = || -> Result<_, saltation_dem::DemError> {
+    ///     let mut p = Particles::new();
+    ///     p.push(DVec3::new(5e-4, 1.5e-4, 5e-4), 1e-4, 2650.0)?;
+    ///     p.push(DVec3::new(5.5e-4, 3.5e-4, 5e-4), 1e-4, 2650.0)?;
+    ///     let law = LinearSpringDashpot::new(500.0, 0.5, 0.5)?;
+    ///     Simulation::new(p, SimBox::new(2e-3, 1e-2, 2e-3)?, law, SimConfig::default())
+    /// };
+    /// let (mut a, mut b) = (build()?, build()?);
+    /// let mut g = Gravity::earth();
+    /// a.run(5_000, &mut [&mut g]);
+    /// for _ in 0..5_000 {
+    ///     b.step(&mut [&mut g]);
+    /// }
+    /// assert_eq!(a.particles().position(), b.particles().position());
+    /// assert_eq!(a.particles().velocity(), b.particles().velocity());
+    /// # Ok::<(), saltation_dem::DemError>(())
+    /// ```
+    pub fn run(&mut self, steps: u64, forcings: &mut [&mut dyn Forcing]) {
+        if steps == 0 {
+            return;
+        }
+        if !self.primed {
+            self.prime(forcings);
+        }
+        self.refresh_sets();
+        let fused = self.sleep.is_none()
+            && self.rolling.is_none()
+            && rayon::current_num_threads() == 1
+            && self.awake.len() == self.particles.len()
+            && uniform_forcing(forcings).is_some();
+        if !fused {
+            for _ in 0..steps {
+                self.step(forcings);
+            }
+            return;
+        }
+        self.drift();
+        for k in 0..steps {
+            self.update_broad_phase();
+            let last = k + 1 == steps;
+            if self.contacts_forcings_kick(forcings, !last) == Fused::Kicked && !last {
+                // The fused pass did not drift (it could not): drift as `step` does.
+                self.drift();
+            }
+        }
+    }
+
+    /// Contacts, forcings and the second half-kick of one step; with
+    /// `drift_next`, where the fused pass runs, also the first half-kick and
+    /// drift of the next step.
+    fn contacts_forcings_kick(
+        &mut self,
+        forcings: &mut [&mut dyn Forcing],
+        drift_next: bool,
+    ) -> Fused {
+        match uniform_forcing(forcings) {
+            Some(g) => {
+                if self.contacts_inner(true) {
+                    let drift = drift_next
+                        && self.sleep.is_none()
+                        && self.awake.len() == self.particles.len();
+                    self.finish_fused(g, drift);
+                    return if drift { Fused::Drifted } else { Fused::Kicked };
+                }
+                // The sums went to `force` and `torque` as usual.
+            }
+            None => self.compute_contacts(),
+        }
         for f in forcings.iter_mut() {
             self.apply_forcing(&mut **f);
         }
         self.kick();
+        Fused::Kicked
+    }
+
+    /// After [`contacts_inner`](Self::contacts_inner) left the contact sums
+    /// in `acc` (one thread or few awake): `force = acc + m g` (the forcing's
+    /// own product and sum), `torque = acc`, the second half-kick (the
+    /// products of [`kick`](Self::kick)), the sleeping bookkeeping; `acc` is
+    /// left zeroed for the next step. With `drift_next` (sleeping off), the
+    /// next step's [`drift`](Self::drift) follows in the same pass, and force
+    /// and torque are not stored (the next contact pass overwrites them).
+    fn finish_fused(&mut self, g: Option<DVec3>, drift_next: bool) {
+        self.ensure_kick_factors();
+        let p = &mut self.particles;
+        let n = p.len();
+        let acc = &mut self.acc[..n];
+        let kf = &self.kick_factors[..n];
+        let (x, v, w, f, t, m, r) = (
+            &mut p.position[..n],
+            &mut p.velocity[..n],
+            &mut p.angular_velocity[..n],
+            &mut p.force[..n],
+            &mut p.torque[..n],
+            &p.mass[..n],
+            &p.radius[..n],
+        );
+        let total = |a: DVec3, m: f64| match g {
+            Some(g) => a + m * g,
+            None => a,
+        };
+        if drift_next {
+            let b = self.sim_box;
+            let dt = self.dt;
+            if self.kin.len() != n {
+                self.kin.resize(n, Kin::default());
+            }
+            let kin = &mut self.kin[..n];
+            let xr = &self.x_ref[..n];
+            let mut m4 = [0.0f64; 4];
+            let mut s4 = [0.0f64; 4];
+            for i in 0..n {
+                let [fa, ta] = std::mem::take(&mut acc[i]);
+                let fi = total(fa, m[i]);
+                let [qm, qi] = kf[i];
+                // Full-step velocities (the kick), then the next drift.
+                let v1 = v[i] + fi * qm;
+                let w1 = w[i] + ta * qi;
+                let (dd, ss) = drift_one(
+                    &b,
+                    dt,
+                    kf[i],
+                    (v1, w1, fi, ta),
+                    (&mut x[i], &mut v[i], &mut w[i], &mut kin[i]),
+                    xr[i],
+                    r[i],
+                );
+                let slot = &mut m4[i & 3];
+                if dd > *slot {
+                    *slot = dd;
+                }
+                let slot = &mut s4[i & 3];
+                if ss > *slot {
+                    *slot = ss;
+                }
+            }
+            let d2 = m4[0].max(m4[1]).max(m4[2].max(m4[3]));
+            self.note_travel(s4[0].max(s4[1]).max(s4[2].max(s4[3])));
+            self.kin_fresh = true;
+            self.kin_stale = false;
+            self.max_disp2 = self.max_disp2.max(d2);
+            self.time += self.dt;
+            self.step += 1;
+        } else {
+            // The awake grains (the others' sums are zero and stay so): from
+            // the awake list when few are awake, else by status; then the
+            // sleeping bookkeeping of `sleep_bookkeeping`, in the same order.
+            let (awake, st) = (&self.awake, &mut p.status[..n]);
+            let (sleep_count, kin, changes) = (
+                &mut self.sleep_count,
+                &mut self.kin,
+                &mut self.status_changes,
+            );
+            let all_awake = awake.len() == n;
+            let sparse = awake.len() * SPARSE_BELOW < n;
+            let sleep = self.sleep;
+            let (v2, a2) = sleep.map_or((0.0, 0.0), |sc| {
+                (sc.speed * sc.speed, sc.acceleration * sc.acceleration)
+            });
+            #[allow(
+                clippy::needless_range_loop,
+                reason = "one loop over the awake list or over all grains"
+            )]
+            for k in 0..if sparse { awake.len() } else { n } {
+                let i = if sparse { awake[k] as usize } else { k };
+                if !(sparse || all_awake || st[i].is_awake()) {
+                    continue;
+                }
+                let [fa, ta] = std::mem::take(&mut acc[i]);
+                let fi = total(fa, m[i]);
+                let [qm, qi] = kf[i];
+                let vi = v[i] + fi * qm;
+                let wi = w[i] + ta * qi;
+                (f[i], t[i], v[i], w[i]) = (fi, ta, vi, wi);
+                let Some(sc) = sleep else { continue };
+                let (ri, mi) = (r[i], m[i]);
+                let quiet = vi.length_squared() < v2
+                    && wi.length_squared() * ri * ri < v2
+                    && fi.length_squared() < a2 * mi * mi;
+                if quiet {
+                    sleep_count[i] += 1;
+                    if sleep_count[i] >= sc.steps {
+                        st[i] = Status::Asleep;
+                        (v[i], w[i], f[i], t[i]) =
+                            (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
+                        if let Some(k) = kin.get_mut(i) {
+                            k.v = DVec3::ZERO;
+                            k.w = DVec3::ZERO;
+                        }
+                        changes.push(i as u32);
+                    }
+                } else {
+                    sleep_count[i] = 0;
+                }
+            }
+        }
+        self.acc_zeroed = true;
     }
 
     /// Elastic energy stored in the normal springs (walls, and the pairs of the
@@ -1574,5 +1982,140 @@ impl<L: ContactLaw> Simulation<L> {
             }
         }
         e
+    }
+}
+
+/// What [`Simulation::contacts_forcings_kick`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Fused {
+    /// The step is complete (velocities at the full step).
+    Kicked,
+    /// The step is complete and the next step's drift is done too.
+    Drifted,
+}
+
+/// `Some(g)` when the forcings can be folded into the engine's own pass: none
+/// (`Some(None)`) or one uniform acceleration (`Some(Some(g))`).
+fn uniform_forcing(forcings: &[&mut dyn Forcing]) -> Option<Option<DVec3>> {
+    match forcings {
+        [] => Some(None),
+        [f] => f.uniform_acceleration().map(Some),
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Gravity, LinearSpringDashpot};
+    use rand::{RngExt, SeedableRng};
+
+    /// Two layers of grains on the bottom wall, each top grain resting on the
+    /// grain below it (tiny overlap), the top ones sliding sideways slowly: the
+    /// vertical pairs touch, most lateral pairs of the Verlet list are apart
+    /// and some of them close in and collide during the run.
+    fn stack(sleep: bool) -> Simulation {
+        let d = 2e-4;
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let mut p = Particles::new();
+        let n = 10;
+        for ix in 0..n {
+            for iz in 0..n {
+                let (x, z) = ((ix as f64 + 0.5) * d, (iz as f64 + 0.5) * d);
+                let r0 = 0.5 * d * rng.random_range(0.9..1.0);
+                let r1 = 0.5 * d * rng.random_range(0.9..1.0);
+                p.push(DVec3::new(x, r0, z), r0, 2650.0).unwrap();
+                let j = p
+                    .push(DVec3::new(x, 2.0 * r0 + r1 - 1e-10, z), r1, 2650.0)
+                    .unwrap();
+                p.velocity_mut()[j] = DVec3::new(
+                    rng.random_range(-0.02..0.02),
+                    0.0,
+                    rng.random_range(-0.02..0.02),
+                );
+            }
+        }
+        let b = SimBox::new(n as f64 * d, 20.0 * d, n as f64 * d).unwrap();
+        let law = LinearSpringDashpot::new(500.0, 0.9, 0.5).unwrap();
+        // With sleeping on, thresholds that put the bottom layer to sleep
+        // and keep the sliding top grains awake.
+        let sleep = sleep.then_some(SleepConfig {
+            speed: 1e-3,
+            acceleration: 50.0,
+            steps: 20,
+            ..SleepConfig::default()
+        });
+        let config = SimConfig {
+            sleep,
+            ..SimConfig::default()
+        };
+        Simulation::new(p, b, law, config).unwrap()
+    }
+
+    fn bits(sim: &Simulation) -> Vec<u64> {
+        let p = sim.particles();
+        p.position()
+            .iter()
+            .chain(p.velocity())
+            .chain(p.angular_velocity())
+            .chain(p.force())
+            .chain(p.torque())
+            .chain(sim.contact_histories())
+            .flat_map(|v| v.to_array())
+            .map(f64::to_bits)
+            .collect()
+    }
+
+    /// State bits, steps with the near list in use, refilters, contacts
+    /// formed, pair-list builds, steps with a partly asleep bed (a quarter
+    /// or more awake) of 2000 steps of the stack on `threads` threads.
+    fn near_run(threads: usize, sleep: bool) -> (Vec<u64>, [usize; 5]) {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sim = stack(sleep);
+            let mut g = Gravity::earth();
+            let mut c = [0usize; 5];
+            let touching = |s: &Simulation| {
+                s.contact_histories()
+                    .iter()
+                    .filter(|h| **h != DVec3::ZERO)
+                    .count()
+            };
+            let mut last_touching = 0;
+            for _ in 0..2000 {
+                sim.step(&mut [&mut g]);
+                if sim.near_valid && sim.near_idx.len() < sim.pairs.len() {
+                    c[0] += 1;
+                    c[1] += usize::from(sim.near_age == 0);
+                }
+                let t = touching(&sim);
+                c[2] += t.saturating_sub(last_touching);
+                last_touching = t;
+                let (awake, n) = (sim.awake().len(), sim.particles().len());
+                c[4] += usize::from(awake < n && SPARSE_BELOW * awake >= n);
+            }
+            c[3] = sim.rebuild_count() as usize;
+            (bits(&sim), c)
+        })
+    }
+
+    #[test]
+    fn near_list_skips_pairs_apart_and_keeps_the_bits_of_the_full_list() {
+        for sleep in [false, true] {
+            let (one, [in_use, filters, new_contacts, builds, partly]) = near_run(1, sleep);
+            assert!(in_use > 1500, "near list in use in {in_use} of 2000 steps");
+            assert!(filters > 5, "{filters} refilters");
+            assert!(new_contacts > 10, "{new_contacts} new contacts");
+            assert!(builds > 1, "{builds} pair-list builds");
+            if sleep {
+                assert!(partly > 1000, "partly asleep in {partly} of 2000 steps");
+            }
+            let (two, [in_use2, ..]) = near_run(2, sleep);
+            assert_eq!(in_use2, 0, "the two-thread run uses the whole list");
+            assert_eq!(one, two, "near list vs whole list, sleep {sleep}");
+        }
     }
 }
