@@ -40,6 +40,21 @@ pub enum DemError {
         /// Largest pair interaction range (2 r_max + skin).
         range: f64,
     },
+    /// A restart asked for a box whose periodic footprint differs from the
+    /// engine's (the pair list and every periodic image depend on it).
+    #[error(
+        "restart box footprint {new_lx:e} × {new_lz:e} m differs from the engine's {lx:e} × {lz:e} m"
+    )]
+    FootprintChanged {
+        /// The engine's streamwise length.
+        lx: f64,
+        /// The engine's spanwise length.
+        lz: f64,
+        /// The requested streamwise length.
+        new_lx: f64,
+        /// The requested spanwise length.
+        new_lz: f64,
+    },
     /// Particle arrays of different lengths, or an empty particle set where one is needed.
     #[error("inconsistent particle data: {0}")]
     InconsistentParticles(String),

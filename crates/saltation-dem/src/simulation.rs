@@ -268,6 +268,73 @@ fn wall_contact<L: ContactLaw>(
     (fnm * normal + ft, -r * normal.cross(ft), fnm)
 }
 
+/// The time step, skin and reference contact time of `config` for these
+/// particles, box and law, after the checks of [`Simulation::new`].
+fn checked_settings<L: ContactLaw>(
+    particles: &Particles,
+    sim_box: &SimBox,
+    law: &L,
+    config: &SimConfig,
+) -> Result<(f64, f64, f64), DemError> {
+    let n = particles.len();
+    if n == 0 {
+        return Err(DemError::InconsistentParticles("no particles".into()));
+    }
+    if n >= (u32::MAX >> 2) as usize {
+        return Err(DemError::InconsistentParticles("too many particles".into()));
+    }
+    let r_mean = particles.radius.iter().sum::<f64>() / n as f64;
+    let r3_mean = particles.radius.iter().map(|r| r * r * r).sum::<f64>() / n as f64;
+    let m_mean = particles.mass.iter().sum::<f64>() / n as f64;
+    let m_ref = m_mean * r_mean.powi(3) / r3_mean;
+    let contact_time = law.contact_time(0.5 * m_ref, 0.5 * r_mean, 1.0);
+    let dt = match config.dt {
+        Some(dt) => {
+            positive("dt", dt)?;
+            dt
+        }
+        None => contact_time / DEFAULT_STEPS_PER_CONTACT,
+    };
+    let ratio = contact_time / dt;
+    if ratio.is_nan() || ratio < MIN_STEPS_PER_CONTACT {
+        return Err(DemError::TimeStepTooLarge {
+            dt,
+            contact_time,
+            ratio,
+            min_ratio: MIN_STEPS_PER_CONTACT,
+        });
+    }
+    let skin = match config.skin {
+        Some(s) => {
+            positive("skin", s)?;
+            s
+        }
+        None => 0.2 * r_mean,
+    };
+    let r_max = particles.radius.iter().copied().fold(0.0, f64::max);
+    let range = 2.0 * r_max + skin;
+    for (axis, l) in [("x", sim_box.lx()), ("z", sim_box.lz())] {
+        if l < 2.0 * range {
+            return Err(DemError::BoxTooSmall {
+                axis,
+                length: l,
+                range,
+            });
+        }
+    }
+    if let Some(s) = &config.sleep {
+        for (name, v) in [
+            ("sleep.speed", s.speed),
+            ("sleep.acceleration", s.acceleration),
+            ("sleep.wake_speed", s.wake_speed),
+            ("sleep.wake_acceleration", s.wake_acceleration),
+        ] {
+            positive(name, v)?;
+        }
+    }
+    Ok((dt, skin, contact_time))
+}
+
 impl<L: ContactLaw> Simulation<L> {
     /// Builds a simulation. Positions are wrapped into the box; the time step is
     /// checked against the reference contact time (two grains of the mean radius
@@ -280,61 +347,7 @@ impl<L: ContactLaw> Simulation<L> {
         config: SimConfig,
     ) -> Result<Self, DemError> {
         let n = particles.len();
-        if n == 0 {
-            return Err(DemError::InconsistentParticles("no particles".into()));
-        }
-        if n >= (u32::MAX >> 2) as usize {
-            return Err(DemError::InconsistentParticles("too many particles".into()));
-        }
-        let r_mean = particles.radius.iter().sum::<f64>() / n as f64;
-        let r3_mean = particles.radius.iter().map(|r| r * r * r).sum::<f64>() / n as f64;
-        let m_mean = particles.mass.iter().sum::<f64>() / n as f64;
-        let m_ref = m_mean * r_mean.powi(3) / r3_mean;
-        let contact_time = law.contact_time(0.5 * m_ref, 0.5 * r_mean, 1.0);
-        let dt = match config.dt {
-            Some(dt) => {
-                positive("dt", dt)?;
-                dt
-            }
-            None => contact_time / DEFAULT_STEPS_PER_CONTACT,
-        };
-        let ratio = contact_time / dt;
-        if ratio.is_nan() || ratio < MIN_STEPS_PER_CONTACT {
-            return Err(DemError::TimeStepTooLarge {
-                dt,
-                contact_time,
-                ratio,
-                min_ratio: MIN_STEPS_PER_CONTACT,
-            });
-        }
-        let skin = match config.skin {
-            Some(s) => {
-                positive("skin", s)?;
-                s
-            }
-            None => 0.2 * r_mean,
-        };
-        let r_max = particles.radius.iter().copied().fold(0.0, f64::max);
-        let range = 2.0 * r_max + skin;
-        for (axis, l) in [("x", sim_box.lx()), ("z", sim_box.lz())] {
-            if l < 2.0 * range {
-                return Err(DemError::BoxTooSmall {
-                    axis,
-                    length: l,
-                    range,
-                });
-            }
-        }
-        if let Some(s) = &config.sleep {
-            for (name, v) in [
-                ("sleep.speed", s.speed),
-                ("sleep.acceleration", s.acceleration),
-                ("sleep.wake_speed", s.wake_speed),
-                ("sleep.wake_acceleration", s.wake_acceleration),
-            ] {
-                positive(name, v)?;
-            }
-        }
+        let (dt, skin, contact_time) = checked_settings(&particles, &sim_box, &law, &config)?;
         for p in particles.position.iter_mut() {
             *p = sim_box.wrap(*p);
         }
@@ -531,6 +544,72 @@ impl<L: ContactLaw> Simulation<L> {
         self.sleep = sleep;
         self.sets_dirty = true;
     }
+    /// Begins a new run from this engine's state: a restart, not a
+    /// continuation (for that, save and load a checkpoint). The clock goes back
+    /// to zero, and the box, time step, skin, broad phase and sleeping
+    /// thresholds become those given, checked as [`new`](Self::new) checks
+    /// them. Positions, velocities, spins, statuses, forces, sleep counters and
+    /// every contact history (pairs, walls, rolling) are kept. The box must have
+    /// the same periodic footprint (its height and top wall may change); a new
+    /// skin, box or broad phase builds the pair list at the next step, carrying
+    /// the springs of the pairs it keeps. On an error nothing changes.
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// use saltation_dem::{LinearSpringDashpot, Particles, SimBox, SimConfig, Simulation};
+    /// let mut p = Particles::new();
+    /// p.push(DVec3::new(5e-4, 1e-4, 5e-4), 1e-4, 2650.0)?;
+    /// let law = LinearSpringDashpot::new(500.0, 0.5, 0.5)?;
+    /// let settle = SimConfig { dt: Some(2e-6), ..SimConfig::default() };
+    /// let mut sim = Simulation::new(p, SimBox::new(1e-3, 1e-3, 1e-3)?, law, settle)?;
+    /// sim.step(&mut []);
+    /// // The same state in a taller box, with a finer step and a thicker skin.
+    /// let run = SimConfig { dt: Some(1e-6), skin: Some(6e-5), ..SimConfig::default() };
+    /// sim.restart(SimBox::new(1e-3, 1.4e-1, 1e-3)?, run)?;
+    /// assert_eq!((sim.time(), sim.step_count(), sim.dt()), (0.0, 0, 1e-6));
+    /// // A different footprint is refused.
+    /// assert!(sim.restart(SimBox::new(2e-3, 1e-2, 1e-3)?, SimConfig::default()).is_err());
+    /// # Ok::<(), saltation_dem::DemError>(())
+    /// ```
+    pub fn restart(&mut self, sim_box: SimBox, config: SimConfig) -> Result<(), DemError> {
+        let (lx, lz) = (self.sim_box.lx(), self.sim_box.lz());
+        if lx.to_bits() != sim_box.lx().to_bits() || lz.to_bits() != sim_box.lz().to_bits() {
+            return Err(DemError::FootprintChanged {
+                lx,
+                lz,
+                new_lx: sim_box.lx(),
+                new_lz: sim_box.lz(),
+            });
+        }
+        let (dt, skin, contact_time) =
+            checked_settings(&self.particles, &sim_box, &self.law, &config)?;
+        let rebuild = skin.to_bits() != self.skin.to_bits()
+            || sim_box != self.sim_box
+            || config.broad_phase != self.broad_kind;
+        if config.broad_phase != self.broad_kind {
+            self.broad_kind = config.broad_phase;
+            self.broad = config.broad_phase.build();
+        }
+        if rebuild {
+            self.need_rebuild = true;
+            self.pairs_at_ref = false;
+        }
+        self.sim_box = sim_box;
+        self.skin = skin;
+        self.contact_time = contact_time;
+        if dt.to_bits() != self.dt.to_bits() {
+            self.dt = dt;
+            self.kick_factors.clear();
+        }
+        self.time = 0.0;
+        self.step = 0;
+        self.kin_stale = true;
+        if config.sleep != self.sleep {
+            self.set_sleep(config.sleep);
+        }
+        Ok(())
+    }
+
     /// Switches rolling resistance on (with this model) or off. Switching it on
     /// starts every rolling spring at zero; switching it off drops them.
     pub fn set_rolling_resistance(&mut self, rolling: Option<RollingResistance>) {

@@ -83,3 +83,54 @@ fn bad_checkpoints_are_typed_errors() {
     )));
     assert!(is_bad(Simulation::load_checkpoint(&[][..], law())));
 }
+
+#[test]
+fn restart_resets_the_clock_and_a_thicker_skin_changes_no_particle_bit() {
+    let mut g = Gravity::earth();
+    let mut a = scene();
+    for _ in 0..300 {
+        a.step(&mut [&mut g]);
+    }
+    let mut buf = Vec::new();
+    a.save_checkpoint(&mut buf).unwrap();
+    let mut b = Simulation::load_checkpoint(buf.as_slice(), law()).unwrap();
+    let config = SimConfig {
+        dt: Some(a.dt()),
+        skin: Some(3.0 * a.skin()),
+        sleep: a.sleep_config().copied(),
+        ..SimConfig::default()
+    };
+    b.restart(*a.sim_box(), config).unwrap();
+    assert_eq!((b.time(), b.step_count()), (0.0, 0));
+    assert_eq!(b.skin().to_bits(), (3.0 * a.skin()).to_bits());
+    let n = a.particles().len();
+    let particle_bits = |s: &Simulation| bits(s)[..15 * n].to_vec();
+    for _ in 0..500 {
+        a.step(&mut [&mut g]);
+        b.step(&mut [&mut g]);
+    }
+    assert!(a.rebuild_count() > 1, "the runs should cross rebuilds");
+    // The thicker skin holds more pairs, none of them touching: same forces.
+    assert!(b.pairs().len() > a.pairs().len());
+    assert_eq!(particle_bits(&a), particle_bits(&b));
+    assert_eq!(b.step_count(), 500);
+}
+
+#[test]
+fn a_refused_restart_is_a_typed_error_and_changes_nothing() {
+    let mut sim = scene();
+    for _ in 0..50 {
+        sim.step(&mut []);
+    }
+    let before = bits(&sim);
+    let wider = SimBox::new(9.0 * D, 40.0 * D, 8.0 * D).unwrap();
+    let err = sim.restart(wider, SimConfig::default()).unwrap_err();
+    assert!(matches!(err, DemError::FootprintChanged { .. }), "{err}");
+    let coarse = SimConfig {
+        dt: Some(1e-3),
+        ..SimConfig::default()
+    };
+    let err = sim.restart(*sim.sim_box(), coarse).unwrap_err();
+    assert!(matches!(err, DemError::TimeStepTooLarge { .. }), "{err}");
+    assert_eq!(bits(&sim), before);
+}

@@ -25,8 +25,8 @@ use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 use saltation_dem::{
-    BedSpec, BroadPhaseKind, DemError, LinearSpringDashpot, PreparedBed, SimConfig, SleepConfig,
-    Status, prepare_bed as dem_prepare_bed,
+    BedSpec, DemError, LinearSpringDashpot, PreparedBed, SimBox, SimConfig, SleepConfig, Status,
+    prepare_bed as dem_prepare_bed,
 };
 
 use crate::scene::SceneConfig;
@@ -142,56 +142,6 @@ pub fn prepare_engine(
     Ok(prepared)
 }
 
-// Fixed offsets of the first sections of a saltation-dem checkpoint (magic,
-// version, `CLCK` time step dt skin, `BOX ` lx ly lz top-wall, `SLEP` ...):
-// see saltation_dem's checkpoint module.
-const CK_VERSION: usize = 8;
-const CK_CLOCK: usize = 12;
-const CK_BOX: usize = 48;
-const CK_SLEEP: usize = 77;
-
-fn ck_f64(b: &[u8], at: usize) -> f64 {
-    let mut x = [0u8; 8];
-    x.copy_from_slice(&b[at..at + 8]);
-    f64::from_bits(u64::from_le_bytes(x))
-}
-
-fn ck_put(b: &mut [u8], at: usize, bits: u64) {
-    b[at..at + 8].copy_from_slice(&bits.to_le_bytes());
-}
-
-/// The byte offset of the `need_rebuild` flag of a checkpoint whose broad
-/// phase kind byte is at `kind_at`, walking its sections (tags checked).
-fn need_rebuild_offset(b: &[u8], kind_at: usize) -> Option<usize> {
-    let u64_at = |at: usize| -> Option<usize> {
-        let v = b.get(at..at + 8)?;
-        usize::try_from(u64::from_le_bytes(v.try_into().ok()?)).ok()
-    };
-    let tag = |at: usize, t: &[u8; 4]| b.get(at..at + 4) == Some(&t[..]);
-    let mut at = kind_at + 1;
-    if !tag(at, b"PART") {
-        return None;
-    }
-    at += 4;
-    let n = u64_at(at)?;
-    // position, velocity, spin, radius, mass, inertia, force, torque, status
-    at = at.checked_add(5 * (8 + 24 * n) + 3 * (8 + 8 * n) + 8 + n)?;
-    if !tag(at, b"PAIR") {
-        return None;
-    }
-    let np = u64_at(at + 4)?;
-    at = at.checked_add(4 + 8 + 8 * np + 8 + 24 * np)?;
-    if !tag(at, b"WALL") {
-        return None;
-    }
-    at = at.checked_add(4 + 8 + n * (8 + 48))?;
-    if !tag(at, b"VERL") {
-        return None;
-    }
-    let flag = at.checked_add(4 + 8 + 24 * n + 8)?;
-    (flag < b.len()).then_some(flag)
-}
-
 /// The engine a run of `scene` starts from, restored from a bed's `state`
 /// (a saltation-dem checkpoint of `grains` grains) with the run's `law` and
 /// `config`: the clock is reset to t = 0 (step 0); the time step, box height,
@@ -208,65 +158,16 @@ pub fn restore_engine(
     config: SimConfig,
 ) -> Result<saltation_dem::Simulation<LinearSpringDashpot>, BedError> {
     let bad = |m: String| BedError::State(m);
-    let ok_layout = state.len() > CK_SLEEP + 2
-        && state.starts_with(b"SALTDEM\0")
-        && &state[CK_CLOCK..CK_CLOCK + 4] == b"CLCK"
-        && &state[CK_BOX..CK_BOX + 4] == b"BOX "
-        && &state[CK_SLEEP..CK_SLEEP + 4] == b"SLEP";
-    let version = state
-        .get(CK_VERSION..CK_VERSION + 4)
-        .map(|v| u32::from_le_bytes([v[0], v[1], v[2], v[3]]));
-    if !ok_layout || !matches!(version, Some(1 | 2)) {
-        return Err(bad(format!(
-            "not a saltation-dem checkpoint of version 1 or 2 (version {version:?})"
-        )));
-    }
-    let mut b = state.to_vec();
-    let [lx, ly, lz] = scene.box_size();
-    let skin = config.skin.unwrap_or(scene.skin_d * scene.diameter);
-    let (s_skin, s_lx, s_lz) = (
-        ck_f64(&b, CK_CLOCK + 28),
-        ck_f64(&b, CK_BOX + 4),
-        ck_f64(&b, CK_BOX + 20),
-    );
-    if s_lx.to_bits() != lx.to_bits() || s_lz.to_bits() != lz.to_bits() {
-        return Err(bad(format!(
-            "the bed's footprint is {s_lx} × {s_lz} m, the scene's {lx} × {lz} m"
-        )));
-    }
-    let dt = config.dt.unwrap_or(scene.dt);
-    ck_put(&mut b, CK_CLOCK + 4, 0f64.to_bits()); // time
-    ck_put(&mut b, CK_CLOCK + 12, 0); // step
-    ck_put(&mut b, CK_CLOCK + 20, dt.to_bits());
-    ck_put(&mut b, CK_BOX + 12, ly.to_bits());
-    let kind_at = CK_SLEEP + 5 + if b[CK_SLEEP + 4] == 1 { 36 } else { 0 };
-    if kind_at >= b.len() {
-        return Err(bad("truncated checkpoint".to_owned()));
-    }
-    b[kind_at] = match config.broad_phase {
-        BroadPhaseKind::CellList => 0,
-        BroadPhaseKind::ParryBvh => 1,
-    };
-    if s_skin.to_bits() != skin.to_bits() {
-        // The stored pair list holds the pairs within the old skin only.
-        if !(skin.is_finite() && skin > 0.0) {
-            return Err(bad(format!("skin {skin} m")));
-        }
-        let flag = need_rebuild_offset(&b, kind_at)
-            .ok_or_else(|| bad("unexpected checkpoint layout".to_owned()))?;
-        ck_put(&mut b, CK_CLOCK + 28, skin.to_bits());
-        b[flag] = 1;
-    }
-    let mut dem = saltation_dem::Simulation::load_checkpoint(&b[..], law)?;
+    let mut dem = saltation_dem::Simulation::load_checkpoint(state, law)?;
     if dem.particles().len() != grains {
         return Err(bad(format!(
             "the state holds {} grains, the bed {grains}",
             dem.particles().len()
         )));
     }
-    if dem.sleep_config() != config.sleep.as_ref() {
-        dem.set_sleep(config.sleep);
-    }
+    let [lx, ly, lz] = scene.box_size();
+    dem.restart(SimBox::new(lx, ly, lz)?, config)
+        .map_err(|e| bad(format!("the bed does not fit the scene: {e}")))?;
     Ok(dem)
 }
 
