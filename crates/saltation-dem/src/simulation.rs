@@ -560,13 +560,13 @@ impl<L: ContactLaw> Simulation<L> {
     /// let mut p = Particles::new();
     /// p.push(DVec3::new(5e-4, 1e-4, 5e-4), 1e-4, 2650.0)?;
     /// let law = LinearSpringDashpot::new(500.0, 0.5, 0.5)?;
-    /// let settle = SimConfig { dt: Some(2e-6), ..SimConfig::default() };
+    /// let settle = SimConfig { dt: Some(1e-6), ..SimConfig::default() };
     /// let mut sim = Simulation::new(p, SimBox::new(1e-3, 1e-3, 1e-3)?, law, settle)?;
     /// sim.step(&mut []);
     /// // The same state in a taller box, with a finer step and a thicker skin.
-    /// let run = SimConfig { dt: Some(1e-6), skin: Some(6e-5), ..SimConfig::default() };
+    /// let run = SimConfig { dt: Some(5e-7), skin: Some(6e-5), ..SimConfig::default() };
     /// sim.restart(SimBox::new(1e-3, 1.4e-1, 1e-3)?, run)?;
-    /// assert_eq!((sim.time(), sim.step_count(), sim.dt()), (0.0, 0, 1e-6));
+    /// assert_eq!((sim.time(), sim.step_count(), sim.dt()), (0.0, 0, 5e-7));
     /// // A different footprint is refused.
     /// assert!(sim.restart(SimBox::new(2e-3, 1e-2, 1e-3)?, SimConfig::default()).is_err());
     /// # Ok::<(), saltation_dem::DemError>(())
