@@ -610,6 +610,59 @@ impl<L: ContactLaw> Simulation<L> {
         Ok(())
     }
 
+    /// Puts the listed grains to sleep now, as the engine's own sleeping rule
+    /// does (velocity, spin, force and torque zeroed; woken by contact or
+    /// forcing as any sleeper), for a caller's own sleeping criterion. Only
+    /// awake grains switch, and only while sleeping is on; returns how many
+    /// switched. Unlike [`particles_mut`](Self::particles_mut) it needs no
+    /// pair-list build and no status rescan (nothing moved). An index out of
+    /// range is an error and switches nobody.
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// use saltation_dem::{LinearSpringDashpot, Particles, SimBox, SimConfig, SleepConfig, Simulation, Status};
+    /// let mut p = Particles::new();
+    /// p.push(DVec3::new(5e-4, 1e-4, 5e-4), 1e-4, 2650.0)?;
+    /// let law = LinearSpringDashpot::new(500.0, 0.5, 0.5)?;
+    /// let config = SimConfig { sleep: Some(SleepConfig::default()), ..SimConfig::default() };
+    /// let mut sim = Simulation::new(p, SimBox::new(1e-3, 1e-3, 1e-3)?, law, config)?;
+    /// assert_eq!(sim.put_to_sleep(&[0])?, 1);
+    /// assert_eq!(sim.particles().status()[0], Status::Asleep);
+    /// assert!(sim.put_to_sleep(&[1]).is_err());
+    /// # Ok::<(), saltation_dem::DemError>(())
+    /// ```
+    pub fn put_to_sleep(&mut self, grains: &[u32]) -> Result<usize, DemError> {
+        let n = self.particles.len();
+        if let Some(&i) = grains.iter().find(|&&i| i as usize >= n) {
+            return Err(DemError::InconsistentParticles(format!(
+                "grain {i} out of range (0..{n})"
+            )));
+        }
+        if self.sleep.is_none() {
+            return Ok(0);
+        }
+        let p = &mut self.particles;
+        let mut k = 0;
+        for &g in grains {
+            let i = g as usize;
+            if p.status[i] != Status::Awake {
+                continue;
+            }
+            p.status[i] = Status::Asleep;
+            p.velocity[i] = DVec3::ZERO;
+            p.angular_velocity[i] = DVec3::ZERO;
+            if let Some(kin) = self.kin.get_mut(i) {
+                kin.v = DVec3::ZERO;
+                kin.w = DVec3::ZERO;
+            }
+            p.force[i] = DVec3::ZERO;
+            p.torque[i] = DVec3::ZERO;
+            self.status_changes.push(g);
+            k += 1;
+        }
+        Ok(k)
+    }
+
     /// Switches rolling resistance on (with this model) or off. Switching it on
     /// starts every rolling spring at zero; switching it off drops them.
     pub fn set_rolling_resistance(&mut self, rolling: Option<RollingResistance>) {

@@ -410,13 +410,9 @@ impl Simulation {
         if st.put.is_empty() || st.put.len() < st.rule.min_grains {
             return false;
         }
-        let p = self.dem.particles_mut();
-        for &i in &st.put {
-            let i = i as usize;
-            p.status_mut()[i] = Status::Asleep;
-            p.velocity_mut()[i] = DVec3::ZERO;
-            p.angular_velocity_mut()[i] = DVec3::ZERO;
-        }
+        // Indices come from the awake list, so none is out of range.
+        let slept = self.dem.put_to_sleep(&st.put).unwrap_or(0);
+        debug_assert_eq!(slept, st.put.len());
         st.slept += st.put.len() as u64;
         true
     }
