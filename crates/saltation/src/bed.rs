@@ -10,6 +10,18 @@
 //! prepared in memory, and both continue the settling with the springs it
 //! left loaded (not from zero tangential springs).
 //!
+//! **A cache that cannot go stale.** A cache file's name hashes its key: the
+//! scene's preparation parameters (footprint, layers, grains, contact law,
+//! time step, gravity, settling damping and time limit, sleeping), the seed,
+//! the format, and a [`preparation_fingerprint`] — the hash of the final
+//! state bits of a tiny 13-grain bed settled by the same code path with the
+//! same parameters. The parameters alone cannot see a change of the code that
+//! settles a bed (a new rounding in the DEM's contact kernel gives another
+//! packing of the same key); the fingerprint does, so after such a change the
+//! old files are simply no longer found and the beds are prepared afresh.
+//! Parameters only the run uses (wind, ⟨ε⟩, T_L0, skin, sleeping thresholds)
+//! are not in the key: a sweep over them shares one packing per seed.
+//!
 //! ```no_run
 //! use saltation::bed::settled_bed;
 //! use saltation::SceneConfig;
@@ -142,6 +154,98 @@ pub fn prepare_engine(
     Ok(prepared)
 }
 
+/// Box `[Lx, Ly, Lz]` (in D) and bed layers of the fingerprint bed of
+/// [`preparation_fingerprint`]: 13 grains of the paper's distribution, the
+/// smallest footprint the DEM's periodic cell list accepts with room for
+/// grain–grain contacts (settled in ≈ 0.2 s of simulated time, 196 196 steps
+/// at the paper's time step).
+const FINGERPRINT_BOX_D: [f64; 3] = [4.0, 40.0, 3.0];
+const FINGERPRINT_LAYERS: f64 = 1.0;
+const FINGERPRINT_SEED: u64 = 0x5a17_a710;
+
+/// A fingerprint of the bed preparation procedure itself, for the cache key:
+/// the scene's preparation ([`prepare_engine`]: the DEM crate's
+/// pour-and-settle with the scene's grains, contact law, time step, damping
+/// and sleeping, down to its settling criterion) run to completion on a tiny
+/// bed (a 4 × 3 D footprint, one layer, 13 grains, a fixed seed), hashed
+/// (64-bit FNV-1a) over the
+/// bytes of its final engine checkpoint (every position, velocity, spin,
+/// spring and counter, bit for bit, and the settling time).
+///
+/// The cache key's parameters cannot see a change of the code that settles a
+/// bed (the DEM's contact arithmetic, its integrator, its pour-and-settle
+/// recipe); any such change that alters a bit of the settled state alters
+/// this fingerprint, and with it every cache file name, so a stale packing is
+/// never reused. Deterministic: the same value on every call and for any
+/// rayon thread count. It costs the settling of the tiny bed (≈ 0.15–0.25 s
+/// on a loaded 2-core machine, against ≈ 1–2 min for the paper bed);
+/// [`settled_bed`] and [`cache_path`] compute it once per process and
+/// preparation setup.
+///
+/// What it cannot see: a change that leaves the tiny bed's bits alone but
+/// moves a larger bed's (code paths a 13-grain bed does not reach, e.g. ones
+/// taken only for many grains or many cells). Delete the cache folder after
+/// such a change.
+///
+/// ```
+/// use saltation::bed::preparation_fingerprint;
+/// use saltation::SceneConfig;
+///
+/// let scene = SceneConfig::paper();
+/// let a = preparation_fingerprint(&scene).unwrap();
+/// assert_eq!(a, preparation_fingerprint(&scene).unwrap());
+/// let mut other = scene.clone();
+/// other.bed_damping = 60.0;
+/// assert_ne!(a, preparation_fingerprint(&other).unwrap());
+/// ```
+pub fn preparation_fingerprint(scene: &SceneConfig) -> Result<u64, BedError> {
+    let mut tiny = scene.clone();
+    tiny.box_d = FINGERPRINT_BOX_D;
+    tiny.bed_layers = FINGERPRINT_LAYERS;
+    let prepared = prepare_engine(&tiny, FINGERPRINT_SEED)?;
+    let mut state = Vec::new();
+    prepared.simulation.save_checkpoint(&mut state)?;
+    Ok(fnv1a(&state))
+}
+
+/// The parameters the preparation depends on, besides the seed and the
+/// footprint, as a stable text (the key of the fingerprint memo).
+fn preparation_params(scene: &SceneConfig) -> serde_json::Value {
+    serde_json::json!({
+        "bed_damping": scene.bed_damping,
+        "bed_max_time": scene.bed_max_time,
+        "diameter": scene.diameter,
+        "diameter_sigma": scene.diameter_sigma,
+        "grain_density": scene.grain_density,
+        "stiffness": scene.stiffness,
+        "stiffness_ratio": scene.stiffness_ratio,
+        "restitution": scene.restitution,
+        "friction": scene.friction,
+        "dt": scene.dt,
+        "gravity": scene.gravity,
+        "sleep": scene.sleep,
+    })
+}
+
+/// [`preparation_fingerprint`], computed once per process for each
+/// preparation setup.
+fn memo_fingerprint(scene: &SceneConfig) -> Result<u64, BedError> {
+    use std::collections::HashMap;
+    use std::sync::{Mutex, OnceLock};
+    static MEMO: OnceLock<Mutex<HashMap<String, u64>>> = OnceLock::new();
+    let params = preparation_params(scene).to_string();
+    let memo = MEMO.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(&f) = memo.lock().unwrap_or_else(|e| e.into_inner()).get(&params) {
+        return Ok(f);
+    }
+    // Computed outside the lock: two threads may both compute it (same value).
+    let f = preparation_fingerprint(scene)?;
+    memo.lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .insert(params, f);
+    Ok(f)
+}
+
 // Fixed offsets of the first sections of a saltation-dem checkpoint (magic,
 // version, `CLCK` time step dt skin, `BOX ` lx ly lz top-wall, `SLEP` ...):
 // see saltation_dem's checkpoint module.
@@ -270,42 +374,33 @@ pub fn restore_engine(
     Ok(dem)
 }
 
-/// The parameters a packing depends on, as a stable text key.
-fn cache_key(scene: &SceneConfig, seed: u64) -> String {
-    let key = serde_json::json!({
-        "box_d": scene.box_d,
-        "bed_layers": scene.bed_layers,
-        "bed_damping": scene.bed_damping,
-        "bed_max_time": scene.bed_max_time,
-        "diameter": scene.diameter,
-        "diameter_sigma": scene.diameter_sigma,
-        "grain_density": scene.grain_density,
-        "stiffness": scene.stiffness,
-        "stiffness_ratio": scene.stiffness_ratio,
-        "restitution": scene.restitution,
-        "friction": scene.friction,
-        "dt": scene.dt,
-        "gravity": scene.gravity,
-        "sleep": scene.sleep,
-        "seed": seed,
-        // 3: the engine state (contact histories) is cached, not only positions
-        "format": 3,
-    });
-    key.to_string()
+/// The parameters a packing depends on, and the fingerprint of the code that
+/// prepares it ([`preparation_fingerprint`]), as a stable text key.
+fn cache_key(scene: &SceneConfig, seed: u64) -> Result<String, BedError> {
+    let mut key = preparation_params(scene);
+    key["box_d"] = serde_json::json!(scene.box_d);
+    key["bed_layers"] = serde_json::json!(scene.bed_layers);
+    key["seed"] = serde_json::json!(seed);
+    key["preparation"] = serde_json::json!(format!("{:016x}", memo_fingerprint(scene)?));
+    // 3: the engine state (contact histories) is cached, not only positions;
+    // 4: the key holds the preparation fingerprint
+    key["format"] = serde_json::json!(4);
+    Ok(key.to_string())
 }
 
-fn fnv1a(text: &str) -> u64 {
-    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
         (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
     })
 }
 
-/// The cache file of a scene's bed for `seed`.
-pub fn cache_path(scene: &SceneConfig, seed: u64, cache_dir: &Path) -> PathBuf {
-    cache_dir.join(format!(
-        "bed-{:016x}-seed{seed}.bed",
-        fnv1a(&cache_key(scene, seed))
-    ))
+/// The cache file of a scene's bed for `seed`: its name hashes the scene's
+/// preparation parameters, the seed and the [`preparation_fingerprint`]
+/// (computed here once per process and preparation setup; an error if the
+/// fingerprint bed cannot be prepared).
+pub fn cache_path(scene: &SceneConfig, seed: u64, cache_dir: &Path) -> Result<PathBuf, BedError> {
+    let key = cache_key(scene, seed)?;
+    Ok(cache_dir.join(format!("bed-{:016x}-seed{seed}.bed", fnv1a(key.as_bytes()))))
 }
 
 /// Writes a bed to `path` (atomically, through a temporary file): two text
@@ -440,8 +535,8 @@ pub fn settled_bed(
     seed: u64,
     cache_dir: &Path,
 ) -> Result<(Bed, bool), BedError> {
-    let key = cache_key(scene, seed);
-    let path = cache_path(scene, seed, cache_dir);
+    let key = cache_key(scene, seed)?;
+    let path = cache_path(scene, seed, cache_dir)?;
     if path.exists()
         && let Ok(bed) = load_bed(&key, &path)
     {
@@ -455,6 +550,50 @@ pub fn settled_bed(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_preparation_fingerprint_is_the_same_on_every_call_and_for_one_or_two_threads() {
+        let scene = SceneConfig::paper();
+        let t = std::time::Instant::now();
+        let a = preparation_fingerprint(&scene).unwrap();
+        eprintln!("fingerprint {a:016x} in {:?}", t.elapsed());
+        let in_pool = |threads: usize| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| preparation_fingerprint(&scene).unwrap())
+        };
+        assert_eq!(in_pool(1), a);
+        assert_eq!(in_pool(2), a);
+        assert_eq!(memo_fingerprint(&scene).unwrap(), a);
+    }
+
+    #[test]
+    fn the_cache_key_changes_with_a_preparation_parameter_and_not_with_a_run_parameter() {
+        let dir = Path::new("/nonexistent-cache");
+        let scene = SceneConfig::paper();
+        let base = cache_path(&scene, 1, dir).unwrap();
+        let fp = preparation_fingerprint(&scene).unwrap();
+        // The fingerprint itself sees the preparation's arithmetic: a change
+        // of the settling damping or of the contact stiffness changes its bits.
+        let mut damped = scene.clone();
+        damped.bed_damping = 51.0;
+        assert_ne!(preparation_fingerprint(&damped).unwrap(), fp);
+        assert_ne!(cache_path(&damped, 1, dir).unwrap(), base);
+        let mut stiff = scene.clone();
+        stiff.stiffness *= 1.01;
+        assert_ne!(preparation_fingerprint(&stiff).unwrap(), fp);
+        assert_ne!(cache_path(&stiff, 1, dir).unwrap(), base);
+        assert_ne!(cache_path(&scene, 2, dir).unwrap(), base);
+        // What only the run uses shares the packing (a sweep reuses one bed).
+        let mut run = scene.clone();
+        run.dissipation = 0.05;
+        run.lagrangian_time = 0.75;
+        run.skin_d = 0.5;
+        assert_eq!(cache_path(&run, 1, dir).unwrap(), base);
+        assert_eq!(preparation_fingerprint(&run).unwrap(), fp);
+    }
 
     #[test]
     fn bed_cache_round_trips_and_rejects_another_key() {
