@@ -167,7 +167,8 @@ const FINGERPRINT_SEED: u64 = 0x5a17_a710;
 /// the scene's preparation ([`prepare_engine`]: the DEM crate's
 /// pour-and-settle with the scene's grains, contact law, time step, damping
 /// and sleeping, down to its settling criterion) run to completion on a tiny
-/// bed (a 4 × 3 D footprint, one layer, 13 grains, a fixed seed), hashed
+/// bed (a 4 × 3 D footprint — wider for σ_D > 0.15 — one layer, 13 grains
+/// at the paper's σ_D, a fixed seed), hashed
 /// (64-bit FNV-1a) over the
 /// bytes of its final engine checkpoint (every position, velocity, spin,
 /// spring and counter, bit for bit, and the settling time).
@@ -200,7 +201,12 @@ const FINGERPRINT_SEED: u64 = 0x5a17_a710;
 /// ```
 pub fn preparation_fingerprint(scene: &SceneConfig) -> Result<u64, BedError> {
     let mut tiny = scene.clone();
-    tiny.box_d = FINGERPRINT_BOX_D;
+    // Wider for wider distributions (the lattice spacing and the cell list's
+    // range grow with the largest diameter, (1 + 3σ) D): the same box at the
+    // paper's σ_D = 0.15.
+    let widen = ((1.0 + 3.0 * scene.diameter_sigma) / 1.45).max(1.0);
+    let [fx, fy, fz] = FINGERPRINT_BOX_D;
+    tiny.box_d = [fx * widen, fy, fz * widen];
     tiny.bed_layers = FINGERPRINT_LAYERS;
     let prepared = prepare_engine(&tiny, FINGERPRINT_SEED)?;
     let mut state = Vec::new();
@@ -586,6 +592,10 @@ mod tests {
         assert_ne!(preparation_fingerprint(&stiff).unwrap(), fp);
         assert_ne!(cache_path(&stiff, 1, dir).unwrap(), base);
         assert_ne!(cache_path(&scene, 2, dir).unwrap(), base);
+        // A wide distribution still has room in the (widened) fingerprint box.
+        let mut wide = scene.clone();
+        wide.diameter_sigma = 0.3;
+        assert_ne!(preparation_fingerprint(&wide).unwrap(), fp);
         // What only the run uses shares the packing (a sweep reuses one bed).
         let mut run = scene.clone();
         run.dissipation = 0.05;
