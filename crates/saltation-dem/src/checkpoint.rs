@@ -336,6 +336,8 @@ impl<L: ContactLaw> Simulation<L> {
         }
         sim.derive_pair_data();
         sim.mark_wall_candidates();
+        // The allowances are derived from the saved build positions and list.
+        sim.derive_allowances();
         Ok(sim)
     }
 

@@ -20,6 +20,7 @@
 //!
 //! Units are SI; y is vertical (gravity along −y), x streamwise, z spanwise.
 
+mod allowance;
 mod bed;
 mod broad_phase;
 mod checkpoint;

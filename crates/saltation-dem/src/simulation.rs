@@ -4,6 +4,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::broad_phase::{BroadPhase, BroadPhaseKind};
+use crate::allowance;
 use crate::contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 use crate::forcing::{Forcing, ForcingContext, ParticleView};
 use crate::lanes::{
@@ -164,6 +165,12 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub(crate) x_ref: Vec<DVec3>,
     pub(crate) max_disp2: f64,
     pub(crate) need_rebuild: bool,
+    /// Per-grain Verlet allowances (see the `allowance` module): the grains
+    /// allowed to move farther than `skin / 2` before the next build, as
+    /// `(index, allowance²)` ascending; derived from `x_ref` and `pairs`.
+    allow: Vec<(u32, f64)>,
+    /// Whether builds give isolated grains their gap-based allowance.
+    allowance_on: bool,
     /// Whether `pairs` is the broad phase's list at `x_ref` (same radii and
     /// skin), so that the next build may search only the particles that moved.
     pairs_at_ref: bool,
@@ -388,6 +395,8 @@ impl<L: ContactLaw> Simulation<L> {
             csr_entry: Vec::new(),
             max_disp2: 0.0,
             need_rebuild: true,
+            allow: Vec::new(),
+            allowance_on: true,
             pairs_at_ref: false,
             moved: Vec::new(),
             primed: false,
@@ -948,13 +957,73 @@ impl<L: ContactLaw> Simulation<L> {
     /// Rebuilds the pair list when some particle has moved more than half the
     /// skin since the last build (or the state was changed from outside);
     /// returns whether it rebuilt.
+    ///
+    /// Grains far from every other grain and from the walls (at most a few
+    /// dozen of them, such as grains in flight over a bed) may move farther,
+    /// up to half their gap: once some grain has moved `skin / 2`, the list is
+    /// rebuilt only when some grain has passed its own allowance. The list
+    /// still holds every touching pair, so the forces are the same, bit for
+    /// bit, as with rebuilds at `skin / 2`.
     pub fn update_broad_phase(&mut self) -> bool {
         let h = 0.5 * self.skin;
         if !(self.need_rebuild || self.max_disp2 > h * h) {
             return false;
         }
+        if !self.need_rebuild && !self.allow.is_empty() && !self.over_allowance() {
+            return false;
+        }
         self.rebuild();
         true
+    }
+
+    /// Whether some grain has moved farther than its allowance since the
+    /// last build: the awake grains (and those that fell asleep since the
+    /// sets were refreshed) when few are awake, else all grains.
+    fn over_allowance(&self) -> bool {
+        let h = 0.5 * self.skin;
+        let p = &self.particles;
+        let lists: [&[u32]; 2] = [&self.awake, &self.status_changes];
+        let grains = (self.sparse() && !self.sets_dirty && self.x_ref.len() == p.len())
+            .then_some(&lists[..]);
+        allowance::over_allowance(
+            &p.position,
+            &self.x_ref,
+            &self.sim_box,
+            h * h,
+            &self.allow,
+            grains,
+        )
+    }
+
+    /// Switches the per-grain allowances of
+    /// [`update_broad_phase`](Self::update_broad_phase) on (the default) or
+    /// off (every grain `skin / 2`, rebuilds as before them); for comparisons.
+    #[doc(hidden)]
+    pub fn set_verlet_allowance(&mut self, on: bool) {
+        self.allowance_on = on;
+        self.derive_allowances();
+    }
+
+    /// The allowances of the list built at `x_ref` (after a build, or after
+    /// a checkpoint was loaded).
+    pub(crate) fn derive_allowances(&mut self) {
+        let n = self.particles.len();
+        if self.allowance_on
+            && !self.need_rebuild
+            && self.x_ref.len() == n
+            && self.csr_offset.len() == n + 1
+        {
+            allowance::isolated_allowances(
+                &self.x_ref,
+                &self.particles.radius,
+                &self.csr_offset,
+                &self.sim_box,
+                self.skin,
+                &mut self.allow,
+            );
+        } else {
+            self.allow.clear();
+        }
     }
 
     fn rebuild(&mut self) {
@@ -1027,11 +1096,13 @@ impl<L: ContactLaw> Simulation<L> {
         self.need_rebuild = false;
         self.near_valid = false;
         self.pairs_at_ref = true;
+        self.derive_allowances();
         self.rebuilds += 1;
     }
 
     /// Particles within `r + skin` of a wall (they cannot reach a wall otherwise
-    /// before the next build, which happens once anyone moved `skin / 2`).
+    /// before the next build, which happens once anyone moved `skin / 2`, or
+    /// an isolated grain half its wall gap: see the `allowance` module).
     pub(crate) fn mark_wall_candidates(&mut self) {
         let p = &self.particles;
         let (ly, top, skin) = (self.sim_box.ly(), self.sim_box.top_wall(), self.skin);
