@@ -124,7 +124,11 @@ pub(crate) fn over_allowance(
     allow: &[(u32, f64)],
     grains: Option<&[&[u32]]>,
 ) -> bool {
-    let d2 = |i: usize| sim_box.minimum_image(position[i] - x_ref[i]).length_squared();
+    let d2 = |i: usize| {
+        sim_box
+            .minimum_image(position[i] - x_ref[i])
+            .length_squared()
+    };
     match grains {
         Some(lists) => lists.iter().flat_map(|l| l.iter()).any(|&i| {
             let a2 = match allow.binary_search_by_key(&i, |e| e.0) {

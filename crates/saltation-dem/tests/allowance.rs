@@ -101,11 +101,20 @@ fn run_pair(a: &mut Simulation, b: &mut Simulation, steps: usize, every: usize, 
 #[test]
 fn fliers_landing_on_a_bed_keep_the_bits_with_far_fewer_rebuilds() {
     let fliers = [
-        (DVec3::new(2.0 * D, 18.0 * D, 3.0 * D), DVec3::new(2.5, -2.0, 0.7)),
-        (DVec3::new(6.0 * D, 24.0 * D, 5.0 * D), DVec3::new(-1.0, -3.5, 1.5)),
+        (
+            DVec3::new(2.0 * D, 18.0 * D, 3.0 * D),
+            DVec3::new(2.5, -2.0, 0.7),
+        ),
+        (
+            DVec3::new(6.0 * D, 24.0 * D, 5.0 * D),
+            DVec3::new(-1.0, -3.5, 1.5),
+        ),
     ];
     for sleep in [true, false] {
-        let (mut a, mut b) = (bed_with_fliers(sleep, &fliers), bed_with_fliers(sleep, &fliers));
+        let (mut a, mut b) = (
+            bed_with_fliers(sleep, &fliers),
+            bed_with_fliers(sleep, &fliers),
+        );
         let k = a.particles().len() - 1;
         let v0 = a.particles().velocity()[k];
         let lowest = run_pair(&mut a, &mut b, 6_000, 250, k);
@@ -124,7 +133,10 @@ fn fliers_landing_on_a_bed_keep_the_bits_with_far_fewer_rebuilds() {
 
 #[test]
 fn grain_at_10_m_per_s_from_far_above_contacts_and_rebounds_with_the_same_bits() {
-    let shot = [(DVec3::new(4.0 * D, 40.0 * D, 4.0 * D), DVec3::new(0.0, -10.0, 0.0))];
+    let shot = [(
+        DVec3::new(4.0 * D, 40.0 * D, 4.0 * D),
+        DVec3::new(0.0, -10.0, 0.0),
+    )];
     let (mut a, mut b) = (bed_with_fliers(true, &shot), bed_with_fliers(true, &shot));
     let k = a.particles().len() - 1;
     let lowest = run_pair(&mut a, &mut b, 4_500, 100, k);
@@ -180,7 +192,10 @@ fn two_isolated_grains_flying_at_each_other_collide_with_the_same_bits() {
 
 #[test]
 fn restart_mid_flight_continues_bit_identically_with_the_same_rebuilds() {
-    let fliers = [(DVec3::new(2.0 * D, 20.0 * D, 3.0 * D), DVec3::new(3.0, -3.0, 0.5))];
+    let fliers = [(
+        DVec3::new(2.0 * D, 20.0 * D, 3.0 * D),
+        DVec3::new(3.0, -3.0, 0.5),
+    )];
     let mut g = Gravity::earth();
     let mut a = bed_with_fliers(true, &fliers);
     for _ in 0..1_000 {
