@@ -153,3 +153,116 @@ pub(crate) fn over_allowance(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// Per-grain pair counts (`csr_offset`) of the brute-force list within
+    /// `r_i + r_j + skin`.
+    fn offsets(x: &[DVec3], r: &[f64], b: &SimBox, skin: f64) -> Vec<u32> {
+        let n = x.len();
+        let mut count = vec![0u32; n];
+        for i in 0..n {
+            for j in i + 1..n {
+                let range = r[i] + r[j] + skin;
+                if b.minimum_image(x[i] - x[j]).length_squared() < range * range {
+                    count[i] += 1;
+                    count[j] += 1;
+                }
+            }
+        }
+        let mut off = vec![0u32; n + 1];
+        for i in 0..n {
+            off[i + 1] = off[i] + count[i];
+        }
+        off
+    }
+
+    #[test]
+    fn allowances_stay_within_half_of_every_gap_and_skip_grains_with_neighbours() {
+        let b = SimBox::new(1e-2, 2e-2, 1e-2).unwrap().with_top_wall(true);
+        let skin = 2e-5;
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        // A few clustered grains and a few far apart.
+        let mut x = Vec::new();
+        let mut r = Vec::new();
+        for k in 0..40 {
+            let spread = if k < 30 { 1e-3 } else { 1e-2 };
+            x.push(DVec3::new(
+                rng.random_range(0.0..spread),
+                rng.random_range(2e-4..(2e-3 + spread)),
+                rng.random_range(0.0..spread),
+            ));
+            r.push(rng.random_range(8e-5..1.2e-4));
+        }
+        let off = offsets(&x, &r, &b, skin);
+        let mut allow = Vec::new();
+        isolated_allowances(&x, &r, &off, &b, skin, &mut allow);
+        assert!(!allow.is_empty(), "no isolated grain in the scene");
+        for &(i, a2) in &allow {
+            let i = i as usize;
+            assert_eq!(off[i], off[i + 1], "grain {i} has a pair");
+            let a = a2.sqrt();
+            assert!(a > 0.5 * skin);
+            for j in (0..x.len()).filter(|&j| j != i) {
+                let gap = b.minimum_image(x[i] - x[j]).length() - r[i] - r[j];
+                assert!(
+                    2.0 * a <= gap,
+                    "grain {i}: 2 a = {} > gap {gap} to {j}",
+                    2.0 * a
+                );
+            }
+            let wall = (x[i].y - r[i]).min(b.ly() - r[i] - x[i].y);
+            assert!(2.0 * a <= wall && wall >= skin);
+        }
+    }
+
+    #[test]
+    fn more_isolated_grains_than_the_cap_all_keep_half_the_skin() {
+        let b = SimBox::new(1.0, 1.0, 1.0).unwrap();
+        let n = MAX_ISOLATED + 1;
+        let x: Vec<DVec3> = (0..n)
+            .map(|k| DVec3::new((k as f64 + 0.5) / n as f64, 0.5, 0.5))
+            .collect();
+        let r = vec![1e-4; n];
+        let off = vec![0u32; n + 1];
+        let mut allow = vec![(0, 1.0)];
+        isolated_allowances(&x, &r, &off, &b, 1e-5, &mut allow);
+        assert!(allow.is_empty());
+        isolated_allowances(&x[1..], &r[1..], &off[1..], &b, 1e-5, &mut allow);
+        assert_eq!(allow.len(), MAX_ISOLATED);
+    }
+
+    #[test]
+    fn over_allowance_uses_each_grains_own_allowance() {
+        let b = SimBox::new(1.0, 1.0, 1.0).unwrap();
+        let x_ref = vec![DVec3::splat(0.5); 3];
+        let mut x = x_ref.clone();
+        let (h2, allow) = (1e-4, [(1u32, 1e-2)]);
+        x[1].x += 0.05; // within its own allowance (0.1), beyond h = 0.01
+        assert!(!over_allowance(&x, &x_ref, &b, h2, &allow, None));
+        assert!(!over_allowance(&x, &x_ref, &b, h2, &allow, Some(&[&[1]])));
+        x[2].z -= 0.011; // beyond h
+        assert!(over_allowance(&x, &x_ref, &b, h2, &allow, None));
+        assert!(over_allowance(
+            &x,
+            &x_ref,
+            &b,
+            h2,
+            &allow,
+            Some(&[&[1], &[2]])
+        ));
+        assert!(!over_allowance(
+            &x,
+            &x_ref,
+            &b,
+            h2,
+            &allow,
+            Some(&[&[0, 1]])
+        ));
+        x[1].x += 0.06; // beyond its own allowance
+        assert!(over_allowance(&x, &x_ref, &b, h2, &allow, Some(&[&[1]])));
+    }
+}
