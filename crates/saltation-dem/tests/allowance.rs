@@ -151,26 +151,28 @@ fn grain_at_10_m_per_s_from_far_above_contacts_and_rebounds_with_the_same_bits()
     assert!(3 * a.rebuild_count() < b.rebuild_count());
 }
 
+/// Two grains alone in a big box, flying at each other at 3 m/s each.
+fn two_grains() -> Simulation {
+    let mut p = Particles::new();
+    let i = p
+        .push(DVec3::new(10.0 * D, 25.0 * D, 20.0 * D), 0.5 * D, RHO)
+        .unwrap();
+    p.velocity_mut()[i] = DVec3::new(3.0, 0.0, 0.01);
+    let j = p
+        .push(DVec3::new(32.0 * D, 25.1 * D, 20.0 * D), 0.55 * D, RHO)
+        .unwrap();
+    p.velocity_mut()[j] = DVec3::new(-3.0, 0.0, -0.01);
+    let b = SimBox::new(40.0 * D, 50.0 * D, 40.0 * D).unwrap();
+    let config = SimConfig {
+        dt: Some(1e-6),
+        ..SimConfig::default()
+    };
+    Simulation::new(p, b, law(), config).unwrap()
+}
+
 #[test]
 fn two_isolated_grains_flying_at_each_other_collide_with_the_same_bits() {
-    let build = || {
-        let mut p = Particles::new();
-        let i = p
-            .push(DVec3::new(10.0 * D, 25.0 * D, 20.0 * D), 0.5 * D, RHO)
-            .unwrap();
-        p.velocity_mut()[i] = DVec3::new(3.0, 0.0, 0.01);
-        let j = p
-            .push(DVec3::new(32.0 * D, 25.1 * D, 20.0 * D), 0.55 * D, RHO)
-            .unwrap();
-        p.velocity_mut()[j] = DVec3::new(-3.0, 0.0, -0.01);
-        let b = SimBox::new(40.0 * D, 50.0 * D, 40.0 * D).unwrap();
-        let config = SimConfig {
-            dt: Some(1e-6),
-            ..SimConfig::default()
-        };
-        Simulation::new(p, b, law(), config).unwrap()
-    };
-    let (mut a, mut b) = (build(), build());
+    let (mut a, mut b) = (two_grains(), two_grains());
     b.set_verlet_allowance(false);
     for s in 1..=1_500 {
         a.step(&mut []);
@@ -179,6 +181,30 @@ fn two_isolated_grains_flying_at_each_other_collide_with_the_same_bits() {
             assert_eq!(bits(&a), bits(&b), "step {s}");
         }
     }
+    assert_collided(&a, &b);
+}
+
+#[test]
+fn two_grains_in_the_fused_one_thread_loop_collide_with_the_same_bits() {
+    // One thread, everyone awake, gravity only: `run` fuses the kick and the drift.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let (mut a, mut b) = (two_grains(), two_grains());
+        b.set_verlet_allowance(false);
+        let mut g = Gravity::earth();
+        for s in 1..=30 {
+            a.run(50, &mut [&mut g]);
+            b.run(50, &mut [&mut g]);
+            assert_eq!(bits(&a), bits(&b), "after {} steps", 50 * s);
+        }
+        assert_collided(&a, &b);
+    });
+}
+
+fn assert_collided(a: &Simulation, b: &Simulation) {
     // They met (about 21 D apart at 6 m/s: ≈ 700 steps) and bounced back.
     let v = a.particles().velocity();
     assert!(v[0].x < -1.0 && v[1].x > 1.0, "no collision: {v:?}");
@@ -213,4 +239,35 @@ fn restart_mid_flight_continues_bit_identically_with_the_same_rebuilds() {
     assert_eq!(a.rebuild_count(), b.rebuild_count());
     assert_eq!(bits(&a), bits(&b));
     assert_eq!(a.contact_histories(), b.contact_histories());
+}
+
+#[test]
+fn fliers_over_a_bed_give_the_same_bits_and_rebuilds_on_1_and_2_threads() {
+    let fliers = [
+        (
+            DVec3::new(2.0 * D, 14.0 * D, 3.0 * D),
+            DVec3::new(2.5, -2.5, 0.7),
+        ),
+        (
+            DVec3::new(6.0 * D, 20.0 * D, 5.0 * D),
+            DVec3::new(-1.0, -3.5, 1.5),
+        ),
+    ];
+    let run = |threads: usize, sleep: bool| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut sim = bed_with_fliers(sleep, &fliers);
+            let mut g = Gravity::earth();
+            sim.run(3_000, &mut [&mut g]);
+            (bits(&sim), sim.rebuild_count())
+        })
+    };
+    for sleep in [false, true] {
+        let (one, two) = (run(1, sleep), run(2, sleep));
+        assert_eq!(one.0, two.0, "sleep {sleep}");
+        assert_eq!(one.1, two.1, "sleep {sleep}");
+    }
 }
