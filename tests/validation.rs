@@ -130,7 +130,8 @@ fn p1_no_sustained_transport_at_low_dissipation() {
 
 /// P2: at θ/θc = 1.02 the mean waiting time between bursts shrinks as ⟨ε⟩
 /// grows from 0.02 to 0.06 kg m⁻¹ s⁻³ (quiet stretches pooled over two
-/// seeds, 0.4 s each), and the camera is active more often.
+/// seeds, 0.4 s each), and the camera is active more often at 0.06 than at
+/// 0.02.
 #[test]
 #[ignore = "slow validation; run in release with --ignored"]
 fn p2_mean_waiting_time_decreases_with_dissipation() {
@@ -160,9 +161,11 @@ fn p2_mean_waiting_time_decreases_with_dissipation() {
         waits[0] > waits[2],
         "mean waiting times {waits:?} s for ⟨ε⟩ = 0.02, 0.04, 0.06"
     );
+    // The end points only, as for the waits: with two seeds of 0.4 s the
+    // middle value is at the noise level (docs/validation.md).
     assert!(
-        activity[0] < activity[1] && activity[1] < activity[2],
-        "active frame fractions {activity:?}"
+        activity[0] < activity[2],
+        "active frame fractions {activity:?} for ⟨ε⟩ = 0.02, 0.04, 0.06"
     );
 }
 

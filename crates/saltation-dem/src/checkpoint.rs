@@ -210,7 +210,56 @@ impl<L: ContactLaw> Simulation<L> {
 
     /// Restores a simulation from a checkpoint. The contact law is not stored
     /// and must be the one of the saved run for a bit-identical continuation.
-    pub fn load_checkpoint(mut r: impl Read, law: L) -> Result<Self, DemError> {
+    pub fn load_checkpoint(r: impl Read, law: L) -> Result<Self, DemError> {
+        Self::read_checkpoint(r, law, None)
+    }
+
+    /// Starts a new run from a checkpoint's state, as [`restart`](Self::restart)
+    /// does for an engine in memory, with the run's contact law, box and
+    /// settings: the time step is checked against the run's law (not the
+    /// saved one), the clock starts at zero, and everything else the checkpoint
+    /// holds (positions, velocities, spins, statuses, forces, sleep counters,
+    /// every contact history) is kept. The forces are the saved ones until the
+    /// first step, as in a continuation.
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// use saltation_dem::{LinearSpringDashpot, Particles, SimBox, SimConfig, Simulation};
+    /// let mut p = Particles::new();
+    /// p.push(DVec3::new(5e-4, 1e-4, 5e-4), 1e-4, 2650.0)?;
+    /// let soft = LinearSpringDashpot::new(500.0, 0.5, 0.5)?;
+    /// let config = SimConfig { dt: Some(1e-6), ..SimConfig::default() };
+    /// let mut sim = Simulation::new(p, SimBox::new(1e-3, 1e-3, 1e-3)?, soft, config)?;
+    /// sim.step(&mut []);
+    /// let mut saved = Vec::new();
+    /// sim.save_checkpoint(&mut saved)?;
+    /// // Four times stiffer needs half the step: the saved 1 µs would be refused.
+    /// let stiff = LinearSpringDashpot::new(2000.0, 0.5, 0.5)?;
+    /// let run = SimConfig { dt: Some(5e-7), ..SimConfig::default() };
+    /// let b = SimBox::new(1e-3, 1e-2, 1e-3)?;
+    /// let sim = Simulation::restart_from_checkpoint(saved.as_slice(), stiff, b, run)?;
+    /// assert_eq!((sim.time(), sim.dt()), (0.0, 5e-7));
+    /// # Ok::<(), saltation_dem::DemError>(())
+    /// ```
+    pub fn restart_from_checkpoint(
+        r: impl Read,
+        law: L,
+        sim_box: SimBox,
+        config: SimConfig,
+    ) -> Result<Self, DemError> {
+        let mut sim = Self::read_checkpoint(r, law, Some(&config))?;
+        sim.restart(sim_box, config)?;
+        Ok(sim)
+    }
+
+    /// Reads a checkpoint; for a restart, the run's time step (`restart.dt`,
+    /// or the law's default) replaces the saved one, so that the time-step
+    /// check of another contact law sees the step the run will take.
+    fn read_checkpoint(
+        mut r: impl Read,
+        law: L,
+        restart: Option<&SimConfig>,
+    ) -> Result<Self, DemError> {
         let mut r = R(&mut r);
         if &r.bytes::<8>()? != MAGIC {
             return Err(bad("not a saltation-dem checkpoint (bad magic)"));
@@ -312,7 +361,7 @@ impl<L: ContactLaw> Simulation<L> {
         }
         r.tag(b"END ")?;
         let config = SimConfig {
-            dt: Some(dt),
+            dt: restart.map_or(Some(dt), |c| c.dt),
             skin: Some(skin),
             broad_phase,
             sleep,

@@ -134,3 +134,35 @@ fn a_refused_restart_is_a_typed_error_and_changes_nothing() {
     assert!(matches!(err, DemError::TimeStepTooLarge { .. }), "{err}");
     assert_eq!(bits(&sim), before);
 }
+
+/// Regression: restoring a bed settled with kn = 500 N/m and dt = 1e-6 s into
+/// a run with twice the stiffness and a smaller step (the N8 test) was refused,
+/// because the saved step was checked against the stiffer law.
+#[test]
+fn restart_from_checkpoint_checks_the_run_time_step_against_the_run_law() {
+    let mut g = Gravity::earth();
+    let mut a = scene();
+    for _ in 0..100 {
+        a.step(&mut [&mut g]);
+    }
+    let mut buf = Vec::new();
+    a.save_checkpoint(&mut buf).unwrap();
+    let stiff = LinearSpringDashpot::new(4000.0, 0.9, 0.5).unwrap();
+    // The saved step is too large for the stiffer law...
+    assert!(matches!(
+        Simulation::load_checkpoint(buf.as_slice(), stiff),
+        Err(DemError::TimeStepTooLarge { .. })
+    ));
+    // ...but a restart with the run's own step is fine and keeps the state.
+    let config = SimConfig {
+        dt: Some(a.dt() / 3.0),
+        sleep: a.sleep_config().copied(),
+        ..SimConfig::default()
+    };
+    let b =
+        Simulation::restart_from_checkpoint(buf.as_slice(), stiff, *a.sim_box(), config).unwrap();
+    assert_eq!((b.time(), b.step_count()), (0.0, 0));
+    let n = a.particles().len();
+    assert_eq!(bits(&a)[..15 * n], bits(&b)[..15 * n]);
+    assert_eq!(a.contact_histories(), b.contact_histories());
+}

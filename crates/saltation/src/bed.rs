@@ -268,16 +268,25 @@ pub fn restore_engine(
     config: SimConfig,
 ) -> Result<saltation_dem::Simulation<LinearSpringDashpot>, BedError> {
     let bad = |m: String| BedError::State(m);
-    let mut dem = saltation_dem::Simulation::load_checkpoint(state, law)?;
+    let [lx, ly, lz] = scene.box_size();
+    let dem = saltation_dem::Simulation::restart_from_checkpoint(
+        state,
+        law,
+        SimBox::new(lx, ly, lz)?,
+        config,
+    )
+    .map_err(|e| match e {
+        DemError::BadFormat(_) | DemError::FootprintChanged { .. } => {
+            bad(format!("the bed does not fit the scene: {e}"))
+        }
+        e => BedError::Dem(e),
+    })?;
     if dem.particles().len() != grains {
         return Err(bad(format!(
             "the state holds {} grains, the bed {grains}",
             dem.particles().len()
         )));
     }
-    let [lx, ly, lz] = scene.box_size();
-    dem.restart(SimBox::new(lx, ly, lz)?, config)
-        .map_err(|e| bad(format!("the bed does not fit the scene: {e}")))?;
     Ok(dem)
 }
 
