@@ -275,6 +275,35 @@ fn wall_contact<L: ContactLaw>(
     (fnm * normal + ft, -r * normal.cross(ft), fnm)
 }
 
+/// The largest squared displacement since the last build and the largest
+/// squared speed of a drift, kept as four running maxima (one per lane of
+/// `i & 3`, so that the loop carries no dependency from one grain to the next).
+#[derive(Default)]
+struct RunningMaxima {
+    disp2: [f64; 4],
+    speed2: [f64; 4],
+}
+
+impl RunningMaxima {
+    #[inline(always)]
+    fn note(&mut self, i: usize, disp2: f64, speed2: f64) {
+        let slot = &mut self.disp2[i & 3];
+        if disp2 > *slot {
+            *slot = disp2;
+        }
+        let slot = &mut self.speed2[i & 3];
+        if speed2 > *slot {
+            *slot = speed2;
+        }
+    }
+
+    /// (largest squared displacement, largest squared speed).
+    fn finish(&self) -> (f64, f64) {
+        let [m, s] = [self.disp2, self.speed2].map(|a| a[0].max(a[1]).max(a[2].max(a[3])));
+        (m, s)
+    }
+}
+
 /// The time step, skin and reference contact time of `config` for these
 /// particles, box and law, after the checks of [`Simulation::new`].
 fn checked_settings<L: ContactLaw>(
@@ -1005,8 +1034,7 @@ impl<L: ContactLaw> Simulation<L> {
             let kin = &mut self.kin[..n];
             // Four running maxima break the loop-carried dependency (max is exact,
             // so the result does not depend on the grouping).
-            let mut m4 = [0.0f64; 4];
-            let mut s4 = [0.0f64; 4];
+            let mut maxima = RunningMaxima::default();
             for i in 0..n {
                 if !(all_awake || st[i].is_awake()) {
                     continue;
@@ -1020,17 +1048,10 @@ impl<L: ContactLaw> Simulation<L> {
                     xr[i],
                     r[i],
                 );
-                let slot = &mut m4[i & 3];
-                if dd > *slot {
-                    *slot = dd;
-                }
-                let slot = &mut s4[i & 3];
-                if ss > *slot {
-                    *slot = ss;
-                }
+                maxima.note(i, dd, ss);
             }
-            let d2 = m4[0].max(m4[1]).max(m4[2].max(m4[3]));
-            self.note_travel(s4[0].max(s4[1]).max(s4[2].max(s4[3])));
+            let (d2, s2) = maxima.finish();
+            self.note_travel(s2);
             self.kin_fresh = true;
             self.kin_stale = false;
             d2
@@ -2065,8 +2086,7 @@ impl<L: ContactLaw> Simulation<L> {
             }
             let kin = &mut self.kin[..n];
             let xr = &self.x_ref[..n];
-            let mut m4 = [0.0f64; 4];
-            let mut s4 = [0.0f64; 4];
+            let mut maxima = RunningMaxima::default();
             for i in 0..n {
                 let [fa, ta] = std::mem::take(&mut acc[i]);
                 let fi = total(fa, m[i]);
@@ -2083,17 +2103,10 @@ impl<L: ContactLaw> Simulation<L> {
                     xr[i],
                     r[i],
                 );
-                let slot = &mut m4[i & 3];
-                if dd > *slot {
-                    *slot = dd;
-                }
-                let slot = &mut s4[i & 3];
-                if ss > *slot {
-                    *slot = ss;
-                }
+                maxima.note(i, dd, ss);
             }
-            let d2 = m4[0].max(m4[1]).max(m4[2].max(m4[3]));
-            self.note_travel(s4[0].max(s4[1]).max(s4[2].max(s4[3])));
+            let (d2, s2) = maxima.finish();
+            self.note_travel(s2);
             self.kin_fresh = true;
             self.kin_stale = false;
             self.max_disp2 = self.max_disp2.max(d2);
