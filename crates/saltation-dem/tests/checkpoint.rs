@@ -32,15 +32,21 @@ fn scene() -> Simulation {
     Simulation::new(p, b, law(), config).unwrap()
 }
 
-#[test]
-fn restart_from_checkpoint_continues_bit_identically() {
-    let mut g = Gravity::earth();
+/// The scene after `steps` steps under `g`, and its checkpoint.
+fn stepped_and_saved(steps: usize, g: &mut Gravity) -> (Simulation, Vec<u8>) {
     let mut a = scene();
-    for _ in 0..300 {
-        a.step(&mut [&mut g]);
+    for _ in 0..steps {
+        a.step(&mut [g]);
     }
     let mut buf = Vec::new();
     a.save_checkpoint(&mut buf).unwrap();
+    (a, buf)
+}
+
+#[test]
+fn restart_from_checkpoint_continues_bit_identically() {
+    let mut g = Gravity::earth();
+    let (mut a, buf) = stepped_and_saved(300, &mut g);
     let mut b = Simulation::load_checkpoint(buf.as_slice(), law()).unwrap();
     assert_eq!(bits(&a), bits(&b));
     for _ in 0..500 {
@@ -87,12 +93,7 @@ fn bad_checkpoints_are_typed_errors() {
 #[test]
 fn restart_resets_the_clock_and_a_thicker_skin_changes_no_particle_bit() {
     let mut g = Gravity::earth();
-    let mut a = scene();
-    for _ in 0..300 {
-        a.step(&mut [&mut g]);
-    }
-    let mut buf = Vec::new();
-    a.save_checkpoint(&mut buf).unwrap();
+    let (mut a, buf) = stepped_and_saved(300, &mut g);
     let mut b = Simulation::load_checkpoint(buf.as_slice(), law()).unwrap();
     let config = SimConfig {
         dt: Some(a.dt()),
@@ -141,12 +142,7 @@ fn a_refused_restart_is_a_typed_error_and_changes_nothing() {
 #[test]
 fn restart_from_checkpoint_checks_the_run_time_step_against_the_run_law() {
     let mut g = Gravity::earth();
-    let mut a = scene();
-    for _ in 0..100 {
-        a.step(&mut [&mut g]);
-    }
-    let mut buf = Vec::new();
-    a.save_checkpoint(&mut buf).unwrap();
+    let (a, buf) = stepped_and_saved(100, &mut g);
     let stiff = LinearSpringDashpot::new(4000.0, 0.9, 0.5).unwrap();
     // The saved step is too large for the stiffer law...
     assert!(matches!(
