@@ -112,35 +112,48 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )?;
     out.flush()?;
     drop(out);
-    // Each line is printed as its run ends (the runs go in parallel).
-    args.eps.par_iter().for_each(|&eps| {
-        let mut s = scene.clone();
-        s.dissipation = eps;
-        let options = RunOptions {
-            duration: args.duration,
-            seed: args.seed,
-            out_dir: args.out.as_ref().map(|d| d.join(format!("eps_{eps}"))),
-            bed_cache: Some(cache.clone()),
-            progress: false,
-            stop: Some(Arc::clone(&stop)),
-        };
-        let sigma = s.tracer_sigma();
-        let line = match run_scene(&s, &options) {
-            Ok(r) => {
-                let s = r.summary;
-                let wait = s
-                    .mean_waiting_time
-                    .map_or("-".to_owned(), |w| format!("{w:.3}"));
-                format!(
-                    "{eps:>8} {sigma:>8.3} {:>12.3e} {:>9.3} {:>7} {:>11} {:>8.1}",
-                    s.mean_flux, s.airborne_mean, s.bursts, wait, s.wall_s
-                )
-            }
-            Err(e) => format!("{eps:>8} failed: {e}"),
-        };
+    // Each line is printed as its run ends (the runs go in parallel), then
+    // the table again in the order of ⟨ε⟩ given.
+    let lines: Vec<String> = args
+        .eps
+        .par_iter()
+        .map(|&eps| {
+            let mut s = scene.clone();
+            s.dissipation = eps;
+            let options = RunOptions {
+                duration: args.duration,
+                seed: args.seed,
+                out_dir: args.out.as_ref().map(|d| d.join(format!("eps_{eps}"))),
+                bed_cache: Some(cache.clone()),
+                progress: false,
+                stop: Some(Arc::clone(&stop)),
+            };
+            let sigma = s.tracer_sigma();
+            let line = match run_scene(&s, &options) {
+                Ok(r) => {
+                    let s = r.summary;
+                    let wait = s
+                        .mean_waiting_time
+                        .map_or("-".to_owned(), |w| format!("{w:.3}"));
+                    format!(
+                        "{eps:>8} {sigma:>8.3} {:>12.3e} {:>9.3} {:>7} {:>11} {:>8.1}",
+                        s.mean_flux, s.airborne_mean, s.bursts, wait, s.wall_s
+                    )
+                }
+                Err(e) => format!("{eps:>8} failed: {e}"),
+            };
+            let mut out = std::io::stdout().lock();
+            let _ = writeln!(out, "{line}");
+            let _ = out.flush();
+            line
+        })
+        .collect();
+    if lines.len() > 1 {
         let mut out = std::io::stdout().lock();
-        let _ = writeln!(out, "{line}");
-        let _ = out.flush();
-    });
+        writeln!(out, "in the order of ⟨ε⟩ given:")?;
+        for line in &lines {
+            writeln!(out, "{line}")?;
+        }
+    }
     Ok(())
 }
