@@ -275,6 +275,28 @@ fn wall_contact<L: ContactLaw>(
     (fnm * normal + ft, -r * normal.cross(ft), fnm)
 }
 
+/// Puts grain `i` to sleep: status, velocity, spin, force and torque (and its
+/// packed kernel record, if any) as the sleeping rule leaves them, and the
+/// switch recorded for the awake-list merge. `motion` is `[v, ω, F, T]`.
+#[inline]
+fn fall_asleep(
+    i: usize,
+    status: &mut [Status],
+    motion: [&mut [DVec3]; 4],
+    kin: &mut [Kin],
+    changes: &mut Vec<u32>,
+) {
+    status[i] = Status::Asleep;
+    for a in motion {
+        a[i] = DVec3::ZERO;
+    }
+    if let Some(k) = kin.get_mut(i) {
+        k.v = DVec3::ZERO;
+        k.w = DVec3::ZERO;
+    }
+    changes.push(i as u32);
+}
+
 /// The largest squared displacement since the last build and the largest
 /// squared speed of a drift, kept as four running maxima (one per lane of
 /// `i & 3`, so that the loop carries no dependency from one grain to the next).
@@ -686,16 +708,18 @@ impl<L: ContactLaw> Simulation<L> {
             if p.status[i] != Status::Awake {
                 continue;
             }
-            p.status[i] = Status::Asleep;
-            p.velocity[i] = DVec3::ZERO;
-            p.angular_velocity[i] = DVec3::ZERO;
-            if let Some(kin) = self.kin.get_mut(i) {
-                kin.v = DVec3::ZERO;
-                kin.w = DVec3::ZERO;
-            }
-            p.force[i] = DVec3::ZERO;
-            p.torque[i] = DVec3::ZERO;
-            self.status_changes.push(g);
+            fall_asleep(
+                i,
+                &mut p.status,
+                [
+                    &mut p.velocity,
+                    &mut p.angular_velocity,
+                    &mut p.force,
+                    &mut p.torque,
+                ],
+                &mut self.kin,
+                &mut self.status_changes,
+            );
             k += 1;
         }
         Ok(k)
@@ -1917,16 +1941,18 @@ impl<L: ContactLaw> Simulation<L> {
                 if quiet {
                     self.sleep_count[i] += 1;
                     if self.sleep_count[i] >= sc.steps {
-                        p.status[i] = Status::Asleep;
-                        p.velocity[i] = DVec3::ZERO;
-                        p.angular_velocity[i] = DVec3::ZERO;
-                        if let Some(k) = self.kin.get_mut(i) {
-                            k.v = DVec3::ZERO;
-                            k.w = DVec3::ZERO;
-                        }
-                        p.force[i] = DVec3::ZERO;
-                        p.torque[i] = DVec3::ZERO;
-                        self.status_changes.push(i as u32);
+                        fall_asleep(
+                            i,
+                            &mut p.status,
+                            [
+                                &mut p.velocity,
+                                &mut p.angular_velocity,
+                                &mut p.force,
+                                &mut p.torque,
+                            ],
+                            &mut self.kin,
+                            &mut self.status_changes,
+                        );
                     }
                 } else {
                     self.sleep_count[i] = 0;
@@ -2151,14 +2177,7 @@ impl<L: ContactLaw> Simulation<L> {
                 if quiet {
                     sleep_count[i] += 1;
                     if sleep_count[i] >= sc.steps {
-                        st[i] = Status::Asleep;
-                        (v[i], w[i], f[i], t[i]) =
-                            (DVec3::ZERO, DVec3::ZERO, DVec3::ZERO, DVec3::ZERO);
-                        if let Some(k) = kin.get_mut(i) {
-                            k.v = DVec3::ZERO;
-                            k.w = DVec3::ZERO;
-                        }
-                        changes.push(i as u32);
+                        fall_asleep(i, st, [v, w, f, t], kin, changes);
                     }
                 } else {
                     sleep_count[i] = 0;
