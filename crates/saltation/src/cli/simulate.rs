@@ -150,28 +150,13 @@ impl SimulateArgs {
             scene.snapshot_interval = i;
         }
         if let Some(tl) = self.lagrangian_time {
-            if !tl.is_finite() || tl <= 0.0 {
-                return Err(CliError::Input(format!(
-                    "--lagrangian-time must be a finite number of seconds > 0, got {tl}"
-                )));
-            }
-            scene.lagrangian_time = tl;
+            scene.lagrangian_time = positive("--lagrangian-time", tl, "seconds")?;
         }
         if let Some(w) = self.splash_window {
-            if !w.is_finite() || w <= 0.0 {
-                return Err(CliError::Input(format!(
-                    "--splash-window must be a finite number of seconds > 0, got {w}"
-                )));
-            }
-            scene.splash_window = w;
+            scene.splash_window = positive("--splash-window", w, "seconds")?;
         }
         if let Some(r) = self.splash_radius {
-            if !r.is_finite() || r <= 0.0 {
-                return Err(CliError::Input(format!(
-                    "--splash-radius must be a finite number of diameters > 0, got {r}"
-                )));
-            }
-            scene.splash_radius_d = r;
+            scene.splash_radius_d = positive("--splash-radius", r, "diameters")?;
         }
         if let Some(mode) = &self.turbulence {
             scene.turbulence_mode = match mode.as_str() {
@@ -298,4 +283,15 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
         }
     }
     Ok(())
+}
+
+/// `value` if it is a finite number > 0, else the input error that names `flag`.
+fn positive(flag: &str, value: f64, unit: &str) -> Result<f64, CliError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(CliError::Input(format!(
+            "{flag} must be a finite number of {unit} > 0, got {value}"
+        )))
+    }
 }
