@@ -176,6 +176,46 @@ impl Detection {
     pub fn peak_to_peak_times(&self) -> Vec<f64> {
         self.waits(|w| w.peak_to_peak)
     }
+    /// The quiet time and the burst onsets of the whole detection, for the
+    /// ratio estimate of the mean waiting time that stays defined on records
+    /// too short for two bursts (see [`QuietExposure`]).
+    ///
+    /// Quiet time is every segment's span outside its bursts' windows (the
+    /// censored stretches before the first and after the last burst
+    /// included; bursts dropped by `min_duration` or `min_size` count as
+    /// quiet, as their docs say). An onset is a burst that started inside
+    /// its segment (not left-censored). `time_base` is the detector's
+    /// [`Config::time_base`](crate::Config). Under
+    /// [`CensoredPolicy::Drop`] the dropped censored bursts' time would
+    /// count as quiet: use the default `Flag` policy for this figure.
+    ///
+    /// ```
+    /// use saltation_bursts::{Activity, Config, Rational, detect_series};
+    /// let dt = Rational::new(1, 10).unwrap();
+    /// let cfg = Config::new(dt, Activity::level(0.5));
+    /// // 10 samples of 0.1 s: quiet 0.3 s, a burst of 0.2 s, quiet 0.5 s.
+    /// let x = [0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    /// let q = detect_series(&cfg, &x).unwrap().quiet_exposure(dt);
+    /// assert!((q.quiet_seconds - 0.8).abs() < 1e-12);
+    /// assert_eq!(q.onsets, 1);
+    /// assert!((q.mean_wait().unwrap() - 0.8).abs() < 1e-12);
+    /// ```
+    pub fn quiet_exposure(&self, time_base: Rational) -> QuietExposure {
+        let span: i64 = self
+            .segments
+            .iter()
+            .map(|seg| seg.end.saturating_sub(seg.start))
+            .fold(0, i64::saturating_add);
+        let busy: i64 = self
+            .bursts
+            .iter()
+            .map(Burst::duration_ticks)
+            .fold(0, i64::saturating_add);
+        QuietExposure {
+            quiet_seconds: time_base.seconds(span.saturating_sub(busy).max(0)),
+            onsets: self.bursts.iter().filter(|b| !b.left_censored).count(),
+        }
+    }
     fn waits(&self, f: impl Fn(&Wait) -> i64) -> Vec<f64> {
         self.bursts
             .iter()
@@ -188,6 +228,48 @@ impl Detection {
     }
     fn uncensored(&self) -> impl Iterator<Item = &Burst> {
         self.bursts.iter().filter(|b| !b.censored())
+    }
+}
+
+/// Quiet time and burst onsets pooled over one or more records
+/// ([`Detection::quiet_exposure`]; add records with `+=`).
+///
+/// `quiet_seconds / onsets` estimates the mean waiting time: for a
+/// stationary record it converges to the mean quiet time between bursts
+/// whatever their distribution (renewal-reward), and, unlike the mean of the
+/// completed waits, it is defined for records holding fewer than two bursts
+/// and uses their censored ends. For a finite record it is a ratio
+/// estimate (biased by O(1/onsets)); with no onset it only bounds the wait
+/// from below by the quiet time seen. For exponential waits it is the
+/// maximum-likelihood estimate under right censoring.
+///
+/// ```
+/// use saltation_bursts::QuietExposure;
+/// let mut pooled = QuietExposure::default();
+/// pooled += QuietExposure { quiet_seconds: 2.0, onsets: 1 };
+/// pooled += QuietExposure { quiet_seconds: 4.0, onsets: 2 };
+/// assert_eq!(pooled.mean_wait(), Some(2.0));
+/// assert_eq!(QuietExposure { quiet_seconds: 5.0, onsets: 0 }.mean_wait(), None);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct QuietExposure {
+    /// Total quiet time (s).
+    pub quiet_seconds: f64,
+    /// Bursts that started inside their record.
+    pub onsets: usize,
+}
+
+impl QuietExposure {
+    /// `quiet_seconds / onsets`; `None` without an onset.
+    pub fn mean_wait(&self) -> Option<f64> {
+        (self.onsets > 0).then(|| self.quiet_seconds / self.onsets as f64)
+    }
+}
+
+impl std::ops::AddAssign for QuietExposure {
+    fn add_assign(&mut self, other: QuietExposure) {
+        self.quiet_seconds += other.quiet_seconds;
+        self.onsets += other.onsets;
     }
 }
 

@@ -63,7 +63,8 @@ pub use config::{
     Merge, MissingPolicy,
 };
 pub use detector::{
-    Burst, Detection, Detector, Segment, SegmentSummary, Sink, Times, Wait, detect, detect_series,
+    Burst, Detection, Detector, QuietExposure, Segment, SegmentSummary, Sink, Times, Wait, detect,
+    detect_series,
 };
 pub use error::BurstError;
 pub use time::Rational;
