@@ -309,6 +309,12 @@ pub struct Config {
     pub lockout: Option<Rational>,
     /// Keep each burst's profile (the values over its window).
     pub keep_profile: bool,
+    /// The signal is known to be quiet before the first sample of the
+    /// first segment (a simulation or an experiment started from rest):
+    /// a burst there is a genuine onset, not left-censored, however soon
+    /// after the start it comes. Default `false`: a record that begins
+    /// mid-stream cannot tell whether activity came just before it.
+    pub quiet_before_start: bool,
 }
 
 impl Config {
@@ -327,6 +333,7 @@ impl Config {
             censored: CensoredPolicy::Flag,
             lockout: None,
             keep_profile: false,
+            quiet_before_start: false,
         }
     }
 

@@ -1099,7 +1099,8 @@ impl Detector {
             } else {
                 f.t.saturating_sub(self.seg_start)
             };
-            let left = idx == 0 || lead <= self.limit;
+            let left = !(self.cfg.quiet_before_start && self.segment == 0)
+                && (idx == 0 || lead <= self.limit);
             let mut acc = Acc::default();
             acc.add(&f, b);
             self.profile.clear();

@@ -91,3 +91,33 @@ fn for_a_long_periodic_record_the_estimate_is_the_true_quiet_time() {
         .unwrap();
     assert!((w - 0.7).abs() < 1e-12, "{w}");
 }
+
+#[test]
+fn a_record_known_quiet_before_its_start_counts_an_early_burst_as_an_onset() {
+    let (dt, mut c) = cfg();
+    c.merge = Merge::quiet_longer_than(Rational::new(2, 10).unwrap());
+    c.quiet_before_start = true;
+    // active at the very first sample, and again after a merged gap
+    let x = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+    let d = detect_series(&c, &x).unwrap();
+    assert_eq!(d.bursts.len(), 1);
+    assert!(!d.bursts[0].left_censored);
+    let q = d.quiet_exposure(dt);
+    assert_eq!(q.onsets, 1);
+    assert!((q.quiet_seconds - 0.3).abs() < 1e-12, "{q:?}");
+}
+
+#[test]
+fn a_split_segment_after_a_hole_stays_left_censored_when_the_start_was_quiet() {
+    let (dt, mut c) = cfg();
+    c.missing = MissingPolicy::SplitSegment;
+    c.quiet_before_start = true;
+    let x = [0.0, 0.0, f64::NAN, 1.0, 0.0];
+    let d = detect_series(&c, &x).unwrap();
+    assert_eq!(d.bursts.len(), 1);
+    assert!(
+        d.bursts[0].left_censored,
+        "activity right after a hole may be a continuation"
+    );
+    assert_eq!(d.quiet_exposure(dt).onsets, 0);
+}

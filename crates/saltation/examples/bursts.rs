@@ -5,13 +5,22 @@
 //! at the top).
 //!
 //! ```text
-//! cargo run --release --example bursts                      # short default sweep
-//! cargo run --release --example bursts -- --duration 60 --eps 0.005,0.01,0.02,0.03,0.04,0.05,0.06
+//! cargo run --release --example bursts                      # default sweep, minutes
+//! cargo run --release --example bursts -- --duration 60 --seeds 1 --eps 0.005,0.01,0.02,0.03,0.04,0.05,0.06
 //! ```
 //!
-//! The settled bed is prepared once (cached per seed) and shared by the
-//! sweep; the runs of the sweep go in parallel on the available cores.
-//! Ctrl-C ends the runs early; what was simulated so far is reported.
+//! Each ⟨ε⟩ runs over several seeds (bed packings and tracer streams); the
+//! runs are pooled per ⟨ε⟩. The waiting time is estimated as the camera's
+//! quiet time over the number of burst onsets, pooled over the seeds
+//! (`saltation_bursts::QuietExposure`): short runs rarely hold two bursts,
+//! but every run adds quiet time, and every run that entrains adds an
+//! onset, so the estimate is defined from the first onset on and tends to
+//! the mean waiting time as the runs grow. With no onset the table shows
+//! the quiet time seen as a lower bound (`> T`).
+//!
+//! The settled beds are prepared once (cached per seed) and shared by the
+//! sweep; the runs go in parallel on the available cores. Ctrl-C ends the
+//! runs early; what was simulated so far is reported.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -21,14 +30,15 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::Parser;
 use rayon::prelude::*;
 use saltation::bed::settled_bed;
-use saltation::{RunOptions, SceneConfig, Schedule, run_scene};
+use saltation::{RunOptions, RunSummary, SceneConfig, Schedule, run_scene};
 
 #[derive(Debug, Parser)]
 #[command(about = "The paper scene at θ/θc = 1.02 over a sweep of ⟨ε⟩, with burst statistics")]
 struct Args {
-    /// Simulated seconds per ⟨ε⟩ (the default keeps the sweep to minutes on
-    /// two cores; burst statistics need far longer runs, see docs/performance.md).
-    #[arg(long, default_value_t = 0.1)]
+    /// Simulated seconds per run (the default keeps the sweep to minutes on
+    /// two cores; burst size statistics need far longer runs, see
+    /// docs/performance.md).
+    #[arg(long, default_value_t = 0.2)]
     duration: f64,
     /// The ⟨ε⟩ values (kg m⁻¹ s⁻³), comma-separated.
     #[arg(long, value_delimiter = ',', default_values_t = [0.005, 0.01, 0.02, 0.06])]
@@ -39,10 +49,10 @@ struct Args {
     /// Reference Lagrangian time T_L0 (s) of the tracers.
     #[arg(long)]
     lagrangian_time: Option<f64>,
-    /// Seed (bed and tracers).
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
-    /// Folder for each run's outputs (one sub-folder per ⟨ε⟩).
+    /// Seeds (bed and tracers), comma-separated: every ⟨ε⟩ runs once per seed.
+    #[arg(long, value_delimiter = ',', default_values_t = [1, 2, 3, 4])]
+    seeds: Vec<u64>,
+    /// Folder for each run's outputs (one sub-folder per ⟨ε⟩ and seed).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Folder of cached settled beds.
@@ -81,79 +91,129 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut out = std::io::stdout().lock();
     writeln!(
         out,
-        "scene {:?} D, θ/θc = {}, T_L0 = {} s, {} s per ⟨ε⟩, seed {}{}",
+        "scene {:?} D, θ/θc = {}, T_L0 = {} s, {} s per run, seeds {:?}{}",
         scene.box_d,
         args.shields_ratio,
         scene.lagrangian_time,
         args.duration,
-        args.seed,
+        args.seeds,
         match scene.fixed_depth_d {
             Some(d) => format!(", grains fixed below h0 − {d} D"),
             None => String::new(),
         }
     )?;
+    out.flush()?;
+    drop(out);
     let t = std::time::Instant::now();
-    let (bed, cached) = settled_bed(&scene, args.seed, &cache)?;
+    let cached: Vec<bool> = args
+        .seeds
+        .par_iter()
+        .map(|&seed| settled_bed(&scene, seed, &cache).map(|(_, c)| c))
+        .collect::<Result<_, _>>()?;
+    let mut out = std::io::stdout().lock();
     writeln!(
         out,
-        "bed: {} grains ({}, {:.1} s)",
-        bed.radius.len(),
-        if cached {
-            "from the cache"
-        } else {
-            "settled now"
-        },
+        "beds: {} of {} from the cache ({:.1} s)",
+        cached.iter().filter(|c| **c).count(),
+        cached.len(),
         t.elapsed().as_secs_f64()
     )?;
     writeln!(
         out,
-        "{:>8} {:>8} {:>12} {:>9} {:>7} {:>11} {:>8}",
-        "⟨ε⟩", "σu m/s", "q kg/(m s)", "airborne", "bursts", "wait s", "wall s"
+        "{:>8} {:>5} {:>12} {:>9} {:>7} {:>8} {:>7} {:>8}",
+        "⟨ε⟩", "seed", "q kg/(m s)", "airborne", "bursts", "quiet s", "onsets", "wall s"
     )?;
     out.flush()?;
     drop(out);
-    // Each line is printed as its run ends (the runs go in parallel), then
-    // the table again in the order of ⟨ε⟩ given.
-    let lines: Vec<String> = args
+    // Every (⟨ε⟩, seed) run in parallel; each line is printed as its run
+    // ends, then the pooled table in the order of ⟨ε⟩ given.
+    let jobs: Vec<(f64, u64)> = args
         .eps
+        .iter()
+        .flat_map(|&e| args.seeds.iter().map(move |&s| (e, s)))
+        .collect();
+    let results: Vec<(f64, Option<RunSummary>)> = jobs
         .par_iter()
-        .map(|&eps| {
+        .map(|&(eps, seed)| {
             let mut s = scene.clone();
             s.dissipation = eps;
             let options = RunOptions {
                 duration: args.duration,
-                seed: args.seed,
-                out_dir: args.out.as_ref().map(|d| d.join(format!("eps_{eps}"))),
+                seed,
+                out_dir: args
+                    .out
+                    .as_ref()
+                    .map(|d| d.join(format!("eps_{eps}_seed_{seed}"))),
                 bed_cache: Some(cache.clone()),
                 progress: false,
                 stop: Some(Arc::clone(&stop)),
             };
-            let sigma = s.tracer_sigma();
-            let line = match run_scene(&s, &options) {
+            let (line, summary) = match run_scene(&s, &options) {
                 Ok(r) => {
                     let s = r.summary;
-                    let wait = s
-                        .mean_waiting_time
-                        .map_or("-".to_owned(), |w| format!("{w:.3}"));
-                    format!(
-                        "{eps:>8} {sigma:>8.3} {:>12.3e} {:>9.3} {:>7} {:>11} {:>8.1}",
-                        s.mean_flux, s.airborne_mean, s.bursts, wait, s.wall_s
+                    (
+                        format!(
+                            "{eps:>8} {seed:>5} {:>12.3e} {:>9.3} {:>7} {:>8.3} {:>7} {:>8.1}",
+                            s.mean_flux,
+                            s.airborne_mean,
+                            s.bursts,
+                            s.quiet_time,
+                            s.burst_onsets,
+                            s.wall_s
+                        ),
+                        Some(s),
                     )
                 }
-                Err(e) => format!("{eps:>8} failed: {e}"),
+                Err(e) => (format!("{eps:>8} {seed:>5} failed: {e}"), None),
             };
             let mut out = std::io::stdout().lock();
             let _ = writeln!(out, "{line}");
             let _ = out.flush();
-            line
+            (eps, summary)
         })
         .collect();
-    if lines.len() > 1 {
-        let mut out = std::io::stdout().lock();
-        writeln!(out, "in the order of ⟨ε⟩ given:")?;
-        for line in &lines {
-            writeln!(out, "{line}")?;
+    let mut out = std::io::stdout().lock();
+    writeln!(
+        out,
+        "\npooled over the seeds (entrained: runs with grains airborne or a burst; wait: quiet time / onsets):"
+    )?;
+    writeln!(
+        out,
+        "{:>8} {:>8} {:>10} {:>12} {:>9} {:>7} {:>10} {:>8}",
+        "⟨ε⟩", "σu m/s", "entrained", "q kg/(m s)", "airborne", "onsets", "wait s", "wall s"
+    )?;
+    for &eps in &args.eps {
+        let runs: Vec<&RunSummary> = results
+            .iter()
+            .filter(|(e, _)| e.to_bits() == eps.to_bits())
+            .filter_map(|(_, s)| s.as_ref())
+            .collect();
+        if runs.is_empty() {
+            writeln!(out, "{eps:>8} no run finished")?;
+            continue;
         }
+        let n = runs.len() as f64;
+        let entrained = runs
+            .iter()
+            .filter(|s| s.airborne_mean > 0.0 || s.bursts > 0)
+            .count();
+        let quiet: f64 = runs.iter().map(|s| s.quiet_time).sum();
+        let onsets: usize = runs.iter().map(|s| s.burst_onsets).sum();
+        let wait = match onsets {
+            0 => format!("> {quiet:.2}"),
+            k => format!("{:.3}", quiet / k as f64),
+        };
+        let mut s = scene.clone();
+        s.dissipation = eps;
+        writeln!(
+            out,
+            "{eps:>8} {:>8.3} {:>10} {:>12.3e} {:>9.3} {onsets:>7} {wait:>10} {:>8.1}",
+            s.tracer_sigma(),
+            format!("{entrained}/{}", runs.len()),
+            runs.iter().map(|s| s.mean_flux).sum::<f64>() / n,
+            runs.iter().map(|s| s.airborne_mean).sum::<f64>() / n,
+            runs.iter().map(|s| s.wall_s).sum::<f64>(),
+        )?;
     }
     Ok(())
 }

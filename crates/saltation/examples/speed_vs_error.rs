@@ -1731,6 +1731,7 @@ fn section_sleep_flux(c: &Ctx) -> Res<Section> {
                 sc.camera_frame,
                 sc.camera_threshold,
                 sc.burst_quiescence,
+                true,
             )?
             .count;
             let active = counts.iter().filter(|&&c| c > sc.camera_threshold).count() as f64

@@ -60,7 +60,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .map_err(|e| format!("row {}: {f:?}: {e}", k + 2))?,
         );
     }
-    let stats = detect_bursts(&values, a.dt, a.threshold, a.gap)?;
+    let stats = detect_bursts(&values, a.dt, a.threshold, a.gap, false)?;
     let mut out = std::io::stdout().lock();
     writeln!(
         out,

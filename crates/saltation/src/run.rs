@@ -111,6 +111,13 @@ pub struct BurstStats {
     pub durations: Vec<f64>,
     /// Quiet times (s) between consecutive bursts.
     pub waiting_times: Vec<f64>,
+    /// Quiet time of the whole record (its censored ends included) and the
+    /// bursts that started inside it: their ratio estimates the mean
+    /// waiting time even in runs too short for two bursts, and pools over
+    /// runs (`saltation_bursts::QuietExposure`): quiet time (s)...
+    pub quiet_time: f64,
+    /// ...and onsets.
+    pub onsets: usize,
 }
 
 impl BurstStats {
@@ -123,12 +130,17 @@ impl BurstStats {
 
 /// Detects bursts in a per-frame activity series: a frame is active when its
 /// count exceeds `threshold`; bursts separated by a quiet time of at most
-/// `quiescence` seconds merge (the seed's 3 s rule, scaled).
+/// `quiescence` seconds merge (the seed's 3 s rule, scaled). `from_rest`:
+/// the series starts from a bed at rest (a run from a settled bed), so a
+/// burst near its start is a genuine onset rather than left-censored
+/// (`saltation_bursts::Config::quiet_before_start`); `false` for a record
+/// that may begin mid-stream.
 pub fn detect_bursts(
     counts: &[f64],
     frame: f64,
     threshold: f64,
     quiescence: f64,
+    from_rest: bool,
 ) -> Result<BurstStats, RunError> {
     if counts.is_empty() {
         return Ok(BurstStats::default());
@@ -137,12 +149,16 @@ pub fn detect_bursts(
     let dt = Rational::from_decimal_f64(frame).map_err(err)?;
     let mut cfg = BurstConfig::new(dt, Activity::level(threshold));
     cfg.merge = Merge::quiet_longer_than(Rational::from_decimal_f64(quiescence).map_err(err)?);
+    cfg.quiet_before_start = from_rest;
     let d = detect_series(&cfg, counts).map_err(err)?;
+    let quiet = d.quiet_exposure(dt);
     Ok(BurstStats {
         count: d.bursts.len(),
         sizes: d.sizes(),
         durations: d.durations(),
         waiting_times: d.quiet_times(),
+        quiet_time: quiet.quiet_seconds,
+        onsets: quiet.onsets,
     })
 }
 
@@ -159,6 +175,12 @@ pub struct RunSummary {
     pub bursts: usize,
     /// Mean waiting time between bursts (s); `None` with fewer than two.
     pub mean_waiting_time: Option<f64>,
+    /// Quiet time of the camera record (s), its censored ends included.
+    pub quiet_time: f64,
+    /// Bursts that started inside the record: `quiet_time / burst_onsets`
+    /// estimates the mean waiting time in runs too short for two bursts
+    /// (`saltation_bursts::QuietExposure`).
+    pub burst_onsets: usize,
     /// Wall time of the stepping loop (s).
     pub wall_s: f64,
     /// Σ over steps of the number of awake particles integrated.
@@ -287,6 +309,7 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
         scene.camera_frame,
         scene.camera_threshold,
         scene.burst_quiescence,
+        true,
     )?;
     let summary = RunSummary {
         duration: sim.time(),
@@ -294,6 +317,8 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
         airborne_mean: series.mean_airborne(scene.transient).unwrap_or(0.0),
         bursts: bursts.count,
         mean_waiting_time: bursts.mean_waiting_time(),
+        quiet_time: bursts.quiet_time,
+        burst_onsets: bursts.onsets,
         wall_s,
         particle_steps: sim.particle_steps(),
         threads: rayon::current_num_threads(),
@@ -410,6 +435,8 @@ fn write_metadata(
         "bursts": report.map(|r| serde_json::json!({
             "count": r.bursts.count,
             "mean_waiting_time": r.bursts.mean_waiting_time(),
+            "quiet_time": r.bursts.quiet_time,
+            "onsets": r.bursts.onsets,
             "sizes": r.bursts.sizes,
             "waiting_times": r.bursts.waiting_times,
         })),

@@ -185,6 +185,8 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
         "airborne_mean": s.airborne_mean,
         "bursts": s.bursts,
         "mean_waiting_time": s.mean_waiting_time,
+        "quiet_time": s.quiet_time,
+        "burst_onsets": s.burst_onsets,
         "wall_s": s.wall_s,
         "particle_steps": s.particle_steps,
         "threads": s.threads,
@@ -270,6 +272,20 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
             Some(w) => writeln!(out, "mean waiting     {w:.3} s").map_err(io)?,
             None => writeln!(out, "mean waiting     - (fewer than two bursts)").map_err(io)?,
         }
+        match s.burst_onsets {
+            0 => writeln!(
+                out,
+                "quiet time       {:.3} s, no burst onset",
+                s.quiet_time
+            ),
+            n => writeln!(
+                out,
+                "quiet time       {:.3} s over {n} onsets ({:.3} s per onset)",
+                s.quiet_time,
+                s.quiet_time / n as f64
+            ),
+        }
+        .map_err(io)?;
         writeln!(
             out,
             "wall             {:.2} s ({:.2} s per simulated second, {} threads)",
