@@ -33,7 +33,16 @@ fn stdin_values_with_level_threshold_give_bursts_and_quiet_times_in_json() {
     let obj = v.as_object().unwrap();
     let mut keys: Vec<_> = obj.keys().cloned().collect();
     keys.sort();
-    assert_eq!(keys, ["bursts", "waiting_times"]);
+    assert_eq!(
+        keys,
+        [
+            "bursts",
+            "onsets",
+            "quiet_time",
+            "quiet_time_per_onset",
+            "waiting_times"
+        ]
+    );
     let b = v["bursts"].as_array().unwrap();
     assert_eq!(b.len(), 2);
     assert_eq!(b[0]["start"], 0.5);
@@ -43,6 +52,37 @@ fn stdin_values_with_level_threshold_give_bursts_and_quiet_times_in_json() {
     assert_eq!(b[0]["peak"], 3.0);
     assert_eq!(b[0]["censored"], false);
     assert_eq!(v["waiting_times"], serde_json::json!([1.0]));
+    // quiet: 0.5 s before, 1.0 s between, 0.5 s after the bursts
+    assert_eq!(v["quiet_time"], 2.0);
+    assert_eq!(v["onsets"], 2);
+    assert_eq!(v["quiet_time_per_onset"], 1.0);
+}
+
+#[test]
+fn from_rest_makes_a_burst_at_the_first_sample_an_onset() {
+    let x = [4.0, 0.0, 0.0, 0.0];
+    let censored = json(&run(
+        &["--threshold", "1", "--dt", "1", "--json", "-"],
+        &lines(&x),
+    ));
+    assert_eq!(censored["bursts"][0]["censored"], true);
+    assert_eq!(censored["onsets"], 0);
+    assert_eq!(censored["quiet_time_per_onset"], serde_json::Value::Null);
+    let rest = json(&run(
+        &[
+            "--threshold",
+            "1",
+            "--dt",
+            "1",
+            "--from-rest",
+            "--json",
+            "-",
+        ],
+        &lines(&x),
+    ));
+    assert_eq!(rest["bursts"][0]["censored"], false);
+    assert_eq!(rest["onsets"], 1);
+    assert_eq!(rest["quiet_time_per_onset"], 3.0);
 }
 
 #[test]

@@ -8,7 +8,8 @@
 use std::io::{BufRead, Write};
 
 use saltation_bursts::{
-    Activity, Config, Detection, GapConvention, Merge, MissingPolicy, Rational, Segment, detect,
+    Activity, Config, Detection, GapConvention, Merge, MissingPolicy, QuietExposure, Rational,
+    Segment, detect,
 };
 use serde_json::json;
 
@@ -60,6 +61,10 @@ pub struct BurstsArgs {
     /// Print exactly one JSON object instead of the human summary.
     #[arg(long)]
     pub json: bool,
+    /// The record starts from rest (a run from a settled bed, an experiment
+    /// switched on): a burst near the start is an onset, not left-censored.
+    #[arg(long)]
+    pub from_rest: bool,
     /// Input file, `-` for standard input.
     #[arg(value_name = "FILE")]
     pub file: String,
@@ -90,6 +95,7 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
         path: "-".to_owned(),
         source,
     };
+    let quiet = detection.quiet_exposure(cfg.time_base);
     if args.json {
         let mut v = json!({
             "bursts": detection.bursts.iter().map(|b| json!({
@@ -101,13 +107,16 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
                 "censored": b.censored(),
             })).collect::<Vec<_>>(),
             "waiting_times": detection.quiet_times(),
+            "quiet_time": quiet.quiet_seconds,
+            "onsets": quiet.onsets,
+            "quiet_time_per_onset": quiet.mean_wait(),
         });
         if let Some(f) = fits {
             v["fits"] = f;
         }
         writeln!(out, "{v}").map_err(io)?;
     } else {
-        summary(&detection, table.values.len(), fits.as_ref(), out).map_err(io)?;
+        summary(&detection, table.values.len(), fits.as_ref(), quiet, out).map_err(io)?;
     }
     Ok(())
 }
@@ -263,6 +272,7 @@ fn build_config(args: &BurstsArgs, table: &Table) -> Result<Config, CliError> {
         "inactive" => MissingPolicy::TreatAsInactive,
         _ => MissingPolicy::Error,
     };
+    cfg.quiet_before_start = args.from_rest;
     cfg.validate().map_err(|e| CliError::Input(e.to_string()))?;
     Ok(cfg)
 }
@@ -291,6 +301,7 @@ fn summary(
     d: &Detection,
     n: usize,
     fits: Option<&serde_json::Value>,
+    quiet: QuietExposure,
     out: &mut dyn Write,
 ) -> std::io::Result<()> {
     let censored = d.bursts.iter().filter(|b| b.censored()).count();
@@ -307,6 +318,18 @@ fn summary(
         "waiting (quiet) times (s): {}",
         stats(&d.quiet_times())
     )?;
+    match quiet.mean_wait() {
+        Some(w) => writeln!(
+            out,
+            "quiet time: {:.6} s over {} onsets ({w:.6} s per onset, censored ends included)",
+            quiet.quiet_seconds, quiet.onsets
+        )?,
+        None => writeln!(
+            out,
+            "quiet time: {:.6} s, no onset (the mean wait exceeds it)",
+            quiet.quiet_seconds
+        )?,
+    }
     if let Some(f) = fits {
         writeln!(out, "size fit: {}", f["size"])?;
         writeln!(out, "waiting-time fit: {}", f["waiting"])?;
