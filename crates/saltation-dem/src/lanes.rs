@@ -650,6 +650,42 @@ pub(crate) fn near_filter(
     });
 }
 
+/// [`near_filter`] of a sublist of the pair list (the active pairs): pair
+/// `l` of `pairs` has its history at `slot[l]` of `hist` (the whole list's);
+/// a pair with `keep(pair)` stays whatever its distance. Pushes the slots
+/// and the pairs kept, in the order of `pairs`.
+#[allow(
+    clippy::too_many_arguments,
+    reason = "plain slices and the two outputs"
+)]
+pub(crate) fn near_filter_slots(
+    kin: &[Kin],
+    pairs: &[[u32; 2]],
+    slot: &[u32],
+    hist: &[DVec3],
+    pb: &Periodic,
+    margin: f64,
+    keep: impl Fn(&[u32; 2]) -> bool,
+    near_idx: &mut Vec<u32>,
+    near_pairs: &mut Vec<[u32; 2]>,
+) {
+    debug_assert_eq!(pairs.len(), slot.len());
+    near_idx.clear();
+    near_pairs.clear();
+    for_batches(pairs, |p, base, t| {
+        let bits = apart_bits(kin, p, pb, margin);
+        for l in 0..t {
+            let q = slot[base + l];
+            let h = hist[q as usize];
+            let zero = (h.x.to_bits() | h.y.to_bits() | h.z.to_bits()) == 0;
+            if (bits >> l) & 1 == 0 || !zero || keep(&p[l]) {
+                near_idx.push(q);
+                near_pairs.push(p[l]);
+            }
+        }
+    });
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -8,8 +8,8 @@ use crate::broad_phase::{BroadPhase, BroadPhaseKind};
 use crate::contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 use crate::forcing::{Forcing, ForcingContext, ParticleView};
 use crate::lanes::{
-    CHUNK, Kin, LANES, PairForce, PairLanes, Periodic, near_filter, pair_chunk, pair_chunk_near,
-    pair_one_detail,
+    CHUNK, Kin, LANES, PairForce, PairLanes, Periodic, near_filter, near_filter_slots, pair_chunk,
+    pair_chunk_near, pair_one_detail,
 };
 use crate::particles::positive;
 use crate::rolling::{RollConst, RollingResistance};
@@ -24,6 +24,14 @@ const SPARSE_BELOW: usize = 2;
 
 /// Steps after which the near list is refiltered (and its margin reconsidered).
 const NEAR_MAX_AGE: u32 = 256;
+
+/// Margin of the active near list (the sparse pass's), in skins.
+const ACTIVE_NEAR_MARGIN: f64 = 0.25;
+
+/// An awake grain counts as fast at an active filter (all its pairs kept,
+/// its travel not counted) when it would use up the filter's travel limit
+/// in fewer than this many steps.
+const ACTIVE_FAST_STEPS: f64 = 64.0;
 
 /// Hard lower limit of `tc / dt` (saltation_physics.md §4).
 pub const MIN_STEPS_PER_CONTACT: f64 = 8.0;
@@ -184,6 +192,27 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     active_pairs: Vec<u32>,
     /// The pairs of `active_pairs`, in its order.
     active_list: Vec<[u32; 2]>,
+    /// The active near list: the entries of the active list (same order;
+    /// indices into `pairs`, and the pairs) closer than `active_near_margin`
+    /// to contact, with a history other than +0, or with a grain of
+    /// `active_fast`, at the last filter. The sparse pass tests only these
+    /// while `active_near_valid`: the active list and the statuses are
+    /// those of the filter (a new active list clears the flag), and
+    /// `active_near_travel`, a bound of the distance any awake grain not in
+    /// `active_fast` moved since the filter, stays below `0.45` of the margin.
+    active_near_idx: Vec<u32>,
+    active_near_pairs: Vec<[u32; 2]>,
+    active_near_valid: bool,
+    active_near_margin: f64,
+    active_near_travel: f64,
+    /// Per grain: awake and fast at the last active filter, so that all its
+    /// pairs were kept and its travel does not count (`active_fast_list`
+    /// lists them, to clear the marks at the next filter).
+    active_fast: Vec<bool>,
+    active_fast_list: Vec<u32>,
+    /// Whether the sparse pass uses the active near list (off only in the
+    /// tests that compare the two).
+    active_near_on: bool,
     n_asleep: usize,
     n_fixed: usize,
     /// The awake set must be recounted from the statuses (external change).
@@ -467,6 +496,14 @@ impl<L: ContactLaw> Simulation<L> {
             awake: Vec::new(),
             active_pairs: Vec::new(),
             active_list: Vec::new(),
+            active_near_idx: Vec::new(),
+            active_near_pairs: Vec::new(),
+            active_near_valid: false,
+            active_near_margin: ACTIVE_NEAR_MARGIN * skin,
+            active_near_travel: 0.0,
+            active_fast: Vec::new(),
+            active_fast_list: Vec::new(),
+            active_near_on: true,
             n_asleep: 0,
             n_fixed: 0,
             sets_dirty: true,
@@ -933,6 +970,7 @@ impl<L: ContactLaw> Simulation<L> {
         }
         self.n_asleep = n - self.awake.len() - self.n_fixed;
         self.active_dirty = false;
+        self.active_near_valid = false;
         let st = &self.particles.status;
         self.active_pairs.clear();
         if self.pairs.is_empty() || self.need_rebuild || self.csr_offset.len() != st.len() + 1 {
@@ -1011,9 +1049,16 @@ impl<L: ContactLaw> Simulation<L> {
             *x = b.wrap(*x + *v * dt);
             b.minimum_image(*x - xr).length_squared()
         };
+        if !sparse {
+            self.active_near_valid = false;
+        }
         let d2 = if sparse {
             self.near_valid = false;
             let mut d2 = 0.0f64;
+            // The largest squared speed of a move, of the grains the active
+            // near list counts.
+            let mut s2 = 0.0f64;
+            let fast = &self.active_fast;
             for &i in &self.awake {
                 let i = i as usize;
                 let d = kernel(
@@ -1027,7 +1072,11 @@ impl<L: ContactLaw> Simulation<L> {
                     self.x_ref[i],
                 );
                 d2 = d2.max(d);
+                if !fast.get(i).is_some_and(|f| *f) {
+                    s2 = s2.max(p.velocity[i].length_squared());
+                }
             }
+            self.active_near_travel += s2.sqrt() * dt;
             d2
         } else if rayon::current_num_threads() == 1 {
             // One thread, many awake: a plain zipped loop (same arithmetic per
@@ -1333,6 +1382,7 @@ impl<L: ContactLaw> Simulation<L> {
         self.wake_list.clear();
         self.derive_roll_data();
         self.active_dirty = true;
+        self.active_near_valid = false;
     }
 
     /// Wakes sleepers touched by a moving awake particle.
@@ -1711,11 +1761,47 @@ impl<L: ContactLaw> Simulation<L> {
                     });
                 }
             } else {
-                // The active pairs gathered from the awake grains' pair lists.
+                // The active pairs gathered from the awake grains' pair lists,
+                // through the active near list: refiltered when the list or
+                // the statuses changed (the flag is cleared then) or when a
+                // counted grain may have moved 0.45 of its margin.
+                let margin = self.active_near_margin;
+                if !self.active_near_on {
+                    self.active_near_idx.clone_from(&self.active_pairs);
+                    self.active_near_pairs.clone_from(&self.active_list);
+                } else if !self.active_near_valid || self.active_near_travel > 0.45 * margin {
+                    let fast = &mut self.active_fast;
+                    for &i in &self.active_fast_list {
+                        fast[i as usize] = false;
+                    }
+                    self.active_fast_list.clear();
+                    fast.resize(n_particles, false);
+                    let v_fast = 0.45 * margin / (ACTIVE_FAST_STEPS * dt);
+                    for &i in &self.awake {
+                        if vel[i as usize].length_squared() > v_fast * v_fast {
+                            fast[i as usize] = true;
+                            self.active_fast_list.push(i);
+                        }
+                    }
+                    let fast = &*fast;
+                    near_filter_slots(
+                        kin,
+                        &self.active_list,
+                        &self.active_pairs,
+                        hs,
+                        &pb,
+                        margin,
+                        |[i, j]| fast[*i as usize] || fast[*j as usize],
+                        &mut self.active_near_idx,
+                        &mut self.active_near_pairs,
+                    );
+                    self.active_near_valid = true;
+                    self.active_near_travel = 0.0;
+                }
                 for (prs, slots) in self
-                    .active_list
+                    .active_near_pairs
                     .chunks(CHUNK)
-                    .zip(self.active_pairs.chunks(CHUNK))
+                    .zip(self.active_near_idx.chunks(CHUNK))
                 {
                     pair_chunk_near(
                         law,
@@ -2133,6 +2219,7 @@ impl<L: ContactLaw> Simulation<L> {
             }
             let (d2, s2) = maxima.finish();
             self.note_travel(s2);
+            self.active_near_valid = false;
             self.kin_fresh = true;
             self.kin_stale = false;
             self.max_disp2 = self.max_disp2.max(d2);
@@ -2335,6 +2422,61 @@ mod tests {
             c[3] = sim.rebuild_count() as usize;
             (bits(&sim), c)
         })
+    }
+
+    /// The stack of [`stack`] with sleeping on and only its first
+    /// `columns` rows of top grains moving (the others fall asleep, so few
+    /// are awake), the first of them fast.
+    fn creeping_stack(columns: usize) -> Simulation {
+        let mut sim = stack(true);
+        let n = sim.particles().len();
+        let v = sim.particles_mut().velocity_mut();
+        for (i, v) in v.iter_mut().enumerate() {
+            if i >= 20 * columns {
+                *v = DVec3::ZERO;
+            }
+        }
+        v[1] = DVec3::new(0.5, 0.0, 0.1);
+        assert!(20 * columns < n / 2);
+        sim
+    }
+
+    /// State bits, steps with the active near list in use, its filters, the
+    /// filters with a fast grain, and the steps with few awake (sparse), of
+    /// 3000 steps of [`creeping_stack`] with the active near list on or off.
+    fn active_near_run(on: bool) -> (Vec<u64>, [usize; 4]) {
+        let mut sim = creeping_stack(3);
+        sim.active_near_on = on;
+        let mut g = Gravity::earth();
+        let mut c = [0usize; 4];
+        let mut travel = 0.0;
+        for _ in 0..3000 {
+            sim.step(&mut [&mut g]);
+            if sim.sparse() {
+                c[3] += 1;
+                if sim.active_near_valid && sim.active_near_idx.len() < sim.active_pairs.len() {
+                    c[0] += 1;
+                    if sim.active_near_travel < travel {
+                        c[1] += 1;
+                        c[2] += usize::from(!sim.active_fast_list.is_empty());
+                    }
+                }
+            }
+            travel = sim.active_near_travel;
+        }
+        (bits(&sim), c)
+    }
+
+    #[test]
+    fn active_near_list_skips_pairs_apart_and_keeps_the_bits_of_the_active_list() {
+        let (near, [in_use, filters, fast, sparse]) = active_near_run(true);
+        assert!(sparse > 2500, "few awake in {sparse} of 3000 steps");
+        assert!(in_use > 2000, "active near list in use in {in_use} steps");
+        assert!(filters > 5, "{filters} filters");
+        assert!(fast > 0, "{fast} filters with a fast grain");
+        let (all, [off, ..]) = active_near_run(false);
+        assert_eq!(off, 0);
+        assert_eq!(near, all, "active near list vs active list");
     }
 
     #[test]
