@@ -1033,9 +1033,7 @@ impl<L: ContactLaw> Simulation<L> {
         let dt = self.dt;
         let b = self.sim_box;
         let sparse = self.sparse();
-        if !sparse {
-            self.ensure_kick_factors();
-        }
+        self.ensure_kick_factors();
         let p = &mut self.particles;
         let kernel = |x: &mut DVec3,
                       v: &mut DVec3,
@@ -1054,29 +1052,43 @@ impl<L: ContactLaw> Simulation<L> {
         }
         let d2 = if sparse {
             self.near_valid = false;
-            let mut d2 = 0.0f64;
-            // The largest squared speed of a move, of the grains the active
-            // near list counts.
-            let mut s2 = 0.0f64;
+            // The awake list, with the factors of `half_kick` (the same
+            // products), keeping the new values in registers; also packs the
+            // pair kernel's records when the others' are current. The
+            // largest squared speed is that of the grains the active near
+            // list counts (those not fast at its filter).
+            let pack = self.kin.len() == p.position.len() && !self.kin_stale;
+            let mut scratch = Kin::default();
             let fast = &self.active_fast;
+            let mut maxima = RunningMaxima::default();
             for &i in &self.awake {
                 let i = i as usize;
-                let d = kernel(
-                    &mut p.position[i],
-                    &mut p.velocity[i],
-                    &mut p.angular_velocity[i],
-                    p.force[i],
-                    p.torque[i],
-                    p.mass[i],
-                    p.inertia[i],
+                let k = if pack { &mut self.kin[i] } else { &mut scratch };
+                let (dd, ss) = drift_one(
+                    &b,
+                    dt,
+                    self.kick_factors[i],
+                    (
+                        p.velocity[i],
+                        p.angular_velocity[i],
+                        p.force[i],
+                        p.torque[i],
+                    ),
+                    (
+                        &mut p.position[i],
+                        &mut p.velocity[i],
+                        &mut p.angular_velocity[i],
+                        k,
+                    ),
                     self.x_ref[i],
+                    p.radius[i],
                 );
-                d2 = d2.max(d);
-                if !fast.get(i).is_some_and(|f| *f) {
-                    s2 = s2.max(p.velocity[i].length_squared());
-                }
+                let counted = !fast.get(i).is_some_and(|f| *f);
+                maxima.note(i, dd, if counted { ss } else { 0.0 });
             }
+            let (d2, s2) = maxima.finish();
             self.active_near_travel += s2.sqrt() * dt;
+            self.kin_fresh = pack;
             d2
         } else if rayon::current_num_threads() == 1 {
             // One thread, many awake: a plain zipped loop (same arithmetic per
@@ -1826,8 +1838,11 @@ impl<L: ContactLaw> Simulation<L> {
                 }
             } else {
                 for &i in &self.awake {
-                    let i = i as usize;
-                    [force[i], torque[i]] = std::mem::take(&mut acc[i]);
+                    let a = &mut acc[i as usize];
+                    let (f, t) = (a[0], a[1]);
+                    *a = [DVec3::ZERO; 2];
+                    force[i as usize] = f;
+                    torque[i as usize] = t;
                 }
             }
             self.acc_zeroed = true;
@@ -1951,27 +1966,19 @@ impl<L: ContactLaw> Simulation<L> {
     /// Second half-kick of the awake particles, then the sleeping bookkeeping.
     pub fn kick(&mut self) {
         self.refresh_sets();
-        let hdt = 0.5 * self.dt;
+        // half_kick with its factors precomputed (the same products).
+        self.ensure_kick_factors();
         let p = &mut self.particles;
         let all_awake = self.awake.len() == p.len();
+        let kf = &self.kick_factors;
         if self.awake.len() * SPARSE_BELOW < p.len() {
             for &i in &self.awake {
                 let i = i as usize;
-                half_kick(
-                    &mut p.velocity[i],
-                    &mut p.angular_velocity[i],
-                    p.force[i],
-                    p.torque[i],
-                    p.mass[i],
-                    p.inertia[i],
-                    hdt,
-                );
+                let [qm, qi] = kf[i];
+                p.velocity[i] += p.force[i] * qm;
+                p.angular_velocity[i] += p.torque[i] * qi;
             }
         } else {
-            // half_kick with its factors precomputed (the same products).
-            self.ensure_kick_factors();
-            let p = &mut self.particles;
-            let kf = &self.kick_factors;
             if rayon::current_num_threads() == 1 {
                 let n = p.len();
                 let (v, w, f, t, st) = (
