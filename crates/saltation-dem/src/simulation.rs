@@ -26,7 +26,7 @@ const SPARSE_BELOW: usize = 2;
 const NEAR_MAX_AGE: u32 = 256;
 
 /// Margin of the active near list (the sparse pass's), in skins.
-const ACTIVE_NEAR_MARGIN: f64 = 0.25;
+const ACTIVE_NEAR_MARGIN: f64 = 1.0 / 64.0;
 
 /// An awake grain counts as fast at an active filter (all its pairs kept,
 /// its travel not counted) when it would use up the filter's travel limit
