@@ -1650,7 +1650,7 @@ impl<L: ContactLaw> Simulation<L> {
             return false;
         }
         let serial =
-            rayon::current_num_threads() == 1 || self.awake.len() * SPARSE_BELOW < n_particles;
+            self.awake.len() * SPARSE_BELOW < n_particles || rayon::current_num_threads() == 1;
         if serial {
             // Walls, then pairs in pair order (in the active list's order when
             // few are awake), added to their awake grains: per particle the same

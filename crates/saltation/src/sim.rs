@@ -505,8 +505,14 @@ impl Simulation {
     /// Adds the grains awake now to the activity sets (they move next step,
     /// or were woken this step with a new velocity).
     fn record_activity(&mut self) {
+        let awake = self.dem.awake();
+        // Both sets hold `awake_now` (each add and restart puts it in, and
+        // `sleep_still` only shrinks it): the same awake list adds nothing.
+        if awake == self.awake_now.as_slice() {
+            return;
+        }
         self.awake_now.clear();
-        self.awake_now.extend_from_slice(self.dem.awake());
+        self.awake_now.extend_from_slice(awake);
         self.moved_fine.add(&self.awake_now);
         self.moved_window.add(&self.awake_now);
     }
