@@ -199,8 +199,17 @@ impl FluidForce {
 
 impl Forcing for FluidForce {
     fn apply(&mut self, ctx: &ForcingContext<'_>, p: &ParticleView<'_>, force: &mut [DVec3]) {
+        let h0 = self.wind.bed_height();
         for &i in ctx.awake {
-            self.one(i as usize, p, force);
+            let i = i as usize;
+            if p.position[i].y <= h0 {
+                // What `one` does for an awake grain at or below h0, without the call.
+                if let Some(h) = self.held.get_mut(i) {
+                    *h = DVec3::ZERO;
+                }
+                continue;
+            }
+            self.one(i, p, force);
         }
         self.visited_asleep = self.check_asleep;
         if self.check_asleep {
