@@ -132,12 +132,17 @@ impl<L: ContactLaw> Simulation<L> {
         match &self.sleep {
             None => w.u8(0)?,
             Some(s) => {
-                w.u8(1)?;
+                // 1: the thresholds; 2: the same with `free_spin` (so files
+                // without it keep the bytes of before).
+                w.u8(if s.free_spin.is_some() { 2 } else { 1 })?;
                 w.f64(s.speed)?;
                 w.f64(s.acceleration)?;
                 w.u32(s.steps)?;
                 w.f64(s.wake_speed)?;
                 w.f64(s.wake_acceleration)?;
+                if let Some(t) = s.free_spin {
+                    w.f64(t)?;
+                }
             }
         }
         w.u8(match self.broad_kind {
@@ -278,12 +283,13 @@ impl<L: ContactLaw> Simulation<L> {
         r.tag(b"SLEP")?;
         let sleep = match r.u8()? {
             0 => None,
-            1 => Some(SleepConfig {
+            flag @ (1 | 2) => Some(SleepConfig {
                 speed: r.f64()?,
                 acceleration: r.f64()?,
                 steps: r.u32()?,
                 wake_speed: r.f64()?,
                 wake_acceleration: r.f64()?,
+                free_spin: if flag == 2 { Some(r.f64()?) } else { None },
             }),
             _ => return Err(bad("bad sleep flag")),
         };

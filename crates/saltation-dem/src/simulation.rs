@@ -59,6 +59,16 @@ pub struct SleepConfig {
     pub wake_speed: f64,
     /// Forcing acceleration that wakes a sleeper (m/s²).
     pub wake_acceleration: f64,
+    /// Also count as quiet a grain that spins faster than `speed / r` but
+    /// free of torque, |T| r / I below this (m/s²), provided its centre is
+    /// quiet: a spin about the axis through its contacts, which the contact
+    /// model (no rolling or twisting resistance) never damps and which moves
+    /// nothing. Such grains otherwise stay awake for ever; on a settled bed
+    /// they are mostly grains of the bottom layer on the flat floor. A spin
+    /// that slips at a contact under the grain's own weight has
+    /// |T| r / I ≈ μ g / 0.4 ≈ 12 m/s² (μ = 0.5), so 1 m/s² keeps it awake.
+    /// Falling asleep sets the spin to zero. Default `None` (off).
+    pub free_spin: Option<f64>,
 }
 
 impl Default for SleepConfig {
@@ -69,6 +79,7 @@ impl Default for SleepConfig {
             steps: 1000,
             wake_speed: 1e-3,
             wake_acceleration: 0.981,
+            free_spin: None,
         }
     }
 }
@@ -417,6 +428,9 @@ fn checked_settings<L: ContactLaw>(
             ("sleep.wake_acceleration", s.wake_acceleration),
         ] {
             positive(name, v)?;
+        }
+        if let Some(t) = s.free_spin {
+            positive("sleep.free_spin", t)?;
         }
     }
     Ok((dt, skin, contact_time))
@@ -2028,8 +2042,12 @@ impl<L: ContactLaw> Simulation<L> {
                 let i = i as usize;
                 let r = p.radius[i];
                 let m = p.mass[i];
+                let ii = p.inertia[i];
                 let quiet = p.velocity[i].length_squared() < v2
-                    && p.angular_velocity[i].length_squared() * r * r < v2
+                    && (p.angular_velocity[i].length_squared() * r * r < v2
+                        || sc.free_spin.is_some_and(|t| {
+                            p.torque[i].length_squared() * r * r < t * t * ii * ii
+                        }))
                     && p.force[i].length_squared() < a2 * m * m;
                 if quiet {
                     self.sleep_count[i] += 1;
@@ -2193,6 +2211,7 @@ impl<L: ContactLaw> Simulation<L> {
             &p.mass[..n],
             &p.radius[..n],
         );
+        let inertia = &p.inertia[..n];
         let total = |a: DVec3, m: f64| match g {
             Some(g) => a + m * g,
             None => a,
@@ -2265,8 +2284,12 @@ impl<L: ContactLaw> Simulation<L> {
                 (f[i], t[i], v[i], w[i]) = (fi, ta, vi, wi);
                 let Some(sc) = sleep else { continue };
                 let (ri, mi) = (r[i], m[i]);
+                let ii = inertia[i];
                 let quiet = vi.length_squared() < v2
-                    && wi.length_squared() * ri * ri < v2
+                    && (wi.length_squared() * ri * ri < v2
+                        || sc
+                            .free_spin
+                            .is_some_and(|t| ta.length_squared() * ri * ri < t * t * ii * ii))
                     && fi.length_squared() < a2 * mi * mi;
                 if quiet {
                     sleep_count[i] += 1;

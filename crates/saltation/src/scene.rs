@@ -194,6 +194,15 @@ pub struct SceneConfig {
     /// pinned by their neighbours are woken again on every tracer step and
     /// stay awake. Default on (docs/performance.md, `## saltation`).
     pub wake_on_load_change: bool,
+    /// With sleeping on: a grain whose centre is quiet but which spins free
+    /// of torque (|T| r / I below this, m/s²; 1.0 is the measured setting)
+    /// also falls asleep (`saltation_dem::SleepConfig::free_spin`). Default
+    /// `None` (off).
+    /// The contact model has no rolling or twisting resistance, so such a
+    /// spin is never damped and moves nothing; on the settled paper bed it
+    /// keeps ≈ 20–30 grains of the bottom layer awake for ever
+    /// (docs/performance.md). Applies to the run, not to the bed preparation.
+    pub sleep_free_spin: Option<f64>,
     /// Verlet skin of the DEM pair list, in D (default 0.3). A pure speed
     /// knob: the pair list is rebuilt when a grain has moved half the skin,
     /// and a larger skin means fewer rebuilds but more pairs per grain. The
@@ -333,6 +342,7 @@ impl SceneConfig {
             wake_speed: dem_sleep.wake_speed,
             wake_acceleration: dem_sleep.wake_acceleration,
             wake_on_load_change: true,
+            sleep_free_spin: None,
             skin_d: 0.3,
             fixed_depth_d: None,
             still_sleep: None,
@@ -475,6 +485,7 @@ impl SceneConfig {
             steps: self.sleep_steps,
             wake_speed: self.wake_speed,
             wake_acceleration: self.wake_acceleration,
+            free_spin: self.sleep_free_spin,
         })
     }
 
@@ -588,6 +599,15 @@ impl SceneConfig {
         }
         if let Some(r) = &self.still_sleep {
             r.validate()?;
+        }
+        if let Some(t) = self.sleep_free_spin
+            && !(t.is_finite() && t > 0.0)
+        {
+            return Err(ConfigError::new(
+                "sleep_free_spin",
+                t,
+                "must be finite and > 0",
+            ));
         }
         let [lo, hi] = self.camera_window_d;
         if !(lo.is_finite() && hi.is_finite() && hi > lo) {
