@@ -41,7 +41,8 @@ use saltation_dem::{
     prepare_bed as dem_prepare_bed,
 };
 
-use crate::scene::SceneConfig;
+use crate::scene::{BedConditioning, SceneConfig, TurbulenceMode};
+use crate::schedule::Schedule;
 
 /// A packing: centres, radii and (optionally) the engine statuses at the end
 /// of settling (asleep grains start asleep), and (optionally) the engine's
@@ -90,6 +91,10 @@ pub enum BedError {
     /// skin or grain count) or is not a checkpoint this build reads.
     #[error("bed state: {0}")]
     State(String),
+    /// The bed conditioning ([`BedConditioning`]) failed: its simulation
+    /// could not be set up or run, or the bed did not become quiet in time.
+    #[error("bed conditioning: {0}")]
+    Conditioning(String),
 }
 
 /// Settles the scene's bed with the DEM crate's pour-and-settle
@@ -97,8 +102,19 @@ pub enum BedError {
 /// grains (mean diameter, σ_D, density, layers, footprint) and contacts,
 /// gravity, no wind; damped at `bed_damping`, then undamped for the last
 /// 0.1 s; done when the fastest grain is slower than 1e-4 m/s and the kinetic
-/// energy below 1e-3 N m g D (an error after `bed_max_time`).
+/// energy below 1e-3 N m g D (an error after `bed_max_time`). With
+/// [`SceneConfig::bed_conditioning`] the settled bed is then conditioned
+/// ([`condition_bed`]) and the conditioned bed is returned.
 pub fn prepare_bed(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
+    let bed = settled_in_still_air(scene, seed)?;
+    match &scene.bed_conditioning {
+        Some(c) => Ok(condition_bed(scene, &bed, c)?.0),
+        None => Ok(bed),
+    }
+}
+
+/// [`prepare_engine`]'s settled engine as a [`Bed`] (with its state).
+fn settled_in_still_air(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
     let prepared = prepare_engine(scene, seed)?;
     let p = prepared.simulation.particles();
     let mut state = Vec::new();
@@ -111,6 +127,152 @@ pub fn prepare_bed(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
         settling_time: prepared.settle_time,
         state: Some(state),
     })
+}
+
+/// What a bed conditioning ([`condition_bed`]) did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConditioningReport {
+    /// Simulated time the conditioning took (s).
+    pub time: f64,
+    /// Grains whose centre moved by more than 0.5 D (periodic distance).
+    pub moved: usize,
+    /// Largest displacement of a grain centre, in D.
+    pub max_displacement_d: f64,
+}
+
+/// The scene a conditioning of `scene`'s bed runs: `scene` with the mean wind
+/// at the conditioning θ/θc (constant), the turbulence off, no feed, and
+/// every parameter that only the run uses — ⟨ε⟩ and the tracer constants,
+/// observers, camera, splash and output settings, the Verlet skin, the
+/// sleeping and waking thresholds (the DEM's defaults, as in the settling),
+/// the displacement sleeping rule — set to the paper's values, so that a sweep
+/// over them shares one conditioned bed. What is left (geometry, grains,
+/// contacts, time step, gravity, air, wind grid and relaxation, the bed
+/// height rule, lift, fixed depth) is what the conditioned bed depends on;
+/// the cache key holds it.
+pub fn conditioning_scene(scene: &SceneConfig, conditioning: &BedConditioning) -> SceneConfig {
+    let paper = SceneConfig::paper();
+    SceneConfig {
+        bed_conditioning: Some(*conditioning),
+        shields_ratio: Schedule::constant(conditioning.shields_ratio),
+        turbulence_mode: TurbulenceMode::Off,
+        dissipation: paper.dissipation,
+        lagrangian_time: paper.lagrangian_time,
+        c0: paper.c0,
+        a0: paper.a0,
+        chi_variance: paper.chi_variance,
+        chi_time: paper.chi_time,
+        vertical_sigma_ratio: paper.vertical_sigma_ratio,
+        tracer_every: paper.tracer_every,
+        feed_rate: Schedule::constant(0.0),
+        feed_height_d: paper.feed_height_d,
+        sample_interval: paper.sample_interval,
+        airborne_height_d: paper.airborne_height_d,
+        camera_frame: paper.camera_frame,
+        camera_window_d: paper.camera_window_d,
+        camera_threshold: paper.camera_threshold,
+        burst_quiescence: paper.burst_quiescence,
+        transient: paper.transient,
+        snapshot_interval: 0.0,
+        splash_window: paper.splash_window,
+        splash_radius_d: paper.splash_radius_d,
+        skin_d: paper.skin_d,
+        sleep_speed: paper.sleep_speed,
+        sleep_acceleration: paper.sleep_acceleration,
+        sleep_steps: paper.sleep_steps,
+        wake_speed: paper.wake_speed,
+        wake_acceleration: paper.wake_acceleration,
+        wake_on_load_change: paper.wake_on_load_change,
+        still_sleep: None,
+        ..scene.clone()
+    }
+}
+
+/// Conditions a settled `bed` of `scene` (saltation_physics.md §8 has the bed
+/// settle in still air; a tunnel bed has been blown before a run): the bed
+/// is blown by the mean wind alone — the scene's wind and its grain feedback,
+/// h0 from the solid fraction, no tracers, no feed — at θ/θc =
+/// `conditioning.shields_ratio` ([`conditioning_scene`]), until the fastest
+/// grain has been slower than `quiet_speed` for `quiet_time` and at least
+/// `min_time` has passed (checked every 1 ms). Grains the settling left
+/// perched roll into pockets that hold them against that wind. Returns the
+/// conditioned bed (the engine state at the end, whose clock a run resets to
+/// 0) and what the conditioning did. Deterministic (no random stream).
+///
+/// Errors: [`BedError::Conditioning`] when the conditioning simulation cannot
+/// be set up or fails, or the bed is not quiet by `max_time` (a wind strong
+/// enough to keep grains moving: lower `shields_ratio`).
+pub fn condition_bed(
+    scene: &SceneConfig,
+    bed: &Bed,
+    conditioning: &BedConditioning,
+) -> Result<(Bed, ConditioningReport), BedError> {
+    let fail = |e: crate::SimError| BedError::Conditioning(e.to_string());
+    let cscene = conditioning_scene(scene, conditioning);
+    let mut sim = crate::Simulation::new(cscene.clone(), bed, 0).map_err(fail)?;
+    let check = cscene.steps_in(1e-3);
+    let min_steps = cscene.steps_in(conditioning.min_time);
+    let quiet_steps = cscene.steps_in(conditioning.quiet_time);
+    let max_steps = cscene.steps_in(conditioning.max_time);
+    let mut quiet_since: Option<u64> = None;
+    let mut done = false;
+    let mut step = 0u64;
+    while step < max_steps {
+        sim.step().map_err(fail)?;
+        step += 1;
+        if !step.is_multiple_of(check) {
+            continue;
+        }
+        if sim.dem().particles().max_speed() < conditioning.quiet_speed {
+            let since = *quiet_since.get_or_insert(step);
+            if step >= min_steps && step - since >= quiet_steps {
+                done = true;
+                break;
+            }
+        } else {
+            quiet_since = None;
+        }
+    }
+    if !done {
+        return Err(BedError::Conditioning(format!(
+            "the bed is not quiet after {} s at θ/θc = {} (fastest grain {:.3e} m/s, \
+             quiet below {} m/s): lower bed_conditioning.shields_ratio",
+            sim.time(),
+            conditioning.shields_ratio,
+            sim.dem().particles().max_speed(),
+            conditioning.quiet_speed
+        )));
+    }
+    let [lx, _, lz] = scene.box_size();
+    let p = sim.dem().particles();
+    let mut moved = 0;
+    let mut max_displacement: f64 = 0.0;
+    for (a, b) in bed.position.iter().zip(p.position()) {
+        let mut dx = *b - *a;
+        dx.x -= lx * (dx.x / lx).round();
+        dx.z -= lz * (dx.z / lz).round();
+        let l = dx.length();
+        max_displacement = max_displacement.max(l);
+        if l > 0.5 * scene.diameter {
+            moved += 1;
+        }
+    }
+    let mut state = Vec::new();
+    sim.dem().save_checkpoint(&mut state)?;
+    let conditioned = Bed {
+        position: p.position().to_vec(),
+        radius: p.radius().to_vec(),
+        status: Some(p.status().to_vec()),
+        settled: true,
+        settling_time: bed.settling_time,
+        state: Some(state),
+    };
+    let report = ConditioningReport {
+        time: sim.time(),
+        moved,
+        max_displacement_d: max_displacement / scene.diameter,
+    };
+    Ok((conditioned, report))
 }
 
 /// The DEM crate's prepared bed behind [`prepare_bed`] (the settled engine
@@ -208,16 +370,21 @@ pub fn preparation_fingerprint(scene: &SceneConfig) -> Result<u64, BedError> {
     let [fx, fy, fz] = FINGERPRINT_BOX_D;
     tiny.box_d = [fx * widen, fy, fz * widen];
     tiny.bed_layers = FINGERPRINT_LAYERS;
-    let prepared = prepare_engine(&tiny, FINGERPRINT_SEED)?;
-    let mut state = Vec::new();
-    prepared.simulation.save_checkpoint(&mut state)?;
-    Ok(fnv1a(&state))
+    let bed = settled_in_still_air(&tiny, FINGERPRINT_SEED)?;
+    let mut bytes = bed.state.unwrap_or_default();
+    if let Some(c) = &scene.bed_conditioning {
+        // the conditioning's code path too (wind, drag, waking, its end)
+        let settled = settled_in_still_air(&tiny, FINGERPRINT_SEED)?;
+        let (conditioned, _) = condition_bed(&tiny, &settled, c)?;
+        bytes.extend(conditioned.state.unwrap_or_default());
+    }
+    Ok(fnv1a(&bytes))
 }
 
 /// The parameters the preparation depends on, besides the seed and the
 /// footprint, as a stable text (the key of the fingerprint memo).
 fn preparation_params(scene: &SceneConfig) -> serde_json::Value {
-    serde_json::json!({
+    let mut params = serde_json::json!({
         "bed_damping": scene.bed_damping,
         "bed_max_time": scene.bed_max_time,
         "diameter": scene.diameter,
@@ -230,7 +397,14 @@ fn preparation_params(scene: &SceneConfig) -> serde_json::Value {
         "dt": scene.dt,
         "gravity": scene.gravity,
         "sleep": scene.sleep,
-    })
+    });
+    // Only with conditioning on, so that the keys of unconditioned beds stay
+    // what they were (their cache files remain valid).
+    if let Some(c) = &scene.bed_conditioning {
+        params["conditioning"] =
+            serde_json::to_value(conditioning_scene(scene, c)).unwrap_or_default();
+    }
+    params
 }
 
 /// [`preparation_fingerprint`], computed once per process for each
@@ -458,7 +632,19 @@ pub fn settled_bed(
     {
         return Ok((bed, true));
     }
-    let bed = prepare_bed(scene, seed)?;
+    let bed = match &scene.bed_conditioning {
+        // the settled bed from its own cache file (a run from it equals one
+        // from the bed prepared in memory, bit for bit), then conditioned
+        Some(c) => {
+            let still = SceneConfig {
+                bed_conditioning: None,
+                ..scene.clone()
+            };
+            let (settled, _) = settled_bed(&still, seed, cache_dir)?;
+            condition_bed(scene, &settled, c)?.0
+        }
+        None => prepare_bed(scene, seed)?,
+    };
     save_bed(&bed, &key, &path)?;
     Ok((bed, false))
 }

@@ -128,6 +128,80 @@ impl StillSleep {
     }
 }
 
+/// Bed conditioning ([`SceneConfig::bed_conditioning`]): before t = 0 the
+/// settled bed is blown by the **mean wind alone** (no tracers, no feed) at
+/// θ/θc = `shields_ratio` until it is quiet again, so that the surface grains
+/// the pour left perched — pivot angles of a few degrees, set rolling by the
+/// mean wind of the run in its first tens of milliseconds — roll into pockets
+/// that hold them, as a tunnel bed is blown before a run. Done when the
+/// fastest grain has been slower than `quiet_speed` for `quiet_time`, and
+/// at least `min_time` has passed; an error ([`crate::bed::BedError`]) if not
+/// within `max_time`. The conditioned bed (its engine state) replaces the
+/// settled one and is cached with it: the cache key holds these parameters
+/// and the wind's (docs/validation.md, `### P1 in the paper box`).
+///
+/// ```
+/// use saltation::scene::{BedConditioning, SceneConfig};
+///
+/// let mut scene = SceneConfig::paper();
+/// scene.bed_conditioning = Some(BedConditioning::default());
+/// assert!(scene.validate().is_ok());
+/// let parsed: SceneConfig =
+///     serde_json::from_str(r#"{"bed_conditioning": {"shields_ratio": 0.95}}"#).unwrap();
+/// assert_eq!(parsed.bed_conditioning.unwrap().shields_ratio, 0.95);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct BedConditioning {
+    /// θ/θc of the conditioning wind (default 1.0: the tunnel threshold θc).
+    pub shields_ratio: f64,
+    /// Shortest conditioning (s, default 0.05).
+    pub min_time: f64,
+    /// The bed is quiet once the fastest grain has stayed below
+    /// `quiet_speed` this long (s, default 0.02)...
+    pub quiet_time: f64,
+    /// ...(m/s, default 1e-4, the settling criterion of §8).
+    pub quiet_speed: f64,
+    /// Give up after this long (s, default 1).
+    pub max_time: f64,
+}
+
+impl Default for BedConditioning {
+    fn default() -> Self {
+        BedConditioning {
+            shields_ratio: 1.0,
+            min_time: 0.05,
+            quiet_time: 0.02,
+            quiet_speed: 1e-4,
+            max_time: 1.0,
+        }
+    }
+}
+
+impl BedConditioning {
+    fn validate(&self) -> Result<(), ConfigError> {
+        for (field, v) in [
+            ("bed_conditioning.shields_ratio", self.shields_ratio),
+            ("bed_conditioning.min_time", self.min_time),
+            ("bed_conditioning.quiet_time", self.quiet_time),
+            ("bed_conditioning.quiet_speed", self.quiet_speed),
+            ("bed_conditioning.max_time", self.max_time),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ConfigError::new(field, v, "must be finite and > 0"));
+            }
+        }
+        if self.max_time < self.min_time.max(self.quiet_time) {
+            return Err(ConfigError::new(
+                "bed_conditioning.max_time",
+                self.max_time,
+                "must be at least min_time and quiet_time",
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Every parameter of a run. [`SceneConfig::paper`] (= `Default`) is the
 /// paper's numerical setup with the defaults of `saltation_physics.md`; each
 /// field is recorded in the run's metadata JSON.
@@ -147,6 +221,10 @@ pub struct SceneConfig {
     pub bed_damping: f64,
     /// Give up settling the bed after this much simulated time (s; default 4).
     pub bed_max_time: f64,
+    /// Blow the settled bed with the mean wind before t = 0 until it is
+    /// quiet ([`BedConditioning`]); `None`: the run starts from the bed as
+    /// it settled in still air.
+    pub bed_conditioning: Option<BedConditioning>,
 
     // --- grains ---------------------------------------------------------
     /// Mean grain diameter D (m). Paper: 200 µm.
@@ -317,6 +395,7 @@ impl SceneConfig {
             bed_layers: 12.0,
             bed_damping: 50.0,
             bed_max_time: 4.0,
+            bed_conditioning: None,
             diameter: 200e-6,
             diameter_sigma: 0.15,
             grain_density: 2650.0,
@@ -588,6 +667,9 @@ impl SceneConfig {
         }
         if let Some(r) = &self.still_sleep {
             r.validate()?;
+        }
+        if let Some(c) = &self.bed_conditioning {
+            c.validate()?;
         }
         let [lo, hi] = self.camera_window_d;
         if !(lo.is_finite() && hi.is_finite() && hi > lo) {
