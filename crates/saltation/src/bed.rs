@@ -323,6 +323,11 @@ pub fn prepare_engine(
 /// at the paper's time step).
 const FINGERPRINT_BOX_D: [f64; 3] = [4.0, 40.0, 3.0];
 const FINGERPRINT_LAYERS: f64 = 1.0;
+/// The fingerprint bed of a conditioned preparation (one layer, ≈ 20 grains):
+/// wider than [`FINGERPRINT_BOX_D`] because the conditioning runs with the
+/// scene's Verlet skin, and the periodic sides must exceed twice the
+/// largest grain plus the skin.
+const FINGERPRINT_CONDITIONING_BOX_D: [f64; 3] = [5.0, 40.0, 4.0];
 const FINGERPRINT_SEED: u64 = 0x5a17_a710;
 
 /// A fingerprint of the bed preparation procedure itself, for the cache key:
@@ -373,7 +378,10 @@ pub fn preparation_fingerprint(scene: &SceneConfig) -> Result<u64, BedError> {
     let bed = settled_in_still_air(&tiny, FINGERPRINT_SEED)?;
     let mut bytes = bed.state.unwrap_or_default();
     if let Some(c) = &scene.bed_conditioning {
-        // the conditioning's code path too (wind, drag, waking, its end)
+        // The conditioning's code path too (wind, drag, waking, its end), on
+        // a footprint wide enough for the run's pair list (skin included).
+        let [cx, cy, cz] = FINGERPRINT_CONDITIONING_BOX_D;
+        tiny.box_d = [cx * widen, cy, cz * widen];
         let settled = settled_in_still_air(&tiny, FINGERPRINT_SEED)?;
         let (conditioned, _) = condition_bed(&tiny, &settled, c)?;
         bytes.extend(conditioned.state.unwrap_or_default());
@@ -699,6 +707,109 @@ mod tests {
         run.skin_d = 0.5;
         assert_eq!(cache_path(&run, 1, dir).unwrap(), base);
         assert_eq!(preparation_fingerprint(&run).unwrap(), fp);
+    }
+
+    /// An 8 × 40 × 4 D box over three layers (103 grains; with seed 7, four
+    /// of them stand above h0 and feel the wind): settles and conditions in
+    /// about a second.
+    fn little_scene() -> SceneConfig {
+        let mut s = SceneConfig::small(8.0, 4.0, 3.0);
+        s.box_d[1] = 40.0;
+        s.camera_window_d = [2.0, 40.0];
+        s
+    }
+
+    #[test]
+    fn conditioning_changes_the_cache_key_and_a_run_parameter_does_not() {
+        let dir = Path::new("/nonexistent-cache");
+        let still = SceneConfig::paper();
+        let mut scene = still.clone();
+        scene.bed_conditioning = Some(BedConditioning::default());
+        let base = cache_path(&scene, 1, dir).unwrap();
+        assert_ne!(base, cache_path(&still, 1, dir).unwrap());
+        let mut weaker = scene.clone();
+        weaker.bed_conditioning = Some(BedConditioning {
+            shields_ratio: 0.95,
+            ..BedConditioning::default()
+        });
+        assert_ne!(cache_path(&weaker, 1, dir).unwrap(), base);
+        let mut air = scene.clone();
+        air.air_density *= 1.01;
+        assert_ne!(cache_path(&air, 1, dir).unwrap(), base);
+        // What only the run uses shares the conditioned packing.
+        let mut run = scene.clone();
+        run.dissipation = 0.05;
+        run.lagrangian_time = 0.75;
+        run.shields_ratio = Schedule::constant(1.1);
+        run.skin_d = 0.5;
+        run.sleep_speed = 2e-4;
+        run.wake_acceleration = 2.0;
+        run.camera_frame = 0.01;
+        assert_eq!(cache_path(&run, 1, dir).unwrap(), base);
+        // An invalid conditioning names its field.
+        let mut bad = scene.clone();
+        bad.bed_conditioning = Some(BedConditioning {
+            min_time: 2.0,
+            ..BedConditioning::default()
+        });
+        assert_eq!(
+            bad.validate().unwrap_err().field,
+            "bed_conditioning.max_time"
+        );
+    }
+
+    #[test]
+    fn a_conditioned_bed_stays_put_under_its_wind_and_reloads_from_the_cache_bit_for_bit() {
+        let dir = std::env::temp_dir().join(format!("saltation-cond-test-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut scene = little_scene();
+        let c = BedConditioning::default();
+        scene.bed_conditioning = Some(c);
+        let (bed, cached) = settled_bed(&scene, 7, &dir).unwrap();
+        assert!(!cached);
+        assert_eq!(prepare_bed(&scene, 7).unwrap(), bed);
+        let (again, cached) = settled_bed(&scene, 7, &dir).unwrap();
+        assert!(cached);
+        assert_eq!(again, bed);
+        // The mean wind of the conditioning moves nothing any more: 20 ms
+        // of it from the conditioned bed, turbulence off.
+        let mut run = conditioning_scene(&scene, &c);
+        run.bed_conditioning = None;
+        let mut sim = crate::Simulation::new(run, &bed, 1).unwrap();
+        let h0 = sim.bed_height();
+        assert!(
+            bed.position.iter().any(|p| p.y > h0),
+            "no grain feels the wind"
+        );
+        for _ in 0..20_000 {
+            sim.step().unwrap();
+        }
+        let moved = bed
+            .position
+            .iter()
+            .zip(sim.dem().particles().position())
+            .map(|(a, b)| (*b - *a).length())
+            .fold(0.0, f64::max);
+        assert!(moved < 0.01 * scene.diameter, "moved {moved} m");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_conditioning_wind_that_keeps_grains_moving_is_a_typed_error() {
+        let scene = little_scene();
+        let bed = prepare_bed(&scene, 7).unwrap();
+        let strong = BedConditioning {
+            shields_ratio: 30.0,
+            min_time: 0.01,
+            quiet_time: 0.01,
+            max_time: 0.02,
+            ..BedConditioning::default()
+        };
+        match condition_bed(&scene, &bed, &strong) {
+            Err(BedError::Conditioning(m)) => assert!(m.contains("not quiet"), "{m}"),
+            Err(e) => panic!("expected a conditioning error, got {e}"),
+            Ok((_, report)) => panic!("expected a conditioning error, got {report:?}"),
+        }
     }
 
     #[test]
