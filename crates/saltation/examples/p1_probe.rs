@@ -366,6 +366,32 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     } else if let Some(&(_, i)) = moved.first() {
         show(i, "first moved");
     }
+    {
+        let p = sim.dem().particles();
+        let mut by_disp: Vec<(f64, usize)> = (0..start.len())
+            .map(|i| ((unwrapped[i] - start[i]).length() / d, i))
+            .collect();
+        by_disp.sort_by(|a, b| b.0.total_cmp(&a.0));
+        println!("largest displacements at the end (D), with the speed now:");
+        for &(l, i) in by_disp.iter().take(5) {
+            println!(
+                "  grain {i:5} {l:.4} D  |v| {:.2e} m/s  h-h0 {:+.3} D  {}",
+                p.velocity()[i].length(),
+                (p.position()[i].y - sim.bed_height()) / d,
+                if p.status()[i].is_awake() { 'w' } else { 's' }
+            );
+        }
+        let fastest = (0..start.len())
+            .max_by(|&a, &b| p.velocity()[a].length().total_cmp(&p.velocity()[b].length()));
+        if let Some(i) = fastest {
+            println!(
+                "fastest grain now {i} at {:.2e} m/s, displaced {:.4} D, h-h0 {:+.3} D",
+                p.velocity()[i].length(),
+                (unwrapped[i] - start[i]).length() / d,
+                (p.position()[i].y - sim.bed_height()) / d
+            );
+        }
+    }
     println!(
         "end t = {:.4} s: {} grains moved > 0.5 D, {} airborne at some sample",
         sim.time(),

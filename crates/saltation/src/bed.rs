@@ -192,16 +192,17 @@ pub fn conditioning_scene(scene: &SceneConfig, conditioning: &BedConditioning) -
 /// settle in still air; a tunnel bed has been blown before a run): the bed
 /// is blown by the mean wind alone — the scene's wind and its grain feedback,
 /// h0 from the solid fraction, no tracers, no feed — at θ/θc =
-/// `conditioning.shields_ratio` ([`conditioning_scene`]), until the fastest
-/// grain has been slower than `quiet_speed` for `quiet_time` and at least
-/// `min_time` has passed (checked every 1 ms). Grains the settling left
+/// `conditioning.shields_ratio` ([`conditioning_scene`]), until no grain
+/// whose centre lies above h0 − 1 D has moved by more than
+/// `quiet_distance_d` D over `quiet_time`, and at least `min_time` has
+/// passed (checked every 1 ms; creep deeper in the packing does not count). Grains the settling left
 /// perched roll into pockets that hold them against that wind. Returns the
 /// conditioned bed (the engine state at the end, whose clock a run resets to
 /// 0) and what the conditioning did. Deterministic (no random stream).
 ///
 /// Errors: [`BedError::Conditioning`] when the conditioning simulation cannot
-/// be set up or fails, or the bed is not quiet by `max_time` (a wind strong
-/// enough to keep grains moving: lower `shields_ratio`).
+/// be set up or fails, or the surface is not quiet by `max_time` (a wind
+/// strong enough to keep grains moving: lower `shields_ratio`).
 pub fn condition_bed(
     scene: &SceneConfig,
     bed: &Bed,
@@ -214,7 +215,12 @@ pub fn condition_bed(
     let min_steps = cscene.steps_in(conditioning.min_time);
     let quiet_steps = cscene.steps_in(conditioning.quiet_time);
     let max_steps = cscene.steps_in(conditioning.max_time);
-    let mut quiet_since: Option<u64> = None;
+    let [lx, _, lz] = scene.box_size();
+    let d = scene.diameter;
+    let tol2 = (conditioning.quiet_distance_d * d).powi(2);
+    // Where each grain was when the current quiet stretch began.
+    let mut anchor: Vec<DVec3> = sim.dem().particles().position().to_vec();
+    let mut quiet_since = 0u64;
     let mut done = false;
     let mut step = 0u64;
     while step < max_steps {
@@ -223,27 +229,32 @@ pub fn condition_bed(
         if !step.is_multiple_of(check) {
             continue;
         }
-        if sim.dem().particles().max_speed() < conditioning.quiet_speed {
-            let since = *quiet_since.get_or_insert(step);
-            if step >= min_steps && step - since >= quiet_steps {
-                done = true;
-                break;
-            }
-        } else {
-            quiet_since = None;
+        let surface = sim.bed_height() - d;
+        let position = sim.dem().particles().position();
+        let stirred = position.iter().zip(&anchor).any(|(x, a)| {
+            let mut dx = *x - *a;
+            dx.x -= lx * (dx.x / lx).round();
+            dx.z -= lz * (dx.z / lz).round();
+            x.y.max(a.y) > surface && dx.length_squared() > tol2
+        });
+        if stirred {
+            anchor.copy_from_slice(position);
+            quiet_since = step;
+        } else if step >= min_steps && step - quiet_since >= quiet_steps {
+            done = true;
+            break;
         }
     }
     if !done {
         return Err(BedError::Conditioning(format!(
-            "the bed is not quiet after {} s at θ/θc = {} (fastest grain {:.3e} m/s, \
-             quiet below {} m/s): lower bed_conditioning.shields_ratio",
+            "the bed surface is not quiet after {} s at θ/θc = {} (a grain above h0 − 1 D \
+             still moves by more than {} D in {} s): lower bed_conditioning.shields_ratio",
             sim.time(),
             conditioning.shields_ratio,
-            sim.dem().particles().max_speed(),
-            conditioning.quiet_speed
+            conditioning.quiet_distance_d,
+            conditioning.quiet_time
         )));
     }
-    let [lx, _, lz] = scene.box_size();
     let p = sim.dem().particles();
     let mut moved = 0;
     let mut max_displacement: f64 = 0.0;

@@ -130,15 +130,17 @@ impl StillSleep {
 
 /// Bed conditioning ([`SceneConfig::bed_conditioning`]): before t = 0 the
 /// settled bed is blown by the **mean wind alone** (no tracers, no feed) at
-/// θ/θc = `shields_ratio` until it is quiet again, so that the surface grains
-/// the pour left perched — pivot angles of a few degrees, set rolling by the
-/// mean wind of the run in its first tens of milliseconds — roll into pockets
-/// that hold them, as a tunnel bed is blown before a run. Done when the
-/// fastest grain has been slower than `quiet_speed` for `quiet_time`, and
-/// at least `min_time` has passed; an error ([`crate::bed::BedError`]) if not
-/// within `max_time`. The conditioned bed (its engine state) replaces the
-/// settled one and is cached with it: the cache key holds these parameters
-/// and the wind's (docs/validation.md, `### P1 in the paper box`).
+/// θ/θc = `shields_ratio` until its surface is quiet again, so that the
+/// grains the pour left perched — which the mean wind of the run sets
+/// rolling in its first tens of milliseconds — roll into pockets that hold
+/// them, as a tunnel bed has been blown before a run. The surface is quiet
+/// once no grain whose centre lies above h0 − 1 D has moved by more than
+/// `quiet_distance_d` D over `quiet_time` (creep inside the packing does not
+/// count), and at least `min_time` has passed; an error
+/// ([`crate::bed::BedError`]) if not within `max_time`. The conditioned bed
+/// (its engine state) replaces the settled one and is cached with it: the
+/// cache key holds these parameters and the wind's (docs/validation.md,
+/// `### P1 in the paper box`).
 ///
 /// ```
 /// use saltation::scene::{BedConditioning, SceneConfig};
@@ -153,15 +155,18 @@ impl StillSleep {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct BedConditioning {
-    /// θ/θc of the conditioning wind (default 1.0: the tunnel threshold θc).
+    /// θ/θc of the conditioning wind (default 1.02, the paper scene's: the
+    /// mean wind alone moves a few grains of a fresh bed there and then none,
+    /// and sustains no transport; docs/validation.md).
     pub shields_ratio: f64,
     /// Shortest conditioning (s, default 0.05).
     pub min_time: f64,
-    /// The bed is quiet once the fastest grain has stayed below
-    /// `quiet_speed` this long (s, default 0.02)...
+    /// The surface is quiet once no grain above h0 − 1 D has moved by more
+    /// than `quiet_distance_d` over this long (s, default 0.02)...
     pub quiet_time: f64,
-    /// ...(m/s, default 1e-4, the settling criterion of §8).
-    pub quiet_speed: f64,
+    /// ...in D (default 0.01: a mean speed of 1e-4 m/s over 20 ms, the
+    /// settling speed of §8; a rolling grain covers 0.2 D in 10 ms).
+    pub quiet_distance_d: f64,
     /// Give up after this long (s, default 1).
     pub max_time: f64,
 }
@@ -169,10 +174,10 @@ pub struct BedConditioning {
 impl Default for BedConditioning {
     fn default() -> Self {
         BedConditioning {
-            shields_ratio: 1.0,
+            shields_ratio: 1.02,
             min_time: 0.05,
             quiet_time: 0.02,
-            quiet_speed: 1e-4,
+            quiet_distance_d: 0.01,
             max_time: 1.0,
         }
     }
@@ -184,7 +189,7 @@ impl BedConditioning {
             ("bed_conditioning.shields_ratio", self.shields_ratio),
             ("bed_conditioning.min_time", self.min_time),
             ("bed_conditioning.quiet_time", self.quiet_time),
-            ("bed_conditioning.quiet_speed", self.quiet_speed),
+            ("bed_conditioning.quiet_distance_d", self.quiet_distance_d),
             ("bed_conditioning.max_time", self.max_time),
         ] {
             if !(v.is_finite() && v > 0.0) {
