@@ -245,8 +245,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let t = std::time::Instant::now();
             let (bed, report) = condition_bed(&scene, &settled, &c)?;
             println!(
-                "conditioned at θ/θc = {}: {:.3} s simulated ({:.1} s wall), {} grains moved > 0.5 D, largest displacement {:.2} D",
+                "conditioned at θ/θc = {}: {} cycles, {:.3} s simulated ({:.1} s wall), {} grains moved > 0.5 D, largest displacement {:.2} D",
                 c.shields_ratio,
+                report.cycles,
                 report.time,
                 t.elapsed().as_secs_f64(),
                 report.moved,

@@ -132,8 +132,11 @@ fn settled_in_still_air(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError>
 /// What a bed conditioning ([`condition_bed`]) did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ConditioningReport {
-    /// Simulated time the conditioning took (s).
+    /// Simulated time the conditioning took, all cycles together (s).
     pub time: f64,
+    /// Cycles run: the wind was started afresh (at the log law, as a run
+    /// starts) this many times.
+    pub cycles: u32,
     /// Grains whose centre moved by more than 0.5 D (periodic distance).
     pub moved: usize,
     /// Largest displacement of a grain centre, in D.
@@ -146,7 +149,9 @@ pub struct ConditioningReport {
 /// observers, camera, splash and output settings, the Verlet skin, the
 /// sleeping and waking thresholds (the DEM's defaults, as in the settling),
 /// the displacement sleeping rule — set to the paper's values, so that a sweep
-/// over them shares one conditioned bed. What is left (geometry, grains,
+/// over them shares one conditioned bed. The wind wakes every asleep grain it
+/// pushes harder than 0.1 g (`wake_on_load_change` off): the grains exposed to
+/// it are tested against their pockets, not frozen by the sleeping rule. What is left (geometry, grains,
 /// contacts, time step, gravity, air, wind grid and relaxation, the bed
 /// height rule, lift, fixed depth) is what the conditioned bed depends on;
 /// the cache key holds it.
@@ -182,7 +187,11 @@ pub fn conditioning_scene(scene: &SceneConfig, conditioning: &BedConditioning) -
         sleep_steps: paper.sleep_steps,
         wake_speed: paper.wake_speed,
         wake_acceleration: paper.wake_acceleration,
-        wake_on_load_change: paper.wake_on_load_change,
+        // Every fluid force above 0.1 g wakes an asleep grain: a grain that
+        // falls asleep under the wind's load as it starts to roll would else
+        // stay asleep, held by the sleeping rule rather than by its pocket,
+        // and roll off when the run wakes it.
+        wake_on_load_change: false,
         still_sleep: None,
         ..scene.clone()
     }
@@ -195,7 +204,14 @@ pub fn conditioning_scene(scene: &SceneConfig, conditioning: &BedConditioning) -
 /// `conditioning.shields_ratio` ([`conditioning_scene`]), until no grain
 /// whose centre lies above h0 − 1 D has moved by more than
 /// `quiet_distance_d` D over `quiet_time`, and at least `min_time` has
-/// passed (checked every 1 ms; creep deeper in the packing does not count). Grains the settling left
+/// passed (checked every 1 ms; creep deeper in the packing does not count).
+/// A run starts its wind at the unladen log law, which the grain-borne
+/// stress chokes near the bed within about a millisecond; that first gust
+/// can tip a grain that the choked wind of a long conditioning leaves
+/// balanced. So the conditioning is repeated from its own end, the wind
+/// started afresh each time, until a cycle moves no surface grain by more
+/// than `still_distance_d` D (at most `max_cycles` cycles): the bed is then
+/// quiet under the start of the run's wind too. Grains the settling left
 /// perched roll into pockets that hold them against that wind. Returns the
 /// conditioned bed (the engine state at the end, whose clock a run resets to
 /// 0) and what the conditioning did. Deterministic (no random stream).
@@ -208,6 +224,59 @@ pub fn condition_bed(
     bed: &Bed,
     conditioning: &BedConditioning,
 ) -> Result<(Bed, ConditioningReport), BedError> {
+    let [lx, _, lz] = scene.box_size();
+    let d = scene.diameter;
+    let periodic = |a: DVec3, b: DVec3| {
+        let mut dx = b - a;
+        dx.x -= lx * (dx.x / lx).round();
+        dx.z -= lz * (dx.z / lz).round();
+        dx.length()
+    };
+    let mut current = bed.clone();
+    let mut time = 0.0;
+    for cycle in 1..=conditioning.max_cycles {
+        let (next, h0, cycle_time) = condition_cycle(scene, &current, conditioning)?;
+        time += cycle_time;
+        // the largest move of a surface grain over the whole cycle
+        let surface_move = current
+            .position
+            .iter()
+            .zip(&next.position)
+            .filter(|(a, b)| a.y.max(b.y) > h0 - d)
+            .map(|(a, b)| periodic(*a, *b))
+            .fold(0.0, f64::max);
+        current = next;
+        if surface_move <= conditioning.still_distance_d * d {
+            let displacement: Vec<f64> = bed
+                .position
+                .iter()
+                .zip(&current.position)
+                .map(|(a, b)| periodic(*a, *b))
+                .collect();
+            let report = ConditioningReport {
+                time,
+                cycles: cycle,
+                moved: displacement.iter().filter(|&&l| l > 0.5 * d).count(),
+                max_displacement_d: displacement.iter().fold(0.0, |m: f64, &l| m.max(l)) / d,
+            };
+            return Ok((current, report));
+        }
+    }
+    Err(BedError::Conditioning(format!(
+        "surface grains still move by more than {} D after {} restarts of the wind \
+         ({time} s at θ/θc = {}): lower bed_conditioning.shields_ratio",
+        conditioning.still_distance_d, conditioning.max_cycles, conditioning.shields_ratio
+    )))
+}
+
+/// One conditioning cycle: a simulation of the conditioning scene from
+/// `bed` (wind at the log law, as a run starts) until the surface is quiet.
+/// Returns the bed at the end, h0 there and the time it took.
+fn condition_cycle(
+    scene: &SceneConfig,
+    bed: &Bed,
+    conditioning: &BedConditioning,
+) -> Result<(Bed, f64, f64), BedError> {
     let fail = |e: crate::SimError| BedError::Conditioning(e.to_string());
     let cscene = conditioning_scene(scene, conditioning);
     let mut sim = crate::Simulation::new(cscene.clone(), bed, 0).map_err(fail)?;
@@ -256,18 +325,6 @@ pub fn condition_bed(
         )));
     }
     let p = sim.dem().particles();
-    let mut moved = 0;
-    let mut max_displacement: f64 = 0.0;
-    for (a, b) in bed.position.iter().zip(p.position()) {
-        let mut dx = *b - *a;
-        dx.x -= lx * (dx.x / lx).round();
-        dx.z -= lz * (dx.z / lz).round();
-        let l = dx.length();
-        max_displacement = max_displacement.max(l);
-        if l > 0.5 * scene.diameter {
-            moved += 1;
-        }
-    }
     let mut state = Vec::new();
     sim.dem().save_checkpoint(&mut state)?;
     let conditioned = Bed {
@@ -278,12 +335,7 @@ pub fn condition_bed(
         settling_time: bed.settling_time,
         state: Some(state),
     };
-    let report = ConditioningReport {
-        time: sim.time(),
-        moved,
-        max_displacement_d: max_displacement / scene.diameter,
-    };
-    Ok((conditioned, report))
+    Ok((conditioned, sim.bed_height(), sim.time()))
 }
 
 /// The DEM crate's prepared bed behind [`prepare_bed`] (the settled engine

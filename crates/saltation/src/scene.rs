@@ -137,7 +137,9 @@ impl StillSleep {
 /// once no grain whose centre lies above h0 − 1 D has moved by more than
 /// `quiet_distance_d` D over `quiet_time` (creep inside the packing does not
 /// count), and at least `min_time` has passed; an error
-/// ([`crate::bed::BedError`]) if not within `max_time`. The conditioned bed
+/// ([`crate::bed::BedError`]) if not within `max_time`. It is repeated from
+/// its own end, the wind started afresh as a run starts it, until a cycle
+/// moves no surface grain by more than `still_distance_d` D. The conditioned bed
 /// (its engine state) replaces the settled one and is cached with it: the
 /// cache key holds these parameters and the wind's (docs/validation.md,
 /// `### P1 in the paper box`).
@@ -167,8 +169,14 @@ pub struct BedConditioning {
     /// ...in D (default 0.01: a mean speed of 1e-4 m/s over 20 ms, the
     /// settling speed of §8; a rolling grain covers 0.2 D in 10 ms).
     pub quiet_distance_d: f64,
-    /// Give up after this long (s, default 1).
+    /// Give up a cycle after this long (s, default 1).
     pub max_time: f64,
+    /// The conditioning is repeated, the wind started afresh each time,
+    /// until one cycle moves no surface grain by more than this, in D
+    /// (default 0.1: rolling into another pocket moves a grain ≳ 0.5 D)...
+    pub still_distance_d: f64,
+    /// ...in at most this many cycles (default 5; an error after that).
+    pub max_cycles: u32,
 }
 
 impl Default for BedConditioning {
@@ -179,6 +187,8 @@ impl Default for BedConditioning {
             quiet_time: 0.02,
             quiet_distance_d: 0.01,
             max_time: 1.0,
+            still_distance_d: 0.1,
+            max_cycles: 5,
         }
     }
 }
@@ -191,10 +201,18 @@ impl BedConditioning {
             ("bed_conditioning.quiet_time", self.quiet_time),
             ("bed_conditioning.quiet_distance_d", self.quiet_distance_d),
             ("bed_conditioning.max_time", self.max_time),
+            ("bed_conditioning.still_distance_d", self.still_distance_d),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(ConfigError::new(field, v, "must be finite and > 0"));
             }
+        }
+        if self.max_cycles == 0 {
+            return Err(ConfigError::new(
+                "bed_conditioning.max_cycles",
+                0.0,
+                "must be >= 1",
+            ));
         }
         if self.max_time < self.min_time.max(self.quiet_time) {
             return Err(ConfigError::new(
