@@ -3,8 +3,9 @@
 //! (`cargo test -p saltation-tests --release -- --ignored`). docs/validation.md
 //! says what each shows and what it does not.
 
-use saltation::bed::settled_bed;
+use saltation::bed::{Bed, settled_bed};
 use saltation::observe::HeightProfiles;
+use saltation::scene::BedConditioning;
 use saltation::{RunOptions, RunReport, SceneConfig, Simulation, run_scene};
 use saltation_tests::bed_cache;
 
@@ -125,6 +126,74 @@ fn p1_no_sustained_transport_at_low_dissipation() {
             100.0 * (1.0 - quiet)
         );
         assert_eq!(r.bursts.count, 0, "⟨ε⟩ = {eps}: bursts in the camera");
+    }
+}
+
+/// The largest displacement (in D, periodic, sampled every 1 ms) of a grain
+/// of `bed` over `duration` of `scene` with the tracers off: the mean wind
+/// alone.
+fn largest_move_under_the_mean_wind(scene: &SceneConfig, bed: &Bed, duration: f64) -> f64 {
+    let mut still = scene.clone();
+    still.dissipation = 0.0;
+    let mut sim = Simulation::new(still, bed, 1).unwrap();
+    let start = sim.dem().particles().position().to_vec();
+    let [lx, _, lz] = scene.box_size();
+    let mut largest: f64 = 0.0;
+    for k in 1..=scene.steps_in(duration) {
+        sim.step().unwrap();
+        if k % 1000 == 0 {
+            for (a, b) in start.iter().zip(sim.dem().particles().position()) {
+                let mut dx = *b - *a;
+                dx.x -= lx * (dx.x / lx).round();
+                dx.z -= lz * (dx.z / lz).round();
+                largest = largest.max(dx.length());
+            }
+        }
+    }
+    largest / scene.diameter
+}
+
+/// P1 on conditioned beds (docs/validation.md, `### P1 in the paper box`):
+/// on the tiny box's beds of seeds 3 and 4 as they settle in still air, the
+/// mean wind of θ/θc = 1.02 alone (no tracers) rolls a surface grain by more
+/// than 0.5 D within 0.1 s — the start-up transient behind the paper box's
+/// early entrainment — and on the same beds conditioned
+/// (`SceneConfig::bed_conditioning`) it moves no grain by more than 0.1 D;
+/// on the conditioned beds ⟨ε⟩ = 0.005 and 0.01 give no grain above h0 + 2D
+/// in ≥ 99 % of the 1 ms samples and no burst over 0.3 s.
+#[test]
+#[ignore = "slow validation; run in release with --ignored"]
+fn p1_conditioned_beds_keep_no_grain_the_mean_wind_moves_and_stay_quiet() {
+    for seed in [3, 4] {
+        let still = short_run_scene(0.01);
+        let (bed, _) = settled_bed(&still, seed, &bed_cache()).unwrap();
+        let fresh = largest_move_under_the_mean_wind(&still, &bed, 0.1);
+        assert!(
+            fresh > 0.5,
+            "seed {seed}: the mean wind moved no grain of the fresh bed ({fresh:.3} D): nothing to condition"
+        );
+        let mut conditioned = still.clone();
+        conditioned.bed_conditioning = Some(BedConditioning::default());
+        let (bed, _) = settled_bed(&conditioned, seed, &bed_cache()).unwrap();
+        let after = largest_move_under_the_mean_wind(&conditioned, &bed, 0.1);
+        assert!(
+            after < 0.1,
+            "seed {seed}: the mean wind still moves a grain of the conditioned bed by {after:.3} D"
+        );
+        for eps in [0.005, 0.01] {
+            let mut scene = conditioned.clone();
+            scene.dissipation = eps;
+            let r = run(&scene, 0.3, seed);
+            let s = &r.series;
+            let quiet =
+                s.airborne.iter().filter(|&&a| a == 0).count() as f64 / s.airborne.len() as f64;
+            assert!(
+                quiet >= 0.99,
+                "seed {seed}, ⟨ε⟩ = {eps}: airborne in {:.1} % of samples",
+                100.0 * (1.0 - quiet)
+            );
+            assert_eq!(r.bursts.count, 0, "seed {seed}, ⟨ε⟩ = {eps}: bursts");
+        }
     }
 }
 

@@ -382,8 +382,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 if p.status()[i].is_awake() { 'w' } else { 's' }
             );
         }
-        let fastest = (0..start.len())
-            .max_by(|&a, &b| p.velocity()[a].length().total_cmp(&p.velocity()[b].length()));
+        let fastest = (0..start.len()).max_by(|&a, &b| {
+            p.velocity()[a]
+                .length()
+                .total_cmp(&p.velocity()[b].length())
+        });
         if let Some(i) = fastest {
             println!(
                 "fastest grain now {i} at {:.2e} m/s, displaced {:.4} D, h-h0 {:+.3} D",
