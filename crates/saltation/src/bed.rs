@@ -22,6 +22,13 @@
 //! Parameters only the run uses (wind, ⟨ε⟩, T_L0, skin, sleeping thresholds)
 //! are not in the key: a sweep over them shares one packing per seed.
 //!
+//! **Bed conditioning** (opt-in, [`SceneConfig::bed_conditioning`],
+//! [`condition_bed`]): the settled bed blown by the mean wind alone until its
+//! surface is quiet, so that a run does not start with the grains a still-air
+//! settling leaves perched rolling off under its wind (docs/validation.md,
+//! `### P1 in the paper box`). The conditioned bed is cached under its own
+//! key (the conditioning's parameters and the wind's added).
+//!
 //! ```no_run
 //! use saltation::bed::settled_bed;
 //! use saltation::SceneConfig;
