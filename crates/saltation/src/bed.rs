@@ -22,6 +22,13 @@
 //! Parameters only the run uses (wind, ⟨ε⟩, T_L0, skin, sleeping thresholds)
 //! are not in the key: a sweep over them shares one packing per seed.
 //!
+//! **Bed conditioning** (opt-in, [`SceneConfig::bed_conditioning`],
+//! [`condition_bed`]): the settled bed blown by the mean wind alone until its
+//! surface is quiet, so that a run does not start with the grains a still-air
+//! settling leaves perched rolling off under its wind (docs/validation.md,
+//! `### P1 in the paper box`). The conditioned bed is cached under its own
+//! key (the conditioning's parameters and the wind's added).
+//!
 //! ```no_run
 //! use saltation::bed::settled_bed;
 //! use saltation::SceneConfig;
@@ -41,7 +48,8 @@ use saltation_dem::{
     prepare_bed as dem_prepare_bed,
 };
 
-use crate::scene::SceneConfig;
+use crate::scene::{BedConditioning, SceneConfig, TurbulenceMode};
+use crate::schedule::Schedule;
 
 /// A packing: centres, radii and (optionally) the engine statuses at the end
 /// of settling (asleep grains start asleep), and (optionally) the engine's
@@ -90,6 +98,10 @@ pub enum BedError {
     /// skin or grain count) or is not a checkpoint this build reads.
     #[error("bed state: {0}")]
     State(String),
+    /// The bed conditioning ([`BedConditioning`]) failed: its simulation
+    /// could not be set up or run, or the bed did not become quiet in time.
+    #[error("bed conditioning: {0}")]
+    Conditioning(String),
 }
 
 /// Settles the scene's bed with the DEM crate's pour-and-settle
@@ -97,8 +109,19 @@ pub enum BedError {
 /// grains (mean diameter, σ_D, density, layers, footprint) and contacts,
 /// gravity, no wind; damped at `bed_damping`, then undamped for the last
 /// 0.1 s; done when the fastest grain is slower than 1e-4 m/s and the kinetic
-/// energy below 1e-3 N m g D (an error after `bed_max_time`).
+/// energy below 1e-3 N m g D (an error after `bed_max_time`). With
+/// [`SceneConfig::bed_conditioning`] the settled bed is then conditioned
+/// ([`condition_bed`]) and the conditioned bed is returned.
 pub fn prepare_bed(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
+    let bed = settled_in_still_air(scene, seed)?;
+    match &scene.bed_conditioning {
+        Some(c) => Ok(condition_bed(scene, &bed, c)?.0),
+        None => Ok(bed),
+    }
+}
+
+/// [`prepare_engine`]'s settled engine as a [`Bed`] (with its state).
+fn settled_in_still_air(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
     let prepared = prepare_engine(scene, seed)?;
     let p = prepared.simulation.particles();
     let mut state = Vec::new();
@@ -111,6 +134,215 @@ pub fn prepare_bed(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
         settling_time: prepared.settle_time,
         state: Some(state),
     })
+}
+
+/// What a bed conditioning ([`condition_bed`]) did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConditioningReport {
+    /// Simulated time the conditioning took, all cycles together (s).
+    pub time: f64,
+    /// Cycles run: the wind was started afresh (at the log law, as a run
+    /// starts) this many times.
+    pub cycles: u32,
+    /// Grains whose centre moved by more than 0.5 D (periodic distance).
+    pub moved: usize,
+    /// Largest displacement of a grain centre, in D.
+    pub max_displacement_d: f64,
+}
+
+/// The scene a conditioning of `scene`'s bed runs: `scene` with the mean wind
+/// at the conditioning θ/θc (constant), the turbulence off, no feed, and
+/// every parameter that only the run uses — ⟨ε⟩ and the tracer constants,
+/// observers, camera, splash and output settings, the Verlet skin, the
+/// sleeping and waking thresholds (the DEM's defaults, as in the settling),
+/// the displacement sleeping rule — set to the paper's values, so that a sweep
+/// over them shares one conditioned bed. The wind wakes every asleep grain it
+/// pushes harder than 0.1 g (`wake_on_load_change` off): the grains exposed to
+/// it are tested against their pockets, not frozen by the sleeping rule. What is left (geometry, grains,
+/// contacts, time step, gravity, air, wind grid and relaxation, the bed
+/// height rule, lift, fixed depth) is what the conditioned bed depends on;
+/// the cache key holds it.
+pub fn conditioning_scene(scene: &SceneConfig, conditioning: &BedConditioning) -> SceneConfig {
+    let paper = SceneConfig::paper();
+    SceneConfig {
+        bed_conditioning: Some(*conditioning),
+        shields_ratio: Schedule::constant(conditioning.shields_ratio),
+        turbulence_mode: TurbulenceMode::Off,
+        dissipation: paper.dissipation,
+        lagrangian_time: paper.lagrangian_time,
+        c0: paper.c0,
+        a0: paper.a0,
+        chi_variance: paper.chi_variance,
+        chi_time: paper.chi_time,
+        vertical_sigma_ratio: paper.vertical_sigma_ratio,
+        tracer_every: paper.tracer_every,
+        feed_rate: Schedule::constant(0.0),
+        feed_height_d: paper.feed_height_d,
+        sample_interval: paper.sample_interval,
+        airborne_height_d: paper.airborne_height_d,
+        camera_frame: paper.camera_frame,
+        camera_window_d: paper.camera_window_d,
+        camera_threshold: paper.camera_threshold,
+        burst_quiescence: paper.burst_quiescence,
+        transient: paper.transient,
+        snapshot_interval: 0.0,
+        splash_window: paper.splash_window,
+        splash_radius_d: paper.splash_radius_d,
+        skin_d: paper.skin_d,
+        sleep_speed: paper.sleep_speed,
+        sleep_acceleration: paper.sleep_acceleration,
+        sleep_steps: paper.sleep_steps,
+        wake_speed: paper.wake_speed,
+        wake_acceleration: paper.wake_acceleration,
+        // Every fluid force above 0.1 g wakes an asleep grain: a grain that
+        // falls asleep under the wind's load as it starts to roll would else
+        // stay asleep, held by the sleeping rule rather than by its pocket,
+        // and roll off when the run wakes it.
+        wake_on_load_change: false,
+        still_sleep: None,
+        ..scene.clone()
+    }
+}
+
+/// Conditions a settled `bed` of `scene` (saltation_physics.md §8 has the bed
+/// settle in still air; a tunnel bed has been blown before a run): the bed
+/// is blown by the mean wind alone — the scene's wind and its grain feedback,
+/// h0 from the solid fraction, no tracers, no feed — at θ/θc =
+/// `conditioning.shields_ratio` ([`conditioning_scene`]), until no grain
+/// whose centre lies above h0 − 1 D has moved by more than
+/// `quiet_distance_d` D over `quiet_time`, and at least `min_time` has
+/// passed (checked every 1 ms; creep deeper in the packing does not count).
+/// A run starts its wind at the unladen log law, which the grain-borne
+/// stress chokes near the bed within about a millisecond; that first gust
+/// can tip a grain that the choked wind of a long conditioning leaves
+/// balanced. So the conditioning is repeated from its own end, the wind
+/// started afresh each time, until a cycle moves no surface grain by more
+/// than `still_distance_d` D (at most `max_cycles` cycles): the bed is then
+/// quiet under the start of the run's wind too. Grains the settling left
+/// perched roll into pockets that hold them against that wind. Returns the
+/// conditioned bed (the engine state at the end, whose clock a run resets to
+/// 0) and what the conditioning did. Deterministic (no random stream).
+///
+/// Errors: [`BedError::Conditioning`] when the conditioning simulation cannot
+/// be set up or fails, or the surface is not quiet by `max_time` (a wind
+/// strong enough to keep grains moving: lower `shields_ratio`).
+pub fn condition_bed(
+    scene: &SceneConfig,
+    bed: &Bed,
+    conditioning: &BedConditioning,
+) -> Result<(Bed, ConditioningReport), BedError> {
+    let [lx, _, lz] = scene.box_size();
+    let d = scene.diameter;
+    let periodic = |a: DVec3, b: DVec3| {
+        let mut dx = b - a;
+        dx.x -= lx * (dx.x / lx).round();
+        dx.z -= lz * (dx.z / lz).round();
+        dx.length()
+    };
+    let mut current = bed.clone();
+    let mut time = 0.0;
+    for cycle in 1..=conditioning.max_cycles {
+        let (next, h0, cycle_time) = condition_cycle(scene, &current, conditioning)?;
+        time += cycle_time;
+        // the largest move of a surface grain over the whole cycle
+        let surface_move = current
+            .position
+            .iter()
+            .zip(&next.position)
+            .filter(|(a, b)| a.y.max(b.y) > h0 - d)
+            .map(|(a, b)| periodic(*a, *b))
+            .fold(0.0, f64::max);
+        current = next;
+        if surface_move <= conditioning.still_distance_d * d {
+            let displacement: Vec<f64> = bed
+                .position
+                .iter()
+                .zip(&current.position)
+                .map(|(a, b)| periodic(*a, *b))
+                .collect();
+            let report = ConditioningReport {
+                time,
+                cycles: cycle,
+                moved: displacement.iter().filter(|&&l| l > 0.5 * d).count(),
+                max_displacement_d: displacement.iter().fold(0.0, |m: f64, &l| m.max(l)) / d,
+            };
+            return Ok((current, report));
+        }
+    }
+    Err(BedError::Conditioning(format!(
+        "surface grains still move by more than {} D after {} restarts of the wind \
+         ({time} s at θ/θc = {}): lower bed_conditioning.shields_ratio",
+        conditioning.still_distance_d, conditioning.max_cycles, conditioning.shields_ratio
+    )))
+}
+
+/// One conditioning cycle: a simulation of the conditioning scene from
+/// `bed` (wind at the log law, as a run starts) until the surface is quiet.
+/// Returns the bed at the end, h0 there and the time it took.
+fn condition_cycle(
+    scene: &SceneConfig,
+    bed: &Bed,
+    conditioning: &BedConditioning,
+) -> Result<(Bed, f64, f64), BedError> {
+    let fail = |e: crate::SimError| BedError::Conditioning(e.to_string());
+    let cscene = conditioning_scene(scene, conditioning);
+    let mut sim = crate::Simulation::new(cscene.clone(), bed, 0).map_err(fail)?;
+    let check = cscene.steps_in(1e-3);
+    let min_steps = cscene.steps_in(conditioning.min_time);
+    let quiet_steps = cscene.steps_in(conditioning.quiet_time);
+    let max_steps = cscene.steps_in(conditioning.max_time);
+    let [lx, _, lz] = scene.box_size();
+    let d = scene.diameter;
+    let tol2 = (conditioning.quiet_distance_d * d).powi(2);
+    // Where each grain was when the current quiet stretch began.
+    let mut anchor: Vec<DVec3> = sim.dem().particles().position().to_vec();
+    let mut quiet_since = 0u64;
+    let mut done = false;
+    let mut step = 0u64;
+    while step < max_steps {
+        sim.step().map_err(fail)?;
+        step += 1;
+        if !step.is_multiple_of(check) {
+            continue;
+        }
+        let surface = sim.bed_height() - d;
+        let position = sim.dem().particles().position();
+        let stirred = position.iter().zip(&anchor).any(|(x, a)| {
+            let mut dx = *x - *a;
+            dx.x -= lx * (dx.x / lx).round();
+            dx.z -= lz * (dx.z / lz).round();
+            x.y.max(a.y) > surface && dx.length_squared() > tol2
+        });
+        if stirred {
+            anchor.copy_from_slice(position);
+            quiet_since = step;
+        } else if step >= min_steps && step - quiet_since >= quiet_steps {
+            done = true;
+            break;
+        }
+    }
+    if !done {
+        return Err(BedError::Conditioning(format!(
+            "the bed surface is not quiet after {} s at θ/θc = {} (a grain above h0 − 1 D \
+             still moves by more than {} D in {} s): lower bed_conditioning.shields_ratio",
+            sim.time(),
+            conditioning.shields_ratio,
+            conditioning.quiet_distance_d,
+            conditioning.quiet_time
+        )));
+    }
+    let p = sim.dem().particles();
+    let mut state = Vec::new();
+    sim.dem().save_checkpoint(&mut state)?;
+    let conditioned = Bed {
+        position: p.position().to_vec(),
+        radius: p.radius().to_vec(),
+        status: Some(p.status().to_vec()),
+        settled: true,
+        settling_time: bed.settling_time,
+        state: Some(state),
+    };
+    Ok((conditioned, sim.bed_height(), sim.time()))
 }
 
 /// The DEM crate's prepared bed behind [`prepare_bed`] (the settled engine
@@ -161,6 +393,11 @@ pub fn prepare_engine(
 /// at the paper's time step).
 const FINGERPRINT_BOX_D: [f64; 3] = [4.0, 40.0, 3.0];
 const FINGERPRINT_LAYERS: f64 = 1.0;
+/// The fingerprint bed of a conditioned preparation (one layer, ≈ 20 grains):
+/// wider than [`FINGERPRINT_BOX_D`] because the conditioning runs with the
+/// scene's Verlet skin, and the periodic sides must exceed twice the
+/// largest grain plus the skin.
+const FINGERPRINT_CONDITIONING_BOX_D: [f64; 3] = [5.0, 40.0, 4.0];
 const FINGERPRINT_SEED: u64 = 0x5a17_a710;
 
 /// A fingerprint of the bed preparation procedure itself, for the cache key:
@@ -208,16 +445,24 @@ pub fn preparation_fingerprint(scene: &SceneConfig) -> Result<u64, BedError> {
     let [fx, fy, fz] = FINGERPRINT_BOX_D;
     tiny.box_d = [fx * widen, fy, fz * widen];
     tiny.bed_layers = FINGERPRINT_LAYERS;
-    let prepared = prepare_engine(&tiny, FINGERPRINT_SEED)?;
-    let mut state = Vec::new();
-    prepared.simulation.save_checkpoint(&mut state)?;
-    Ok(fnv1a(&state))
+    let bed = settled_in_still_air(&tiny, FINGERPRINT_SEED)?;
+    let mut bytes = bed.state.unwrap_or_default();
+    if let Some(c) = &scene.bed_conditioning {
+        // The conditioning's code path too (wind, drag, waking, its end), on
+        // a footprint wide enough for the run's pair list (skin included).
+        let [cx, cy, cz] = FINGERPRINT_CONDITIONING_BOX_D;
+        tiny.box_d = [cx * widen, cy, cz * widen];
+        let settled = settled_in_still_air(&tiny, FINGERPRINT_SEED)?;
+        let (conditioned, _) = condition_bed(&tiny, &settled, c)?;
+        bytes.extend(conditioned.state.unwrap_or_default());
+    }
+    Ok(fnv1a(&bytes))
 }
 
 /// The parameters the preparation depends on, besides the seed and the
 /// footprint, as a stable text (the key of the fingerprint memo).
 fn preparation_params(scene: &SceneConfig) -> serde_json::Value {
-    serde_json::json!({
+    let mut params = serde_json::json!({
         "bed_damping": scene.bed_damping,
         "bed_max_time": scene.bed_max_time,
         "diameter": scene.diameter,
@@ -230,7 +475,14 @@ fn preparation_params(scene: &SceneConfig) -> serde_json::Value {
         "dt": scene.dt,
         "gravity": scene.gravity,
         "sleep": scene.sleep,
-    })
+    });
+    // Only with conditioning on, so that the keys of unconditioned beds stay
+    // what they were (their cache files remain valid).
+    if let Some(c) = &scene.bed_conditioning {
+        params["conditioning"] =
+            serde_json::to_value(conditioning_scene(scene, c)).unwrap_or_default();
+    }
+    params
 }
 
 /// [`preparation_fingerprint`], computed once per process for each
@@ -458,7 +710,19 @@ pub fn settled_bed(
     {
         return Ok((bed, true));
     }
-    let bed = prepare_bed(scene, seed)?;
+    let bed = match &scene.bed_conditioning {
+        // the settled bed from its own cache file (a run from it equals one
+        // from the bed prepared in memory, bit for bit), then conditioned
+        Some(c) => {
+            let still = SceneConfig {
+                bed_conditioning: None,
+                ..scene.clone()
+            };
+            let (settled, _) = settled_bed(&still, seed, cache_dir)?;
+            condition_bed(scene, &settled, c)?.0
+        }
+        None => prepare_bed(scene, seed)?,
+    };
     save_bed(&bed, &key, &path)?;
     Ok((bed, false))
 }
@@ -513,6 +777,109 @@ mod tests {
         run.skin_d = 0.5;
         assert_eq!(cache_path(&run, 1, dir).unwrap(), base);
         assert_eq!(preparation_fingerprint(&run).unwrap(), fp);
+    }
+
+    /// An 8 × 40 × 4 D box over three layers (103 grains; with seed 7, four
+    /// of them stand above h0 and feel the wind): settles and conditions in
+    /// about a second.
+    fn little_scene() -> SceneConfig {
+        let mut s = SceneConfig::small(8.0, 4.0, 3.0);
+        s.box_d[1] = 40.0;
+        s.camera_window_d = [2.0, 40.0];
+        s
+    }
+
+    #[test]
+    fn conditioning_changes_the_cache_key_and_a_run_parameter_does_not() {
+        let dir = Path::new("/nonexistent-cache");
+        let still = SceneConfig::paper();
+        let mut scene = still.clone();
+        scene.bed_conditioning = Some(BedConditioning::default());
+        let base = cache_path(&scene, 1, dir).unwrap();
+        assert_ne!(base, cache_path(&still, 1, dir).unwrap());
+        let mut weaker = scene.clone();
+        weaker.bed_conditioning = Some(BedConditioning {
+            shields_ratio: 0.95,
+            ..BedConditioning::default()
+        });
+        assert_ne!(cache_path(&weaker, 1, dir).unwrap(), base);
+        let mut air = scene.clone();
+        air.air_density *= 1.01;
+        assert_ne!(cache_path(&air, 1, dir).unwrap(), base);
+        // What only the run uses shares the conditioned packing.
+        let mut run = scene.clone();
+        run.dissipation = 0.05;
+        run.lagrangian_time = 0.75;
+        run.shields_ratio = Schedule::constant(1.1);
+        run.skin_d = 0.5;
+        run.sleep_speed = 2e-4;
+        run.wake_acceleration = 2.0;
+        run.camera_frame = 0.01;
+        assert_eq!(cache_path(&run, 1, dir).unwrap(), base);
+        // An invalid conditioning names its field.
+        let mut bad = scene.clone();
+        bad.bed_conditioning = Some(BedConditioning {
+            min_time: 2.0,
+            ..BedConditioning::default()
+        });
+        assert_eq!(
+            bad.validate().unwrap_err().field,
+            "bed_conditioning.max_time"
+        );
+    }
+
+    #[test]
+    fn a_conditioned_bed_stays_put_under_its_wind_and_reloads_from_the_cache_bit_for_bit() {
+        let dir = std::env::temp_dir().join(format!("saltation-cond-test-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut scene = little_scene();
+        let c = BedConditioning::default();
+        scene.bed_conditioning = Some(c);
+        let (bed, cached) = settled_bed(&scene, 7, &dir).unwrap();
+        assert!(!cached);
+        assert_eq!(prepare_bed(&scene, 7).unwrap(), bed);
+        let (again, cached) = settled_bed(&scene, 7, &dir).unwrap();
+        assert!(cached);
+        assert_eq!(again, bed);
+        // The mean wind of the conditioning moves nothing any more: 20 ms
+        // of it from the conditioned bed, turbulence off.
+        let mut run = conditioning_scene(&scene, &c);
+        run.bed_conditioning = None;
+        let mut sim = crate::Simulation::new(run, &bed, 1).unwrap();
+        let h0 = sim.bed_height();
+        assert!(
+            bed.position.iter().any(|p| p.y > h0),
+            "no grain feels the wind"
+        );
+        for _ in 0..20_000 {
+            sim.step().unwrap();
+        }
+        let moved = bed
+            .position
+            .iter()
+            .zip(sim.dem().particles().position())
+            .map(|(a, b)| (*b - *a).length())
+            .fold(0.0, f64::max);
+        assert!(moved < 0.01 * scene.diameter, "moved {moved} m");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_conditioning_wind_that_keeps_grains_moving_is_a_typed_error() {
+        let scene = little_scene();
+        let bed = prepare_bed(&scene, 7).unwrap();
+        let strong = BedConditioning {
+            shields_ratio: 30.0,
+            min_time: 0.01,
+            quiet_time: 0.01,
+            max_time: 0.02,
+            ..BedConditioning::default()
+        };
+        match condition_bed(&scene, &bed, &strong) {
+            Err(BedError::Conditioning(m)) => assert!(m.contains("not quiet"), "{m}"),
+            Err(e) => panic!("expected a conditioning error, got {e}"),
+            Ok((_, report)) => panic!("expected a conditioning error, got {report:?}"),
+        }
     }
 
     #[test]

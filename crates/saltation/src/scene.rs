@@ -128,6 +128,103 @@ impl StillSleep {
     }
 }
 
+/// Bed conditioning ([`SceneConfig::bed_conditioning`]): before t = 0 the
+/// settled bed is blown by the **mean wind alone** (no tracers, no feed) at
+/// θ/θc = `shields_ratio` until its surface is quiet again, so that the
+/// grains the pour left perched — which the mean wind of the run sets
+/// rolling in its first tens of milliseconds — roll into pockets that hold
+/// them, as a tunnel bed has been blown before a run. The surface is quiet
+/// once no grain whose centre lies above h0 − 1 D has moved by more than
+/// `quiet_distance_d` D over `quiet_time` (creep inside the packing does not
+/// count), and at least `min_time` has passed; an error
+/// ([`crate::bed::BedError`]) if not within `max_time`. It is repeated from
+/// its own end, the wind started afresh as a run starts it, until a cycle
+/// moves no surface grain by more than `still_distance_d` D. The conditioned bed
+/// (its engine state) replaces the settled one and is cached with it: the
+/// cache key holds these parameters and the wind's (docs/validation.md,
+/// `### P1 in the paper box`).
+///
+/// ```
+/// use saltation::scene::{BedConditioning, SceneConfig};
+///
+/// let mut scene = SceneConfig::paper();
+/// scene.bed_conditioning = Some(BedConditioning::default());
+/// assert!(scene.validate().is_ok());
+/// let parsed: SceneConfig =
+///     serde_json::from_str(r#"{"bed_conditioning": {"shields_ratio": 0.95}}"#).unwrap();
+/// assert_eq!(parsed.bed_conditioning.unwrap().shields_ratio, 0.95);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct BedConditioning {
+    /// θ/θc of the conditioning wind (default 1.02, the paper scene's: the
+    /// mean wind alone moves a few grains of a fresh bed there and then none,
+    /// and sustains no transport; docs/validation.md).
+    pub shields_ratio: f64,
+    /// Shortest conditioning (s, default 0.05).
+    pub min_time: f64,
+    /// The surface is quiet once no grain above h0 − 1 D has moved by more
+    /// than `quiet_distance_d` over this long (s, default 0.02)...
+    pub quiet_time: f64,
+    /// ...in D (default 0.01: a mean speed of 1e-4 m/s over 20 ms, the
+    /// settling speed of §8; a rolling grain covers 0.2 D in 10 ms).
+    pub quiet_distance_d: f64,
+    /// Give up a cycle after this long (s, default 1).
+    pub max_time: f64,
+    /// The conditioning is repeated, the wind started afresh each time,
+    /// until one cycle moves no surface grain by more than this, in D
+    /// (default 0.1: rolling into another pocket moves a grain ≳ 0.5 D)...
+    pub still_distance_d: f64,
+    /// ...in at most this many cycles (default 5; an error after that).
+    pub max_cycles: u32,
+}
+
+impl Default for BedConditioning {
+    fn default() -> Self {
+        BedConditioning {
+            shields_ratio: 1.02,
+            min_time: 0.05,
+            quiet_time: 0.02,
+            quiet_distance_d: 0.01,
+            max_time: 1.0,
+            still_distance_d: 0.1,
+            max_cycles: 5,
+        }
+    }
+}
+
+impl BedConditioning {
+    fn validate(&self) -> Result<(), ConfigError> {
+        for (field, v) in [
+            ("bed_conditioning.shields_ratio", self.shields_ratio),
+            ("bed_conditioning.min_time", self.min_time),
+            ("bed_conditioning.quiet_time", self.quiet_time),
+            ("bed_conditioning.quiet_distance_d", self.quiet_distance_d),
+            ("bed_conditioning.max_time", self.max_time),
+            ("bed_conditioning.still_distance_d", self.still_distance_d),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ConfigError::new(field, v, "must be finite and > 0"));
+            }
+        }
+        if self.max_cycles == 0 {
+            return Err(ConfigError::new(
+                "bed_conditioning.max_cycles",
+                0.0,
+                "must be >= 1",
+            ));
+        }
+        if self.max_time < self.min_time.max(self.quiet_time) {
+            return Err(ConfigError::new(
+                "bed_conditioning.max_time",
+                self.max_time,
+                "must be at least min_time and quiet_time",
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Every parameter of a run. [`SceneConfig::paper`] (= `Default`) is the
 /// paper's numerical setup with the defaults of `saltation_physics.md`; each
 /// field is recorded in the run's metadata JSON.
@@ -147,6 +244,10 @@ pub struct SceneConfig {
     pub bed_damping: f64,
     /// Give up settling the bed after this much simulated time (s; default 4).
     pub bed_max_time: f64,
+    /// Blow the settled bed with the mean wind before t = 0 until it is
+    /// quiet ([`BedConditioning`]); `None`: the run starts from the bed as
+    /// it settled in still air.
+    pub bed_conditioning: Option<BedConditioning>,
 
     // --- grains ---------------------------------------------------------
     /// Mean grain diameter D (m). Paper: 200 µm.
@@ -326,6 +427,7 @@ impl SceneConfig {
             bed_layers: 12.0,
             bed_damping: 50.0,
             bed_max_time: 4.0,
+            bed_conditioning: None,
             diameter: 200e-6,
             diameter_sigma: 0.15,
             grain_density: 2650.0,
@@ -608,6 +710,9 @@ impl SceneConfig {
                 t,
                 "must be finite and > 0",
             ));
+        }
+        if let Some(c) = &self.bed_conditioning {
+            c.validate()?;
         }
         let [lo, hi] = self.camera_window_d;
         if !(lo.is_finite() && hi.is_finite() && hi > lo) {
