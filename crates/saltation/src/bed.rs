@@ -361,8 +361,7 @@ pub fn prepare_engine(
     spec.gravity = scene.gravity;
     spec.damping = scene.bed_damping;
     spec.max_time = scene.bed_max_time;
-    let law = LinearSpringDashpot::new(scene.stiffness, scene.restitution, scene.friction)?
-        .with_tangential_stiffness(scene.stiffness_ratio * scene.stiffness)?;
+    let law = scene.contact_law()?;
     let config = SimConfig {
         dt: Some(scene.dt),
         // The DEM's default thresholds, whatever the scene's: a sweep over the
@@ -476,6 +475,10 @@ fn preparation_params(scene: &SceneConfig) -> serde_json::Value {
         "gravity": scene.gravity,
         "sleep": scene.sleep,
     });
+    // Only when set, so that the keys of the default beds stay what they were.
+    if scene.tangential_damping_ratio > 0.0 {
+        params["tangential_damping_ratio"] = serde_json::json!(scene.tangential_damping_ratio);
+    }
     // Only with conditioning on, so that the keys of unconditioned beds stay
     // what they were (their cache files remain valid).
     if let Some(c) = &scene.bed_conditioning {
@@ -787,6 +790,27 @@ mod tests {
         s.box_d[1] = 40.0;
         s.camera_window_d = [2.0, 40.0];
         s
+    }
+
+    #[test]
+    fn a_tangential_dashpot_changes_the_cache_key_and_none_keeps_the_old_one() {
+        let dir = Path::new("/nonexistent-cache");
+        let plain = SceneConfig::paper();
+        let mut zero = plain.clone();
+        zero.tangential_damping_ratio = 0.0;
+        assert_eq!(cache_key(&zero, 1).unwrap(), cache_key(&plain, 1).unwrap());
+        assert!(!cache_key(&plain, 1).unwrap().contains("tangential"));
+        let mut damped = plain.clone();
+        damped.tangential_damping_ratio = 0.5;
+        assert_ne!(
+            cache_path(&damped, 1, dir).unwrap(),
+            cache_path(&plain, 1, dir).unwrap()
+        );
+        damped.tangential_damping_ratio = -0.5;
+        assert_eq!(
+            damped.validate().unwrap_err().field,
+            "tangential_damping_ratio"
+        );
     }
 
     #[test]

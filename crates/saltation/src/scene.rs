@@ -24,7 +24,7 @@
 //! scene.validate().unwrap();
 //! ```
 
-use saltation_dem::SleepConfig;
+use saltation_dem::{DemError, LinearSpringDashpot, SleepConfig};
 use serde::{Deserialize, Serialize};
 
 use crate::schedule::Schedule;
@@ -267,6 +267,13 @@ pub struct SceneConfig {
     pub restitution: f64,
     /// Coulomb friction coefficient μ (default 0.5).
     pub friction: f64,
+    /// Tangential dashpot γt / γn (saltation_physics.md §3: "optional small
+    /// tangential dashpot"; LAMMPS `gran/hooke/history` uses 1/2 when none is
+    /// given). Default 0, the spec's model: then the grains' rotational and
+    /// tangential oscillations in their cages are never damped
+    /// (docs/performance.md). Part of the bed preparation (and its cache key
+    /// when non-zero).
+    pub tangential_damping_ratio: f64,
     /// DEM time step (s). Default 1e-6.
     pub dt: f64,
     /// Gravitational acceleration (m/s²).
@@ -435,6 +442,7 @@ impl SceneConfig {
             stiffness_ratio: 2.0 / 7.0,
             restitution: 0.9,
             friction: 0.5,
+            tangential_damping_ratio: 0.0,
             dt: 1e-6,
             gravity: 9.81,
             sleep: true,
@@ -591,6 +599,13 @@ impl SceneConfig {
         })
     }
 
+    /// The scene's contact law (bed preparation and runs).
+    pub fn contact_law(&self) -> Result<LinearSpringDashpot, DemError> {
+        LinearSpringDashpot::new(self.stiffness, self.restitution, self.friction)?
+            .with_tangential_stiffness(self.stiffness_ratio * self.stiffness)?
+            .with_tangential_damping_ratio(self.tangential_damping_ratio)
+    }
+
     /// Number of DEM steps in `seconds`, rounded to the nearest step (at least 1).
     pub fn steps_in(&self, seconds: f64) -> u64 {
         ((seconds / self.dt).round() as u64).max(1)
@@ -650,6 +665,7 @@ impl SceneConfig {
             ("camera_threshold", self.camera_threshold),
             ("transient", self.transient),
             ("snapshot_interval", self.snapshot_interval),
+            ("tangential_damping_ratio", self.tangential_damping_ratio),
         ];
         for (field, v) in non_negative {
             if !(v.is_finite() && v >= 0.0) {

@@ -147,8 +147,7 @@ impl Simulation {
         let [lx, ly, lz] = scene.box_size();
         let particles = Particles::from_spheres(&bed.position, &bed.radius, scene.grain_density)?;
         let n = particles.len();
-        let law = LinearSpringDashpot::new(scene.stiffness, scene.restitution, scene.friction)?
-            .with_tangential_stiffness(scene.stiffness_ratio * scene.stiffness)?;
+        let law = scene.contact_law()?;
         let config = SimConfig {
             dt: Some(scene.dt),
             sleep: scene.sleep_config(),
