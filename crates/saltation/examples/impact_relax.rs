@@ -22,11 +22,76 @@ use std::time::Instant;
 
 use glam::DVec3;
 use saltation::SceneConfig;
-use saltation::bed::settled_bed;
+use saltation::bed::{Bed, restore_engine, settled_bed};
 use saltation::scene::StillSleep;
 use saltation_dem::{
-    Gravity, LinearSpringDashpot, Particles, SimBox, SimConfig, Simulation, SleepConfig, Status,
+    Gravity, LinearSpringDashpot, Particles, RollingResistance, SimBox, SimConfig, Simulation, SleepConfig, Status,
 };
+
+/// The settled bed a run starts from: the cached engine state (tangential
+/// and wall springs, velocities, statuses, sleep counters: what
+/// `saltation::Simulation` starts from), or with `springs` false only the
+/// positions and statuses (no springs: the bed of this example before
+/// 2026-12-14, which creeps as it finds its friction again).
+struct Start<'a> {
+    scene: &'a SceneConfig,
+    bed: &'a Bed,
+    springs: bool,
+    /// Diagnostic changes of the contact model (`--tangential-damping R`,
+    /// `--rolling MU`): γt = R γn, and rolling resistance with μ_r = MU.
+    tangential_damping: f64,
+    rolling: Option<f64>,
+}
+
+impl Start<'_> {
+    fn engine(
+        &self,
+        sleep: Option<SleepConfig>,
+    ) -> Result<Simulation<LinearSpringDashpot>, Box<dyn std::error::Error>> {
+        let scene = self.scene;
+        let [lx, ly, lz] = scene.box_size();
+        let law = LinearSpringDashpot::new(scene.stiffness, scene.restitution, scene.friction)?
+            .with_tangential_stiffness(scene.stiffness_ratio * scene.stiffness)?
+            .with_tangential_damping_ratio(self.tangential_damping)?;
+        let config = SimConfig {
+            dt: Some(scene.dt),
+            sleep,
+            skin: Some(scene.skin_d * scene.diameter),
+            ..SimConfig::default()
+        };
+        let bed = self.bed;
+        let rolling = match self.rolling {
+            Some(mu) => Some(RollingResistance::new(
+                scene.stiffness_ratio * scene.stiffness,
+                mu,
+                0.3,
+            )?),
+            None => None,
+        };
+        if self.springs
+            && let Some(state) = &bed.state
+        {
+            let mut sim = restore_engine(scene, state, bed.radius.len(), law, config)?;
+            if rolling.is_some() {
+                sim.set_rolling_resistance(rolling);
+            }
+            return Ok(sim);
+        }
+        let particles = Particles::from_spheres(&bed.position, &bed.radius, scene.grain_density)?;
+        let mut sim = Simulation::new(particles, SimBox::new(lx, ly, lz)?, law, config)?;
+        if rolling.is_some() {
+            sim.set_rolling_resistance(rolling);
+        }
+        if sleep.is_some() {
+            let status = bed
+                .status
+                .clone()
+                .unwrap_or_else(|| vec![Status::Asleep; bed.radius.len()]);
+            sim.particles_mut().status_mut().copy_from_slice(&status);
+        }
+        Ok(sim)
+    }
+}
 
 struct Outcome {
     awake_steps: u64,
@@ -67,31 +132,18 @@ fn rule(name: &str) -> Result<(Option<SleepConfig>, bool), String> {
 
 #[allow(clippy::too_many_arguments)]
 fn impact(
-    scene: &SceneConfig,
-    pos: &[DVec3],
-    rad: &[f64],
-    status: &[Status],
+    start: &Start,
     sleep: Option<SleepConfig>,
     disp_rule: bool,
     x0: f64,
     dv: f64,
     steps: u64,
 ) -> Result<Outcome, Box<dyn std::error::Error>> {
+    let scene = start.scene;
     let d = scene.diameter;
-    let [lx, ly, lz] = scene.box_size();
-    let particles = Particles::from_spheres(pos, rad, scene.grain_density)?;
-    let law = LinearSpringDashpot::new(scene.stiffness, scene.restitution, scene.friction)?
-        .with_tangential_stiffness(scene.stiffness_ratio * scene.stiffness)?;
-    let config = SimConfig {
-        dt: Some(scene.dt),
-        sleep,
-        skin: Some(scene.skin_d * d),
-        ..SimConfig::default()
-    };
-    let mut sim = Simulation::new(particles, SimBox::new(lx, ly, lz)?, law, config)?;
-    if sleep.is_some() {
-        sim.particles_mut().status_mut().copy_from_slice(status);
-    }
+    let [_, _, lz] = scene.box_size();
+    let mut sim = start.engine(sleep)?;
+    let pos = &start.bed.position;
     let mut g = Gravity::new(DVec3::new(0.0, -scene.gravity, 0.0));
     let n_bed = pos.len();
     let top = pos.iter().map(|x| x.y).fold(0.0, f64::max);
@@ -193,6 +245,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut seed = 1u64;
     let mut impacts = 4usize;
     let mut ms = 20.0;
+    let mut springs = true;
+    let mut tangential_damping = 0.0;
+    let mut rolling: Option<f64> = None;
+    let mut trace_at: Option<Vec<f64>> = None;
     let mut rules: Vec<String> = [
         "off",
         "default",
@@ -214,18 +270,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--impacts" => impacts = v.parse()?,
             "--ms" => ms = v.parse()?,
             "--rules" => rules = v.split(',').map(String::from).collect(),
+            "--springs" => springs = v != "no",
+            "--tangential-damping" => tangential_damping = v.parse()?,
+            "--rolling" => rolling = Some(v.parse()?),
+            "--trace" => trace_at = Some(v.split(',').map(str::parse).collect::<Result<_, _>>()?),
             other => return Err(format!("unknown argument {other}").into()),
         }
     }
     let scene = SceneConfig::paper();
     let cache = std::env::temp_dir().join("saltation-beds");
     let (bed, _) = settled_bed(&scene, seed, &cache)?;
-    let status = bed
-        .status
-        .clone()
-        .unwrap_or_else(|| vec![Status::Asleep; bed.radius.len()]);
+    let start = Start {
+        scene: &scene,
+        bed: &bed,
+        springs,
+        tangential_damping,
+        rolling,
+    };
     let steps = scene.steps_in(ms * 1e-3);
     let lx = scene.box_size()[0];
+    if let Some(at) = trace_at {
+        for m in 0..impacts {
+            let x0 = (m as f64 + 0.1) / impacts as f64 * lx;
+            for r in &rules {
+                trace(&start, r, x0, steps, &at)?;
+            }
+        }
+        return Ok(());
+    }
     println!(
         "seed {seed}, {} grains, {impacts} impacts at 2 m/s, 12 deg, {ms} ms each",
         bed.radius.len()
@@ -237,10 +309,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for m in 0..impacts {
         let x0 = (m as f64 + 0.1) / impacts as f64 * lx;
         let off = impact(
-            &scene,
-            &bed.position,
-            &bed.radius,
-            &status,
+            &start,
             None,
             false,
             x0,
@@ -256,10 +325,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             cases.push((
                 r.clone(),
                 impact(
-                    &scene,
-                    &bed.position,
-                    &bed.radius,
-                    &status,
+                    &start,
                     sc,
                     dr,
                     x0,
@@ -272,10 +338,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         cases.push((
             "default, v x (1 + 1e-9)".into(),
             impact(
-                &scene,
-                &bed.position,
-                &bed.radius,
-                &status,
+                &start,
                 sc,
                 false,
                 x0,
@@ -286,10 +349,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         cases.push((
             "off, v x (1 + 1e-9)".into(),
             impact(
-                &scene,
-                &bed.position,
-                &bed.radius,
-                &status,
+                &start,
                 None,
                 false,
                 x0,
@@ -368,5 +428,274 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             s[7] / k
         );
     }
+    Ok(())
+}
+
+/// Decade bins: `< a`, `a..10a`, `10a..100a`, `>= 100a`.
+fn bin4(x: f64, a: f64) -> usize {
+    if x < a {
+        0
+    } else if x < 10.0 * a {
+        1
+    } else if x < 100.0 * a {
+        2
+    } else {
+        3
+    }
+}
+
+/// `--trace`: one impact per rule, with the awake set classified at a list of
+/// times after the impact and the wake/sleep events between them.
+fn trace(
+    start: &Start,
+    name: &str,
+    x0: f64,
+    steps: u64,
+    at_ms: &[f64],
+) -> Result<(), Box<dyn std::error::Error>> {
+    let scene = start.scene;
+    let (sleep, _) = rule(name)?;
+    let sc = sleep.unwrap_or_default();
+    let d = scene.diameter;
+    let [_, _, lz] = scene.box_size();
+    let mut sim = start.engine(sleep)?;
+    let pos0 = start.bed.position.clone();
+    let n_bed = pos0.len();
+    let mut g = Gravity::new(DVec3::new(0.0, -scene.gravity, 0.0));
+    let top = pos0.iter().map(|x| x.y).fold(0.0, f64::max);
+    let angle = 12f64.to_radians();
+    let k = sim.add_particle(
+        DVec3::new(x0, top + 1.5 * d, 0.5 * lz),
+        DVec3::new(2.0 * angle.cos(), -2.0 * angle.sin(), 0.0),
+        0.5 * d,
+        scene.grain_density,
+    )?;
+    let n = n_bed + 1;
+    let (kn, kt, mu) = (
+        scene.stiffness,
+        scene.stiffness_ratio * scene.stiffness,
+        scene.friction,
+    );
+    // The bed's own imbalance at the start: |F|/m of every grain as if awake.
+    {
+        let mut probe = start.engine(None)?;
+        probe.prime(&mut [&mut g]);
+        let p = probe.particles();
+        let mut h = [0usize; 4];
+        for i in 0..n_bed {
+            h[bin4(p.force()[i].length() / p.mass()[i], 1.0)] += 1;
+        }
+        let st = start.bed.status.clone().unwrap_or_default();
+        let asleep = st.iter().filter(|s| **s == Status::Asleep).count();
+        println!(
+            "[{name}] bed at start: {asleep} of {n_bed} asleep; |F|/m of all grains as if awake <1, 1-10, 10-100, >=100 m/s2: {h:?}"
+        );
+    }
+    let mut prev: Vec<Status> = sim.particles().status().to_vec();
+    let mut last_acc = vec![0.0f64; n];
+    let mut wakes = vec![0u32; n];
+    let mut slept_after = vec![false; n];
+    let mut generation = vec![u32::MAX; n];
+    for i in 0..n {
+        if prev[i].is_awake() {
+            generation[i] = 0;
+        }
+    }
+    generation[k] = 0;
+    let mut just_woken: Vec<usize> = Vec::new();
+    // Interval counters.
+    let mut iv_wakes = 0usize;
+    let mut iv_rewakes = 0usize;
+    let mut iv_sleeps = 0usize;
+    let mut iv_sleep_acc = [0usize; 4];
+    let mut iv_woken_acc = [0usize; 4];
+    let mut iv_waker = [0usize; 4]; // impactor, |vc|<wake, approach vn<wake, else
+    let mut iv_no_waker = 0usize;
+    let mut iv_gen_max = 0u32;
+    let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
+    let mut adj_build = u64::MAX;
+    let mut awake_steps = 0u64;
+    let marks: Vec<u64> = at_ms.iter().map(|t| scene.steps_in(t * 1e-3)).collect();
+    println!(
+        "[{name}] t ms | awake (off: above a threshold) | quiet | depth <1,1-2,2-4,4-8,>=8 D | speed <1e-5,..,>=1e-3 | spin wr | |F|/m <1,..,>=100 | with a sliding contact | KE bed J; below the top layer and slower than 1e-2 m/s: translation, rotation | wakes | of them re-wakes | sleeps | |F|/m at sleep | |F|/m 1 step after wake | waker: impactor, |v_c|<wake, v_n approach<wake, other | no waker found | max generation | awake grain-steps"
+    );
+    for s in 1..=steps {
+        sim.step(&mut [&mut g]);
+        let reb = sim.rebuild_count();
+        if reb != adj_build {
+            adj_build = reb;
+            adj.iter_mut().for_each(Vec::clear);
+            for (q, [i, j]) in sim.pairs().iter().enumerate() {
+                adj[*i as usize].push(q);
+                adj[*j as usize].push(q);
+            }
+        }
+        let b = *sim.sim_box();
+        let p = sim.particles();
+        let (x, v, w, r, m, f, st) = (
+            p.position(),
+            p.velocity(),
+            p.angular_velocity(),
+            p.radius(),
+            p.mass(),
+            p.force(),
+            p.status(),
+        );
+        for &i in &just_woken {
+            if st[i].is_awake() {
+                iv_woken_acc[bin4(f[i].length() / m[i], 1.0)] += 1;
+            }
+        }
+        just_woken.clear();
+        let mut n_awake = 0usize;
+        for i in 0..n {
+            let now = st[i];
+            if now.is_awake() {
+                n_awake += 1;
+            }
+            if prev[i] == Status::Asleep && now.is_awake() {
+                iv_wakes += 1;
+                wakes[i] += 1;
+                if slept_after[i] {
+                    iv_rewakes += 1;
+                }
+                just_woken.push(i);
+                // The waker: an awake partner in contact faster than the wake speed.
+                let mut best: Option<(usize, DVec3)> = None;
+                for &q in &adj[i] {
+                    let [a, c] = sim.pairs()[q];
+                    let o = if a as usize == i { c } else { a } as usize;
+                    if !prev[o].is_awake() || v[o].length() <= sc.wake_speed {
+                        continue;
+                    }
+                    let dx = b.minimum_image(x[i] - x[o]);
+                    if dx.length() < r[i] + r[o] {
+                        let nrm = dx.normalize();
+                        if best.is_none_or(|(bo, _)| v[o].length() > v[bo].length()) {
+                            best = Some((o, nrm));
+                        }
+                    }
+                }
+                match best {
+                    None => iv_no_waker += 1,
+                    Some((o, nrm)) => {
+                        let gen_o = if generation[o] == u32::MAX {
+                            0
+                        } else {
+                            generation[o]
+                        };
+                        generation[i] = gen_o + 1;
+                        iv_gen_max = iv_gen_max.max(generation[i]);
+                        let vc = v[o] + w[o].cross(r[o] * nrm);
+                        if o == k {
+                            iv_waker[0] += 1;
+                        } else if vc.length() <= sc.wake_speed {
+                            iv_waker[1] += 1;
+                        } else if vc.dot(nrm) <= sc.wake_speed {
+                            iv_waker[2] += 1;
+                        } else {
+                            iv_waker[3] += 1;
+                        }
+                    }
+                }
+            } else if prev[i].is_awake() && now == Status::Asleep {
+                iv_sleeps += 1;
+                slept_after[i] = true;
+                iv_sleep_acc[bin4(last_acc[i], 1.0)] += 1;
+            }
+            if now.is_awake() {
+                last_acc[i] = f[i].length() / m[i];
+            }
+            prev[i] = now;
+        }
+        awake_steps += n_awake as u64;
+        if let Some(mi) = marks.iter().position(|&t| t == s) {
+            let off = sleep.is_none();
+            let (v2, a2) = (sc.speed * sc.speed, sc.acceleration * sc.acceleration);
+            let mut cnt = 0usize;
+            let mut quiet = 0usize;
+            let mut depth = [0usize; 5];
+            let (mut hv, mut hw, mut ha) = ([0usize; 4], [0usize; 4], [0usize; 4]);
+            let mut sliding = vec![false; n];
+            for (q, [a, c]) in sim.pairs().iter().enumerate() {
+                let (a, c) = (*a as usize, *c as usize);
+                let dx = b.minimum_image(x[a] - x[c]);
+                let dl = dx.length();
+                let ov = r[a] + r[c] - dl;
+                if ov <= 0.0 {
+                    continue;
+                }
+                let nrm = dx / dl;
+                let meff = m[a] * m[c] / (m[a] + m[c]);
+                let vn = (v[a] - v[c]).dot(nrm);
+                let fnm = (kn * ov - sim.law().normal_damping(meff) * vn).max(0.0);
+                let xi = sim.contact_histories()[q];
+                if kt * xi.length() >= mu * fnm * (1.0 - 1e-9) {
+                    sliding[a] = true;
+                    sliding[c] = true;
+                }
+            }
+            let mut n_slide = 0usize;
+            let mut ke = 0.0;
+            let (mut ke_t, mut ke_r) = (0.0, 0.0);
+            for i in 0..n_bed {
+                ke += 0.5 * m[i] * v[i].length_squared()
+                    + 0.5 * p.inertia()[i] * w[i].length_squared();
+                if v[i].length() < 1e-2 && (top - x[i].y) > d {
+                    ke_t += 0.5 * m[i] * v[i].length_squared();
+                    ke_r += 0.5 * p.inertia()[i] * w[i].length_squared();
+                }
+                let ri = r[i];
+                let q = v[i].length_squared() < v2
+                    && w[i].length_squared() * ri * ri < v2
+                    && f[i].length_squared() < a2 * m[i] * m[i];
+                let counted = if off { !q } else { st[i].is_awake() };
+                if !counted {
+                    continue;
+                }
+                cnt += 1;
+                if q {
+                    quiet += 1;
+                }
+                let dd = (top - x[i].y) / d;
+                depth[if dd < 1.0 {
+                    0
+                } else if dd < 2.0 {
+                    1
+                } else if dd < 4.0 {
+                    2
+                } else if dd < 8.0 {
+                    3
+                } else {
+                    4
+                }] += 1;
+                hv[bin4(v[i].length(), 1e-5)] += 1;
+                hw[bin4(w[i].length() * ri, 1e-5)] += 1;
+                ha[bin4(f[i].length() / m[i], 1.0)] += 1;
+                if sliding[i] {
+                    n_slide += 1;
+                }
+            }
+            println!(
+                "[{name}] {:.1} | {cnt} | {quiet} | {depth:?} | {hv:?} | {hw:?} | {ha:?} | {n_slide} | {ke:.3e} {ke_t:.3e} {ke_r:.3e} | {iv_wakes} | {iv_rewakes} | {iv_sleeps} | {iv_sleep_acc:?} | {iv_woken_acc:?} | {iv_waker:?} | {iv_no_waker} | {iv_gen_max} | {awake_steps:.3e}",
+                at_ms[mi],
+                awake_steps = awake_steps as f64
+            );
+            iv_wakes = 0;
+            iv_rewakes = 0;
+            iv_sleeps = 0;
+            iv_sleep_acc = [0; 4];
+            iv_woken_acc = [0; 4];
+            iv_waker = [0; 4];
+            iv_no_waker = 0;
+            iv_gen_max = 0;
+        }
+    }
+    let multi = wakes.iter().filter(|w| **w >= 2).count();
+    let once = wakes.iter().filter(|w| **w >= 1).count();
+    println!(
+        "[{name}] grains woken at least once: {once}, at least twice: {multi}, most wakes of one grain: {}",
+        wakes.iter().max().unwrap_or(&0)
+    );
     Ok(())
 }
