@@ -24,6 +24,7 @@ SETTINGS = {
     "default": {},
     "steps300": {"sleep_steps": 300},
     "steps100": {"sleep_steps": 100},
+    "speed2e-4": {"sleep_speed": 2e-4},
     "speed3e-4": {"sleep_speed": 3e-4},
     "speed1e-3": {"sleep_speed": 1e-3},
     "speed3e-4_steps300": {"sleep_speed": 3e-4, "sleep_steps": 300},

@@ -1,7 +1,10 @@
-//! N5 (settled packing fraction) and bed-file round trip.
+//! N5 (settled packing fraction), bed-file round trip, and what a sleeping
+//! bed holds when it is woken.
 
+use glam::DVec3;
 use saltation_dem::{
-    BedFile, BedSpec, LinearSpringDashpot, SimConfig, draw_diameters, prepare_bed,
+    BedFile, BedSpec, Gravity, LinearSpringDashpot, SimConfig, SleepConfig, Status, draw_diameters,
+    prepare_bed,
 };
 
 const D: f64 = 2e-4;
@@ -92,4 +95,66 @@ fn bed_file_round_trips() {
     assert!(BedFile::read("diameter,x,y,z\n1,2,3\n".as_bytes()).is_err());
     assert!(BedFile::read("x,y\n".as_bytes()).is_err());
     assert!(BedFile::read("diameter,x,y,z\n-1,0,0,0\n".as_bytes()).is_err());
+}
+
+/// The residual force a grain falls asleep with (the acceptance is 100 m/s²)
+/// is no frozen motion: in a packing of kn = 500 N/m it is a sub-nanometre
+/// offset from equilibrium. A bed settled with sleeping on, woken all at once
+/// (sleeping off), holds 1–100 m/s² of unbalanced force in most of its
+/// grains, yet none of the grains that were asleep moves at the sleep speed
+/// in the following 2 ms (docs/performance.md, `## saltation`: why the bed
+/// behind an impact stays awake).
+#[test]
+fn waking_a_sleeping_bed_at_once_releases_no_motion_above_the_sleep_speed() {
+    let mut spec = BedSpec::paper(4.0 * D, 4.0 * D, 5);
+    spec.layers = 3.0;
+    spec.damping = 100.0;
+    spec.undamped_time = 0.01;
+    let law = LinearSpringDashpot::new(500.0, 0.9, 0.5).unwrap();
+    let sleep = SleepConfig::default();
+    let config = SimConfig {
+        dt: Some(1e-6),
+        sleep: Some(sleep),
+        ..SimConfig::default()
+    };
+    let mut sim = prepare_bed(&spec, law, config).unwrap().simulation;
+    let slept: Vec<usize> = (0..sim.particles().len())
+        .filter(|&i| sim.particles().status()[i] == Status::Asleep)
+        .collect();
+    assert!(
+        slept.len() * 2 > sim.particles().len(),
+        "{} of {} asleep",
+        slept.len(),
+        sim.particles().len()
+    );
+    sim.set_sleep(None);
+    let mut g = Gravity::new(DVec3::new(0.0, -9.81, 0.0));
+    sim.prime(&mut [&mut g]);
+    let p = sim.particles();
+    let loaded = slept
+        .iter()
+        .filter(|&&i| p.force()[i].length() > p.mass()[i])
+        .count();
+    assert!(
+        loaded * 2 > slept.len(),
+        "only {loaded} of {} sleepers held more than 1 m/s2",
+        slept.len()
+    );
+    let mut fastest = 0.0f64;
+    for _ in 0..2000 {
+        sim.step(&mut [&mut g]);
+        let p = sim.particles();
+        for &i in &slept {
+            fastest = fastest.max(p.velocity()[i].length());
+        }
+    }
+    eprintln!(
+        "{} of {} grains asleep, {loaded} of them above 1 m/s2 when woken; fastest afterwards {fastest:e} m/s",
+        slept.len(),
+        sim.particles().len()
+    );
+    assert!(
+        fastest < sleep.speed,
+        "a woken sleeper reached {fastest:e} m/s"
+    );
 }

@@ -7,9 +7,26 @@
 //! (ejected), and those displaced more than 0.1 D and 0.5 D. Reference:
 //! sleeping off; chaotic floor: sleeping off with the impact speed × (1 + 1e-9).
 //!
-//! `cargo run --release -p saltation --example impact_relax -- [--seed N] [--impacts K] [--ms T] [--rules a,b,..]`
+//! `cargo run --release -p saltation --example impact_relax -- [--seed N] [--impacts K] [--ms T] [--rules a,b,..]
+//!  [--springs no] [--tangential-damping R] [--rolling MU] [--impact-speed V] [--trace T1,T2,..]`
 //!
-//! Rules: `off`, `default`, or `+`-joined changes of the defaults: `speedV`, `stepsN`, `wakeV`,
+//! Every run starts from the cached engine state of the settled bed (its
+//! tangential and wall springs too, as `saltation::Simulation` does);
+//! `--springs no` starts from the positions and statuses alone, as this
+//! example did before 2026-12-14. `--tangential-damping R` (γt = R γn) and
+//! `--rolling MU` (rolling resistance, μ_r = MU, η_r = 0.3) change the contact
+//! model of every run, for diagnosis; `--impact-speed 0` drops the grain from
+//! 50 D instead (it does not reach the bed within 15 ms): the bed alone. `--trace T1,T2,..` (ms after the start)
+//! runs one impact per rule and, instead of the table, prints the awake set
+//! at those times (for `off`: the grains above a sleeping threshold) by depth
+//! below the bed top, speed, spin |ω| r and |F|/m (decade bins), how many of
+//! them have a contact at the Coulomb cap and how many are quiet, the bed's
+//! kinetic energy, and the wake and sleep events since the previous time:
+//! re-wakes of grains that had fallen asleep, |F|/m at the last awake step
+//! of a grain falling asleep and one step after a wake, and the waker (the
+//! fastest awake partner in contact, classified by its contact-point speed).
+//!
+//! Rules: `off`, `default`, or `+`-joined changes of the defaults: `speedV`, `stepsN`, `wakeV`, `accV`,
 //! e.g. `steps300`, `speed1e-3+steps300`,
 //! `wake3e-3`, `wake1e-2`, and `still`: the facade's displacement rule
 //! (`SceneConfig::still_sleep` with `StillSleep::default()`, applied here the
@@ -25,7 +42,8 @@ use saltation::SceneConfig;
 use saltation::bed::{Bed, restore_engine, settled_bed};
 use saltation::scene::StillSleep;
 use saltation_dem::{
-    Gravity, LinearSpringDashpot, Particles, RollingResistance, SimBox, SimConfig, Simulation, SleepConfig, Status,
+    Gravity, LinearSpringDashpot, Particles, RollingResistance, SimBox, SimConfig, Simulation,
+    SleepConfig, Status,
 };
 
 /// The settled bed a run starts from: the cached engine state (tangential
@@ -41,6 +59,8 @@ struct Start<'a> {
     /// `--rolling MU`): γt = R γn, and rolling resistance with μ_r = MU.
     tangential_damping: f64,
     rolling: Option<f64>,
+    /// Impact speed (m/s; `--impact-speed`, default 2).
+    impact_speed: f64,
 }
 
 impl Start<'_> {
@@ -105,7 +125,8 @@ struct Outcome {
 }
 
 /// A rule name: `off`, `default`, or `+`-joined tokens `speedV`, `stepsN`,
-/// `wakeV`, `disp` changing the defaults (e.g. `speed1e-3+steps300`).
+/// `wakeV`, `accV` (the acceleration acceptance, m/s²), `still` changing the
+/// defaults (e.g. `speed1e-3+steps300`).
 fn rule(name: &str) -> Result<(Option<SleepConfig>, bool), String> {
     let mut s = SleepConfig::default();
     let mut disp = false;
@@ -123,6 +144,8 @@ fn rule(name: &str) -> Result<(Option<SleepConfig>, bool), String> {
             s.steps = v.parse().map_err(|_| bad())?;
         } else if let Some(v) = t.strip_prefix("wake") {
             s.wake_speed = v.parse().map_err(|_| bad())?;
+        } else if let Some(v) = t.strip_prefix("acc") {
+            s.acceleration = v.parse().map_err(|_| bad())?;
         } else {
             return Err(bad());
         }
@@ -148,9 +171,12 @@ fn impact(
     let n_bed = pos.len();
     let top = pos.iter().map(|x| x.y).fold(0.0, f64::max);
     let angle = 12f64.to_radians();
-    let v = 2.0 * (1.0 + dv);
+    let v = start.impact_speed * (1.0 + dv);
+    // With no impact speed the grain starts 50 D above the bed (it falls
+    // ≈ 5 D in 15 ms): the bed's own evolution, for comparison.
+    let y0 = if start.impact_speed > 0.0 { 1.5 } else { 50.0 };
     let k = sim.add_particle(
-        DVec3::new(x0, top + 1.5 * d, 0.5 * lz),
+        DVec3::new(x0, top + y0 * d, 0.5 * lz),
         DVec3::new(v * angle.cos(), -v * angle.sin(), 0.0),
         0.5 * d,
         scene.grain_density,
@@ -248,6 +274,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut springs = true;
     let mut tangential_damping = 0.0;
     let mut rolling: Option<f64> = None;
+    let mut impact_speed = 2.0;
     let mut trace_at: Option<Vec<f64>> = None;
     let mut rules: Vec<String> = [
         "off",
@@ -273,6 +300,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--springs" => springs = v != "no",
             "--tangential-damping" => tangential_damping = v.parse()?,
             "--rolling" => rolling = Some(v.parse()?),
+            "--impact-speed" => impact_speed = v.parse()?,
             "--trace" => trace_at = Some(v.split(',').map(str::parse).collect::<Result<_, _>>()?),
             other => return Err(format!("unknown argument {other}").into()),
         }
@@ -286,6 +314,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         springs,
         tangential_damping,
         rolling,
+        impact_speed,
     };
     let steps = scene.steps_in(ms * 1e-3);
     let lx = scene.box_size()[0];
@@ -308,54 +337,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut sums: Vec<(String, [f64; 8], usize)> = Vec::new();
     for m in 0..impacts {
         let x0 = (m as f64 + 0.1) / impacts as f64 * lx;
-        let off = impact(
-            &start,
-            None,
-            false,
-            x0,
-            0.0,
-            steps,
-        )?;
+        let off = impact(&start, None, false, x0, 0.0, steps)?;
         let mut cases: Vec<(String, Outcome)> = Vec::new();
         for r in &rules {
             if r == "off" {
                 continue;
             }
             let (sc, dr) = rule(r)?;
-            cases.push((
-                r.clone(),
-                impact(
-                    &start,
-                    sc,
-                    dr,
-                    x0,
-                    0.0,
-                    steps,
-                )?,
-            ));
+            cases.push((r.clone(), impact(&start, sc, dr, x0, 0.0, steps)?));
         }
         let (sc, _) = rule("default")?;
         cases.push((
             "default, v x (1 + 1e-9)".into(),
-            impact(
-                &start,
-                sc,
-                false,
-                x0,
-                1e-9,
-                steps,
-            )?,
+            impact(&start, sc, false, x0, 1e-9, steps)?,
         ));
         cases.push((
             "off, v x (1 + 1e-9)".into(),
-            impact(
-                &start,
-                None,
-                false,
-                x0,
-                1e-9,
-                steps,
-            )?,
+            impact(&start, None, false, x0, 1e-9, steps)?,
         ));
         let mut all = vec![("off".to_string(), off)];
         all.extend(cases);
@@ -466,7 +464,11 @@ fn trace(
     let angle = 12f64.to_radians();
     let k = sim.add_particle(
         DVec3::new(x0, top + 1.5 * d, 0.5 * lz),
-        DVec3::new(2.0 * angle.cos(), -2.0 * angle.sin(), 0.0),
+        DVec3::new(
+            start.impact_speed * angle.cos(),
+            -start.impact_speed * angle.sin(),
+            0.0,
+        ),
         0.5 * d,
         scene.grain_density,
     )?;
@@ -515,6 +517,8 @@ fn trace(
     let mut adj: Vec<Vec<usize>> = vec![Vec::new(); n];
     let mut adj_build = u64::MAX;
     let mut awake_steps = 0u64;
+    let (mut above_steps, mut held_steps) = (0u64, 0u64);
+    let mut last_loud = vec![0u64; n_bed];
     let marks: Vec<u64> = at_ms.iter().map(|t| scene.steps_in(t * 1e-3)).collect();
     println!(
         "[{name}] t ms | awake (off: above a threshold) | quiet | depth <1,1-2,2-4,4-8,>=8 D | speed <1e-5,..,>=1e-3 | spin wr | |F|/m <1,..,>=100 | with a sliding contact | KE bed J; below the top layer and slower than 1e-2 m/s: translation, rotation | wakes | of them re-wakes | sleeps | |F|/m at sleep | |F|/m 1 step after wake | waker: impactor, |v_c|<wake, v_n approach<wake, other | no waker found | max generation | awake grain-steps"
@@ -609,6 +613,24 @@ fn trace(
             prev[i] = now;
         }
         awake_steps += n_awake as u64;
+        if sleep.is_none() {
+            // The bed grains above a threshold now, and those above one within
+            // the last `sc.steps` steps (what the rule would keep awake if the
+            // wake were exact).
+            let (v2, a2) = (sc.speed * sc.speed, sc.acceleration * sc.acceleration);
+            for i in 0..n_bed {
+                let loud = v[i].length_squared() >= v2
+                    || w[i].length_squared() * r[i] * r[i] >= v2
+                    || f[i].length_squared() >= a2 * m[i] * m[i];
+                if loud {
+                    above_steps += 1;
+                    last_loud[i] = s;
+                }
+                if last_loud[i] > 0 && s - last_loud[i] < u64::from(sc.steps) {
+                    held_steps += 1;
+                }
+            }
+        }
         if let Some(mi) = marks.iter().position(|&t| t == s) {
             let off = sleep.is_none();
             let (v2, a2) = (sc.speed * sc.speed, sc.acceleration * sc.acceleration);
@@ -690,6 +712,14 @@ fn trace(
             iv_no_waker = 0;
             iv_gen_max = 0;
         }
+    }
+    if sleep.is_none() {
+        println!(
+            "[{name}] bed grain-steps above a sleeping threshold: {above_steps:.3e}; within {} steps of being above one: {held_steps:.3e}",
+            sc.steps,
+            above_steps = above_steps as f64,
+            held_steps = held_steps as f64
+        );
     }
     let multi = wakes.iter().filter(|w| **w >= 2).count();
     let once = wakes.iter().filter(|w| **w >= 1).count();
