@@ -30,6 +30,9 @@ SETTINGS = {
     "speed3e-4_steps300": {"sleep_speed": 3e-4, "sleep_steps": 300},
     "wake3e-3": {"wake_speed": 3e-3},
     "wake1e-2": {"wake_speed": 1e-2},
+    # A higher sleep speed below h0 - 2 D (SceneConfig::deep_sleep).
+    "deep3e-4": {"deep_sleep": {}},
+    "deep1e-3": {"deep_sleep": {"speed": 1e-3}},
     # The displacement rule (SceneConfig::still_sleep, its defaults).
     "still": {"still_sleep": {}},
 }
@@ -121,6 +124,40 @@ def main():
         air = sum(d["airborne_mean"] for d in sel) / len(sel)
         label = n if s == base else f"{n}, theta x (1 + 1e-7)"
         print(f"| {label} | {aw:.2f} | {rms:.2f} (n = {len(lr)}) | {air:.2f} |")
+    # Paired summary for the settings run both ways: per seed, the mean of
+    # ln q over its unperturbed and perturbed runs minus the default's, over
+    # the seeds where all four runs carry flux (> 1e-5); mean ± standard
+    # error over the seeds, and the default's own spread (the rms over the
+    # seeds of half the ln ratio of its two runs: the noise of a pair mean).
+    both = [n for n in a.settings if n in a.perturb and n != "default"]
+    if "default" in a.perturb and both:
+        def runs(n, seed):
+            return [d for d in rows if d["setting"] == n and d["seed"] == seed]
+        print()
+        print("| setting | seeds | per-seed change of the pair mean of ln q | mean ± s.e. | default's pair noise (rms) | awake grain-steps / default's, all runs |")
+        print("|---|---:|---|---:|---:|---:|")
+        for n in both:
+            diffs, noise, aw_n, aw_d = [], [], 0, 0
+            for seed in a.seeds:
+                rs, rd = runs(n, seed), runs("default", seed)
+                if len(rs) != 2 or len(rd) != 2:
+                    continue
+                aw_n += sum(d["particle_steps"] for d in rs)
+                aw_d += sum(d["particle_steps"] for d in rd)
+                if min(d["mean_flux"] for d in rs + rd) <= 1e-5:
+                    continue
+                ls = sum(math.log(d["mean_flux"]) for d in rs) / 2
+                ld = sum(math.log(d["mean_flux"]) for d in rd) / 2
+                diffs.append((seed, ls - ld))
+                noise.append(0.5 * (math.log(rd[0]["mean_flux"]) - math.log(rd[1]["mean_flux"])))
+            if not diffs:
+                continue
+            k = len(diffs)
+            m = sum(x for _, x in diffs) / k
+            se = math.sqrt(sum((x - m) ** 2 for _, x in diffs) / (k - 1) / k) if k > 1 else float("nan")
+            pn = math.sqrt(sum(x * x for x in noise) / len(noise))
+            per = ", ".join(f"{s_}: {x:+.3f}" for s_, x in diffs)
+            print(f"| {n} | {k} | {per} | {m:+.3f} ± {se:.3f} | {pn:.3f} | {aw_n / aw_d:.2f} |")
 
 
 if __name__ == "__main__":

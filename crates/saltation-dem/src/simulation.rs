@@ -208,6 +208,10 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pair_roll: Vec<DVec3>,
     new_roll_history: Vec<DVec3>,
     wake_list: Vec<u32>,
+    /// Deep sleeping ([`set_deep_sleep`](Simulation::set_deep_sleep)): below
+    /// this height (m; −∞ while off) the sleep speed is `deep_speed`.
+    deep_below: f64,
+    deep_speed: f64,
 }
 
 #[inline(always)]
@@ -484,6 +488,8 @@ impl<L: ContactLaw> Simulation<L> {
             pair_roll: Vec::new(),
             new_roll_history: Vec::new(),
             wake_list: Vec::new(),
+            deep_below: f64::NEG_INFINITY,
+            deep_speed: 0.0,
         })
     }
 
@@ -723,6 +729,63 @@ impl<L: ContactLaw> Simulation<L> {
             k += 1;
         }
         Ok(k)
+    }
+
+    /// A second sleep speed for the grains whose centre lies below `below`
+    /// (m): they fall asleep under the rule of [`SleepConfig`] with `speed`
+    /// (m/s) in place of [`SleepConfig::speed`] (for |v| and |ω| r; the
+    /// acceleration and the quiet steps as configured), the others as
+    /// configured. `None` switches it off (the default). It is meant for the
+    /// interior of a bed, which rings for milliseconds after an impact at
+    /// speeds between 1e-4 and 1e-3 m/s but does not creep (docs/performance.md,
+    /// `## saltation`, why the bed behind an impact stays awake); the height
+    /// is the caller's (e.g. a few diameters below the bed surface, updated as
+    /// the surface moves). A run setting, like the forcings: checkpoints do
+    /// not hold it. Nothing changes while sleeping is off. A speed that is not
+    /// finite and positive, or a height that is NaN, is an error and changes
+    /// nothing.
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// use saltation_dem::{LinearSpringDashpot, Particles, SimBox, SimConfig, SleepConfig, Simulation};
+    /// let mut p = Particles::new();
+    /// p.push(DVec3::new(5e-4, 1e-4, 5e-4), 1e-4, 2650.0)?;
+    /// let law = LinearSpringDashpot::new(500.0, 0.5, 0.5)?;
+    /// let config = SimConfig { sleep: Some(SleepConfig::default()), ..SimConfig::default() };
+    /// let mut sim = Simulation::new(p, SimBox::new(1e-3, 1e-3, 1e-3)?, law, config)?;
+    /// sim.set_deep_sleep(Some((4e-4, 3e-4)))?;
+    /// assert_eq!(sim.deep_sleep(), Some((4e-4, 3e-4)));
+    /// assert!(sim.set_deep_sleep(Some((4e-4, -1.0))).is_err());
+    /// sim.set_deep_sleep(None)?;
+    /// assert_eq!(sim.deep_sleep(), None);
+    /// # Ok::<(), saltation_dem::DemError>(())
+    /// ```
+    pub fn set_deep_sleep(&mut self, deep: Option<(f64, f64)>) -> Result<(), DemError> {
+        match deep {
+            None => {
+                self.deep_below = f64::NEG_INFINITY;
+                self.deep_speed = 0.0;
+            }
+            Some((below, speed)) => {
+                positive("deep sleep speed", speed)?;
+                if below.is_nan() {
+                    return Err(DemError::InvalidParameter {
+                        name: "deep sleep height",
+                        value: below,
+                        reason: "must not be NaN",
+                    });
+                }
+                self.deep_below = below;
+                self.deep_speed = speed;
+            }
+        }
+        Ok(())
+    }
+
+    /// The deep-sleeping height and speed of
+    /// [`set_deep_sleep`](Self::set_deep_sleep), if it is on.
+    pub fn deep_sleep(&self) -> Option<(f64, f64)> {
+        (self.deep_below > f64::NEG_INFINITY).then_some((self.deep_below, self.deep_speed))
     }
 
     /// Switches rolling resistance on (with this model) or off. Switching it on
@@ -1931,10 +1994,16 @@ impl<L: ContactLaw> Simulation<L> {
         let p = &mut self.particles;
         if let Some(sc) = self.sleep {
             let (v2, a2) = (sc.speed * sc.speed, sc.acceleration * sc.acceleration);
+            let (deep_below, deep2) = (self.deep_below, self.deep_speed * self.deep_speed);
             for &i in &self.awake {
                 let i = i as usize;
                 let r = p.radius[i];
                 let m = p.mass[i];
+                let v2 = if p.position[i].y < deep_below {
+                    deep2
+                } else {
+                    v2
+                };
                 let quiet = p.velocity[i].length_squared() < v2
                     && p.angular_velocity[i].length_squared() * r * r < v2
                     && p.force[i].length_squared() < a2 * m * m;
@@ -2154,6 +2223,7 @@ impl<L: ContactLaw> Simulation<L> {
             let (v2, a2) = sleep.map_or((0.0, 0.0), |sc| {
                 (sc.speed * sc.speed, sc.acceleration * sc.acceleration)
             });
+            let (deep_below, deep2) = (self.deep_below, self.deep_speed * self.deep_speed);
             #[allow(
                 clippy::needless_range_loop,
                 reason = "one loop over the awake list or over all grains"
@@ -2171,6 +2241,7 @@ impl<L: ContactLaw> Simulation<L> {
                 (f[i], t[i], v[i], w[i]) = (fi, ta, vi, wi);
                 let Some(sc) = sleep else { continue };
                 let (ri, mi) = (r[i], m[i]);
+                let v2 = if x[i].y < deep_below { deep2 } else { v2 };
                 let quiet = vi.length_squared() < v2
                     && wi.length_squared() * ri * ri < v2
                     && fi.length_squared() < a2 * mi * mi;

@@ -124,3 +124,79 @@ fn a_forcing_listing_the_sleepers_it_touched_gives_the_run_of_a_full_wake_scan()
     assert!(switches > 100);
     assert!(full == listed, "trajectories differ");
 }
+
+/// `set_deep_sleep` with the configured sleep speed, or with a height below
+/// every grain, leaves a run bit-identical to one without it (the sleeping
+/// bookkeeping only picks the threshold per grain).
+#[test]
+fn deep_sleep_at_the_sleep_speed_or_below_every_grain_changes_no_bit() {
+    let run = |deep: Option<(f64, f64)>| {
+        let mut sim = scene();
+        sim.set_deep_sleep(deep).unwrap();
+        let mut g = Gravity::earth();
+        for _ in 0..1500 {
+            sim.step(&mut [&mut g]);
+        }
+        common::state_bits(&sim)
+    };
+    let plain = run(None);
+    assert_eq!(run(Some((20.0 * D, 0.05))), plain);
+    assert_eq!(run(Some((-1.0, 1.0))), plain);
+    // A higher speed there does change the run (the test is not vacuous).
+    assert_ne!(run(Some((20.0 * D, 0.5))), plain);
+}
+
+/// Free grains moving at 0.1 m/s, between the sleep speed (0.05 m/s) and a
+/// deep sleep speed of 0.2 m/s: those below the deep-sleeping height fall
+/// asleep after the quiet steps, the others stay awake, both through `step`
+/// (the fused kick) and through the staged calls (`kick`).
+#[test]
+fn deep_sleep_puts_only_the_grains_below_its_height_to_sleep_at_its_speed() {
+    for staged in [false, true] {
+        let mut p = saltation_dem::Particles::new();
+        for k in 0..8 {
+            let y = if k % 2 == 0 { 5.0 } else { 25.0 };
+            p.push(
+                DVec3::new((1.0 + 2.5 * k as f64) * D, y * D, 3.0 * D),
+                D,
+                2650.0,
+            )
+            .unwrap();
+        }
+        let b = SimBox::new(20.0 * D, 40.0 * D, 6.0 * D).unwrap();
+        let law = LinearSpringDashpot::new(500.0, 0.5, 0.5).unwrap();
+        let config = SimConfig {
+            sleep: Some(loose_sleep(0.05)),
+            ..SimConfig::default()
+        };
+        let mut sim = Simulation::new(p, b, law, config).unwrap();
+        for v in sim.particles_mut().velocity_mut() {
+            *v = DVec3::new(0.1, 0.0, 0.0);
+        }
+        sim.set_deep_sleep(Some((15.0 * D, 0.2))).unwrap();
+        assert!(sim.set_deep_sleep(Some((f64::NAN, 0.2))).is_err());
+        assert!(sim.set_deep_sleep(Some((15.0 * D, 0.0))).is_err());
+        assert_eq!(sim.deep_sleep(), Some((15.0 * D, 0.2)));
+        sim.prime(&mut []);
+        for _ in 0..100 {
+            if staged {
+                sim.drift();
+                sim.update_broad_phase();
+                sim.compute_contacts();
+                sim.kick();
+            } else {
+                sim.step(&mut []);
+            }
+        }
+        let p = sim.particles();
+        for i in 0..p.len() {
+            let deep = p.position()[i].y < 15.0 * D;
+            assert_eq!(
+                p.status()[i] == Status::Asleep,
+                deep,
+                "grain {i} at y = {} D (staged: {staged})",
+                p.position()[i].y / D
+            );
+        }
+    }
+}

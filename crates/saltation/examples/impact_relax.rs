@@ -28,7 +28,9 @@
 //!
 //! Rules: `off`, `default`, or `+`-joined changes of the defaults: `speedV`, `stepsN`, `wakeV`, `accV`,
 //! e.g. `steps300`, `speed1e-3+steps300`,
-//! `wake3e-3`, `wake1e-2`, and `still`: the facade's displacement rule
+//! `wake3e-3`, `wake1e-2`, `deepV` (the sleep speed V for the grains more than
+//! 2.5 D below the highest centre: `Simulation::set_deep_sleep`, as the
+//! facade's `SceneConfig::deep_sleep` places it 2 D below h0), and `still`: the facade's displacement rule
 //! (`SceneConfig::still_sleep` with `StillSleep::default()`, applied here the
 //! same way from outside the engine: an awake bed grain whose centre stayed
 //! within 1e-4 D of its anchor for 1000 steps, slower than 1e-2 m/s, is put
@@ -65,6 +67,21 @@ struct Start<'a> {
 
 impl Start<'_> {
     fn engine(
+        &self,
+        sleep: Option<SleepConfig>,
+        deep: Option<f64>,
+    ) -> Result<Simulation<LinearSpringDashpot>, Box<dyn std::error::Error>> {
+        let mut sim = self.engine_inner(sleep)?;
+        if let Some(speed) = deep {
+            // As the facade's `deep_sleep` (2 D below h0), with h0 taken as
+            // half a diameter below the highest centre.
+            let top = self.bed.position.iter().map(|x| x.y).fold(0.0, f64::max);
+            sim.set_deep_sleep(Some((top - 2.5 * self.scene.diameter, speed)))?;
+        }
+        Ok(sim)
+    }
+
+    fn engine_inner(
         &self,
         sleep: Option<SleepConfig>,
     ) -> Result<Simulation<LinearSpringDashpot>, Box<dyn std::error::Error>> {
@@ -127,11 +144,12 @@ struct Outcome {
 /// A rule name: `off`, `default`, or `+`-joined tokens `speedV`, `stepsN`,
 /// `wakeV`, `accV` (the acceleration acceptance, m/s²), `still` changing the
 /// defaults (e.g. `speed1e-3+steps300`).
-fn rule(name: &str) -> Result<(Option<SleepConfig>, bool), String> {
+fn rule(name: &str) -> Result<(Option<SleepConfig>, bool, Option<f64>), String> {
     let mut s = SleepConfig::default();
     let mut disp = false;
+    let mut deep = None;
     if name == "off" {
-        return Ok((None, false));
+        return Ok((None, false, None));
     }
     for t in name.split('+') {
         let bad = || format!("bad rule token {t}");
@@ -144,19 +162,21 @@ fn rule(name: &str) -> Result<(Option<SleepConfig>, bool), String> {
             s.steps = v.parse().map_err(|_| bad())?;
         } else if let Some(v) = t.strip_prefix("wake") {
             s.wake_speed = v.parse().map_err(|_| bad())?;
+        } else if let Some(v) = t.strip_prefix("deep") {
+            deep = Some(v.parse().map_err(|_| bad())?);
         } else if let Some(v) = t.strip_prefix("acc") {
             s.acceleration = v.parse().map_err(|_| bad())?;
         } else {
             return Err(bad());
         }
     }
-    Ok((Some(s), disp))
+    Ok((Some(s), disp, deep))
 }
 
 #[allow(clippy::too_many_arguments)]
 fn impact(
     start: &Start,
-    sleep: Option<SleepConfig>,
+    (sleep, deep): (Option<SleepConfig>, Option<f64>),
     disp_rule: bool,
     x0: f64,
     dv: f64,
@@ -165,7 +185,7 @@ fn impact(
     let scene = start.scene;
     let d = scene.diameter;
     let [_, _, lz] = scene.box_size();
-    let mut sim = start.engine(sleep)?;
+    let mut sim = start.engine(sleep, deep)?;
     let pos = &start.bed.position;
     let mut g = Gravity::new(DVec3::new(0.0, -scene.gravity, 0.0));
     let n_bed = pos.len();
@@ -337,23 +357,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut sums: Vec<(String, [f64; 8], usize)> = Vec::new();
     for m in 0..impacts {
         let x0 = (m as f64 + 0.1) / impacts as f64 * lx;
-        let off = impact(&start, None, false, x0, 0.0, steps)?;
+        let off = impact(&start, (None, None), false, x0, 0.0, steps)?;
         let mut cases: Vec<(String, Outcome)> = Vec::new();
         for r in &rules {
             if r == "off" {
                 continue;
             }
-            let (sc, dr) = rule(r)?;
-            cases.push((r.clone(), impact(&start, sc, dr, x0, 0.0, steps)?));
+            let (sc, dr, deep) = rule(r)?;
+            cases.push((r.clone(), impact(&start, (sc, deep), dr, x0, 0.0, steps)?));
         }
-        let (sc, _) = rule("default")?;
+        let (sc, _, _) = rule("default")?;
         cases.push((
             "default, v x (1 + 1e-9)".into(),
-            impact(&start, sc, false, x0, 1e-9, steps)?,
+            impact(&start, (sc, None), false, x0, 1e-9, steps)?,
         ));
         cases.push((
             "off, v x (1 + 1e-9)".into(),
-            impact(&start, None, false, x0, 1e-9, steps)?,
+            impact(&start, (None, None), false, x0, 1e-9, steps)?,
         ));
         let mut all = vec![("off".to_string(), off)];
         all.extend(cases);
@@ -452,11 +472,11 @@ fn trace(
     at_ms: &[f64],
 ) -> Result<(), Box<dyn std::error::Error>> {
     let scene = start.scene;
-    let (sleep, _) = rule(name)?;
+    let (sleep, _, deep) = rule(name)?;
     let sc = sleep.unwrap_or_default();
     let d = scene.diameter;
     let [_, _, lz] = scene.box_size();
-    let mut sim = start.engine(sleep)?;
+    let mut sim = start.engine(sleep, deep)?;
     let pos0 = start.bed.position.clone();
     let n_bed = pos0.len();
     let mut g = Gravity::new(DVec3::new(0.0, -scene.gravity, 0.0));
@@ -480,7 +500,7 @@ fn trace(
     );
     // The bed's own imbalance at the start: |F|/m of every grain as if awake.
     {
-        let mut probe = start.engine(None)?;
+        let mut probe = start.engine(None, None)?;
         probe.prime(&mut [&mut g]);
         let p = probe.particles();
         let mut h = [0usize; 4];

@@ -108,6 +108,60 @@ impl Default for StillSleep {
     }
 }
 
+/// A second sleep speed for the interior of the bed ([`SceneConfig::deep_sleep`]):
+/// a grain whose centre lies more than `depth_d` D below h0 falls asleep
+/// with `speed` in place of [`SceneConfig::sleep_speed`] (the other
+/// thresholds as configured). Behind an impact the whole packing rings at
+/// 1e-4–1e-3 m/s for 10–15 ms, while the grains that creep are at the
+/// surface; the height follows h0 at every wind update. Needs `sleep` on.
+///
+/// ```
+/// use saltation::scene::{DeepSleep, SceneConfig};
+///
+/// let mut scene = SceneConfig::paper();
+/// scene.deep_sleep = Some(DeepSleep::default());
+/// assert!(scene.validate().is_ok());
+/// let parsed: SceneConfig = serde_json::from_str(r#"{"deep_sleep": {"depth_d": 3.0}}"#).unwrap();
+/// assert_eq!(parsed.deep_sleep.unwrap().speed, DeepSleep::default().speed);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct DeepSleep {
+    /// Sleep speed of the deep grains, m/s (default 3e-4).
+    pub speed: f64,
+    /// Depth below h0, in D, from which a grain counts as deep (default 2).
+    pub depth_d: f64,
+}
+
+impl Default for DeepSleep {
+    fn default() -> Self {
+        DeepSleep {
+            speed: 3e-4,
+            depth_d: 2.0,
+        }
+    }
+}
+
+impl DeepSleep {
+    fn validate(&self) -> Result<(), ConfigError> {
+        if !(self.speed.is_finite() && self.speed > 0.0) {
+            return Err(ConfigError::new(
+                "deep_sleep.speed",
+                self.speed,
+                "must be finite and > 0",
+            ));
+        }
+        if !(self.depth_d.is_finite() && self.depth_d >= 0.0) {
+            return Err(ConfigError::new(
+                "deep_sleep.depth_d",
+                self.depth_d,
+                "must be finite and >= 0",
+            ));
+        }
+        Ok(())
+    }
+}
+
 impl StillSleep {
     fn validate(&self) -> Result<(), ConfigError> {
         for (field, v) in [
@@ -212,6 +266,10 @@ pub struct SceneConfig {
     /// sleep speed for many milliseconds; this rule puts them to sleep once
     /// their centre has stayed put. Measured in docs/performance.md.
     pub still_sleep: Option<StillSleep>,
+    /// Speed knob, off by default: a higher sleep speed for the grains deeper
+    /// than a few D below h0 (see [`DeepSleep`]; `Simulation::set_deep_sleep`
+    /// of the DEM crate). Measured in docs/performance.md.
+    pub deep_sleep: Option<DeepSleep>,
 
     // --- air and wind (§5, §6) ------------------------------------------
     /// Air density ρa (kg/m³). Paper: 1.174.
@@ -336,6 +394,7 @@ impl SceneConfig {
             skin_d: 0.3,
             fixed_depth_d: None,
             still_sleep: None,
+            deep_sleep: None,
             air_density: 1.174,
             air_viscosity: 1.87e-5,
             von_karman: 0.4,
@@ -587,6 +646,9 @@ impl SceneConfig {
             ));
         }
         if let Some(r) = &self.still_sleep {
+            r.validate()?;
+        }
+        if let Some(r) = &self.deep_sleep {
             r.validate()?;
         }
         let [lo, hi] = self.camera_window_d;

@@ -300,6 +300,7 @@ impl Simulation {
             air_stress: Vec::new(),
             still: None,
         };
+        sim.place_deep_sleep()?;
         if let Some(rule) = sim.scene.still_sleep.filter(|_| sim.scene.sleep) {
             let tol = rule.displacement_d * sim.scene.diameter;
             sim.still = Some(StillState {
@@ -470,6 +471,17 @@ impl Simulation {
             self.scene.diameter,
         );
         self.forcing.feed.bed_height = fluid.wind.bed_height();
+        self.place_deep_sleep()?;
+        Ok(())
+    }
+
+    /// [`SceneConfig::deep_sleep`]: the engine's deep-sleeping height at
+    /// `depth_d` D below the current h0.
+    fn place_deep_sleep(&mut self) -> Result<(), SimError> {
+        if let Some(deep) = self.scene.deep_sleep.filter(|_| self.scene.sleep) {
+            let below = self.forcing.fluid.wind.bed_height() - deep.depth_d * self.scene.diameter;
+            self.dem.set_deep_sleep(Some((below, deep.speed)))?;
+        }
         Ok(())
     }
 
@@ -856,6 +868,48 @@ mod tests {
         });
         let sim = check_incremental_sets(scene);
         assert!(sim.still_slept() > 0, "the rule put nobody to sleep");
+    }
+
+    #[test]
+    fn deep_sleep_follows_h0_and_changes_nothing_when_off() {
+        use crate::scene::DeepSleep;
+        let mut scene = windy_tiny_scene();
+        let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
+            .join("saltation-test-beds");
+        let (bed, _) = settled_bed(&scene, 3, &cache).unwrap();
+        let plain = Simulation::new(scene.clone(), &bed, 3).unwrap();
+        assert_eq!(plain.dem.deep_sleep(), None);
+        scene.deep_sleep = Some(DeepSleep::default());
+        let mut sim = Simulation::new(scene.clone(), &bed, 3).unwrap();
+        for _ in 0..3 * sim.window_steps {
+            sim.step().unwrap();
+            let (below, speed) = sim.dem.deep_sleep().unwrap();
+            let h0 = sim.bed_height();
+            assert_eq!(below.to_bits(), (h0 - 2.0 * scene.diameter).to_bits());
+            assert_eq!(speed.to_bits(), 3e-4f64.to_bits());
+        }
+        scene.sleep = false;
+        let off = Simulation::new(scene.clone(), &bed, 3).unwrap();
+        assert_eq!(off.dem.deep_sleep(), None);
+        for (bad, field) in [
+            (
+                DeepSleep {
+                    speed: 0.0,
+                    ..DeepSleep::default()
+                },
+                "deep_sleep.speed",
+            ),
+            (
+                DeepSleep {
+                    depth_d: f64::NAN,
+                    ..DeepSleep::default()
+                },
+                "deep_sleep.depth_d",
+            ),
+        ] {
+            scene.deep_sleep = Some(bad);
+            assert_eq!(scene.validate().unwrap_err().field, field);
+        }
     }
 
     #[test]
