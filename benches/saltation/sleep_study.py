@@ -30,8 +30,11 @@ SETTINGS = {
     "speed3e-4_steps300": {"sleep_speed": 3e-4, "sleep_steps": 300},
     "wake3e-3": {"wake_speed": 3e-3},
     "wake1e-2": {"wake_speed": 1e-2},
-    # A higher sleep speed below h0 - 2 D (SceneConfig::deep_sleep).
-    "deep3e-4": {"deep_sleep": {}},
+    # A higher sleep speed below h0 - 2 D (SceneConfig::deep_sleep). The raw
+    # rows of deep3e-4 in benches/saltation/sleep_study_dem_2026-12-14.jsonl
+    # carry the config {"deep_sleep": {}}: DeepSleep's default was 3e-4 m/s
+    # when they ran (it is 1e-3 m/s now).
+    "deep3e-4": {"deep_sleep": {"speed": 3e-4}},
     "deep1e-3": {"deep_sleep": {"speed": 1e-3}},
     # The displacement rule (SceneConfig::still_sleep, its defaults).
     "still": {"still_sleep": {}},

@@ -114,6 +114,9 @@ impl Default for StillSleep {
 /// thresholds as configured). Behind an impact the whole packing rings at
 /// 1e-4–1e-3 m/s for 10–15 ms, while the grains that creep are at the
 /// surface; the height follows h0 at every wind update. Needs `sleep` on.
+/// Measured (docs/performance.md, `## saltation`): 0.48× the awake
+/// grain-steps behind an impact and 0.47× in 0.2 s transport runs, no flux
+/// change resolved; off by default until longer runs confirm it.
 ///
 /// ```
 /// use saltation::scene::{DeepSleep, SceneConfig};
@@ -127,7 +130,8 @@ impl Default for StillSleep {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct DeepSleep {
-    /// Sleep speed of the deep grains, m/s (default 3e-4).
+    /// Sleep speed of the deep grains, m/s (default 1e-3, the wake speed:
+    /// a deep grain falls asleep once it could not wake a sleeping neighbour).
     pub speed: f64,
     /// Depth below h0, in D, from which a grain counts as deep (default 2).
     pub depth_d: f64,
@@ -136,7 +140,7 @@ pub struct DeepSleep {
 impl Default for DeepSleep {
     fn default() -> Self {
         DeepSleep {
-            speed: 3e-4,
+            speed: 1e-3,
             depth_d: 2.0,
         }
     }

@@ -886,7 +886,7 @@ mod tests {
             let (below, speed) = sim.dem.deep_sleep().unwrap();
             let h0 = sim.bed_height();
             assert_eq!(below.to_bits(), (h0 - 2.0 * scene.diameter).to_bits());
-            assert_eq!(speed.to_bits(), 3e-4f64.to_bits());
+            assert_eq!(speed.to_bits(), DeepSleep::default().speed.to_bits());
         }
         scene.sleep = false;
         let off = Simulation::new(scene.clone(), &bed, 3).unwrap();
