@@ -21,7 +21,12 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 
 SETTINGS = {
-    "default": {},
+    # The reference of every study: the plain sleeping rule of the DEM crate
+    # everywhere (the scene's default before 2026-12-14, when deep_sleep,
+    # 1e-3 m/s below h0 - 2 D, became the default: that is "deep1e-3" and
+    # "scene_default" now).
+    "default": {"deep_sleep": None},
+    "scene_default": {},
     "steps300": {"sleep_steps": 300},
     "steps100": {"sleep_steps": 100},
     "speed2e-4": {"sleep_speed": 2e-4},

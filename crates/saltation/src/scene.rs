@@ -115,8 +115,8 @@ impl Default for StillSleep {
 /// 1e-4–1e-3 m/s for 10–15 ms, while the grains that creep are at the
 /// surface; the height follows h0 at every wind update. Needs `sleep` on.
 /// Measured (docs/performance.md, `## saltation`): 0.48× the awake
-/// grain-steps behind an impact and 0.47× in 0.2 s transport runs, no flux
-/// change resolved; off by default until longer runs confirm it.
+/// grain-steps behind an impact and ≈ 0.5× in 0.2 s and 0.5 s transport
+/// runs, no flux change resolved; the paper scene's default.
 ///
 /// ```
 /// use saltation::scene::{DeepSleep, SceneConfig};
@@ -270,9 +270,10 @@ pub struct SceneConfig {
     /// sleep speed for many milliseconds; this rule puts them to sleep once
     /// their centre has stayed put. Measured in docs/performance.md.
     pub still_sleep: Option<StillSleep>,
-    /// Speed knob, off by default: a higher sleep speed for the grains deeper
-    /// than a few D below h0 (see [`DeepSleep`]; `Simulation::set_deep_sleep`
-    /// of the DEM crate). Measured in docs/performance.md.
+    /// A higher sleep speed for the grains deeper than a few D below h0 (see
+    /// [`DeepSleep`]; `Simulation::set_deep_sleep` of the DEM crate). On by
+    /// default (`Some(DeepSleep::default())`); `None` (JSON `null`) gives the
+    /// plain rule everywhere. Measured in docs/performance.md.
     pub deep_sleep: Option<DeepSleep>,
 
     // --- air and wind (§5, §6) ------------------------------------------
@@ -398,7 +399,7 @@ impl SceneConfig {
             skin_d: 0.3,
             fixed_depth_d: None,
             still_sleep: None,
-            deep_sleep: None,
+            deep_sleep: Some(DeepSleep::default()),
             air_density: 1.174,
             air_viscosity: 1.87e-5,
             von_karman: 0.4,

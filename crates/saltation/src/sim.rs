@@ -871,9 +871,11 @@ mod tests {
     }
 
     #[test]
-    fn deep_sleep_follows_h0_and_changes_nothing_when_off() {
+    fn deep_sleep_is_on_by_default_follows_h0_and_is_absent_when_off() {
         use crate::scene::DeepSleep;
         let mut scene = windy_tiny_scene();
+        assert_eq!(scene.deep_sleep, Some(DeepSleep::default()));
+        scene.deep_sleep = None;
         let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
             .join("saltation-test-beds");
         let (bed, _) = settled_bed(&scene, 3, &cache).unwrap();
