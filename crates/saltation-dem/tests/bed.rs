@@ -59,15 +59,21 @@ fn n5_settled_bed_has_packing_fraction_between_058_and_064() {
     );
 }
 
+/// A 4 × 4 D bed of `layers` layers (seed `seed`), quickly damped, and the
+/// paper's contact law.
+fn small_bed(seed: u64, layers: f64) -> (BedSpec, LinearSpringDashpot) {
+    let mut spec = BedSpec::paper(4.0 * D, 4.0 * D, seed);
+    spec.layers = layers;
+    spec.damping = 100.0;
+    spec.undamped_time = 0.01;
+    (spec, LinearSpringDashpot::new(500.0, 0.9, 0.5).unwrap())
+}
+
 /// Regression: a bed too thin for the bulk window (under about 4 D)
 /// reported a NaN packing fraction.
 #[test]
 fn thin_bed_reports_a_finite_packing_fraction() {
-    let mut spec = BedSpec::paper(4.0 * D, 4.0 * D, 3);
-    spec.layers = 2.0;
-    spec.damping = 100.0;
-    spec.undamped_time = 0.01;
-    let law = LinearSpringDashpot::new(500.0, 0.9, 0.5).unwrap();
+    let (spec, law) = small_bed(3, 2.0);
     let config = SimConfig {
         dt: Some(1e-6),
         ..SimConfig::default()
@@ -106,11 +112,7 @@ fn bed_file_round_trips() {
 /// behind an impact stays awake).
 #[test]
 fn waking_a_sleeping_bed_at_once_releases_no_motion_above_the_sleep_speed() {
-    let mut spec = BedSpec::paper(4.0 * D, 4.0 * D, 5);
-    spec.layers = 3.0;
-    spec.damping = 100.0;
-    spec.undamped_time = 0.01;
-    let law = LinearSpringDashpot::new(500.0, 0.9, 0.5).unwrap();
+    let (spec, law) = small_bed(5, 3.0);
     let sleep = SleepConfig::default();
     let config = SimConfig {
         dt: Some(1e-6),

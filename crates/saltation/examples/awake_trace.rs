@@ -43,14 +43,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut scene = SceneConfig::paper();
     scene.dissipation = dissipation;
     if let Some(c) = config {
-        let mut base = serde_json::to_value(&scene)?;
-        let patch: serde_json::Value = serde_json::from_str(&c)?;
-        if let (Some(b), Some(p)) = (base.as_object_mut(), patch.as_object()) {
-            for (key, val) in p {
-                b.insert(key.clone(), val.clone());
-            }
-        }
-        scene = serde_json::from_value(base)?;
+        scene = scene.patched(&c)?;
     }
     let cache = std::env::temp_dir().join("saltation-beds");
     let (bed, _) = settled_bed(&scene, seed, &cache)?;

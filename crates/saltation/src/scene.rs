@@ -663,6 +663,32 @@ impl SceneConfig {
         })
     }
 
+    /// This scene with the fields of a JSON object replaced (the others kept,
+    /// unlike parsing the object alone, which starts from the defaults).
+    ///
+    /// ```
+    /// use saltation::SceneConfig;
+    /// let mut s = SceneConfig::paper();
+    /// s.dissipation = 0.03;
+    /// let t = s.patched(r#"{"sleep_speed": 2e-4}"#).unwrap();
+    /// assert_eq!((t.dissipation, t.sleep_speed), (0.03, 2e-4));
+    /// assert!(s.patched("[1, 2]").is_err());
+    /// ```
+    pub fn patched(&self, json: &str) -> Result<SceneConfig, serde_json::Error> {
+        use serde::de::Error as _;
+        let mut base = serde_json::to_value(self)?;
+        let patch: serde_json::Value = serde_json::from_str(json)?;
+        let (Some(b), Some(p)) = (base.as_object_mut(), patch.as_object()) else {
+            return Err(serde_json::Error::custom(
+                "a scene patch must be a JSON object",
+            ));
+        };
+        for (key, val) in p {
+            b.insert(key.clone(), val.clone());
+        }
+        serde_json::from_value(base)
+    }
+
     /// The scene's contact law (bed preparation and runs).
     pub fn contact_law(&self) -> Result<LinearSpringDashpot, DemError> {
         LinearSpringDashpot::new(self.stiffness, self.restitution, self.friction)?
