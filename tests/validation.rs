@@ -209,8 +209,11 @@ fn p2_mean_waiting_time_decreases_with_dissipation() {
     for eps in [0.02, 0.04, 0.06] {
         let scene = short_run_scene(eps);
         let (mut quiet, mut stretches, mut active, mut frames) = (0.0, 0usize, 0usize, 0usize);
+        let (mut quiet_time, mut onsets) = (0.0, 0usize);
         for seed in [3, 4] {
             let r = run(&scene, 0.4, seed);
+            quiet_time += r.bursts.quiet_time;
+            onsets += r.bursts.onsets;
             let counts = &r.camera.1;
             let (q, n) = quiet_stretches(&scene, counts);
             quiet += q;
@@ -218,6 +221,7 @@ fn p2_mean_waiting_time_decreases_with_dissipation() {
             active += counts.iter().filter(|&&c| c > 0).count();
             frames += counts.len();
         }
+        eprintln!("P2 ⟨ε⟩ = {eps}: quiet time {quiet_time:.3} s over {onsets} onsets");
         waits.push(if stretches > 0 {
             quiet / stretches as f64
         } else {
