@@ -341,6 +341,20 @@ fn fall_asleep(
     changes.push(i as u32);
 }
 
+/// The status and the `[v, ω, F, T]` arrays of `p`, split for [`fall_asleep`].
+#[inline]
+fn sleep_parts(p: &mut Particles) -> (&mut [Status], [&mut [DVec3]; 4]) {
+    (
+        &mut p.status,
+        [
+            &mut p.velocity,
+            &mut p.angular_velocity,
+            &mut p.force,
+            &mut p.torque,
+        ],
+    )
+}
+
 /// The largest squared displacement since the last build and the largest
 /// squared speed of a drift, kept as four running maxima (one per lane of
 /// `i & 3`, so that the loop carries no dependency from one grain to the next).
@@ -765,18 +779,8 @@ impl<L: ContactLaw> Simulation<L> {
             if p.status[i] != Status::Awake {
                 continue;
             }
-            fall_asleep(
-                i,
-                &mut p.status,
-                [
-                    &mut p.velocity,
-                    &mut p.angular_velocity,
-                    &mut p.force,
-                    &mut p.torque,
-                ],
-                &mut self.kin,
-                &mut self.status_changes,
-            );
+            let (status, motion) = sleep_parts(p);
+            fall_asleep(i, status, motion, &mut self.kin, &mut self.status_changes);
             k += 1;
         }
         Ok(k)
@@ -2121,18 +2125,8 @@ impl<L: ContactLaw> Simulation<L> {
                 if quiet {
                     self.sleep_count[i] += 1;
                     if self.sleep_count[i] >= sc.steps {
-                        fall_asleep(
-                            i,
-                            &mut p.status,
-                            [
-                                &mut p.velocity,
-                                &mut p.angular_velocity,
-                                &mut p.force,
-                                &mut p.torque,
-                            ],
-                            &mut self.kin,
-                            &mut self.status_changes,
-                        );
+                        let (status, motion) = sleep_parts(p);
+                        fall_asleep(i, status, motion, &mut self.kin, &mut self.status_changes);
                     }
                 } else {
                     self.sleep_count[i] = 0;
