@@ -14,32 +14,38 @@ use std::time::Instant;
 use saltation::bed::settled_bed;
 use saltation::{SceneConfig, Simulation};
 
+#[derive(Debug, clap::Parser)]
+#[command(about = "Awake grains, airborne grains and wall time per interval of a paper-scene run")]
+struct Args {
+    /// Seed (bed and tracers).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Simulated seconds.
+    #[arg(long, default_value_t = 0.2)]
+    duration: f64,
+    /// Interval of the printed lines (s).
+    #[arg(long, default_value_t = 0.005)]
+    every: f64,
+    /// JSON object of `SceneConfig` fields patched into the paper scene.
+    #[arg(long)]
+    config: Option<String>,
+    /// ⟨ε⟩ (kg m⁻¹ s⁻³).
+    #[arg(long, default_value_t = 0.02)]
+    dissipation: f64,
+    /// Only the JSON summary.
+    #[arg(long)]
+    quiet: bool,
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut seed = 1u64;
-    let mut duration = 0.2;
-    let mut every = 0.005;
-    let mut config: Option<String> = None;
-    let mut dissipation = 0.02;
-    let mut quiet = false;
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let mut k = 0;
-    while k < args.len() {
-        let v = args.get(k + 1).cloned().unwrap_or_default();
-        match args[k].as_str() {
-            "--seed" => seed = v.parse()?,
-            "--duration" => duration = v.parse()?,
-            "--every" => every = v.parse()?,
-            "--config" => config = Some(v),
-            "--dissipation" => dissipation = v.parse()?,
-            "--quiet" => {
-                quiet = true;
-                k += 1;
-                continue;
-            }
-            other => return Err(format!("unknown argument {other}").into()),
-        }
-        k += 2;
-    }
+    let Args {
+        seed,
+        duration,
+        every,
+        config,
+        dissipation,
+        quiet,
+    } = clap::Parser::parse();
     let mut scene = SceneConfig::paper();
     scene.dissipation = dissipation;
     if let Some(c) = config {

@@ -204,26 +204,35 @@ fn classify(sim: &Simulation, scene: &SceneConfig) -> Vec<Exposure> {
     out
 }
 
+#[derive(Debug, clap::Parser)]
+#[command(about = "Which grain leaves a quiet paper bed first, from where, and why")]
+struct Args {
+    /// Seed (bed and tracers).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Simulated seconds.
+    #[arg(long, default_value_t = 0.2)]
+    duration: f64,
+    /// JSON object of `SceneConfig` fields patched into the paper scene.
+    #[arg(long)]
+    config: Option<String>,
+    /// Folder of cached settled beds (default: the system temp folder's `saltation-beds`).
+    #[arg(long)]
+    cache: Option<std::path::PathBuf>,
+    /// How many grains to list.
+    #[arg(long, default_value_t = 12)]
+    top: usize,
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut seed = 1u64;
-    let mut duration = 0.2;
-    let mut config: Option<String> = None;
-    let mut cache = std::env::temp_dir().join("saltation-beds");
-    let mut top = 12usize;
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let mut k = 0;
-    while k < args.len() {
-        let v = args.get(k + 1).cloned().unwrap_or_default();
-        match args[k].as_str() {
-            "--seed" => seed = v.parse()?,
-            "--duration" => duration = v.parse()?,
-            "--config" => config = Some(v),
-            "--cache" => cache = v.into(),
-            "--top" => top = v.parse()?,
-            other => return Err(format!("unknown argument {other}").into()),
-        }
-        k += 2;
-    }
+    let Args {
+        seed,
+        duration,
+        config,
+        cache,
+        top,
+    } = clap::Parser::parse();
+    let cache = cache.unwrap_or_else(|| std::env::temp_dir().join("saltation-beds"));
     let mut scene = SceneConfig::paper();
     if let Some(c) = config {
         scene = scene.patched(&c)?;
