@@ -87,9 +87,12 @@ impl Start<'_> {
     ) -> Result<Simulation<LinearSpringDashpot>, Box<dyn std::error::Error>> {
         let scene = self.scene;
         let [lx, ly, lz] = scene.box_size();
-        let law = LinearSpringDashpot::new(scene.stiffness, scene.restitution, scene.friction)?
-            .with_tangential_stiffness(scene.stiffness_ratio * scene.stiffness)?
-            .with_tangential_damping_ratio(self.tangential_damping)?;
+        // The scene's law with the diagnostic dashpot (on the scene's bed).
+        let law = SceneConfig {
+            tangential_damping_ratio: self.tangential_damping,
+            ..scene.clone()
+        }
+        .contact_law()?;
         let config = SimConfig {
             dt: Some(scene.dt),
             sleep,
