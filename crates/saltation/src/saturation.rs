@@ -16,6 +16,7 @@
 use std::time::Instant;
 
 use crate::bed::Bed;
+use crate::observe::HeightProfiles;
 use crate::scene::SceneConfig;
 use crate::sim::{SimError, Simulation};
 
@@ -119,6 +120,13 @@ pub struct FluxRun {
     pub flux: BlockMean,
     /// Mean airborne count after the transient.
     pub airborne: f64,
+    /// Mean bed height h0 (m) over the samples after the transient.
+    pub bed_height: f64,
+    /// Height profiles (concentration, grain velocity, mass flux, u, τg,
+    /// τa) averaged over the samples after the transient only, on the wind's
+    /// cells; the run's own [`crate::sim::Observers::profiles`] include the
+    /// transient.
+    pub profiles: HeightProfiles,
     /// Wall time of the stepping loop (s).
     pub wall_s: f64,
     /// DEM steps taken.
@@ -131,7 +139,9 @@ pub struct FluxRun {
 /// `transient + duration` seconds and averages the flux samples of the
 /// built-in transport series taken after the transient, in blocks of
 /// `block` seconds (rounded to whole sampling intervals). At least two blocks
-/// must fit in `duration`.
+/// must fit in `duration`. The height profiles of [`FluxRun::profiles`] are
+/// sampled at the flux samples' instants from the transient on (with the
+/// remainder that does not fill a block).
 pub fn saturated_flux(
     scene: &SceneConfig,
     bed: &Bed,
@@ -149,9 +159,18 @@ pub fn saturated_flux(
     let block_len = (block / scene.sample_interval).round().max(1.0) as usize;
     let mut sim = Simulation::new(scene.clone(), bed, seed)?;
     let steps = scene.steps_in(transient + duration);
+    let (first_kept, every) = (
+        scene.steps_in(transient),
+        scene.steps_in(scene.sample_interval).max(1),
+    );
+    let cell = scene.wind_cell_d * scene.diameter;
+    let mut profiles = HeightProfiles::new(cell, (scene.box_size()[1] / cell).ceil() as usize);
     let t0 = Instant::now();
-    for _ in 0..steps {
+    for k in 1..=steps {
         sim.step()?;
+        if k >= first_kept && k % every == 0 {
+            sim.observe_now(&mut profiles);
+        }
     }
     let wall_s = t0.elapsed().as_secs_f64();
     sim.finish_observers();
@@ -170,9 +189,13 @@ pub fn saturated_flux(
     })?;
     let kept = &series.airborne[first..first + flux.blocks * flux.block_len];
     let airborne = kept.iter().sum::<usize>() as f64 / kept.len() as f64;
+    let heights = &series.bed_height[first..first + flux.blocks * flux.block_len];
+    let bed_height = heights.iter().sum::<f64>() / heights.len() as f64;
     Ok(FluxRun {
         flux,
         airborne,
+        bed_height,
+        profiles,
         wall_s,
         steps,
         simulation: sim,
@@ -197,6 +220,39 @@ mod tests {
         assert_eq!((m.blocks, m.block_len), (2, 2));
         assert!((m.mean - 2.0).abs() < 1e-15);
         assert!((m.standard_error - 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_profiles_of_a_saturated_run_skip_the_transient_and_hold_every_grain() {
+        let mut scene = SceneConfig::small(6.0, 4.0, 2.0);
+        scene.box_d[1] = 40.0;
+        scene.camera_window_d = [2.0, 40.0];
+        scene.bed_conditioning = None;
+        let bed = crate::bed::prepare_bed(&scene, 3).unwrap();
+        let run = saturated_flux(&scene, &bed, 3, 0.002, 0.004, 0.001).unwrap();
+        // Samples every 1 ms at t = 2, 3, 4, 5, 6 ms: those of the flux blocks.
+        assert_eq!(run.profiles.samples(), 5);
+        assert_eq!(run.flux.blocks * run.flux.block_len, 5);
+        // Every grain is in the grid: Σ c Δy = grain volume / footprint.
+        let cell = scene.wind_cell_d * scene.diameter;
+        let held: f64 = run
+            .profiles
+            .rows()
+            .iter()
+            .map(|r| r.concentration * cell)
+            .sum();
+        let volume: f64 = bed
+            .radius
+            .iter()
+            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+            .sum();
+        let expected = volume / scene.footprint();
+        assert!(
+            (held - expected).abs() < 1e-9 * expected,
+            "{held} vs {expected}"
+        );
+        // h0 after the transient: inside the two-layer bed.
+        assert!(run.bed_height > 0.5 * scene.diameter && run.bed_height < 3.0 * scene.diameter);
     }
 
     #[test]
