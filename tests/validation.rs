@@ -5,9 +5,10 @@
 
 use saltation::bed::{Bed, settled_bed};
 use saltation::observe::HeightProfiles;
+use saltation::run::BurstStats;
 use saltation::scene::BedConditioning;
 use saltation::{RunOptions, RunReport, SceneConfig, Simulation, run_scene};
-use saltation_tests::bed_cache;
+use saltation_tests::{bed_cache, ensure_cached_bed};
 
 /// N4: in a run, the time-averaged air-borne stress of the wind profile plus
 /// the grain-borne stress equals the imposed τ at every height above the bed
@@ -38,6 +39,16 @@ fn n4_air_plus_grain_stress_balances_the_imposed_stress() {
         .iter()
         .map(|p| p.y)
         .fold(0.0, f64::max);
+    let grain_share = prof
+        .rows()
+        .iter()
+        .filter(|row| row.y - 0.5 * cell > h0 + scene.roughness())
+        .map(|row| row.grain_stress / tau)
+        .fold(0.0, f64::max);
+    eprintln!(
+        "N4: top grain {:.2} D above h0, largest τg/τ above h0 + y0 {grain_share:.3}",
+        (top_grain - h0) / scene.diameter
+    );
     let mut checked = 0;
     for row in prof.rows() {
         // cells wholly above h0 + y0 (the profile starts there)
@@ -78,54 +89,80 @@ fn run(scene: &SceneConfig, duration: f64, seed: u64) -> RunReport {
     run_scene(scene, &o).unwrap()
 }
 
-/// Total length (s) and number of the quiet stretches of the camera
-/// activity, the censored ones at the ends included, after merging active
-/// frames across gaps of at most the burst quiescence. Their ratio estimates
-/// the mean waiting time and stays defined when a short run holds fewer than
-/// two bursts (a run without any burst is one quiet stretch as long as the run).
-fn quiet_stretches(scene: &SceneConfig, counts: &[u64]) -> (f64, usize) {
-    let frame = scene.camera_frame;
-    let gap = (scene.burst_quiescence / frame).round() as usize;
-    let mut stretches = Vec::new();
-    let mut run = 0usize;
-    let mut seen_active = false;
-    for &c in counts {
-        if c as f64 > scene.camera_threshold {
-            if run > 0 && (!seen_active || run > gap) {
-                stretches.push(run);
-            }
-            run = 0;
-            seen_active = true;
-        } else {
-            run += 1;
-        }
+/// The seeds of the paper-box validations (P1, P2): fixed, the first four.
+const PAPER_SEEDS: [u64; 4] = [1, 2, 3, 4];
+
+/// The paper scene with its defaults (conditioned beds, the calibrated
+/// T_L0, its camera) at ⟨ε⟩ = `dissipation`.
+fn paper_scene(dissipation: f64) -> SceneConfig {
+    SceneConfig {
+        dissipation,
+        ..SceneConfig::paper()
     }
-    if run > 0 {
-        stretches.push(run);
-    }
-    (
-        stretches.iter().sum::<usize>() as f64 * frame,
-        stretches.len(),
-    )
 }
 
-/// P1: at θ/θc = 1.02 and ⟨ε⟩ ≤ 0.01 kg m⁻¹ s⁻³ the settled bed shows no
-/// sustained transport: no grain above h0 + 2D in 99 % of the samples and
-/// no burst in the camera.
+/// One `duration` run of `scene` per seed of [`PAPER_SEEDS`], two at a time
+/// (two plain threads, not rayon jobs: a rayon worker waiting inside the
+/// engine's parallel loops could pick up another seed's job and block on a
+/// bed its own stack is preparing), each bed prepared once per process and
+/// cached (`saltation_tests::ensure_cached_bed`). Returns per seed the
+/// run's burst statistics and the fraction of its 1 ms samples with nothing
+/// airborne.
+fn paper_runs(scene: &SceneConfig, duration: f64) -> Vec<(u64, BurstStats, f64)> {
+    let one = |seed: u64| {
+        ensure_cached_bed(scene, seed).unwrap();
+        let r = run(scene, duration, seed);
+        let a = &r.series.airborne;
+        let quiet = a.iter().filter(|&&n| n == 0).count() as f64 / a.len() as f64;
+        eprintln!(
+            "⟨ε⟩ = {}, seed {seed}: mean flux {:.2e}, airborne mean {:.2}, bursts {}, \
+             quiet {:.3} s, onsets {}, wall {:.1} s",
+            scene.dissipation,
+            r.summary.mean_flux,
+            r.summary.airborne_mean,
+            r.bursts.count,
+            r.bursts.quiet_time,
+            r.bursts.onsets,
+            r.summary.wall_s
+        );
+        (seed, r.bursts, quiet)
+    };
+    PAPER_SEEDS
+        .chunks(2)
+        .flat_map(|pair| {
+            std::thread::scope(|s| {
+                let handles: Vec<_> = pair
+                    .iter()
+                    .map(|&seed| s.spawn(move || one(seed)))
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| h.join().unwrap())
+                    .collect::<Vec<_>>()
+            })
+        })
+        .collect()
+}
+
+/// P1 in the paper box: at θ/θc = 1.02 and ⟨ε⟩ = 0.005 and 0.01 kg m⁻¹ s⁻³
+/// the paper scene (its defaults: conditioned beds, T_L0) shows no sustained
+/// transport on the beds of seeds 1–4 over 0.2 s: no grain above h0 + 2D in
+/// ≥ 99 % of the 1 ms samples and no burst in the camera.
 #[test]
 #[ignore = "slow validation; run in release with --ignored"]
-fn p1_no_sustained_transport_at_low_dissipation() {
+fn p1_no_sustained_transport_at_low_dissipation_in_the_paper_box() {
     for eps in [0.005, 0.01] {
-        let scene = short_run_scene(eps);
-        let r = run(&scene, 0.3, 3);
-        let s = &r.series;
-        let quiet = s.airborne.iter().filter(|&&a| a == 0).count() as f64 / s.airborne.len() as f64;
-        assert!(
-            quiet >= 0.99,
-            "⟨ε⟩ = {eps}: airborne in {:.1} % of samples",
-            100.0 * (1.0 - quiet)
-        );
-        assert_eq!(r.bursts.count, 0, "⟨ε⟩ = {eps}: bursts in the camera");
+        for (seed, bursts, quiet) in paper_runs(&paper_scene(eps), 0.2) {
+            assert!(
+                quiet >= 0.99,
+                "⟨ε⟩ = {eps}, seed {seed}: airborne in {:.1} % of samples",
+                100.0 * (1.0 - quiet)
+            );
+            assert_eq!(
+                bursts.count, 0,
+                "⟨ε⟩ = {eps}, seed {seed}: bursts in the camera"
+            );
+        }
     }
 }
 
@@ -165,7 +202,8 @@ fn largest_move_under_the_mean_wind(scene: &SceneConfig, bed: &Bed, duration: f6
 #[ignore = "slow validation; run in release with --ignored"]
 fn p1_conditioned_beds_keep_no_grain_the_mean_wind_moves_and_stay_quiet() {
     for seed in [3, 4] {
-        let still = short_run_scene(0.01);
+        let mut still = short_run_scene(0.01);
+        still.bed_conditioning = None; // the bed as it settled in still air
         let (bed, _) = settled_bed(&still, seed, &bed_cache()).unwrap();
         let fresh = largest_move_under_the_mean_wind(&still, &bed, 0.1);
         assert!(
@@ -197,59 +235,57 @@ fn p1_conditioned_beds_keep_no_grain_the_mean_wind_moves_and_stay_quiet() {
     }
 }
 
-/// P2: at θ/θc = 1.02 the mean waiting time between bursts shrinks as ⟨ε⟩
-/// grows from 0.02 to 0.06 kg m⁻¹ s⁻³ (quiet stretches pooled over two
-/// seeds, 0.4 s each), and the camera is active more often at 0.06 than at
-/// 0.02.
+/// P2 in the paper box: at θ/θc = 1.02 the mean waiting time between bursts
+/// shrinks as ⟨ε⟩ grows from 0.02 through 0.04 to 0.06 kg m⁻¹ s⁻³, and at
+/// 0.06 every bed entrains. Paper scene with its defaults (conditioned beds,
+/// T_L0, the camera's 1/30 s frames), seeds 1–4, 0.2 s each. The waiting
+/// time is the camera's quiet time per burst onset pooled over the seeds
+/// (`BurstStats::quiet_time / onsets`, `saltation_bursts::QuietExposure`;
+/// infinite without an onset): defined though a 0.2 s run holds at most one
+/// burst. Between 0.04 and 0.06 it may tie (every bed entraining in its
+/// first frame, the camera's resolution); it must not grow.
 #[test]
 #[ignore = "slow validation; run in release with --ignored"]
-fn p2_mean_waiting_time_decreases_with_dissipation() {
+fn p2_mean_waiting_time_decreases_with_dissipation_in_the_paper_box() {
     let mut waits = Vec::new();
-    let mut activity = Vec::new();
     for eps in [0.02, 0.04, 0.06] {
-        let scene = short_run_scene(eps);
-        let (mut quiet, mut stretches, mut active, mut frames) = (0.0, 0usize, 0usize, 0usize);
-        let (mut quiet_time, mut onsets) = (0.0, 0usize);
-        for seed in [3, 4] {
-            let r = run(&scene, 0.4, seed);
-            quiet_time += r.bursts.quiet_time;
-            onsets += r.bursts.onsets;
-            let counts = &r.camera.1;
-            let (q, n) = quiet_stretches(&scene, counts);
-            quiet += q;
-            stretches += n;
-            active += counts.iter().filter(|&&c| c > 0).count();
-            frames += counts.len();
-        }
-        eprintln!("P2 ⟨ε⟩ = {eps}: quiet time {quiet_time:.3} s over {onsets} onsets");
-        waits.push(if stretches > 0 {
-            quiet / stretches as f64
+        let runs = paper_runs(&paper_scene(eps), 0.2);
+        let quiet: f64 = runs.iter().map(|(_, b, _)| b.quiet_time).sum();
+        let onsets: usize = runs.iter().map(|(_, b, _)| b.onsets).sum();
+        let wait = if onsets > 0 {
+            quiet / onsets as f64
         } else {
-            0.0
-        });
-        activity.push(active as f64 / frames as f64);
+            f64::INFINITY
+        };
+        eprintln!("P2 ⟨ε⟩ = {eps}: quiet time {quiet:.3} s over {onsets} onsets: wait {wait:.3} s");
+        if eps >= 0.06 {
+            for (seed, b, _) in &runs {
+                assert!(
+                    b.onsets > 0,
+                    "⟨ε⟩ = {eps}, seed {seed}: no burst onset in 0.2 s"
+                );
+            }
+        }
+        waits.push(wait);
     }
-    eprintln!("P2 waits {waits:?} activity {activity:?}");
     assert!(
-        waits[0] > waits[2],
-        "mean waiting times {waits:?} s for ⟨ε⟩ = 0.02, 0.04, 0.06"
-    );
-    // The end points only, as for the waits: with two seeds of 0.4 s the
-    // middle value is at the noise level (docs/validation.md).
-    assert!(
-        activity[0] < activity[2],
-        "active frame fractions {activity:?} for ⟨ε⟩ = 0.02, 0.04, 0.06"
+        waits[0] > waits[1] && waits[1] >= waits[2],
+        "quiet time per onset {waits:?} s for ⟨ε⟩ = 0.02, 0.04, 0.06"
     );
 }
 
 /// The N8 scene: the paper's physics in a 10 × 150 × 5 D box over 3 bed
 /// layers (about 160 grains) at θ/θc = 12, turbulence off (⟨ε⟩ = 0: the flux
 /// is carried by the mean wind and the splash alone, and the runs are
-/// deterministic), sleeping on.
+/// deterministic), sleeping on. Its bed is the one settled in still air
+/// (the paper's default conditioning off): the conditioning is a
+/// sub-threshold preparation for runs near θc, and at 12 θc the first hops
+/// rebuild the surface within milliseconds.
 fn n8_scene() -> SceneConfig {
     let mut s = SceneConfig::small(10.0, 5.0, 3.0);
     s.shields_ratio = saltation::Schedule::constant(12.0);
     s.dissipation = 0.0;
+    s.bed_conditioning = None;
     s
 }
 

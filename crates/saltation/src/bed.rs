@@ -22,7 +22,7 @@
 //! Parameters only the run uses (wind, ⟨ε⟩, T_L0, skin, sleeping thresholds)
 //! are not in the key: a sweep over them shares one packing per seed.
 //!
-//! **Bed conditioning** (opt-in, [`SceneConfig::bed_conditioning`],
+//! **Bed conditioning** (on by default, [`SceneConfig::bed_conditioning`],
 //! [`condition_bed`]): the settled bed blown by the mean wind alone until its
 //! surface is quiet, so that a run does not start with the grains a still-air
 //! settling leaves perched rolling off under its wind (docs/validation.md,
@@ -755,7 +755,14 @@ mod tests {
     #[test]
     fn the_cache_key_changes_with_a_preparation_parameter_and_not_with_a_run_parameter() {
         let dir = Path::new("/nonexistent-cache");
-        let scene = SceneConfig::paper();
+        // The settling's key (a conditioned bed's adds the conditioning's:
+        // `conditioning_changes_the_cache_key_and_a_run_parameter_does_not`).
+        // With σ_D = 0.3 the conditioning's fingerprint bed, 1.3 × 5 × 4 D,
+        // does not settle within bed_max_time (docs/validation.md).
+        let scene = SceneConfig {
+            bed_conditioning: None,
+            ..SceneConfig::paper()
+        };
         let base = cache_path(&scene, 1, dir).unwrap();
         let fp = preparation_fingerprint(&scene).unwrap();
         // The fingerprint itself sees the preparation's arithmetic: a change
@@ -784,18 +791,25 @@ mod tests {
 
     /// An 8 × 40 × 4 D box over three layers (103 grains; with seed 7, four
     /// of them stand above h0 and feel the wind): settles and conditions in
-    /// about a second.
+    /// about a second. Its bed is the one settled in still air (the
+    /// conditioning of the paper's defaults off; the tests set their own).
     fn little_scene() -> SceneConfig {
         let mut s = SceneConfig::small(8.0, 4.0, 3.0);
         s.box_d[1] = 40.0;
         s.camera_window_d = [2.0, 40.0];
+        s.bed_conditioning = None;
         s
     }
 
     #[test]
     fn a_tangential_dashpot_changes_the_cache_key_and_none_keeps_the_old_one() {
         let dir = Path::new("/nonexistent-cache");
-        let plain = SceneConfig::paper();
+        // The key of a bed settled in still air (a conditioned bed's key
+        // holds its whole conditioning scene, this field included).
+        let plain = SceneConfig {
+            bed_conditioning: None,
+            ..SceneConfig::paper()
+        };
         let mut zero = plain.clone();
         zero.tangential_damping_ratio = 0.0;
         assert_eq!(cache_key(&zero, 1).unwrap(), cache_key(&plain, 1).unwrap());
@@ -816,9 +830,13 @@ mod tests {
     #[test]
     fn conditioning_changes_the_cache_key_and_a_run_parameter_does_not() {
         let dir = Path::new("/nonexistent-cache");
-        let still = SceneConfig::paper();
-        let mut scene = still.clone();
-        scene.bed_conditioning = Some(BedConditioning::default());
+        let scene = SceneConfig::paper();
+        // conditioned by default
+        assert_eq!(scene.bed_conditioning, Some(BedConditioning::default()));
+        let still = SceneConfig {
+            bed_conditioning: None,
+            ..scene.clone()
+        };
         let base = cache_path(&scene, 1, dir).unwrap();
         assert_ne!(base, cache_path(&still, 1, dir).unwrap());
         let mut weaker = scene.clone();

@@ -303,8 +303,15 @@ pub struct SceneConfig {
     /// Give up settling the bed after this much simulated time (s; default 4).
     pub bed_max_time: f64,
     /// Blow the settled bed with the mean wind before t = 0 until it is
-    /// quiet ([`BedConditioning`]); `None`: the run starts from the bed as
-    /// it settled in still air.
+    /// quiet ([`BedConditioning`]). **On by default** (the default
+    /// [`BedConditioning`]): a tunnel floor has been blown by its mean wind
+    /// before any measurement, and a bed settled in still air starts a run
+    /// with the perched grains that this wind alone sets rolling in its
+    /// first tens of milliseconds, a start-up transient that entrained seeds
+    /// of the paper box at ⟨ε⟩ ≤ 0.01 (docs/validation.md, `### P1 in the
+    /// paper box` and `### Calibration of T_L0`). `None` (JSON
+    /// `"bed_conditioning": null`): the run starts from the bed as it settled
+    /// in still air.
     pub bed_conditioning: Option<BedConditioning>,
 
     // --- grains ---------------------------------------------------------
@@ -428,9 +435,14 @@ pub struct SceneConfig {
     /// kg m⁻¹ s⁻³ (= W/m³; D3). Divide by ρa for m²/s³.
     pub dissipation: f64,
     /// Reference Lagrangian time T_L0 (s): σu² = C0 (⟨ε⟩/ρa) T_L0 / 2. The
-    /// single calibration knob of the paper scene (D2). Default 1.5 s, the
-    /// value of the calibration in docs/validation.md (the spec's starting
-    /// value 0.1 s entrains nothing even at ⟨ε⟩ = 0.06).
+    /// single calibration knob of the paper scene (D2). Default 1.0 s, chosen
+    /// on the conditioned beds of the default [`SceneConfig::bed_conditioning`]
+    /// (docs/validation.md, `### Calibration of T_L0 (decision D2)`: paper box,
+    /// θ/θc = 1.02, seeds 1–8, 0.2 s runs: no grain airborne at ⟨ε⟩ = 0.005
+    /// and 0.01, the onset between 0.02 and 0.04, every seed entrained at
+    /// 0.06; 1.5 s, the default on beds settled in still air, entrains
+    /// conditioned beds at 0.01). The spec's starting value 0.1 s entrains
+    /// nothing even at ⟨ε⟩ = 0.06.
     pub lagrangian_time: f64,
     /// Lagrangian structure-function constant C0 (default 6).
     pub c0: f64,
@@ -497,7 +509,7 @@ impl SceneConfig {
             bed_layers: 12.0,
             bed_damping: 50.0,
             bed_max_time: 4.0,
-            bed_conditioning: None,
+            bed_conditioning: Some(BedConditioning::default()),
             diameter: 200e-6,
             diameter_sigma: 0.15,
             grain_density: 2650.0,
@@ -534,7 +546,7 @@ impl SceneConfig {
             lift: false,
             lift_ratio: 0.85,
             dissipation: 0.02,
-            lagrangian_time: 1.5,
+            lagrangian_time: 1.0,
             c0: 6.0,
             a0: 6.0,
             chi_variance: 1.0,
