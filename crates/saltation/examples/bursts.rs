@@ -41,7 +41,7 @@ struct Args {
     #[arg(long, default_value_t = 0.2)]
     duration: f64,
     /// The ⟨ε⟩ values (kg m⁻¹ s⁻³), comma-separated.
-    #[arg(long, value_delimiter = ',', default_values_t = [0.005, 0.01, 0.02, 0.06])]
+    #[arg(long, value_delimiter = ',', default_values_t = [0.005, 0.01, 0.02, 0.04, 0.06])]
     eps: Vec<f64>,
     /// θ/θc.
     #[arg(long, default_value_t = 1.02)]
