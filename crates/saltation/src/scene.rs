@@ -920,6 +920,23 @@ mod tests {
     }
 
     #[test]
+    fn the_calibrated_defaults_are_conditioned_beds_and_t_l0_of_one_second() {
+        // docs/validation.md, `### Calibration of T_L0 (decision D2)`
+        let s = SceneConfig::paper();
+        assert_eq!(s.bed_conditioning, Some(BedConditioning::default()));
+        assert_eq!(s.lagrangian_time.to_bits(), 1.0f64.to_bits());
+        // the derived scenes inherit both; JSON `null` switches the conditioning off
+        assert_eq!(
+            SceneConfig::small(10.0, 5.0, 3.0).bed_conditioning,
+            s.bed_conditioning
+        );
+        let off: SceneConfig = serde_json::from_str(r#"{"bed_conditioning": null}"#).unwrap();
+        assert_eq!(off.bed_conditioning, None);
+        let kept: SceneConfig = serde_json::from_str("{}").unwrap();
+        assert_eq!(kept.bed_conditioning, s.bed_conditioning);
+    }
+
+    #[test]
     fn tracer_sigma_spans_the_specs_range() {
         // §7: σu ≈ 0.05–0.12 m/s over ⟨ε⟩ = 0.01–0.06 at T_L0 = 0.1 s
         let mut s = SceneConfig::paper();
