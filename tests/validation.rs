@@ -4,72 +4,114 @@
 //! says what each shows and what it does not.
 
 use saltation::bed::{Bed, settled_bed};
-use saltation::observe::HeightProfiles;
 use saltation::run::BurstStats;
 use saltation::scene::BedConditioning;
 use saltation::{RunOptions, RunReport, SceneConfig, Simulation, run_scene};
 use saltation_tests::{bed_cache, ensure_cached_bed};
 
-/// N4: in a run, the time-averaged air-borne stress of the wind profile plus
-/// the grain-borne stress equals the imposed τ at every height above the bed
-/// surface (2 %), and τa → τ above the grains.
+/// Per-cell sums of the air- and grain-borne stress over the samples in which
+/// the cell lies wholly above that sample's h0 + y0 (the profile starts
+/// there; below it τa is not defined), and the grain stress over all samples.
+struct StressBalance {
+    roughness: f64,
+    samples: u64,
+    sum: Vec<f64>,
+    count: Vec<u64>,
+    grain: Vec<f64>,
+}
+
+impl saltation::observe::Observer for StressBalance {
+    fn observe(&mut self, s: &saltation::observe::Snapshot<'_>) {
+        let w = s.wind.expect("observe_now hands the wind");
+        self.samples += 1;
+        for k in 0..self.sum.len() {
+            let lower = w.bottom + k as f64 * w.cell;
+            let y = lower + 0.5 * w.cell;
+            let tg = w.grain_stress_at(y);
+            self.grain[k] += tg;
+            if lower > s.bed_height + self.roughness {
+                self.sum[k] += w.air_stress_at(y) + tg;
+                self.count[k] += 1;
+            }
+        }
+    }
+}
+
+/// N4: in a run with transport, the time-averaged air-borne stress of the
+/// wind profile (the mixing-length stress of the relaxed profile, not τ − τg
+/// by definition) plus the grain-borne stress equals the imposed τ at every
+/// height above the bed surface (2 %), and τa = τ where no grain ever was.
+/// Small box (10 × 150 × 5 D, 3 layers) at θ/θc = 6, transport started by
+/// feeding for 50 ms, 100 ms of relaxation then 300 ms averaged.
 #[test]
 #[ignore = "slow validation; run in release with --ignored"]
 fn n4_air_plus_grain_stress_balances_the_imposed_stress() {
-    let mut scene = saltation_tests::tiny_scene();
-    scene.dissipation = 0.06; // grains move: the balance is tested under transport
-    let (bed, _) = settled_bed(&scene, 3, &bed_cache()).unwrap();
-    let mut sim = Simulation::new(scene.clone(), &bed, 2).unwrap();
-    let cell = scene.wind_cell_d * scene.diameter;
-    let cells = (scene.box_size()[1] / cell).ceil() as usize;
-    let mut prof = HeightProfiles::new(cell, cells);
-    // 20 ms of relaxation (200 windows of 0.1 ms at α = 0.1), then 60 ms averaged.
-    for k in 0..80_000u64 {
+    let mut scene = SceneConfig::small(10.0, 5.0, 3.0);
+    scene.shields_ratio = saltation::Schedule::constant(6.0);
+    scene.feed_rate = saltation::Schedule::constant(0.02).step(0.05, 0.0).unwrap();
+    ensure_cached_bed(&scene, 1).unwrap();
+    let (bed, _) = settled_bed(&scene, 1, &bed_cache()).unwrap();
+    let mut sim = Simulation::new(scene.clone(), &bed, 1).unwrap();
+    let cells = sim.wind().grain_stress().len() - 1;
+    let mut balance = StressBalance {
+        roughness: scene.roughness(),
+        samples: 0,
+        sum: vec![0.0; cells],
+        count: vec![0; cells],
+        grain: vec![0.0; cells],
+    };
+    let (relax, total) = (scene.steps_in(0.1), scene.steps_in(0.4));
+    let mut airborne = 0usize;
+    for k in 1..=total {
         sim.step().unwrap();
-        if k >= 20_000 && k % 100 == 99 {
-            sim.observe_now(&mut prof);
+        if k > relax && k % 100 == 0 {
+            sim.observe_now(&mut balance);
+            airborne += saltation::observe::airborne_count(
+                sim.dem().particles().position(),
+                sim.bed_height() + scene.airborne_height_d * scene.diameter,
+            );
         }
     }
     let tau = sim.wind().shear_stress();
-    let h0 = sim.bed_height();
-    let top_grain = sim
-        .dem()
-        .particles()
-        .position()
-        .iter()
-        .map(|p| p.y)
-        .fold(0.0, f64::max);
-    let grain_share = prof
-        .rows()
-        .iter()
-        .filter(|row| row.y - 0.5 * cell > h0 + scene.roughness())
-        .map(|row| row.grain_stress / tau)
-        .fold(0.0, f64::max);
-    eprintln!(
-        "N4: top grain {:.2} D above h0, largest τg/τ above h0 + y0 {grain_share:.3}",
-        (top_grain - h0) / scene.diameter
-    );
-    let mut checked = 0;
-    for row in prof.rows() {
-        // cells wholly above h0 + y0 (the profile starts there)
-        if row.y - 0.5 * cell <= h0 + scene.roughness() {
+    let n = balance.samples;
+    let airborne = airborne as f64 / n as f64;
+    let grain_share = balance.grain.iter().map(|g| g / n as f64 / tau);
+    let grain_share = grain_share.fold(0.0, f64::max);
+    let (mut worst, mut worst_y, mut checked, mut free) = (0.0f64, 0.0, 0, 0);
+    let cell = scene.wind_cell_d * scene.diameter;
+    for k in 0..cells {
+        // cells above h0 + y0 in at least 90 % of the samples
+        if (balance.count[k] as f64) < 0.9 * n as f64 {
             continue;
         }
-        let sum = row.air_stress + row.grain_stress;
-        assert!(
-            (sum / tau - 1.0).abs() < 0.02,
-            "y = {:.3e} m: τa + τg = {sum:.4e} Pa, τ = {tau:.4e} Pa",
-            row.y
-        );
-        if row.y > top_grain + cell {
-            assert!(
-                (row.air_stress / tau - 1.0).abs() < 0.02,
-                "τa → τ above the grains"
-            );
+        let mean = balance.sum[k] / balance.count[k] as f64;
+        let err = (mean / tau - 1.0).abs();
+        if err > worst {
+            (worst, worst_y) = (err, (k as f64 + 0.5) * cell);
         }
         checked += 1;
+        if balance.grain[k] == 0.0 {
+            free += 1;
+        }
     }
-    assert!(checked > 50);
+    eprintln!(
+        "N4: {airborne:.2} airborne, largest τg/τ {grain_share:.3}; worst |⟨τa + τg⟩/τ − 1| = \
+         {:.3} % at y = {worst_y:.3e} m over {checked} cells ({free} never reached by a grain)",
+        100.0 * worst
+    );
+    assert!(
+        airborne > 1.0 && grain_share > 0.3,
+        "no transport to test the balance under: {airborne:.2} airborne, τg/τ ≤ {grain_share:.3}"
+    );
+    assert!(
+        checked > 100 && free > 50,
+        "{checked} cells checked, {free} free of grains"
+    );
+    assert!(
+        worst < 0.02,
+        "⟨τa + τg⟩ off τ by {:.2} % at y = {worst_y:.3e} m",
+        100.0 * worst
+    );
 }
 
 /// The tiny scene with the camera scaled to runs of a few tenths of a
