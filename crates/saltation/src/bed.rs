@@ -448,9 +448,12 @@ pub fn preparation_fingerprint(scene: &SceneConfig) -> Result<u64, BedError> {
     let mut bytes = bed.state.unwrap_or_default();
     if let Some(c) = &scene.bed_conditioning {
         // The conditioning's code path too (wind, drag, waking, its end), on
-        // a footprint wide enough for the run's pair list (skin included).
-        let [cx, cy, cz] = FINGERPRINT_CONDITIONING_BOX_D;
-        tiny.box_d = [cx * widen, cy, cz * widen];
+        // a footprint wide enough for the run's pair list (skin included),
+        // always at the paper's σ_D: the fingerprint senses the code, and the
+        // scene's σ_D is in the key already; a one-layer bed of a much wider
+        // distribution need not settle within `bed_max_time` in this box.
+        tiny.diameter_sigma = SceneConfig::paper().diameter_sigma;
+        tiny.box_d = FINGERPRINT_CONDITIONING_BOX_D;
         let settled = settled_in_still_air(&tiny, FINGERPRINT_SEED)?;
         let (conditioned, _) = condition_bed(&tiny, &settled, c)?;
         bytes.extend(conditioned.state.unwrap_or_default());
@@ -757,8 +760,6 @@ mod tests {
         let dir = Path::new("/nonexistent-cache");
         // The settling's key (a conditioned bed's adds the conditioning's:
         // `conditioning_changes_the_cache_key_and_a_run_parameter_does_not`).
-        // With σ_D = 0.3 the conditioning's fingerprint bed, 1.3 × 5 × 4 D,
-        // does not settle within bed_max_time (docs/validation.md).
         let scene = SceneConfig {
             bed_conditioning: None,
             ..SceneConfig::paper()
@@ -780,6 +781,17 @@ mod tests {
         let mut wide = scene.clone();
         wide.diameter_sigma = 0.3;
         assert_ne!(preparation_fingerprint(&wide).unwrap(), fp);
+        // Conditioned too: its fingerprint bed keeps the paper's σ_D, so a
+        // wide distribution does not make the key unpreparable, and the key
+        // still tells the two distributions apart.
+        let mut wide_conditioned = wide.clone();
+        wide_conditioned.bed_conditioning = SceneConfig::paper().bed_conditioning;
+        let mut conditioned = scene.clone();
+        conditioned.bed_conditioning = SceneConfig::paper().bed_conditioning;
+        assert_ne!(
+            cache_path(&wide_conditioned, 1, dir).unwrap(),
+            cache_path(&conditioned, 1, dir).unwrap()
+        );
         // What only the run uses shares the packing (a sweep reuses one bed).
         let mut run = scene.clone();
         run.dissipation = 0.05;
