@@ -237,6 +237,7 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub(crate) rebuilds: u64,
     new_pairs: Vec<[u32; 2]>,
     new_history: Vec<DVec3>,
+    new_const: Vec<L::PairConstants>,
     /// Rolling resistance (off when `None`) and its per-contact state.
     pub(crate) rolling: Option<RollingResistance>,
     /// Rolling springs, one per pair (empty while rolling resistance is off).
@@ -252,6 +253,14 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     /// this height (m; −∞ while off) the sleep speed is `deep_speed`.
     deep_below: f64,
     deep_speed: f64,
+}
+
+/// The contact law's constants of pair `[i, j]` (effective mass and radius).
+#[inline(always)]
+fn pair_constants<L: ContactLaw>(law: &L, p: &Particles, pr: &[u32; 2]) -> L::PairConstants {
+    let (m, r) = (&p.mass, &p.radius);
+    let (i, j) = (pr[0] as usize, pr[1] as usize);
+    law.pair_constants(m[i] * m[j] / (m[i] + m[j]), r[i] * r[j] / (r[i] + r[j]))
 }
 
 #[inline(always)]
@@ -545,6 +554,7 @@ impl<L: ContactLaw> Simulation<L> {
             rebuilds: 0,
             new_pairs: Vec::new(),
             new_history: Vec::new(),
+            new_const: Vec::new(),
             rolling: None,
             roll_history: Vec::new(),
             wall_roll_history: Vec::new(),
@@ -1379,9 +1389,15 @@ impl<L: ContactLaw> Simulation<L> {
                 &mut self.new_pairs,
             );
         }
-        // Carry the tangential histories over (both lists are sorted).
+        // Carry the tangential histories over (both lists are sorted), and
+        // the per-pair constants while the masses and radii are those they
+        // were derived from (a build of the engine's own; the constants of a
+        // new pair are derived as in `derive_pair_data`, the same function
+        // of the same masses and radii).
         self.new_history.clear();
         self.new_history.resize(self.new_pairs.len(), DVec3::ZERO);
+        let carry = self.pairs_at_ref && self.pair_const.len() == self.pairs.len();
+        self.new_const.clear();
         let roll = self.rolling.is_some() && self.roll_history.len() == self.pairs.len();
         self.new_roll_history.clear();
         if roll {
@@ -1393,21 +1409,34 @@ impl<L: ContactLaw> Simulation<L> {
             while k < self.pairs.len() && self.pairs[k] < *pr {
                 k += 1;
             }
-            if k < self.pairs.len() && self.pairs[k] == *pr {
+            let old = k < self.pairs.len() && self.pairs[k] == *pr;
+            if old {
                 self.new_history[q] = self.history[k];
                 if roll {
                     self.new_roll_history[q] = self.roll_history[k];
                 }
             }
+            if carry {
+                self.new_const.push(if old {
+                    self.pair_const[k]
+                } else {
+                    pair_constants(&self.law, &self.particles, pr)
+                });
+            }
         }
         std::mem::swap(&mut self.pairs, &mut self.new_pairs);
         std::mem::swap(&mut self.history, &mut self.new_history);
+        if carry {
+            std::mem::swap(&mut self.pair_const, &mut self.new_const);
+        } else {
+            self.derive_pair_constants();
+        }
         if roll {
             std::mem::swap(&mut self.roll_history, &mut self.new_roll_history);
         } else {
             self.roll_history.clear();
         }
-        self.derive_pair_data();
+        self.derive_pair_lists();
         self.x_ref.clear();
         self.x_ref.extend_from_slice(&self.particles.position);
         self.mark_wall_candidates();
@@ -1438,16 +1467,21 @@ impl<L: ContactLaw> Simulation<L> {
 
     /// Per-pair constants and per-particle pair lists of the current pair list.
     pub(crate) fn derive_pair_data(&mut self) {
-        self.pair_force.clear();
-        self.pair_force
-            .resize(self.pairs.len(), PairForce::default());
+        self.derive_pair_constants();
+        self.derive_pair_lists();
+    }
+
+    /// Per-pair constants of the current pair list.
+    fn derive_pair_constants(&mut self) {
         self.pair_const.clear();
-        let (m, r) = (&self.particles.mass, &self.particles.radius);
-        self.pair_const.extend(self.pairs.iter().map(|[i, j]| {
-            let (i, j) = (*i as usize, *j as usize);
-            self.law
-                .pair_constants(m[i] * m[j] / (m[i] + m[j]), r[i] * r[j] / (r[i] + r[j]))
-        }));
+        let (law, p) = (&self.law, &self.particles);
+        self.pair_const
+            .extend(self.pairs.iter().map(|pr| pair_constants(law, p, pr)));
+    }
+
+    /// Per-particle pair lists (and the derived per-pair data other than
+    /// the constants) of the current pair list.
+    fn derive_pair_lists(&mut self) {
         // Per-particle pair lists in pair order.
         let n = self.particles.len();
         self.csr_offset.clear();
@@ -1635,6 +1669,9 @@ impl<L: ContactLaw> Simulation<L> {
             // a per-particle gather in pair order; the same for any thread count.
             let roll_const = &self.roll_const;
             let wall_roll_const = &self.wall_roll_const;
+            // Every entry read below (the pairs of awake grains) is written first.
+            self.pair_force
+                .resize(self.pairs.len(), PairForce::default());
             (
                 self.pairs.par_iter(),
                 pair_const.par_iter(),
@@ -1935,6 +1972,9 @@ impl<L: ContactLaw> Simulation<L> {
         let inactive = |pr: &[u32; 2]| {
             !(all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake())
         };
+        // Every chunk is cleared before it is written.
+        self.pair_force
+            .resize(self.pairs.len(), PairForce::default());
         (
             self.pairs.par_chunks(CHUNK),
             pair_const.par_chunks(CHUNK),
