@@ -22,6 +22,11 @@ use crate::{DemError, Particles, SimBox, Status};
 /// filter. Measured crossover: docs/performance.md (`## saltation-dem`).
 const SPARSE_BELOW: usize = 2;
 
+/// The sparse pass computes its pair forces in two halves on two threads
+/// (when the pool has more than one) from this many entries of the active
+/// near list on; below, the fork–join costs more than it saves.
+const PAR_NEAR_MIN: usize = 1024;
+
 /// Steps after which the near list is refiltered (and its margin reconsidered).
 const NEAR_MAX_AGE: u32 = 256;
 
@@ -188,6 +193,13 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     /// allowed to move farther than `skin / 2` before the next build, as
     /// `(index, allowance²)` ascending; derived from `x_ref` and `pairs`.
     allow: Vec<(u32, f64)>,
+    /// Per grain: listed in `allow`.
+    allowed: Vec<bool>,
+    /// While `plain_ok` (every drift since the last build walked the awake
+    /// list): the largest squared displacement from `x_ref` of a grain not
+    /// in `allow` at any drift since the build.
+    plain_disp2: f64,
+    plain_ok: bool,
     /// Whether builds give isolated grains their gap-based allowance.
     allowance_on: bool,
     /// Whether `pairs` is the broad phase's list at `x_ref` (same radii and
@@ -224,6 +236,12 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     /// Whether the sparse pass uses the active near list (off only in the
     /// tests that compare the two).
     active_near_on: bool,
+    /// The active near list split in two by pair index, for the two-thread
+    /// sparse pass (valid while `split_valid`; rebuilt after each filter).
+    split: [NearHalf; 2],
+    split_valid: bool,
+    /// The touching pairs of the two halves of the last two-thread pass.
+    touched: [Vec<Touch>; 2],
     n_asleep: usize,
     n_fixed: usize,
     /// The awake set must be recounted from the statuses (external change).
@@ -253,6 +271,121 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     /// this height (m; −∞ while off) the sleep speed is `deep_speed`.
     deep_below: f64,
     deep_speed: f64,
+}
+
+/// One half of the active near list for the two-thread sparse pass: the
+/// entries whose pair index lies in `[first, first + len)` of the pair list,
+/// in the list's order: their pairs, their pair indices less `first`, and
+/// their positions in the list.
+#[derive(Debug, Default, Clone)]
+struct NearHalf {
+    first: usize,
+    pairs: Vec<[u32; 2]>,
+    slots: Vec<u32>,
+    pos: Vec<u32>,
+}
+
+/// A touching pair's force of the two-thread sparse pass: its position in
+/// the active near list, its grains, the force on `i` and `n × F_t` times
+/// `r_i` and times `r_j` (the products of the serial scatter).
+#[derive(Debug, Clone, Copy)]
+struct Touch {
+    pos: u32,
+    pair: [u32; 2],
+    f: DVec3,
+    ci: DVec3,
+    cj: DVec3,
+}
+
+/// Splits the active near list (`pairs`, their indices `slots` into
+/// `all_pairs`) in two by pair index, at the first pair of the grain in the
+/// middle of the list's first grains, so that the halves hold about as many
+/// entries; each half keeps the list's order.
+fn split_near(
+    pairs: &[[u32; 2]],
+    slots: &[u32],
+    all_pairs: &[[u32; 2]],
+    split: &mut [NearHalf; 2],
+) {
+    let mid = {
+        // The median first grain, from a sample of the entries (any split
+        // point gives the same forces; this one only balances the halves).
+        let step = (pairs.len() / 64).max(1);
+        let mut sample: [u32; 64] = [0; 64];
+        let mut m = 0;
+        for pr in pairs.iter().step_by(step).take(64) {
+            sample[m] = pr[0];
+            m += 1;
+        }
+        let sample = &mut sample[..m];
+        sample.sort_unstable();
+        sample.get(m / 2).copied().unwrap_or(0)
+    };
+    let cut = all_pairs.partition_point(|pr| pr[0] < mid);
+    for (h, half) in split.iter_mut().enumerate() {
+        half.first = if h == 0 { 0 } else { cut };
+        half.pairs.clear();
+        half.slots.clear();
+        half.pos.clear();
+    }
+    for (k, (pr, &q)) in pairs.iter().zip(slots).enumerate() {
+        let h = usize::from(q as usize >= cut);
+        let half = &mut split[h];
+        half.pairs.push(*pr);
+        half.slots.push(q - half.first as u32);
+        half.pos.push(k as u32);
+    }
+}
+
+/// The touching pairs of one half of the active near list through the pair
+/// kernel (`consts` and `hist` start at the half's first pair index), their
+/// forces pushed to `out` in the list's order.
+#[allow(
+    clippy::too_many_arguments,
+    reason = "plain slices of one half and the output"
+)]
+fn near_half_forces<L: ContactLaw>(
+    law: &L,
+    kin: &[Kin],
+    half: &NearHalf,
+    consts: &[L::PairConstants],
+    hist: &mut [DVec3],
+    pb: &Periodic,
+    dt: f64,
+    out: &mut Vec<Touch>,
+) {
+    out.clear();
+    for ((prs, slots), pos) in half
+        .pairs
+        .chunks(CHUNK)
+        .zip(half.slots.chunks(CHUNK))
+        .zip(half.pos.chunks(CHUNK))
+    {
+        pair_chunk_near(
+            law,
+            kin,
+            prs,
+            slots,
+            |_| false,
+            consts,
+            hist,
+            pb,
+            dt,
+            |qs, res, m| {
+                let ci = res.c.scale(res.ri);
+                let cj = res.c.scale(res.rj);
+                for (l, &q) in qs.iter().enumerate().take(m) {
+                    out.push(Touch {
+                        pos: pos[q],
+                        pair: prs[q],
+                        f: res.f.lane(l),
+                        ci: ci.lane(l),
+                        cj: cj.lane(l),
+                    });
+                }
+            },
+        );
+    }
 }
 
 /// The contact law's constants of pair `[i, j]` (effective mass and radius).
@@ -371,6 +504,7 @@ fn sleep_parts(p: &mut Particles) -> (&mut [Status], [&mut [DVec3]; 4]) {
 struct RunningMaxima {
     disp2: [f64; 4],
     speed2: [f64; 4],
+    plain2: [f64; 4],
 }
 
 impl RunningMaxima {
@@ -384,6 +518,21 @@ impl RunningMaxima {
         if speed2 > *slot {
             *slot = speed2;
         }
+    }
+
+    /// Also notes a squared displacement for the third maximum.
+    #[inline(always)]
+    fn note_plain(&mut self, i: usize, disp2: f64) {
+        let slot = &mut self.plain2[i & 3];
+        if disp2 > *slot {
+            *slot = disp2;
+        }
+    }
+
+    /// The third maximum.
+    fn plain(&self) -> f64 {
+        let a = self.plain2;
+        a[0].max(a[1]).max(a[2].max(a[3]))
     }
 
     /// (largest squared displacement, largest squared speed).
@@ -530,6 +679,9 @@ impl<L: ContactLaw> Simulation<L> {
             max_disp2: 0.0,
             need_rebuild: true,
             allow: Vec::new(),
+            allowed: Vec::new(),
+            plain_disp2: 0.0,
+            plain_ok: false,
             allowance_on: true,
             pairs_at_ref: false,
             moved: Vec::new(),
@@ -545,6 +697,9 @@ impl<L: ContactLaw> Simulation<L> {
             active_fast: Vec::new(),
             active_fast_list: Vec::new(),
             active_near_on: true,
+            split: Default::default(),
+            split_valid: false,
+            touched: Default::default(),
             n_asleep: 0,
             n_fixed: 0,
             sets_dirty: true,
@@ -1151,6 +1306,8 @@ impl<L: ContactLaw> Simulation<L> {
             let pack = self.kin.len() == p.position.len() && !self.kin_stale;
             let mut scratch = Kin::default();
             let fast = &self.active_fast;
+            let allowed = &self.allowed;
+            let track = self.plain_ok && allowed.len() == p.position.len();
             let mut maxima = RunningMaxima::default();
             for &i in &self.awake {
                 let i = i as usize;
@@ -1176,12 +1333,21 @@ impl<L: ContactLaw> Simulation<L> {
                 );
                 let counted = !fast.get(i).is_some_and(|f| *f);
                 maxima.note(i, dd, if counted { ss } else { 0.0 });
+                if track && !allowed[i] {
+                    maxima.note_plain(i, dd);
+                }
             }
             let (d2, s2) = maxima.finish();
+            if track {
+                self.plain_disp2 = self.plain_disp2.max(maxima.plain());
+            } else {
+                self.plain_ok = false;
+            }
             self.active_near_travel += s2.sqrt() * dt;
             self.kin_fresh = pack;
             d2
         } else if rayon::current_num_threads() == 1 {
+            self.plain_ok = false;
             // One thread, many awake: a plain zipped loop (same arithmetic per
             // particle) that also packs the pair kernel's kinematics. The
             // records of the others stay current (they do not move), once packed.
@@ -1233,6 +1399,7 @@ impl<L: ContactLaw> Simulation<L> {
             d2
         } else {
             self.near_valid = false;
+            self.plain_ok = false;
             let all_awake = self.awake.len() == p.position.len();
             if self.kin.len() != p.position.len() {
                 self.kin.resize(p.position.len(), Kin::default());
@@ -1311,6 +1478,20 @@ impl<L: ContactLaw> Simulation<L> {
     fn over_allowance(&self) -> bool {
         let h = 0.5 * self.skin;
         let p = &self.particles;
+        if self.plain_ok && self.x_ref.len() == p.len() {
+            // Every drift since the build noted the grains without an
+            // allowance (a grain moves only in a drift, and a grain past
+            // `skin / 2` triggers the build at the check after its drift):
+            // the same answer as the scan below, from the tracked maximum
+            // and the grains with an allowance.
+            return self.plain_disp2 > h * h
+                || self.allow.iter().any(|&(i, a2)| {
+                    self.sim_box
+                        .minimum_image(p.position[i as usize] - self.x_ref[i as usize])
+                        .length_squared()
+                        > a2
+                });
+        }
         let lists: [&[u32]; 2] = [&self.awake, &self.status_changes];
         let grains = (self.sparse() && !self.sets_dirty && self.x_ref.len() == p.len())
             .then_some(&lists[..]);
@@ -1352,6 +1533,11 @@ impl<L: ContactLaw> Simulation<L> {
             );
         } else {
             self.allow.clear();
+        }
+        self.allowed.clear();
+        self.allowed.resize(n, false);
+        for &(i, _) in &self.allow {
+            self.allowed[i as usize] = true;
         }
     }
 
@@ -1441,6 +1627,8 @@ impl<L: ContactLaw> Simulation<L> {
         self.x_ref.extend_from_slice(&self.particles.position);
         self.mark_wall_candidates();
         self.max_disp2 = 0.0;
+        self.plain_disp2 = 0.0;
+        self.plain_ok = true;
         self.need_rebuild = false;
         self.near_valid = false;
         self.pairs_at_ref = true;
@@ -1899,6 +2087,7 @@ impl<L: ContactLaw> Simulation<L> {
                 if !self.active_near_on {
                     self.active_near_idx.clone_from(&self.active_pairs);
                     self.active_near_pairs.clone_from(&self.active_list);
+                    self.split_valid = false;
                 } else if !self.active_near_valid || self.active_near_travel > 0.45 * margin {
                     let fast = &mut self.active_fast;
                     for &i in &self.active_fast_list {
@@ -1927,24 +2116,76 @@ impl<L: ContactLaw> Simulation<L> {
                     );
                     self.active_near_valid = true;
                     self.active_near_travel = 0.0;
+                    self.split_valid = false;
                 }
-                for (prs, slots) in self
-                    .active_near_pairs
-                    .chunks(CHUNK)
-                    .zip(self.active_near_idx.chunks(CHUNK))
-                {
-                    pair_chunk_near(
-                        law,
-                        kin,
-                        prs,
-                        slots,
-                        |_| false,
-                        pair_const,
-                        hs,
-                        &pb,
-                        dt,
-                        |qs, out, m| scatter(prs, qs, out, m),
+                let par = self.active_near_pairs.len() >= PAR_NEAR_MIN
+                    && rayon::current_num_threads() > 1;
+                if !par {
+                    for (prs, slots) in self
+                        .active_near_pairs
+                        .chunks(CHUNK)
+                        .zip(self.active_near_idx.chunks(CHUNK))
+                    {
+                        pair_chunk_near(
+                            law,
+                            kin,
+                            prs,
+                            slots,
+                            |_| false,
+                            pair_const,
+                            hs,
+                            &pb,
+                            dt,
+                            |qs, out, m| scatter(prs, qs, out, m),
+                        );
+                    }
+                } else {
+                    // Two threads: the entries split by pair index (so that
+                    // each half owns a range of the histories), each half's
+                    // touching pairs through the same kernel, then their
+                    // forces added in the list's order, merged by position:
+                    // per grain the same additions in the same order as the
+                    // serial pass.
+                    if !self.split_valid {
+                        split_near(
+                            &self.active_near_pairs,
+                            &self.active_near_idx,
+                            &self.pairs,
+                            &mut self.split,
+                        );
+                        self.split_valid = true;
+                    }
+                    let [sa, sb] = &self.split;
+                    let (ha, hb) = hs.split_at_mut(sb.first);
+                    let [ta, tb] = &mut self.touched;
+                    rayon::join(
+                        || near_half_forces(law, kin, sa, pair_const, ha, &pb, dt, ta),
+                        || {
+                            let consts = &pair_const[sb.first..];
+                            near_half_forces(law, kin, sb, consts, hb, &pb, dt, tb);
+                        },
                     );
+                    let (mut a, mut b) = (ta.iter().peekable(), tb.iter().peekable());
+                    loop {
+                        let next = match (a.peek(), b.peek()) {
+                            (Some(x), Some(y)) if x.pos < y.pos => a.next(),
+                            (Some(_), Some(_)) | (None, Some(_)) => b.next(),
+                            (Some(_), None) => a.next(),
+                            (None, None) => break,
+                        };
+                        let Some(t) = next else { break };
+                        let [i, j] = t.pair.map(|k| k as usize);
+                        if st[i].is_awake() {
+                            let ai = &mut acc[i];
+                            ai[0] += t.f;
+                            ai[1] -= t.ci;
+                        }
+                        if st[j].is_awake() {
+                            let aj = &mut acc[j];
+                            aj[0] -= t.f;
+                            aj[1] -= t.cj;
+                        }
+                    }
                 }
             }
             if keep_acc {
@@ -2348,6 +2589,7 @@ impl<L: ContactLaw> Simulation<L> {
             }
             let (d2, s2) = maxima.finish();
             self.note_travel(s2);
+            self.plain_ok = false;
             self.active_near_valid = false;
             self.kin_fresh = true;
             self.kin_stale = false;
