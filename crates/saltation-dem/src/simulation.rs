@@ -22,15 +22,6 @@ use crate::{DemError, Particles, SimBox, Status};
 /// filter. Measured crossover: docs/performance.md (`## saltation-dem`).
 const SPARSE_BELOW: usize = 2;
 
-/// The sparse pass computes its pair forces in `SPLIT_PIECES` pieces in
-/// parallel (when the pool has more than one thread) from this many entries
-/// of the active near list on; below, the fork–join costs more than it saves.
-const PAR_NEAR_MIN: usize = 1024;
-
-/// Pieces of the parallel sparse pass (several per thread, so that a thread
-/// that joins late takes what is left rather than half of the work).
-const SPLIT_PIECES: usize = 8;
-
 /// Steps after which the near list is refiltered (and its margin reconsidered).
 const NEAR_MAX_AGE: u32 = 256;
 
@@ -240,17 +231,6 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     /// Whether the sparse pass uses the active near list (off only in the
     /// tests that compare the two).
     active_near_on: bool,
-    /// The active near list split in `SPLIT_PIECES` by pair index, for the
-    /// parallel sparse pass (valid while `split_valid`; rebuilt after each
-    /// filter), and the piece of each entry.
-    split: [NearPiece; SPLIT_PIECES],
-    piece_of: Vec<u8>,
-    split_valid: bool,
-    /// The touching pairs of the pieces of the last parallel pass.
-    touched: [Vec<Touch>; SPLIT_PIECES],
-    /// Parallel sparse passes so far.
-    #[cfg(test)]
-    split_passes: u64,
     n_asleep: usize,
     n_fixed: usize,
     /// The awake set must be recounted from the statuses (external change).
@@ -280,131 +260,6 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     /// this height (m; −∞ while off) the sleep speed is `deep_speed`.
     deep_below: f64,
     deep_speed: f64,
-}
-
-/// One piece of the active near list for the parallel sparse pass: the
-/// entries whose pair index lies in `[first, end)` of the pair list, in the
-/// list's order: their pairs, their pair indices less `first`, and their
-/// positions in the list.
-#[derive(Debug, Default, Clone)]
-struct NearPiece {
-    first: usize,
-    end: usize,
-    pairs: Vec<[u32; 2]>,
-    slots: Vec<u32>,
-    pos: Vec<u32>,
-}
-
-/// A touching pair's force of the two-thread sparse pass: its position in
-/// the active near list, its grains, the force on `i` and `n × F_t` times
-/// `r_i` and times `r_j` (the products of the serial scatter).
-#[derive(Debug, Clone, Copy)]
-struct Touch {
-    pos: u32,
-    pair: [u32; 2],
-    f: DVec3,
-    ci: DVec3,
-    cj: DVec3,
-}
-
-/// Splits the active near list (`pairs`, their indices `slots` into
-/// `all_pairs`) in [`SPLIT_PIECES`] by pair index, at the first pairs of
-/// grains at quantiles of the list's first grains, so that the pieces hold
-/// about as many entries (any cuts give the same forces); each piece keeps
-/// the list's order. `piece_of` gets each entry's piece.
-fn split_near(
-    pairs: &[[u32; 2]],
-    slots: &[u32],
-    all_pairs: &[[u32; 2]],
-    split: &mut [NearPiece; SPLIT_PIECES],
-    piece_of: &mut Vec<u8>,
-) {
-    const SAMPLE: usize = 256;
-    let mut sample = [0u32; SAMPLE];
-    let step = pairs.len().div_ceil(SAMPLE).max(1);
-    let mut m = 0;
-    for pr in pairs.iter().step_by(step).take(SAMPLE) {
-        sample[m] = pr[0];
-        m += 1;
-    }
-    let sample = &mut sample[..m];
-    sample.sort_unstable();
-    let mut cuts = [0usize; SPLIT_PIECES + 1];
-    for (k, c) in cuts.iter_mut().enumerate().skip(1) {
-        *c = if k == SPLIT_PIECES || m == 0 {
-            all_pairs.len()
-        } else {
-            let grain = sample[k * m / SPLIT_PIECES];
-            all_pairs.partition_point(|pr| pr[0] < grain)
-        };
-    }
-    for (k, piece) in split.iter_mut().enumerate() {
-        piece.first = cuts[k];
-        piece.end = cuts[k + 1];
-        piece.pairs.clear();
-        piece.slots.clear();
-        piece.pos.clear();
-    }
-    piece_of.clear();
-    for (n, (pr, &q)) in pairs.iter().zip(slots).enumerate() {
-        let k = cuts[1..].partition_point(|&c| c <= q as usize);
-        let piece = &mut split[k];
-        piece.pairs.push(*pr);
-        piece.slots.push(q - piece.first as u32);
-        piece.pos.push(n as u32);
-        piece_of.push(k as u8);
-    }
-}
-
-/// The touching pairs of one piece of the active near list through the pair
-/// kernel (`consts` and `hist` start at the piece's first pair index), their
-/// forces pushed to `out` in the list's order.
-#[allow(
-    clippy::too_many_arguments,
-    reason = "plain slices of one piece and the output"
-)]
-fn near_piece_forces<L: ContactLaw>(
-    law: &L,
-    kin: &[Kin],
-    half: &NearPiece,
-    consts: &[L::PairConstants],
-    hist: &mut [DVec3],
-    pb: &Periodic,
-    dt: f64,
-    out: &mut Vec<Touch>,
-) {
-    out.clear();
-    for ((prs, slots), pos) in half
-        .pairs
-        .chunks(CHUNK)
-        .zip(half.slots.chunks(CHUNK))
-        .zip(half.pos.chunks(CHUNK))
-    {
-        pair_chunk_near(
-            law,
-            kin,
-            prs,
-            slots,
-            |_| false,
-            consts,
-            hist,
-            pb,
-            dt,
-            |qs, res, m| {
-                let ci = res.c.scale(res.ri);
-                let cj = res.c.scale(res.rj);
-                for (l, &q) in qs.iter().enumerate().take(m) {
-                    out.push(Touch {
-                        pos: pos[q],
-                        pair: prs[q],
-                        f: res.f.lane(l),
-                        ci: ci.lane(l),
-                        cj: cj.lane(l),
-                    });
-                }
-            },
-        );
-    }
 }
 
 /// The contact law's constants of pair `[i, j]` (effective mass and radius).
@@ -716,12 +571,6 @@ impl<L: ContactLaw> Simulation<L> {
             active_fast: Vec::new(),
             active_fast_list: Vec::new(),
             active_near_on: true,
-            split: Default::default(),
-            split_valid: false,
-            touched: Default::default(),
-            piece_of: Vec::new(),
-            #[cfg(test)]
-            split_passes: 0,
             n_asleep: 0,
             n_fixed: 0,
             sets_dirty: true,
@@ -2109,7 +1958,6 @@ impl<L: ContactLaw> Simulation<L> {
                 if !self.active_near_on {
                     self.active_near_idx.clone_from(&self.active_pairs);
                     self.active_near_pairs.clone_from(&self.active_list);
-                    self.split_valid = false;
                 } else if !self.active_near_valid || self.active_near_travel > 0.45 * margin {
                     let fast = &mut self.active_fast;
                     for &i in &self.active_fast_list {
@@ -2138,87 +1986,24 @@ impl<L: ContactLaw> Simulation<L> {
                     );
                     self.active_near_valid = true;
                     self.active_near_travel = 0.0;
-                    self.split_valid = false;
                 }
-                let par = self.active_near_pairs.len() >= PAR_NEAR_MIN
-                    && rayon::current_num_threads() > 1;
-                if !par {
-                    for (prs, slots) in self
-                        .active_near_pairs
-                        .chunks(CHUNK)
-                        .zip(self.active_near_idx.chunks(CHUNK))
-                    {
-                        pair_chunk_near(
-                            law,
-                            kin,
-                            prs,
-                            slots,
-                            |_| false,
-                            pair_const,
-                            hs,
-                            &pb,
-                            dt,
-                            |qs, out, m| scatter(prs, qs, out, m),
-                        );
-                    }
-                } else {
-                    // In parallel: the entries split by pair index (so that
-                    // each piece owns a range of the histories), each piece's
-                    // touching pairs through the same kernel, then their
-                    // forces added in the list's order (each piece's are in
-                    // that order): per grain the same additions in the same
-                    // order as the serial pass.
-                    if !self.split_valid {
-                        split_near(
-                            &self.active_near_pairs,
-                            &self.active_near_idx,
-                            &self.pairs,
-                            &mut self.split,
-                            &mut self.piece_of,
-                        );
-                        self.split_valid = true;
-                    }
-                    #[cfg(test)]
-                    {
-                        self.split_passes += 1;
-                    }
-                    let mut parts: [&mut [DVec3]; SPLIT_PIECES] = Default::default();
-                    let mut rest = &mut hs[..];
-                    for (part, piece) in parts.iter_mut().zip(&self.split) {
-                        let (a, b) = std::mem::take(&mut rest).split_at_mut(piece.end - piece.first);
-                        (*part, rest) = (a, b);
-                    }
-                    parts
-                        .into_par_iter()
-                        .zip(self.split.par_iter())
-                        .zip(self.touched.par_iter_mut())
-                        .with_max_len(1)
-                        .for_each(|((h, piece), out)| {
-                            let consts = &pair_const[piece.first..piece.end];
-                            near_piece_forces(law, kin, piece, consts, h, &pb, dt, out);
-                        });
-                    let mut next = [0usize; SPLIT_PIECES];
-                    for (n, &k) in self.piece_of.iter().enumerate() {
-                        let k = k as usize;
-                        let Some(t) = self.touched[k].get(next[k]) else {
-                            continue;
-                        };
-                        if t.pos as usize != n {
-                            continue;
-                        }
-                        next[k] += 1;
-                        let [i, j] = t.pair.map(|k| k as usize);
-                        if st[i].is_awake() {
-                            let ai = &mut acc[i];
-                            ai[0] += t.f;
-                            ai[1] -= t.ci;
-                        }
-                        if st[j].is_awake() {
-                            let aj = &mut acc[j];
-                            aj[0] -= t.f;
-                            aj[1] -= t.cj;
-                        }
-                    }
+                for (prs, slots) in self
+                    .active_near_pairs
+                    .chunks(CHUNK)
+                    .zip(self.active_near_idx.chunks(CHUNK))
+                {
+                    pair_chunk_near(
+                        law,
+                        kin,
+                        prs,
+                        slots,
+                        |_| false,
+                        pair_const,
+                        hs,
+                        &pb,
+                        dt,
+                        |qs, out, m| scatter(prs, qs, out, m),
+                    );
                 }
             }
             if keep_acc {
@@ -2747,14 +2532,10 @@ mod tests {
     /// vertical pairs touch, most lateral pairs of the Verlet list are apart
     /// and some of them close in and collide during the run.
     fn stack(sleep: bool) -> Simulation {
-        stack_of(10, sleep)
-    }
-
-    /// [`stack`] with `n × n` columns.
-    fn stack_of(n: usize, sleep: bool) -> Simulation {
         let d = 2e-4;
         let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
         let mut p = Particles::new();
+        let n = 10;
         for ix in 0..n {
             for iz in 0..n {
                 let (x, z) = ((ix as f64 + 0.5) * d, (iz as f64 + 0.5) * d);
@@ -2879,45 +2660,6 @@ mod tests {
             travel = sim.active_near_travel;
         }
         (bits(&sim), c)
-    }
-
-    /// State bits, parallel sparse passes and steps with few awake of 1500
-    /// steps of a 40 × 40-column stack with the top grains of its first
-    /// `rows` rows moving, on `threads` threads.
-    fn split_run(threads: usize, rows: usize) -> (Vec<u64>, u64, usize) {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let mut sim = stack_of(40, true);
-            let v = sim.particles_mut().velocity_mut();
-            for (i, v) in v.iter_mut().enumerate() {
-                if i >= 80 * rows {
-                    *v = DVec3::ZERO;
-                }
-            }
-            v[1] = DVec3::new(0.5, 0.0, 0.1);
-            let mut g = Gravity::earth();
-            let mut sparse = 0;
-            for _ in 0..1500 {
-                sim.step(&mut [&mut g]);
-                sparse += usize::from(sim.sparse());
-            }
-            (bits(&sim), sim.split_passes, sparse)
-        })
-    }
-
-    #[test]
-    fn parallel_sparse_pass_gives_the_bits_of_the_serial_one() {
-        let (one, split1, sparse) = split_run(1, 18);
-        assert_eq!(split1, 0, "one thread never splits");
-        assert!(sparse > 1000, "few awake in {sparse} of 1500 steps");
-        for threads in [2, 3] {
-            let (many, split, _) = split_run(threads, 18);
-            assert!(split > 500, "{split} parallel sparse passes");
-            assert_eq!(one, many, "{threads} threads vs one");
-        }
     }
 
     #[test]

@@ -260,46 +260,39 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
     let wall = Instant::now();
     let mut stopped_early = false;
     let mut failure = None;
-    // The loop runs on a thread of rayon's pool, so that the engine's
-    // fork–joins within a step stay on the pool's own deques (a join from
-    // outside the pool injects its job and blocks on a latch every time).
-    let looped = rayon::scope(|_| -> Result<(), OutputError> {
-        for k in 0..steps {
-            if let Some(stop) = &options.stop
-                && stop.load(Ordering::Relaxed)
-            {
-                stopped_early = true;
-                break;
-            }
-            if let Err(e) = sim.step() {
-                failure = Some(e);
-                break;
-            }
-            if let (Some(every), Some(dir)) = (snapshot_every, &options.out_dir)
-                && (k + 1).is_multiple_of(every)
-            {
-                let path = dir
-                    .join("snapshots")
-                    .join(format!("particles_{snapshot_index:05}.vtk"));
-                sim.write_vtk(&path)?;
-                snapshot_index += 1;
-            }
-            if let Some(bar) = &bar
-                && (k + 1).is_multiple_of(1000)
-            {
-                bar.set_position(k + 1);
-                let speed = sim.time() / wall.elapsed().as_secs_f64().max(1e-9);
-                bar.set_message(format!(
-                    "t = {:.3} s, {:.3} sim-s/wall-s, {} awake",
-                    sim.time(),
-                    speed,
-                    sim.awake_count()
-                ));
-            }
+    for k in 0..steps {
+        if let Some(stop) = &options.stop
+            && stop.load(Ordering::Relaxed)
+        {
+            stopped_early = true;
+            break;
         }
-        Ok(())
-    });
-    looped?;
+        if let Err(e) = sim.step() {
+            failure = Some(e);
+            break;
+        }
+        if let (Some(every), Some(dir)) = (snapshot_every, &options.out_dir)
+            && (k + 1).is_multiple_of(every)
+        {
+            let path = dir
+                .join("snapshots")
+                .join(format!("particles_{snapshot_index:05}.vtk"));
+            sim.write_vtk(&path)?;
+            snapshot_index += 1;
+        }
+        if let Some(bar) = &bar
+            && (k + 1).is_multiple_of(1000)
+        {
+            bar.set_position(k + 1);
+            let speed = sim.time() / wall.elapsed().as_secs_f64().max(1e-9);
+            bar.set_message(format!(
+                "t = {:.3} s, {:.3} sim-s/wall-s, {} awake",
+                sim.time(),
+                speed,
+                sim.awake_count()
+            ));
+        }
+    }
     let wall_s = wall.elapsed().as_secs_f64();
     if let Some(bar) = &bar {
         bar.finish_and_clear();
