@@ -2152,12 +2152,58 @@ impl<L: ContactLaw> Simulation<L> {
         let all_awake = self.awake.len() == p.len();
         let kf = &self.kick_factors;
         if self.awake.len() * SPARSE_BELOW < p.len() {
+            // The half-kick and the sleeping bookkeeping of each awake grain
+            // in one pass: per grain the operations of the half-kick below
+            // and of `sleep_bookkeeping` (which reads only the grain's own
+            // state), in the same order.
+            let Particles {
+                position,
+                velocity,
+                angular_velocity,
+                force,
+                torque,
+                radius,
+                mass,
+                inertia,
+                status,
+                ..
+            } = p;
+            let sleep = self.sleep;
+            let (v2, a2) = sleep.map_or((0.0, 0.0), |sc| {
+                (sc.speed * sc.speed, sc.acceleration * sc.acceleration)
+            });
+            let (deep_below, deep2) = (self.deep_below, self.deep_speed * self.deep_speed);
             for &i in &self.awake {
                 let i = i as usize;
                 let [qm, qi] = kf[i];
-                p.velocity[i] += p.force[i] * qm;
-                p.angular_velocity[i] += p.torque[i] * qi;
+                let vi = velocity[i] + force[i] * qm;
+                let wi = angular_velocity[i] + torque[i] * qi;
+                (velocity[i], angular_velocity[i]) = (vi, wi);
+                let Some(sc) = sleep else { continue };
+                let (r, m, ii) = (radius[i], mass[i], inertia[i]);
+                let v2 = if position[i].y < deep_below { deep2 } else { v2 };
+                let quiet = vi.length_squared() < v2
+                    && (wi.length_squared() * r * r < v2
+                        || sc.free_spin.is_some_and(|t| {
+                            torque[i].length_squared() * r * r < t * t * ii * ii
+                        }))
+                    && force[i].length_squared() < a2 * m * m;
+                if quiet {
+                    self.sleep_count[i] += 1;
+                    if self.sleep_count[i] >= sc.steps {
+                        let motion = [
+                            &mut velocity[..],
+                            &mut angular_velocity[..],
+                            &mut force[..],
+                            &mut torque[..],
+                        ];
+                        fall_asleep(i, status, motion, &mut self.kin, &mut self.status_changes);
+                    }
+                } else {
+                    self.sleep_count[i] = 0;
+                }
             }
+            return;
         } else {
             if rayon::current_num_threads() == 1 {
                 let n = p.len();
