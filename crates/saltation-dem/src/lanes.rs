@@ -418,6 +418,18 @@ fn apart_bits(kin: &[Kin], pairs: &[[u32; 2]; LANES], pb: &Periodic, margin: f64
     d.dot(d).simd_ge(rs * rs).to_bitmask()
 }
 
+/// Whether pair `pr` is further apart than `margin` (`|d|² ≥ (r_i + r_j +
+/// margin)²`, the test of [`apart_bits`] for one pair).
+#[inline(always)]
+pub(crate) fn apart_one(kin: &[Kin], pr: &[u32; 2], pb: &Periodic, margin: f64) -> bool {
+    let (a, c) = (&kin[pr[0] as usize], &kin[pr[1] as usize]);
+    let mut d = a.x - c.x;
+    d.x = min_image_scalar(d.x, pb.lx, pb.hx);
+    d.z = min_image_scalar(d.z, pb.lz, pb.hz);
+    let rs = a.r + c.r + margin;
+    d.length_squared() >= rs * rs
+}
+
 /// Calls `f(batch, first, len)` for the batches of [`LANES`] pairs of a list,
 /// in order; a shorter last batch is padded with copies of its last pair.
 #[inline(always)]

@@ -8,8 +8,8 @@ use crate::broad_phase::{BroadPhase, BroadPhaseKind};
 use crate::contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 use crate::forcing::{Forcing, ForcingContext, ParticleView};
 use crate::lanes::{
-    CHUNK, Kin, LANES, PairForce, PairLanes, Periodic, near_filter, near_filter_slots, pair_chunk,
-    pair_chunk_near, pair_one_detail,
+    CHUNK, Kin, LANES, PairForce, PairLanes, Periodic, apart_one, near_filter, near_filter_slots,
+    pair_chunk, pair_chunk_near, pair_one_detail,
 };
 use crate::particles::positive;
 use crate::rolling::{RollConst, RollingResistance};
@@ -228,6 +228,20 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     /// lists them, to clear the marks at the next filter).
     active_fast: Vec<bool>,
     active_fast_list: Vec<u32>,
+    /// Per pair: `epoch << 1 | kept`, the decision of the active filter of
+    /// epoch `active_epoch` (or of a later update of its list, see
+    /// `active_near_reusable`) for the pairs it tested.
+    active_mark: Vec<u32>,
+    active_epoch: u32,
+    /// The decisions of `active_mark` hold for the current pair list and
+    /// `active_near_travel` bounds the travel of every counted awake grain
+    /// since they were taken: after a change of the statuses only, the active
+    /// near list is the active list filtered by them (the pairs not decided
+    /// yet tested then), without a new distance pass.
+    active_near_reusable: bool,
+    /// Active near lists derived from the decisions (status changes only).
+    #[cfg(test)]
+    active_updates: u64,
     /// Whether the sparse pass uses the active near list (off only in the
     /// tests that compare the two).
     active_near_on: bool,
@@ -570,6 +584,11 @@ impl<L: ContactLaw> Simulation<L> {
             active_near_travel: 0.0,
             active_fast: Vec::new(),
             active_fast_list: Vec::new(),
+            active_mark: Vec::new(),
+            active_epoch: 0,
+            active_near_reusable: false,
+            #[cfg(test)]
+            active_updates: 0,
             active_near_on: true,
             n_asleep: 0,
             n_fixed: 0,
@@ -1166,6 +1185,7 @@ impl<L: ContactLaw> Simulation<L> {
         };
         if !sparse {
             self.active_near_valid = false;
+            self.active_near_reusable = false;
         }
         let d2 = if sparse {
             self.near_valid = false;
@@ -1569,6 +1589,7 @@ impl<L: ContactLaw> Simulation<L> {
         self.derive_roll_data();
         self.active_dirty = true;
         self.active_near_valid = false;
+        self.active_near_reusable = false;
     }
 
     /// Wakes sleepers touched by a moving awake particle.
@@ -1955,10 +1976,45 @@ impl<L: ContactLaw> Simulation<L> {
                 // the statuses changed (the flag is cleared then) or when a
                 // counted grain may have moved 0.45 of its margin.
                 let margin = self.active_near_margin;
+                let within = self.active_near_travel <= 0.45 * margin;
                 if !self.active_near_on {
                     self.active_near_idx.clone_from(&self.active_pairs);
                     self.active_near_pairs.clone_from(&self.active_list);
-                } else if !self.active_near_valid || self.active_near_travel > 0.45 * margin {
+                    self.active_near_reusable = false;
+                } else if !self.active_near_valid && self.active_near_reusable && within {
+                    // Only the statuses changed since the decisions: a pair
+                    // dropped then is out of contact with a zero history and
+                    // stays so (no counted grain moved 0.45 margin since, a
+                    // fast one keeps all its pairs, a grain asleep since
+                    // does not move), so the list is the active list filtered
+                    // by them; the pairs new to the active list (of a grain
+                    // woken since) are tested now, against the same bound.
+                    let fast = &self.active_fast;
+                    let (mark, now) = (&mut self.active_mark, self.active_epoch << 1);
+                    self.active_near_idx.clear();
+                    self.active_near_pairs.clear();
+                    for (pr, &q) in self.active_list.iter().zip(&self.active_pairs) {
+                        let m = &mut mark[q as usize];
+                        if *m & !1 != now {
+                            let h = hs[q as usize];
+                            let zero = (h.x.to_bits() | h.y.to_bits() | h.z.to_bits()) == 0;
+                            let keep = !zero
+                                || fast[pr[0] as usize]
+                                || fast[pr[1] as usize]
+                                || !apart_one(kin, pr, &pb, margin);
+                            *m = now | u32::from(keep);
+                        }
+                        if *m & 1 == 1 {
+                            self.active_near_idx.push(q);
+                            self.active_near_pairs.push(*pr);
+                        }
+                    }
+                    self.active_near_valid = true;
+                    #[cfg(test)]
+                    {
+                        self.active_updates += 1;
+                    }
+                } else if !self.active_near_valid || !within {
                     let fast = &mut self.active_fast;
                     for &i in &self.active_fast_list {
                         fast[i as usize] = false;
@@ -1986,6 +2042,21 @@ impl<L: ContactLaw> Simulation<L> {
                     );
                     self.active_near_valid = true;
                     self.active_near_travel = 0.0;
+                    // Note the decisions (epoch `active_epoch`).
+                    self.active_epoch = self.active_epoch.wrapping_add(1) & (u32::MAX >> 1);
+                    if self.active_epoch == 0 || self.active_mark.len() != self.pairs.len() {
+                        self.active_mark.clear();
+                        self.active_mark.resize(self.pairs.len(), 0);
+                        self.active_epoch = 1;
+                    }
+                    let now = self.active_epoch << 1;
+                    for &q in &self.active_pairs {
+                        self.active_mark[q as usize] = now;
+                    }
+                    for &q in &self.active_near_idx {
+                        self.active_mark[q as usize] = now | 1;
+                    }
+                    self.active_near_reusable = true;
                 }
                 for (prs, slots) in self
                     .active_near_pairs
@@ -2181,12 +2252,16 @@ impl<L: ContactLaw> Simulation<L> {
                 (velocity[i], angular_velocity[i]) = (vi, wi);
                 let Some(sc) = sleep else { continue };
                 let (r, m, ii) = (radius[i], mass[i], inertia[i]);
-                let v2 = if position[i].y < deep_below { deep2 } else { v2 };
+                let v2 = if position[i].y < deep_below {
+                    deep2
+                } else {
+                    v2
+                };
                 let quiet = vi.length_squared() < v2
                     && (wi.length_squared() * r * r < v2
-                        || sc.free_spin.is_some_and(|t| {
-                            torque[i].length_squared() * r * r < t * t * ii * ii
-                        }))
+                        || sc
+                            .free_spin
+                            .is_some_and(|t| torque[i].length_squared() * r * r < t * t * ii * ii))
                     && force[i].length_squared() < a2 * m * m;
                 if quiet {
                     self.sleep_count[i] += 1;
@@ -2455,6 +2530,7 @@ impl<L: ContactLaw> Simulation<L> {
             self.note_travel(s2);
             self.plain_ok = false;
             self.active_near_valid = false;
+            self.active_near_reusable = false;
             self.kin_fresh = true;
             self.kin_stale = false;
             self.max_disp2 = self.max_disp2.max(d2);
@@ -2683,13 +2759,14 @@ mod tests {
     }
 
     /// State bits, steps with the active near list in use, its filters, the
-    /// filters with a fast grain, and the steps with few awake (sparse), of
-    /// 3000 steps of [`creeping_stack`] with the active near list on or off.
-    fn active_near_run(on: bool) -> (Vec<u64>, [usize; 4]) {
+    /// filters with a fast grain, the steps with few awake (sparse), and the
+    /// lists derived from the last filter's decisions after status changes,
+    /// of 3000 steps of [`creeping_stack`] with the active near list on or off.
+    fn active_near_run(on: bool) -> (Vec<u64>, [usize; 5]) {
         let mut sim = creeping_stack(3);
         sim.active_near_on = on;
         let mut g = Gravity::earth();
-        let mut c = [0usize; 4];
+        let mut c = [0usize; 5];
         let mut travel = 0.0;
         for _ in 0..3000 {
             sim.step(&mut [&mut g]);
@@ -2705,12 +2782,17 @@ mod tests {
             }
             travel = sim.active_near_travel;
         }
+        c[4] = sim.active_updates as usize;
         (bits(&sim), c)
     }
 
     #[test]
     fn active_near_list_skips_pairs_apart_and_keeps_the_bits_of_the_active_list() {
-        let (near, [in_use, filters, fast, sparse]) = active_near_run(true);
+        let (near, [in_use, filters, fast, sparse, updates]) = active_near_run(true);
+        assert!(
+            updates > 5,
+            "{updates} lists from the decisions after status changes"
+        );
         assert!(sparse > 2500, "few awake in {sparse} of 3000 steps");
         assert!(in_use > 2000, "active near list in use in {in_use} steps");
         assert!(filters > 5, "{filters} filters");
