@@ -270,6 +270,11 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pair_roll: Vec<DVec3>,
     new_roll_history: Vec<DVec3>,
     wake_list: Vec<u32>,
+    /// While `wakers_valid` (set by the drift of the awake list, cleared by
+    /// any later change of statuses, velocities or sleeping settings): the
+    /// awake grains faster than the wake speed, ascending.
+    wakers: Vec<u32>,
+    wakers_valid: bool,
     /// Deep sleeping ([`set_deep_sleep`](Simulation::set_deep_sleep)): below
     /// this height (m; −∞ while off) the sleep speed is `deep_speed`.
     deep_below: f64,
@@ -608,6 +613,8 @@ impl<L: ContactLaw> Simulation<L> {
             pair_roll: Vec::new(),
             new_roll_history: Vec::new(),
             wake_list: Vec::new(),
+            wakers: Vec::new(),
+            wakers_valid: false,
             deep_below: f64::NEG_INFINITY,
             deep_speed: 0.0,
         })
@@ -729,6 +736,7 @@ impl<L: ContactLaw> Simulation<L> {
         self.sleep_count.iter_mut().for_each(|c| *c = 0);
         self.sleep = sleep;
         self.sets_dirty = true;
+        self.wakers_valid = false;
     }
     /// Begins a new run from this engine's state: a restart, not a
     /// continuation (for that, save and load a checkpoint). The clock goes back
@@ -1043,6 +1051,9 @@ impl<L: ContactLaw> Simulation<L> {
         if !(self.sets_dirty || self.active_dirty || !self.status_changes.is_empty()) {
             return;
         }
+        if self.sets_dirty || !self.status_changes.is_empty() {
+            self.wakers_valid = false;
+        }
         self.sync_particle_count();
         let n = self.particles.len();
         if self.sets_dirty {
@@ -1199,6 +1210,8 @@ impl<L: ContactLaw> Simulation<L> {
             let fast = &self.active_fast;
             let allowed = &self.allowed;
             let track = self.plain_ok && allowed.len() == p.position.len();
+            let w2 = self.sleep.map(|sc| sc.wake_speed * sc.wake_speed);
+            self.wakers.clear();
             let mut maxima = RunningMaxima::default();
             for &i in &self.awake {
                 let i = i as usize;
@@ -1227,7 +1240,11 @@ impl<L: ContactLaw> Simulation<L> {
                 if track && !allowed[i] {
                     maxima.note_plain(i, dd);
                 }
+                if w2.is_some_and(|w2| ss > w2) {
+                    self.wakers.push(i as u32);
+                }
             }
+            self.wakers_valid = w2.is_some();
             let (d2, s2) = maxima.finish();
             if track {
                 self.plain_disp2 = self.plain_disp2.max(maxima.plain());
@@ -1239,6 +1256,7 @@ impl<L: ContactLaw> Simulation<L> {
             d2
         } else if rayon::current_num_threads() == 1 {
             self.plain_ok = false;
+            self.wakers_valid = false;
             // One thread, many awake: a plain zipped loop (same arithmetic per
             // particle) that also packs the pair kernel's kinematics. The
             // records of the others stay current (they do not move), once packed.
@@ -1291,6 +1309,7 @@ impl<L: ContactLaw> Simulation<L> {
         } else {
             self.near_valid = false;
             self.plain_ok = false;
+            self.wakers_valid = false;
             let all_awake = self.awake.len() == p.position.len();
             if self.kin.len() != p.position.len() {
                 self.kin.resize(p.position.len(), Kin::default());
@@ -1606,10 +1625,11 @@ impl<L: ContactLaw> Simulation<L> {
         self.wake_list.clear();
         // Only awake particles faster than the wake speed can wake anyone:
         // visit their pair lists (most awake grains are slow, so this is far
-        // less than all active pairs).
-        for &m in &self.awake {
+        // less than all active pairs); the drift of the awake list noted them.
+        let (wakers, valid) = (&self.wakers, self.wakers_valid);
+        for &m in if valid { wakers } else { &self.awake } {
             let m = m as usize;
-            if p.velocity[m].length_squared() <= w2 {
+            if !valid && p.velocity[m].length_squared() <= w2 {
                 continue;
             }
             let (a, b) = (self.csr_offset[m] as usize, self.csr_offset[m + 1] as usize);
@@ -2216,6 +2236,7 @@ impl<L: ContactLaw> Simulation<L> {
 
     /// Second half-kick of the awake particles, then the sleeping bookkeeping.
     pub fn kick(&mut self) {
+        self.wakers_valid = false;
         self.refresh_sets();
         // half_kick with its factors precomputed (the same products).
         self.ensure_kick_factors();
@@ -2480,6 +2501,7 @@ impl<L: ContactLaw> Simulation<L> {
     /// next step's [`drift`](Self::drift) follows in the same pass, and force
     /// and torque are not stored (the next contact pass overwrites them).
     fn finish_fused(&mut self, g: Option<DVec3>, drift_next: bool) {
+        self.wakers_valid = false;
         self.ensure_kick_factors();
         let p = &mut self.particles;
         let n = p.len();
@@ -2529,6 +2551,7 @@ impl<L: ContactLaw> Simulation<L> {
             let (d2, s2) = maxima.finish();
             self.note_travel(s2);
             self.plain_ok = false;
+            self.wakers_valid = false;
             self.active_near_valid = false;
             self.active_near_reusable = false;
             self.kin_fresh = true;
