@@ -1491,7 +1491,6 @@ impl<L: ContactLaw> Simulation<L> {
         // new pair are derived as in `derive_pair_data`, the same function
         // of the same masses and radii).
         self.new_history.clear();
-        self.new_history.resize(self.new_pairs.len(), DVec3::ZERO);
         let carry = self.pairs_at_ref && self.pair_const.len() == self.pairs.len();
         self.new_const.clear();
         let roll = self.rolling.is_some() && self.roll_history.len() == self.pairs.len();
@@ -1500,14 +1499,18 @@ impl<L: ContactLaw> Simulation<L> {
             self.new_roll_history
                 .resize(self.new_pairs.len(), DVec3::ZERO);
         }
+        // Pairs compared as `i << 32 | j` (the order of `[i, j]`).
+        let key = |pr: &[u32; 2]| (u64::from(pr[0]) << 32) | u64::from(pr[1]);
         let mut k = 0;
         for (q, pr) in self.new_pairs.iter().enumerate() {
-            while k < self.pairs.len() && self.pairs[k] < *pr {
+            let kp = key(pr);
+            while k < self.pairs.len() && key(&self.pairs[k]) < kp {
                 k += 1;
             }
-            let old = k < self.pairs.len() && self.pairs[k] == *pr;
+            let old = k < self.pairs.len() && key(&self.pairs[k]) == kp;
+            self.new_history
+                .push(if old { self.history[k] } else { DVec3::ZERO });
             if old {
-                self.new_history[q] = self.history[k];
                 if roll {
                     self.new_roll_history[q] = self.roll_history[k];
                 }
