@@ -1510,10 +1510,8 @@ impl<L: ContactLaw> Simulation<L> {
             let old = k < self.pairs.len() && key(&self.pairs[k]) == kp;
             self.new_history
                 .push(if old { self.history[k] } else { DVec3::ZERO });
-            if old {
-                if roll {
-                    self.new_roll_history[q] = self.roll_history[k];
-                }
+            if old && roll {
+                self.new_roll_history[q] = self.roll_history[k];
             }
             if carry {
                 self.new_const.push(if old {
