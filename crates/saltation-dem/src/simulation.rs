@@ -8,8 +8,8 @@ use crate::broad_phase::{BroadPhase, BroadPhaseKind};
 use crate::contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 use crate::forcing::{Forcing, ForcingContext, ParticleView};
 use crate::lanes::{
-    CHUNK, Kin, LANES, PairForce, PairLanes, Periodic, near_filter, near_filter_slots, pair_chunk,
-    pair_chunk_near, pair_one_detail,
+    CHUNK, Kin, LANES, PairForce, PairLanes, Periodic, apart_one, near_filter, near_filter_slots,
+    pair_chunk, pair_chunk_near, pair_one_detail,
 };
 use crate::particles::positive;
 use crate::rolling::{RollConst, RollingResistance};
@@ -188,6 +188,13 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     /// allowed to move farther than `skin / 2` before the next build, as
     /// `(index, allowance²)` ascending; derived from `x_ref` and `pairs`.
     allow: Vec<(u32, f64)>,
+    /// Per grain: listed in `allow`.
+    allowed: Vec<bool>,
+    /// While `plain_ok` (every drift since the last build walked the awake
+    /// list): the largest squared displacement from `x_ref` of a grain not
+    /// in `allow` at any drift since the build.
+    plain_disp2: f64,
+    plain_ok: bool,
     /// Whether builds give isolated grains their gap-based allowance.
     allowance_on: bool,
     /// Whether `pairs` is the broad phase's list at `x_ref` (same radii and
@@ -221,6 +228,20 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     /// lists them, to clear the marks at the next filter).
     active_fast: Vec<bool>,
     active_fast_list: Vec<u32>,
+    /// Per pair: `epoch << 1 | kept`, the decision of the active filter of
+    /// epoch `active_epoch` (or of a later update of its list, see
+    /// `active_near_reusable`) for the pairs it tested.
+    active_mark: Vec<u32>,
+    active_epoch: u32,
+    /// The decisions of `active_mark` hold for the current pair list and
+    /// `active_near_travel` bounds the travel of every counted awake grain
+    /// since they were taken: after a change of the statuses only, the active
+    /// near list is the active list filtered by them (the pairs not decided
+    /// yet tested then), without a new distance pass.
+    active_near_reusable: bool,
+    /// Active near lists derived from the decisions (status changes only).
+    #[cfg(test)]
+    active_updates: u64,
     /// Whether the sparse pass uses the active near list (off only in the
     /// tests that compare the two).
     active_near_on: bool,
@@ -237,6 +258,7 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pub(crate) rebuilds: u64,
     new_pairs: Vec<[u32; 2]>,
     new_history: Vec<DVec3>,
+    new_const: Vec<L::PairConstants>,
     /// Rolling resistance (off when `None`) and its per-contact state.
     pub(crate) rolling: Option<RollingResistance>,
     /// Rolling springs, one per pair (empty while rolling resistance is off).
@@ -248,10 +270,23 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     pair_roll: Vec<DVec3>,
     new_roll_history: Vec<DVec3>,
     wake_list: Vec<u32>,
+    /// While `wakers_valid` (set by the drift of the awake list, cleared by
+    /// any later change of statuses, velocities or sleeping settings): the
+    /// awake grains faster than the wake speed, ascending.
+    wakers: Vec<u32>,
+    wakers_valid: bool,
     /// Deep sleeping ([`set_deep_sleep`](Simulation::set_deep_sleep)): below
     /// this height (m; −∞ while off) the sleep speed is `deep_speed`.
     deep_below: f64,
     deep_speed: f64,
+}
+
+/// The contact law's constants of pair `[i, j]` (effective mass and radius).
+#[inline(always)]
+fn pair_constants<L: ContactLaw>(law: &L, p: &Particles, pr: &[u32; 2]) -> L::PairConstants {
+    let (m, r) = (&p.mass, &p.radius);
+    let (i, j) = (pr[0] as usize, pr[1] as usize);
+    law.pair_constants(m[i] * m[j] / (m[i] + m[j]), r[i] * r[j] / (r[i] + r[j]))
 }
 
 #[inline(always)]
@@ -362,6 +397,7 @@ fn sleep_parts(p: &mut Particles) -> (&mut [Status], [&mut [DVec3]; 4]) {
 struct RunningMaxima {
     disp2: [f64; 4],
     speed2: [f64; 4],
+    plain2: [f64; 4],
 }
 
 impl RunningMaxima {
@@ -375,6 +411,21 @@ impl RunningMaxima {
         if speed2 > *slot {
             *slot = speed2;
         }
+    }
+
+    /// Also notes a squared displacement for the third maximum.
+    #[inline(always)]
+    fn note_plain(&mut self, i: usize, disp2: f64) {
+        let slot = &mut self.plain2[i & 3];
+        if disp2 > *slot {
+            *slot = disp2;
+        }
+    }
+
+    /// The third maximum.
+    fn plain(&self) -> f64 {
+        let a = self.plain2;
+        a[0].max(a[1]).max(a[2].max(a[3]))
     }
 
     /// (largest squared displacement, largest squared speed).
@@ -521,6 +572,9 @@ impl<L: ContactLaw> Simulation<L> {
             max_disp2: 0.0,
             need_rebuild: true,
             allow: Vec::new(),
+            allowed: Vec::new(),
+            plain_disp2: 0.0,
+            plain_ok: false,
             allowance_on: true,
             pairs_at_ref: false,
             moved: Vec::new(),
@@ -535,6 +589,11 @@ impl<L: ContactLaw> Simulation<L> {
             active_near_travel: 0.0,
             active_fast: Vec::new(),
             active_fast_list: Vec::new(),
+            active_mark: Vec::new(),
+            active_epoch: 0,
+            active_near_reusable: false,
+            #[cfg(test)]
+            active_updates: 0,
             active_near_on: true,
             n_asleep: 0,
             n_fixed: 0,
@@ -545,6 +604,7 @@ impl<L: ContactLaw> Simulation<L> {
             rebuilds: 0,
             new_pairs: Vec::new(),
             new_history: Vec::new(),
+            new_const: Vec::new(),
             rolling: None,
             roll_history: Vec::new(),
             wall_roll_history: Vec::new(),
@@ -553,6 +613,8 @@ impl<L: ContactLaw> Simulation<L> {
             pair_roll: Vec::new(),
             new_roll_history: Vec::new(),
             wake_list: Vec::new(),
+            wakers: Vec::new(),
+            wakers_valid: false,
             deep_below: f64::NEG_INFINITY,
             deep_speed: 0.0,
         })
@@ -674,6 +736,7 @@ impl<L: ContactLaw> Simulation<L> {
         self.sleep_count.iter_mut().for_each(|c| *c = 0);
         self.sleep = sleep;
         self.sets_dirty = true;
+        self.wakers_valid = false;
     }
     /// Begins a new run from this engine's state: a restart, not a
     /// continuation (for that, save and load a checkpoint). The clock goes back
@@ -988,6 +1051,9 @@ impl<L: ContactLaw> Simulation<L> {
         if !(self.sets_dirty || self.active_dirty || !self.status_changes.is_empty()) {
             return;
         }
+        if self.sets_dirty || !self.status_changes.is_empty() {
+            self.wakers_valid = false;
+        }
         self.sync_particle_count();
         let n = self.particles.len();
         if self.sets_dirty {
@@ -1130,6 +1196,7 @@ impl<L: ContactLaw> Simulation<L> {
         };
         if !sparse {
             self.active_near_valid = false;
+            self.active_near_reusable = false;
         }
         let d2 = if sparse {
             self.near_valid = false;
@@ -1141,6 +1208,10 @@ impl<L: ContactLaw> Simulation<L> {
             let pack = self.kin.len() == p.position.len() && !self.kin_stale;
             let mut scratch = Kin::default();
             let fast = &self.active_fast;
+            let allowed = &self.allowed;
+            let track = self.plain_ok && allowed.len() == p.position.len();
+            let w2 = self.sleep.map(|sc| sc.wake_speed * sc.wake_speed);
+            self.wakers.clear();
             let mut maxima = RunningMaxima::default();
             for &i in &self.awake {
                 let i = i as usize;
@@ -1166,12 +1237,26 @@ impl<L: ContactLaw> Simulation<L> {
                 );
                 let counted = !fast.get(i).is_some_and(|f| *f);
                 maxima.note(i, dd, if counted { ss } else { 0.0 });
+                if track && !allowed[i] {
+                    maxima.note_plain(i, dd);
+                }
+                if w2.is_some_and(|w2| ss > w2) {
+                    self.wakers.push(i as u32);
+                }
             }
+            self.wakers_valid = w2.is_some();
             let (d2, s2) = maxima.finish();
+            if track {
+                self.plain_disp2 = self.plain_disp2.max(maxima.plain());
+            } else {
+                self.plain_ok = false;
+            }
             self.active_near_travel += s2.sqrt() * dt;
             self.kin_fresh = pack;
             d2
         } else if rayon::current_num_threads() == 1 {
+            self.plain_ok = false;
+            self.wakers_valid = false;
             // One thread, many awake: a plain zipped loop (same arithmetic per
             // particle) that also packs the pair kernel's kinematics. The
             // records of the others stay current (they do not move), once packed.
@@ -1223,6 +1308,8 @@ impl<L: ContactLaw> Simulation<L> {
             d2
         } else {
             self.near_valid = false;
+            self.plain_ok = false;
+            self.wakers_valid = false;
             let all_awake = self.awake.len() == p.position.len();
             if self.kin.len() != p.position.len() {
                 self.kin.resize(p.position.len(), Kin::default());
@@ -1301,6 +1388,20 @@ impl<L: ContactLaw> Simulation<L> {
     fn over_allowance(&self) -> bool {
         let h = 0.5 * self.skin;
         let p = &self.particles;
+        if self.plain_ok && self.x_ref.len() == p.len() {
+            // Every drift since the build noted the grains without an
+            // allowance (a grain moves only in a drift, and a grain past
+            // `skin / 2` triggers the build at the check after its drift):
+            // the same answer as the scan below, from the tracked maximum
+            // and the grains with an allowance.
+            return self.plain_disp2 > h * h
+                || self.allow.iter().any(|&(i, a2)| {
+                    self.sim_box
+                        .minimum_image(p.position[i as usize] - self.x_ref[i as usize])
+                        .length_squared()
+                        > a2
+                });
+        }
         let lists: [&[u32]; 2] = [&self.awake, &self.status_changes];
         let grains = (self.sparse() && !self.sets_dirty && self.x_ref.len() == p.len())
             .then_some(&lists[..]);
@@ -1343,6 +1444,11 @@ impl<L: ContactLaw> Simulation<L> {
         } else {
             self.allow.clear();
         }
+        self.allowed.clear();
+        self.allowed.resize(n, false);
+        for &(i, _) in &self.allow {
+            self.allowed[i as usize] = true;
+        }
     }
 
     fn rebuild(&mut self) {
@@ -1379,39 +1485,61 @@ impl<L: ContactLaw> Simulation<L> {
                 &mut self.new_pairs,
             );
         }
-        // Carry the tangential histories over (both lists are sorted).
+        // Carry the tangential histories over (both lists are sorted), and
+        // the per-pair constants while the masses and radii are those they
+        // were derived from (a build of the engine's own; the constants of a
+        // new pair are derived as in `derive_pair_data`, the same function
+        // of the same masses and radii).
         self.new_history.clear();
-        self.new_history.resize(self.new_pairs.len(), DVec3::ZERO);
+        let carry = self.pairs_at_ref && self.pair_const.len() == self.pairs.len();
+        self.new_const.clear();
         let roll = self.rolling.is_some() && self.roll_history.len() == self.pairs.len();
         self.new_roll_history.clear();
         if roll {
             self.new_roll_history
                 .resize(self.new_pairs.len(), DVec3::ZERO);
         }
+        // Pairs compared as `i << 32 | j` (the order of `[i, j]`).
+        let key = |pr: &[u32; 2]| (u64::from(pr[0]) << 32) | u64::from(pr[1]);
         let mut k = 0;
         for (q, pr) in self.new_pairs.iter().enumerate() {
-            while k < self.pairs.len() && self.pairs[k] < *pr {
+            let kp = key(pr);
+            while k < self.pairs.len() && key(&self.pairs[k]) < kp {
                 k += 1;
             }
-            if k < self.pairs.len() && self.pairs[k] == *pr {
-                self.new_history[q] = self.history[k];
-                if roll {
-                    self.new_roll_history[q] = self.roll_history[k];
-                }
+            let old = k < self.pairs.len() && key(&self.pairs[k]) == kp;
+            self.new_history
+                .push(if old { self.history[k] } else { DVec3::ZERO });
+            if old && roll {
+                self.new_roll_history[q] = self.roll_history[k];
+            }
+            if carry {
+                self.new_const.push(if old {
+                    self.pair_const[k]
+                } else {
+                    pair_constants(&self.law, &self.particles, pr)
+                });
             }
         }
         std::mem::swap(&mut self.pairs, &mut self.new_pairs);
         std::mem::swap(&mut self.history, &mut self.new_history);
+        if carry {
+            std::mem::swap(&mut self.pair_const, &mut self.new_const);
+        } else {
+            self.derive_pair_constants();
+        }
         if roll {
             std::mem::swap(&mut self.roll_history, &mut self.new_roll_history);
         } else {
             self.roll_history.clear();
         }
-        self.derive_pair_data();
+        self.derive_pair_lists();
         self.x_ref.clear();
         self.x_ref.extend_from_slice(&self.particles.position);
         self.mark_wall_candidates();
         self.max_disp2 = 0.0;
+        self.plain_disp2 = 0.0;
+        self.plain_ok = true;
         self.need_rebuild = false;
         self.near_valid = false;
         self.pairs_at_ref = true;
@@ -1438,16 +1566,21 @@ impl<L: ContactLaw> Simulation<L> {
 
     /// Per-pair constants and per-particle pair lists of the current pair list.
     pub(crate) fn derive_pair_data(&mut self) {
-        self.pair_force.clear();
-        self.pair_force
-            .resize(self.pairs.len(), PairForce::default());
+        self.derive_pair_constants();
+        self.derive_pair_lists();
+    }
+
+    /// Per-pair constants of the current pair list.
+    fn derive_pair_constants(&mut self) {
         self.pair_const.clear();
-        let (m, r) = (&self.particles.mass, &self.particles.radius);
-        self.pair_const.extend(self.pairs.iter().map(|[i, j]| {
-            let (i, j) = (*i as usize, *j as usize);
-            self.law
-                .pair_constants(m[i] * m[j] / (m[i] + m[j]), r[i] * r[j] / (r[i] + r[j]))
-        }));
+        let (law, p) = (&self.law, &self.particles);
+        self.pair_const
+            .extend(self.pairs.iter().map(|pr| pair_constants(law, p, pr)));
+    }
+
+    /// Per-particle pair lists (and the derived per-pair data other than
+    /// the constants) of the current pair list.
+    fn derive_pair_lists(&mut self) {
         // Per-particle pair lists in pair order.
         let n = self.particles.len();
         self.csr_offset.clear();
@@ -1476,6 +1609,7 @@ impl<L: ContactLaw> Simulation<L> {
         self.derive_roll_data();
         self.active_dirty = true;
         self.active_near_valid = false;
+        self.active_near_reusable = false;
     }
 
     /// Wakes sleepers touched by a moving awake particle.
@@ -1492,10 +1626,11 @@ impl<L: ContactLaw> Simulation<L> {
         self.wake_list.clear();
         // Only awake particles faster than the wake speed can wake anyone:
         // visit their pair lists (most awake grains are slow, so this is far
-        // less than all active pairs).
-        for &m in &self.awake {
+        // less than all active pairs); the drift of the awake list noted them.
+        let (wakers, valid) = (&self.wakers, self.wakers_valid);
+        for &m in if valid { wakers } else { &self.awake } {
             let m = m as usize;
-            if p.velocity[m].length_squared() <= w2 {
+            if !valid && p.velocity[m].length_squared() <= w2 {
                 continue;
             }
             let (a, b) = (self.csr_offset[m] as usize, self.csr_offset[m + 1] as usize);
@@ -1635,6 +1770,9 @@ impl<L: ContactLaw> Simulation<L> {
             // a per-particle gather in pair order; the same for any thread count.
             let roll_const = &self.roll_const;
             let wall_roll_const = &self.wall_roll_const;
+            // Every entry read below (the pairs of awake grains) is written first.
+            self.pair_force
+                .resize(self.pairs.len(), PairForce::default());
             (
                 self.pairs.par_iter(),
                 pair_const.par_iter(),
@@ -1859,10 +1997,45 @@ impl<L: ContactLaw> Simulation<L> {
                 // the statuses changed (the flag is cleared then) or when a
                 // counted grain may have moved 0.45 of its margin.
                 let margin = self.active_near_margin;
+                let within = self.active_near_travel <= 0.45 * margin;
                 if !self.active_near_on {
                     self.active_near_idx.clone_from(&self.active_pairs);
                     self.active_near_pairs.clone_from(&self.active_list);
-                } else if !self.active_near_valid || self.active_near_travel > 0.45 * margin {
+                    self.active_near_reusable = false;
+                } else if !self.active_near_valid && self.active_near_reusable && within {
+                    // Only the statuses changed since the decisions: a pair
+                    // dropped then is out of contact with a zero history and
+                    // stays so (no counted grain moved 0.45 margin since, a
+                    // fast one keeps all its pairs, a grain asleep since
+                    // does not move), so the list is the active list filtered
+                    // by them; the pairs new to the active list (of a grain
+                    // woken since) are tested now, against the same bound.
+                    let fast = &self.active_fast;
+                    let (mark, now) = (&mut self.active_mark, self.active_epoch << 1);
+                    self.active_near_idx.clear();
+                    self.active_near_pairs.clear();
+                    for (pr, &q) in self.active_list.iter().zip(&self.active_pairs) {
+                        let m = &mut mark[q as usize];
+                        if *m & !1 != now {
+                            let h = hs[q as usize];
+                            let zero = (h.x.to_bits() | h.y.to_bits() | h.z.to_bits()) == 0;
+                            let keep = !zero
+                                || fast[pr[0] as usize]
+                                || fast[pr[1] as usize]
+                                || !apart_one(kin, pr, &pb, margin);
+                            *m = now | u32::from(keep);
+                        }
+                        if *m & 1 == 1 {
+                            self.active_near_idx.push(q);
+                            self.active_near_pairs.push(*pr);
+                        }
+                    }
+                    self.active_near_valid = true;
+                    #[cfg(test)]
+                    {
+                        self.active_updates += 1;
+                    }
+                } else if !self.active_near_valid || !within {
                     let fast = &mut self.active_fast;
                     for &i in &self.active_fast_list {
                         fast[i as usize] = false;
@@ -1890,6 +2063,21 @@ impl<L: ContactLaw> Simulation<L> {
                     );
                     self.active_near_valid = true;
                     self.active_near_travel = 0.0;
+                    // Note the decisions (epoch `active_epoch`).
+                    self.active_epoch = self.active_epoch.wrapping_add(1) & (u32::MAX >> 1);
+                    if self.active_epoch == 0 || self.active_mark.len() != self.pairs.len() {
+                        self.active_mark.clear();
+                        self.active_mark.resize(self.pairs.len(), 0);
+                        self.active_epoch = 1;
+                    }
+                    let now = self.active_epoch << 1;
+                    for &q in &self.active_pairs {
+                        self.active_mark[q as usize] = now;
+                    }
+                    for &q in &self.active_near_idx {
+                        self.active_mark[q as usize] = now | 1;
+                    }
+                    self.active_near_reusable = true;
                 }
                 for (prs, slots) in self
                     .active_near_pairs
@@ -1935,6 +2123,9 @@ impl<L: ContactLaw> Simulation<L> {
         let inactive = |pr: &[u32; 2]| {
             !(all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake())
         };
+        // Every chunk is cleared before it is written.
+        self.pair_force
+            .resize(self.pairs.len(), PairForce::default());
         (
             self.pairs.par_chunks(CHUNK),
             pair_const.par_chunks(CHUNK),
@@ -2046,6 +2237,7 @@ impl<L: ContactLaw> Simulation<L> {
 
     /// Second half-kick of the awake particles, then the sleeping bookkeeping.
     pub fn kick(&mut self) {
+        self.wakers_valid = false;
         self.refresh_sets();
         // half_kick with its factors precomputed (the same products).
         self.ensure_kick_factors();
@@ -2053,12 +2245,62 @@ impl<L: ContactLaw> Simulation<L> {
         let all_awake = self.awake.len() == p.len();
         let kf = &self.kick_factors;
         if self.awake.len() * SPARSE_BELOW < p.len() {
+            // The half-kick and the sleeping bookkeeping of each awake grain
+            // in one pass: per grain the operations of the half-kick below
+            // and of `sleep_bookkeeping` (which reads only the grain's own
+            // state), in the same order.
+            let Particles {
+                position,
+                velocity,
+                angular_velocity,
+                force,
+                torque,
+                radius,
+                mass,
+                inertia,
+                status,
+                ..
+            } = p;
+            let sleep = self.sleep;
+            let (v2, a2) = sleep.map_or((0.0, 0.0), |sc| {
+                (sc.speed * sc.speed, sc.acceleration * sc.acceleration)
+            });
+            let (deep_below, deep2) = (self.deep_below, self.deep_speed * self.deep_speed);
             for &i in &self.awake {
                 let i = i as usize;
                 let [qm, qi] = kf[i];
-                p.velocity[i] += p.force[i] * qm;
-                p.angular_velocity[i] += p.torque[i] * qi;
+                let vi = velocity[i] + force[i] * qm;
+                let wi = angular_velocity[i] + torque[i] * qi;
+                (velocity[i], angular_velocity[i]) = (vi, wi);
+                let Some(sc) = sleep else { continue };
+                let (r, m, ii) = (radius[i], mass[i], inertia[i]);
+                let v2 = if position[i].y < deep_below {
+                    deep2
+                } else {
+                    v2
+                };
+                let quiet = vi.length_squared() < v2
+                    && (wi.length_squared() * r * r < v2
+                        || sc
+                            .free_spin
+                            .is_some_and(|t| torque[i].length_squared() * r * r < t * t * ii * ii))
+                    && force[i].length_squared() < a2 * m * m;
+                if quiet {
+                    self.sleep_count[i] += 1;
+                    if self.sleep_count[i] >= sc.steps {
+                        let motion = [
+                            &mut velocity[..],
+                            &mut angular_velocity[..],
+                            &mut force[..],
+                            &mut torque[..],
+                        ];
+                        fall_asleep(i, status, motion, &mut self.kin, &mut self.status_changes);
+                    }
+                } else {
+                    self.sleep_count[i] = 0;
+                }
             }
+            return;
         } else {
             if rayon::current_num_threads() == 1 {
                 let n = p.len();
@@ -2260,6 +2502,7 @@ impl<L: ContactLaw> Simulation<L> {
     /// next step's [`drift`](Self::drift) follows in the same pass, and force
     /// and torque are not stored (the next contact pass overwrites them).
     fn finish_fused(&mut self, g: Option<DVec3>, drift_next: bool) {
+        self.wakers_valid = false;
         self.ensure_kick_factors();
         let p = &mut self.particles;
         let n = p.len();
@@ -2308,7 +2551,10 @@ impl<L: ContactLaw> Simulation<L> {
             }
             let (d2, s2) = maxima.finish();
             self.note_travel(s2);
+            self.plain_ok = false;
+            self.wakers_valid = false;
             self.active_near_valid = false;
+            self.active_near_reusable = false;
             self.kin_fresh = true;
             self.kin_stale = false;
             self.max_disp2 = self.max_disp2.max(d2);
@@ -2537,13 +2783,14 @@ mod tests {
     }
 
     /// State bits, steps with the active near list in use, its filters, the
-    /// filters with a fast grain, and the steps with few awake (sparse), of
-    /// 3000 steps of [`creeping_stack`] with the active near list on or off.
-    fn active_near_run(on: bool) -> (Vec<u64>, [usize; 4]) {
+    /// filters with a fast grain, the steps with few awake (sparse), and the
+    /// lists derived from the last filter's decisions after status changes,
+    /// of 3000 steps of [`creeping_stack`] with the active near list on or off.
+    fn active_near_run(on: bool) -> (Vec<u64>, [usize; 5]) {
         let mut sim = creeping_stack(3);
         sim.active_near_on = on;
         let mut g = Gravity::earth();
-        let mut c = [0usize; 4];
+        let mut c = [0usize; 5];
         let mut travel = 0.0;
         for _ in 0..3000 {
             sim.step(&mut [&mut g]);
@@ -2559,12 +2806,17 @@ mod tests {
             }
             travel = sim.active_near_travel;
         }
+        c[4] = sim.active_updates as usize;
         (bits(&sim), c)
     }
 
     #[test]
     fn active_near_list_skips_pairs_apart_and_keeps_the_bits_of_the_active_list() {
-        let (near, [in_use, filters, fast, sparse]) = active_near_run(true);
+        let (near, [in_use, filters, fast, sparse, updates]) = active_near_run(true);
+        assert!(
+            updates > 5,
+            "{updates} lists from the decisions after status changes"
+        );
         assert!(sparse > 2500, "few awake in {sparse} of 3000 steps");
         assert!(in_use > 2000, "active near list in use in {in_use} steps");
         assert!(filters > 5, "{filters} filters");
