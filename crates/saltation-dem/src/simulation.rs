@@ -1485,13 +1485,52 @@ impl<L: ContactLaw> Simulation<L> {
                 &mut self.new_pairs,
             );
         }
+        let carry = self.pairs_at_ref && self.pair_const.len() == self.pairs.len();
+        // The same list as before (most builds while a grain flies over a
+        // still bed): the histories, constants, rolling histories and
+        // per-particle lists the carry below and `derive_pair_lists` would
+        // derive are those already there (the same values of the same
+        // pairs, the same particles), so only the flags they set are set.
+        let same = carry
+            && self.history.len() == self.pairs.len()
+            && self.csr_offset.len() == p.len() + 1
+            && (self.rolling.is_none() || self.roll_history.len() == self.pairs.len())
+            && self.new_pairs == self.pairs;
+        if same {
+            if self.rolling.is_none() {
+                self.roll_history.clear();
+            }
+            self.wake_list.clear();
+            self.derive_roll_data();
+            self.active_dirty = true;
+            self.active_near_valid = false;
+            self.active_near_reusable = false;
+        } else {
+            self.carry_pair_data(carry);
+        }
+        self.x_ref.clear();
+        self.x_ref.extend_from_slice(&self.particles.position);
+        self.mark_wall_candidates();
+        self.max_disp2 = 0.0;
+        self.plain_disp2 = 0.0;
+        self.plain_ok = true;
+        self.need_rebuild = false;
+        self.near_valid = false;
+        self.pairs_at_ref = true;
+        self.derive_allowances();
+        self.rebuilds += 1;
+    }
+
+    /// After a build into `new_pairs`: the new list with its histories and
+    /// (with `carry`) constants carried over from the old one, and the
+    /// per-particle lists.
+    fn carry_pair_data(&mut self, carry: bool) {
         // Carry the tangential histories over (both lists are sorted), and
         // the per-pair constants while the masses and radii are those they
         // were derived from (a build of the engine's own; the constants of a
         // new pair are derived as in `derive_pair_data`, the same function
         // of the same masses and radii).
         self.new_history.clear();
-        let carry = self.pairs_at_ref && self.pair_const.len() == self.pairs.len();
         self.new_const.clear();
         let roll = self.rolling.is_some() && self.roll_history.len() == self.pairs.len();
         self.new_roll_history.clear();
@@ -1534,17 +1573,6 @@ impl<L: ContactLaw> Simulation<L> {
             self.roll_history.clear();
         }
         self.derive_pair_lists();
-        self.x_ref.clear();
-        self.x_ref.extend_from_slice(&self.particles.position);
-        self.mark_wall_candidates();
-        self.max_disp2 = 0.0;
-        self.plain_disp2 = 0.0;
-        self.plain_ok = true;
-        self.need_rebuild = false;
-        self.near_valid = false;
-        self.pairs_at_ref = true;
-        self.derive_allowances();
-        self.rebuilds += 1;
     }
 
     /// Particles within `r + skin` of a wall (they cannot reach a wall otherwise
