@@ -308,22 +308,24 @@ impl BroadPhase for CellList {
             });
         }
         fresh.sort_unstable();
-        // Merge with the kept pairs of two unmoved particles (both sorted, disjoint).
+        // Merge with the kept pairs of two unmoved particles (both sorted, disjoint):
+        // before each fresh pair, the kept ones below it. Pairs compare as
+        // `i << 32 | j` (the order of `[i, j]`).
         pairs.clear();
-        let mut kept = old
-            .iter()
-            .filter(|[i, j]| !moved[*i as usize] && !moved[*j as usize])
-            .peekable();
-        let mut new = fresh.iter().peekable();
-        loop {
-            let next = match (kept.peek(), new.peek()) {
-                (Some(a), Some(b)) if a < b => kept.next(),
-                (Some(_), Some(_)) | (None, Some(_)) => new.next(),
-                (Some(_), None) => kept.next(),
-                (None, None) => break,
-            };
-            pairs.extend(next.copied());
+        let key = |pr: &[u32; 2]| (u64::from(pr[0]) << 32) | u64::from(pr[1]);
+        let kept = |pr: &[u32; 2]| !(moved[pr[0] as usize] || moved[pr[1] as usize]);
+        let mut k = 0;
+        for f in &fresh {
+            let kf = key(f);
+            while let Some(o) = old.get(k).filter(|o| key(o) < kf) {
+                if kept(o) {
+                    pairs.push(*o);
+                }
+                k += 1;
+            }
+            pairs.push(*f);
         }
+        pairs.extend(old[k.min(old.len())..].iter().filter(|o| kept(o)));
         self.fresh = fresh;
     }
 }
