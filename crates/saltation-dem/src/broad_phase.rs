@@ -105,7 +105,24 @@ pub struct CellList {
     sorted_rad: Vec<f64>,
     scratch: Vec<u32>,
     fresh: Vec<[u32; 2]>,
+    /// The grid of the last full binning, with the box sides and skin it was
+    /// made for; `update_pairs` keeps it while the radii are the same.
+    grid: Option<(Grid, [u64; 3])>,
+    /// Each particle's slot in `sorted` at the last full binning.
+    slot_of: Vec<u32>,
+    /// Each particle's position as last filed (in `sorted_pos` or `extra`).
+    filed_x: Vec<DVec3>,
+    /// The radii of the last full binning.
+    filed_r: Vec<f64>,
+    /// Particles that left their cell since the last full binning (their slot's
+    /// position is NaN, which no distance test accepts); searched one by one.
+    extra: Vec<u32>,
+    is_extra: Vec<bool>,
 }
+
+/// At most this many particles out of their cell before `update_pairs` bins
+/// afresh.
+const MAX_EXTRA: usize = 32;
 
 impl CellList {
     /// An empty cell list (buffers grow on first use and are reused).
@@ -200,7 +217,60 @@ impl CellList {
             self.sorted_pos.push(positions[i as usize]);
             self.sorted_rad.push(radii[i as usize]);
         }
+        self.slot_of.clear();
+        self.slot_of.resize(n, 0);
+        for (s, &i) in self.sorted.iter().enumerate() {
+            self.slot_of[i as usize] = s as u32;
+        }
+        self.filed_x.clear();
+        self.filed_x.extend_from_slice(positions);
+        self.filed_r.clear();
+        self.filed_r.extend_from_slice(radii);
+        self.extra.clear();
+        self.is_extra.clear();
+        self.is_extra.resize(n, false);
+        self.grid = Some((g, [sim_box.lx(), sim_box.lz(), skin].map(f64::to_bits)));
         g
+    }
+
+    /// The grid of the last full binning with the particles that moved since
+    /// filed anew (in their slot when still in their cell, else in `extra`),
+    /// while the radii, box and skin are the same and few left their cells;
+    /// else a full binning. Which pairs a search finds does not depend on the
+    /// grid (each cell spans at least the largest range, and a particle
+    /// filed in a clamped cell is still within one cell of its neighbours'),
+    /// only the order it finds them in.
+    fn refile(&mut self, positions: &[DVec3], radii: &[f64], sim_box: &SimBox, skin: f64) -> Grid {
+        let n = positions.len();
+        let bits = |x: &DVec3| x.to_array().map(f64::to_bits);
+        if let Some((g, key)) = self.grid
+            && key == [sim_box.lx(), sim_box.lz(), skin].map(f64::to_bits)
+            && self.filed_x.len() == n
+            && self.filed_r.as_slice() == radii
+        {
+            for (i, x) in positions.iter().enumerate() {
+                if bits(x) == bits(&self.filed_x[i]) {
+                    continue;
+                }
+                self.filed_x[i] = *x;
+                if self.is_extra[i] {
+                    continue;
+                }
+                let (ix, iy, iz) = g.cell_xyz(*x);
+                let s = self.slot_of[i] as usize;
+                if g.key(ix, iy, iz) as u32 == self.cell_of[i] {
+                    self.sorted_pos[s] = *x;
+                } else {
+                    self.sorted_pos[s] = DVec3::NAN;
+                    self.is_extra[i] = true;
+                    self.extra.push(i as u32);
+                }
+            }
+            if self.extra.len() <= MAX_EXTRA {
+                return g;
+            }
+        }
+        self.bin(positions, radii, sim_box, skin)
     }
 
     /// Calls `hit(j)` for every particle `j ≠ i` within `r_i + r_j + skin` of
@@ -244,6 +314,12 @@ impl CellList {
                         }
                     }
                 }
+            }
+        }
+        for &j in &self.extra {
+            let j = j as usize;
+            if j != i && within(sim_box, xi, self.filed_x[j], ri + self.filed_r[j] + skin) {
+                hit(j as u32);
             }
         }
     }
@@ -293,7 +369,7 @@ impl BroadPhase for CellList {
         if n < 2 || moved.len() != n {
             return self.find_pairs(positions, radii, sim_box, skin, pairs);
         }
-        let g = self.bin(positions, radii, sim_box, skin);
+        let g = self.refile(positions, radii, sim_box, skin);
         // Pairs with at least one moved particle, from the moved particles'
         // neighbourhoods (a pair of two moved particles found once, from its
         // first particle).

@@ -192,3 +192,70 @@ fn updating_the_pairs_of_the_moved_grains_gives_the_full_search_pair_set() {
     }
     assert!(moved_total > 100);
 }
+
+#[test]
+fn updates_on_a_kept_grid_give_the_full_search_pair_set_as_grains_creep_and_leave_their_cells() {
+    // Many rounds on one cell list: most moved grains creep (and stay in their
+    // cells), a few jump (out of their cells, above the first bed top and
+    // below its bottom), so the update refiles on its kept grid and bins
+    // afresh once too many left their cells; every round must equal a fresh
+    // search. Then new radii (same count) must not reuse the grid.
+    let d = 2e-4;
+    let b = SimBox::new(12.0 * d, 40.0 * d, 7.5 * d).unwrap();
+    let mut rng = Pcg64::seed_from_u64(11);
+    let mut x: Vec<DVec3> = (0..800)
+        .map(|_| {
+            DVec3::new(
+                rng.random_range(0.0..12.0),
+                rng.random_range(1.0..8.0),
+                rng.random_range(0.0..7.5),
+            ) * d
+        })
+        .collect();
+    let mut r = radii(x.len(), &mut rng, d);
+    let skin = 0.3 * d;
+    let mut cl = CellList::new();
+    let mut old = Vec::new();
+    cl.find_pairs(&x, &r, &b, skin, &mut old);
+    let (mut crept, mut jumped) = (0, 0);
+    for round in 0..60 {
+        let mut moved = vec![false; x.len()];
+        for k in 0..20 {
+            let i = rng.random_range(0..x.len());
+            moved[i] = true;
+            let jump = k < 2;
+            let s = if jump { 4.0 } else { 0.02 };
+            let step = DVec3::new(
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+                rng.random_range(-s..s),
+            ) * d;
+            let mut y = b.wrap(x[i] + step);
+            y.y = y.y.clamp(0.5 * d, 14.0 * d);
+            x[i] = y;
+            if jump {
+                jumped += 1;
+            } else {
+                crept += 1;
+            }
+        }
+        let mut updated = Vec::new();
+        cl.update_pairs(&x, &r, &b, skin, &moved, &old, &mut updated);
+        let mut fresh = Vec::new();
+        CellList::new().find_pairs(&x, &r, &b, skin, &mut fresh);
+        assert_eq!(updated, fresh, "round {round}");
+        old = updated;
+    }
+    assert!(crept > 1000 && jumped > 100);
+    // New radii, the same positions, everyone searched (`moved` all set, as
+    // the radii of the old list's pairs changed): the pairs of the new radii,
+    // not those of the radii the kept grid was filed with.
+    for ri in &mut r {
+        *ri *= 1.05;
+    }
+    let moved = vec![true; x.len()];
+    let mut updated = Vec::new();
+    cl.update_pairs(&x, &r, &b, skin, &moved, &old, &mut updated);
+    assert_eq!(updated, brute(&x, &r, &b, skin));
+    assert!(updated.len() > old.len(), "the larger radii add pairs");
+}
