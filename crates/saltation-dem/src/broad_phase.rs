@@ -45,6 +45,25 @@ pub trait BroadPhase: Send + std::fmt::Debug {
         let _ = (moved, old);
         self.find_pairs(positions, radii, sim_box, skin, pairs);
     }
+
+    /// The pairs within range that have at least one particle with
+    /// `moved[i]` (sorted ascending by `(i, j)`, without duplicates): the
+    /// part of the pair set that [`update_pairs`](Self::update_pairs)
+    /// searches for, the rest being the pairs of two unmoved particles of the
+    /// last build. Returns `false` (leaving `pairs` unspecified) when this
+    /// broad phase does not search by particle, as by default.
+    fn moved_pairs(
+        &mut self,
+        positions: &[DVec3],
+        radii: &[f64],
+        sim_box: &SimBox,
+        skin: f64,
+        moved: &[bool],
+        pairs: &mut Vec<[u32; 2]>,
+    ) -> bool {
+        let _ = (positions, radii, sim_box, skin, moved, pairs);
+        false
+    }
 }
 
 /// Which broad phase a [`crate::Simulation`] uses.
@@ -325,7 +344,50 @@ impl CellList {
     }
 }
 
+impl CellList {
+    /// The pairs within range with a moved particle, sorted, from the moved
+    /// particles' neighbourhoods (a pair of two moved particles found once,
+    /// from its first particle), on the kept grid.
+    fn search_moved(
+        &mut self,
+        positions: &[DVec3],
+        radii: &[f64],
+        sim_box: &SimBox,
+        skin: f64,
+        moved: &[bool],
+        fresh: &mut Vec<[u32; 2]>,
+    ) {
+        let g = self.refile(positions, radii, sim_box, skin);
+        fresh.clear();
+        for (i, _) in moved.iter().enumerate().filter(|(_, m)| **m) {
+            self.neighbours(&g, sim_box, skin, i, positions[i], radii[i], |j| {
+                let j = j as usize;
+                if !moved[j] || j > i {
+                    fresh.push([i.min(j) as u32, i.max(j) as u32]);
+                }
+            });
+        }
+        fresh.sort_unstable();
+    }
+}
+
 impl BroadPhase for CellList {
+    fn moved_pairs(
+        &mut self,
+        positions: &[DVec3],
+        radii: &[f64],
+        sim_box: &SimBox,
+        skin: f64,
+        moved: &[bool],
+        pairs: &mut Vec<[u32; 2]>,
+    ) -> bool {
+        if positions.len() < 2 || moved.len() != positions.len() {
+            return false;
+        }
+        self.search_moved(positions, radii, sim_box, skin, moved, pairs);
+        true
+    }
+
     fn find_pairs(
         &mut self,
         positions: &[DVec3],
@@ -369,21 +431,8 @@ impl BroadPhase for CellList {
         if n < 2 || moved.len() != n {
             return self.find_pairs(positions, radii, sim_box, skin, pairs);
         }
-        let g = self.refile(positions, radii, sim_box, skin);
-        // Pairs with at least one moved particle, from the moved particles'
-        // neighbourhoods (a pair of two moved particles found once, from its
-        // first particle).
         let mut fresh = std::mem::take(&mut self.fresh);
-        fresh.clear();
-        for (i, _) in moved.iter().enumerate().filter(|(_, m)| **m) {
-            self.neighbours(&g, sim_box, skin, i, positions[i], radii[i], |j| {
-                let j = j as usize;
-                if !moved[j] || j > i {
-                    fresh.push([i.min(j) as u32, i.max(j) as u32]);
-                }
-            });
-        }
-        fresh.sort_unstable();
+        self.search_moved(positions, radii, sim_box, skin, moved, &mut fresh);
         // Merge with the kept pairs of two unmoved particles (both sorted, disjoint):
         // before each fresh pair, the kept ones below it. Pairs compare as
         // `i << 32 | j` (the order of `[i, j]`).

@@ -257,6 +257,10 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     awake_scratch: Vec<u32>,
     pub(crate) rebuilds: u64,
     new_pairs: Vec<[u32; 2]>,
+    /// A partial build's pairs with a moved grain (new) and the indices of
+    /// the old list's pairs with one (ascending).
+    fresh_pairs: Vec<[u32; 2]>,
+    gone_pairs: Vec<u32>,
     new_history: Vec<DVec3>,
     new_const: Vec<L::PairConstants>,
     /// Rolling resistance (off when `None`) and its per-contact state.
@@ -388,6 +392,38 @@ fn sleep_parts(p: &mut Particles) -> (&mut [Status], [&mut [DVec3]; 4]) {
             &mut p.torque,
         ],
     )
+}
+
+/// `out` = the pairs of the sorted list `old` but those at the indices
+/// `gone` (ascending), merged with the sorted pairs `fresh` (none of them
+/// among the kept ones): runs of kept pairs copied whole, split where a
+/// fresh pair goes. Pairs compare as `i << 32 | j` (the order of `[i, j]`).
+fn merge_runs(old: &[[u32; 2]], gone: &[u32], fresh: &[[u32; 2]], out: &mut Vec<[u32; 2]>) {
+    let key = |pr: &[u32; 2]| (u64::from(pr[0]) << 32) | u64::from(pr[1]);
+    out.clear();
+    let mut fi = 0;
+    let mut start = 0;
+    for end in gone
+        .iter()
+        .map(|&g| g as usize)
+        .chain(std::iter::once(old.len()))
+    {
+        let mut run = &old[start..end];
+        // The fresh pairs below the gone pair `old[end]` (all, after the last).
+        while let Some(f) = fresh
+            .get(fi)
+            .filter(|f| end == old.len() || key(f) < key(&old[end]))
+        {
+            let kf = key(f);
+            let cut = run.partition_point(|o| key(o) < kf);
+            out.extend_from_slice(&run[..cut]);
+            out.push(*f);
+            run = &run[cut..];
+            fi += 1;
+        }
+        out.extend_from_slice(run);
+        start = end + 1;
+    }
 }
 
 /// The largest squared displacement since the last build and the largest
@@ -603,6 +639,8 @@ impl<L: ContactLaw> Simulation<L> {
             awake_scratch: Vec::new(),
             rebuilds: 0,
             new_pairs: Vec::new(),
+            fresh_pairs: Vec::new(),
+            gone_pairs: Vec::new(),
             new_history: Vec::new(),
             new_const: Vec::new(),
             rolling: None,
@@ -1466,7 +1504,40 @@ impl<L: ContactLaw> Simulation<L> {
             );
             partial = self.moved.iter().filter(|m| **m).count() * 4 < p.len();
         }
-        if partial {
+        // With the per-particle lists of the old list: whether the new list
+        // is the old one (known without building it), else built from the
+        // old one's runs of pairs without a moved grain and the new pairs of
+        // the moved grains (the set `update_pairs` returns, in its order).
+        let mut same_known = None;
+        let lists =
+            self.csr_offset.len() == p.len() + 1 && self.csr_entry.len() == 2 * self.pairs.len();
+        if partial
+            && lists
+            && self.broad.moved_pairs(
+                &p.position,
+                &p.radius,
+                &self.sim_box,
+                self.skin,
+                &self.moved,
+                &mut self.fresh_pairs,
+            )
+        {
+            self.gone_pairs.clear();
+            for (i, _) in self.moved.iter().enumerate().filter(|(_, m)| **m) {
+                let (a, b) = (self.csr_offset[i] as usize, self.csr_offset[i + 1] as usize);
+                self.gone_pairs
+                    .extend(self.csr_entry[a..b].iter().map(|e| e >> 1));
+            }
+            self.gone_pairs.sort_unstable();
+            self.gone_pairs.dedup();
+            let (old, gone, fresh) = (&self.pairs, &self.gone_pairs, &self.fresh_pairs);
+            let same = fresh.len() == gone.len()
+                && fresh.iter().zip(gone).all(|(f, &g)| *f == old[g as usize]);
+            if !same {
+                merge_runs(old, gone, fresh, &mut self.new_pairs);
+            }
+            same_known = Some(same);
+        } else if partial {
             self.broad.update_pairs(
                 &p.position,
                 &p.radius,
@@ -1495,7 +1566,7 @@ impl<L: ContactLaw> Simulation<L> {
             && self.history.len() == self.pairs.len()
             && self.csr_offset.len() == p.len() + 1
             && (self.rolling.is_none() || self.roll_history.len() == self.pairs.len())
-            && self.new_pairs == self.pairs;
+            && same_known.unwrap_or_else(|| self.new_pairs == self.pairs);
         if same {
             if self.rolling.is_none() {
                 self.roll_history.clear();
@@ -1506,6 +1577,10 @@ impl<L: ContactLaw> Simulation<L> {
             self.active_near_valid = false;
             self.active_near_reusable = false;
         } else {
+            if same_known == Some(true) {
+                // Not built above: the same list.
+                self.new_pairs.clone_from(&self.pairs);
+            }
             self.carry_pair_data(carry);
         }
         self.x_ref.clear();
@@ -2700,6 +2775,75 @@ mod tests {
     use super::*;
     use crate::{Gravity, LinearSpringDashpot};
     use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn merged_runs_of_the_kept_and_the_moved_pairs_equal_a_full_search() {
+        // A periodic bed, rounds of a few grains moving (some far, some a
+        // hair): the old list without the pairs of a moved grain (found by
+        // index, as the engine's per-particle lists give them) merged with
+        // the moved grains' pairs must be the full search's list; and when
+        // no pair changed, the moved pairs are exactly the old ones removed.
+        use crate::{BroadPhase, CellList};
+        let d = 2e-4;
+        let b = SimBox::new(12.0 * d, 40.0 * d, 7.5 * d).unwrap();
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+        let mut x: Vec<DVec3> = (0..700)
+            .map(|_| {
+                DVec3::new(
+                    rng.random_range(0.0..12.0),
+                    rng.random_range(0.5..9.0),
+                    rng.random_range(0.0..7.5),
+                ) * d
+            })
+            .collect();
+        let r: Vec<f64> = (0..x.len())
+            .map(|_| rng.random_range(0.4..0.6) * d)
+            .collect();
+        let skin = 0.3 * d;
+        let mut cl = CellList::new();
+        let mut old = Vec::new();
+        cl.find_pairs(&x, &r, &b, skin, &mut old);
+        let (mut changed, mut unchanged) = (0, 0);
+        for round in 0..40 {
+            let mut moved = vec![false; x.len()];
+            let s = if round % 2 == 0 { 2.0 } else { 1e-6 };
+            for _ in 0..(1 + round % 7) {
+                let i = rng.random_range(0..x.len());
+                moved[i] = true;
+                let step = DVec3::new(
+                    rng.random_range(-s..s),
+                    rng.random_range(-s..s),
+                    rng.random_range(-s..s),
+                ) * d;
+                let mut y = b.wrap(x[i] + step);
+                y.y = y.y.clamp(0.5 * d, 12.0 * d);
+                x[i] = y;
+            }
+            let gone: Vec<u32> = (0..old.len() as u32)
+                .filter(|&q| old[q as usize].iter().any(|&k| moved[k as usize]))
+                .collect();
+            let mut fresh = Vec::new();
+            assert!(cl.moved_pairs(&x, &r, &b, skin, &moved, &mut fresh));
+            let mut merged = Vec::new();
+            merge_runs(&old, &gone, &fresh, &mut merged);
+            let mut full = Vec::new();
+            CellList::new().find_pairs(&x, &r, &b, skin, &mut full);
+            assert_eq!(merged, full, "round {round}");
+            let same = fresh.len() == gone.len()
+                && fresh.iter().zip(&gone).all(|(f, &g)| *f == old[g as usize]);
+            assert_eq!(same, full == old, "round {round}");
+            if same {
+                unchanged += 1;
+            } else {
+                changed += 1;
+            }
+            old = merged;
+        }
+        assert!(
+            changed > 5 && unchanged > 5,
+            "{changed} changed, {unchanged} unchanged"
+        );
+    }
 
     /// Two layers of grains on the bottom wall, each top grain resting on the
     /// grain below it (tiny overlap), the top ones sliding sideways slowly: the
