@@ -1491,8 +1491,10 @@ impl<L: ContactLaw> Simulation<L> {
 
     fn rebuild(&mut self) {
         let p = &self.particles;
-        // When few particles moved since the last build (most asleep), search
-        // only their neighbourhoods; the pair set is the same either way.
+        // When less than half the particles moved since the last build (most
+        // asleep), search only their neighbourhoods (cheaper than a full search
+        // up to about half of them moving, seed 3 of the transport command);
+        // the pair set is the same either way.
         let mut partial = false;
         if self.pairs_at_ref && self.x_ref.len() == p.len() {
             self.moved.clear();
@@ -1502,7 +1504,7 @@ impl<L: ContactLaw> Simulation<L> {
                     .zip(&self.x_ref)
                     .map(|(x, r)| x.to_array().map(f64::to_bits) != r.to_array().map(f64::to_bits)),
             );
-            partial = self.moved.iter().filter(|m| **m).count() * 4 < p.len();
+            partial = self.moved.iter().filter(|m| **m).count() * 2 < p.len();
         }
         // With the per-particle lists of the old list: whether the new list
         // is the old one (known without building it), else built from the
