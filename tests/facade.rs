@@ -236,6 +236,52 @@ fn feeding_launches_grains_into_the_air() {
 }
 
 #[test]
+fn a_misspelt_or_retired_config_key_is_an_input_error_not_ignored() {
+    let dir = out_dir("config_typo");
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, text, says) in [
+        (
+            "typo.json",
+            r#"{"shields_ratoi": 2.0}"#,
+            "unknown field `shields_ratoi`",
+        ),
+        (
+            "nested.json",
+            r#"{"deep_sleep": {"sped": 1e-3}}"#,
+            "unknown field `sped`",
+        ),
+        (
+            "retired.json",
+            r#"{"fixed_depth_d": 4.0}"#,
+            "frozen_depth_d",
+        ),
+    ] {
+        let path = dir.join(name);
+        std::fs::write(&path, text).unwrap();
+        let p = path.display().to_string();
+        let (r, out) = simulate(&["--config", p.as_str(), "--duration", "0.001"]);
+        let e = r.unwrap_err();
+        assert_eq!(e.exit_code(), 2, "{e}");
+        let msg = e.to_string();
+        assert!(msg.contains(says) && msg.contains(name), "{msg}");
+        assert!(out.is_empty());
+    }
+    // The metadata of older runs records the retired field as null: it parses.
+    let path = dir.join("old_metadata_scene.json");
+    std::fs::write(&path, r#"{"fixed_depth_d": null, "dissipation": 0.03}"#).unwrap();
+    let p = path.display().to_string();
+    match Cli::try_parse_from(["saltation", "simulate", "--config", p.as_str()])
+        .unwrap()
+        .command
+    {
+        saltation::cli::Command::Simulate(a) => {
+            assert!((a.scene().unwrap().dissipation - 0.03).abs() < 1e-15);
+        }
+        _ => unreachable!("parsed a simulate command"),
+    }
+}
+
+#[test]
 fn config_file_values_hold_unless_a_flag_overrides_them() {
     let dir = out_dir("config_override");
     std::fs::create_dir_all(&dir).unwrap();

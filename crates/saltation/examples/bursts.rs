@@ -61,9 +61,12 @@ struct Args {
     /// A smaller box `LX,LZ,LAYERS` (in D) instead of the paper's 50 × 7.5 D, 12 layers.
     #[arg(long, value_delimiter = ',')]
     small: Option<Vec<f64>>,
-    /// Speed knob: grains deeper than this many D below h0 never move
-    /// (`SceneConfig::fixed_depth_d`); 0 keeps the whole packing mobile.
-    #[arg(long, default_value_t = 0.0)]
+    /// Speed knob: a frozen floor this many D below h0: grains asleep below
+    /// it are never woken (`SceneConfig::frozen_depth_d`, which follows h0;
+    /// until 2026-12-22 this flag fixed the grains below the initial h0);
+    /// 0 keeps the whole packing mobile. Not recommended for the 12-layer
+    /// bed (docs/speed-vs-error.md, `## Frozen floor`).
+    #[arg(long, alias = "frozen-depth", default_value_t = 0.0)]
     fixed_depth: f64,
 }
 
@@ -78,7 +81,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(tl) = args.lagrangian_time {
         scene.lagrangian_time = tl;
     }
-    scene.fixed_depth_d = (args.fixed_depth > 0.0).then_some(args.fixed_depth);
+    scene.frozen_depth_d = (args.fixed_depth > 0.0).then_some(args.fixed_depth);
     let cache = args
         .bed_cache
         .clone()
@@ -97,8 +100,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         scene.lagrangian_time,
         args.duration,
         args.seeds,
-        match scene.fixed_depth_d {
-            Some(d) => format!(", grains fixed below h0 − {d} D"),
+        match scene.frozen_depth_d {
+            Some(d) => format!(", a frozen floor at h0 − {d} D"),
             None => String::new(),
         }
     )?;

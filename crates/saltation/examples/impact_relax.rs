@@ -44,7 +44,8 @@
 //! `Simulation::set_frozen_below`, as the facade's `SceneConfig::frozen_depth_d`
 //! places it; combine it with `deepV` for the facade's default rule), `fixedF`
 //! (every grain F D below h0 fixed at the start: `Simulation::fix_below`, as
-//! the facade's `SceneConfig::fixed_depth_d`), and `still`: the facade's displacement rule
+//! the facade's `fixed_depth_d` until 2026-12-22, when the frozen floor
+//! replaced it), and `still`: the facade's displacement rule
 //! (`SceneConfig::still_sleep` with `StillSleep::default()`, applied here the
 //! same way from outside the engine: an awake bed grain whose centre stayed
 //! within 1e-4 D of its anchor for 1000 steps, slower than 1e-2 m/s, is put
@@ -86,7 +87,7 @@ struct Levels {
     deep: Option<f64>,
     frozen: Option<f64>,
     /// `fixedF`: every grain F D below h0 fixed at the start
-    /// (`Simulation::fix_below`, as the facade's `SceneConfig::fixed_depth_d`).
+    /// (`Simulation::fix_below`, as the facade's retired `fixed_depth_d`).
     fixed: Option<f64>,
 }
 
@@ -109,7 +110,7 @@ impl Start<'_> {
             sim.set_frozen_below(Some(top - (depth + 0.5) * d))?;
         }
         if let Some(depth) = levels.fixed {
-            // As the facade's `fixed_depth_d` (F D below the initial h0).
+            // As the facade's retired `fixed_depth_d` (F D below the initial h0).
             sim.fix_below(top - (depth + 0.5) * d);
         }
         Ok(sim)

@@ -155,13 +155,14 @@ pub struct ConditioningReport {
 /// every parameter that only the run uses — ⟨ε⟩ and the tracer constants,
 /// observers, camera, splash and output settings, the Verlet skin, the
 /// sleeping and waking thresholds (the DEM's defaults, as in the settling),
-/// the displacement sleeping rule — set to the paper's values, so that a sweep
-/// over them shares one conditioned bed. The wind wakes every asleep grain it
+/// the run's sleeping speed knobs (`still_sleep`, `deep_sleep`,
+/// `sleep_free_spin`, `frozen_depth_d`) — set to the paper's values, so that a
+/// sweep over them shares one conditioned bed. The wind wakes every asleep grain it
 /// pushes harder than 0.1 g (`wake_on_load_change` off): the grains exposed to
 /// it are tested against their pockets, not frozen by the sleeping rule. What is left (geometry, grains,
 /// contacts, time step, gravity, air, wind grid and relaxation, the bed
-/// height rule, lift, fixed depth) is what the conditioned bed depends on;
-/// the cache key holds it.
+/// height rule, lift) is what the conditioned bed depends on; the cache key
+/// holds it.
 pub fn conditioning_scene(scene: &SceneConfig, conditioning: &BedConditioning) -> SceneConfig {
     let paper = SceneConfig::paper();
     SceneConfig {
@@ -199,7 +200,10 @@ pub fn conditioning_scene(scene: &SceneConfig, conditioning: &BedConditioning) -
         // stay asleep, held by the sleeping rule rather than by its pocket,
         // and roll off when the run wakes it.
         wake_on_load_change: false,
-        still_sleep: None,
+        still_sleep: paper.still_sleep,
+        deep_sleep: paper.deep_sleep,
+        sleep_free_spin: paper.sleep_free_spin,
+        frozen_depth_d: paper.frozen_depth_d,
         ..scene.clone()
     }
 }
@@ -484,9 +488,15 @@ fn preparation_params(scene: &SceneConfig) -> serde_json::Value {
     }
     // Only with conditioning on, so that the keys of unconditioned beds stay
     // what they were (their cache files remain valid).
+    // The fields that are `null` are left out, so that a new optional field
+    // of the scene (off, `None`, by default) leaves every key as it was.
     if let Some(c) = &scene.bed_conditioning {
-        params["conditioning"] =
+        let mut conditioning =
             serde_json::to_value(conditioning_scene(scene, c)).unwrap_or_default();
+        if let Some(fields) = conditioning.as_object_mut() {
+            fields.retain(|_, v| !v.is_null());
+        }
+        params["conditioning"] = conditioning;
     }
     params
 }
@@ -840,6 +850,13 @@ mod tests {
     }
 
     #[test]
+    fn the_conditioned_bed_key_leaves_out_null_fields_so_a_new_optional_field_keeps_it() {
+        let key = cache_key(&SceneConfig::paper(), 1).unwrap();
+        assert!(key.contains("\"conditioning\":{"), "{key}");
+        assert!(!key.contains("null"), "{key}");
+    }
+
+    #[test]
     fn conditioning_changes_the_cache_key_and_a_run_parameter_does_not() {
         let dir = Path::new("/nonexistent-cache");
         let scene = SceneConfig::paper();
@@ -869,6 +886,11 @@ mod tests {
         run.sleep_speed = 2e-4;
         run.wake_acceleration = 2.0;
         run.camera_frame = 0.01;
+        // and the run's sleeping speed knobs
+        run.deep_sleep = None;
+        run.sleep_free_spin = Some(1.0);
+        run.frozen_depth_d = Some(8.0);
+        run.still_sleep = Some(crate::scene::StillSleep::default());
         assert_eq!(cache_path(&run, 1, dir).unwrap(), base);
         // An invalid conditioning names its field.
         let mut bad = scene.clone();

@@ -74,7 +74,7 @@ pub enum BedHeightRule {
 /// assert_eq!(parsed.still_sleep.unwrap().every, StillSleep::default().every);
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct StillSleep {
     /// Largest displacement of a grain that stays put, in D (default 1e-4).
     pub displacement_d: f64,
@@ -128,7 +128,7 @@ impl Default for StillSleep {
 /// assert_eq!(parsed.deep_sleep.unwrap().speed, DeepSleep::default().speed);
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct DeepSleep {
     /// Sleep speed of the deep grains, m/s (default 1e-3, the wake speed:
     /// a deep grain falls asleep once it could not wake a sleeping neighbour).
@@ -213,7 +213,7 @@ impl StillSleep {
 /// assert_eq!(parsed.bed_conditioning.unwrap().shields_ratio, 0.95);
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct BedConditioning {
     /// θ/θc of the conditioning wind (default 1.02, the paper scene's: the
     /// mean wind alone moves a few grains of a fresh bed there and then none,
@@ -287,7 +287,7 @@ impl BedConditioning {
 /// paper's numerical setup with the defaults of `saltation_physics.md`; each
 /// field is recorded in the run's metadata JSON.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct SceneConfig {
     // --- geometry -------------------------------------------------------
     /// Box extents `[Lx, Ly, Lz]` (streamwise, height, spanwise) in mean
@@ -383,10 +383,6 @@ pub struct SceneConfig {
     /// The DEM's own default, 0.1 D, rebuilds every few steps under
     /// transport; 0.3 D halves the cost there (docs/performance.md).
     pub skin_d: f64,
-    /// Speed knob, off by default: grains whose centre lies deeper than this
-    /// many D below the initial h0 are fixed (never move). Saves the cost of
-    /// waking the whole packing under transport; see docs/performance.md.
-    pub fixed_depth_d: Option<f64>,
     /// Speed knob, off by default: a second way for a grain to fall asleep,
     /// on its displacement instead of its instantaneous speed (see
     /// [`StillSleep`]). Behind an impact the elastic waves of the packing
@@ -406,8 +402,11 @@ pub struct SceneConfig {
     /// woken (a fixed rough floor for the grains above, whose contacts with
     /// it still push them); awake grains there fall asleep by the sleeping
     /// rule (the deep one below `deep_sleep`'s level) and then stay frozen.
-    /// Unlike [`fixed_depth_d`](Self::fixed_depth_d) it follows h0 and
-    /// freezes only grains at rest. Needs `sleep` on. Measured on the
+    /// It replaced the older `fixed_depth_d` (every grain F D below the
+    /// *initial* h0 fixed at the start, awake or not), which was the same
+    /// model behind an impact on a resting bed and is no longer accepted
+    /// (see [`SceneConfig::from_json`]). Needs `sleep` on (an error
+    /// otherwise). Measured on the
     /// 12-layer paper bed (docs/performance.md, `## saltation`, `### Frozen
     /// floor`; docs/speed-vs-error.md): at 3–6 D it changes the splash of an
     /// impact beyond its chaos (up to 2× the ejecta at 3 D), at 8 D and
@@ -422,6 +421,8 @@ pub struct SceneConfig {
     /// assert_eq!(SceneConfig::paper().frozen_depth_d, None);
     /// let bad = SceneConfig { frozen_depth_d: Some(f64::NAN), ..SceneConfig::paper() };
     /// assert_eq!(bad.validate().unwrap_err().field, "frozen_depth_d");
+    /// let awake = SceneConfig { frozen_depth_d: Some(8.0), sleep: false, ..SceneConfig::paper() };
+    /// assert_eq!(awake.validate().unwrap_err().field, "frozen_depth_d");
     /// ```
     pub frozen_depth_d: Option<f64>,
 
@@ -554,7 +555,6 @@ impl SceneConfig {
             wake_on_load_change: true,
             sleep_free_spin: None,
             skin_d: 0.3,
-            fixed_depth_d: None,
             still_sleep: None,
             deep_sleep: Some(DeepSleep::default()),
             frozen_depth_d: None,
@@ -701,8 +701,42 @@ impl SceneConfig {
         })
     }
 
+    /// Fields of older versions that a scene JSON may still carry: accepted
+    /// as `null` (what the metadata of older runs records, so that it still
+    /// parses), an error that names the replacement otherwise.
+    const RETIRED: [(&'static str, &'static str); 1] = [(
+        "fixed_depth_d",
+        "was removed on 2026-12-22: use `frozen_depth_d`, the frozen floor that many D \
+         below h0 (it follows h0 and freezes grains at rest; behind an impact on a \
+         resting bed it is the same model)",
+    )];
+
+    /// A scene from a JSON object: the fields it gives, the paper's defaults
+    /// for the others ([`SceneConfig::paper`]). An unknown field is an error
+    /// (a misspelt key is never silently ignored), and so is a retired field
+    /// with a value (its message names the field that replaced it); a
+    /// retired field set to `null`, as the metadata of older runs records
+    /// it, is skipped. The scene is not validated
+    /// ([`SceneConfig::validate`]).
+    ///
+    /// ```
+    /// use saltation::SceneConfig;
+    ///
+    /// let s = SceneConfig::from_json(r#"{"dissipation": 0.03}"#).unwrap();
+    /// assert_eq!(s, SceneConfig { dissipation: 0.03, ..SceneConfig::paper() });
+    /// let typo = SceneConfig::from_json(r#"{"disipation": 0.03}"#).unwrap_err();
+    /// assert!(typo.to_string().contains("unknown field `disipation`"));
+    /// let old = SceneConfig::from_json(r#"{"fixed_depth_d": 4.0}"#).unwrap_err();
+    /// assert!(old.to_string().contains("frozen_depth_d"));
+    /// assert!(SceneConfig::from_json(r#"{"fixed_depth_d": null}"#).is_ok());
+    /// ```
+    pub fn from_json(json: &str) -> Result<SceneConfig, serde_json::Error> {
+        SceneConfig::paper().patched(json)
+    }
+
     /// This scene with the fields of a JSON object replaced (the others kept,
-    /// unlike parsing the object alone, which starts from the defaults).
+    /// unlike [`SceneConfig::from_json`], which starts from the defaults).
+    /// Unknown and retired fields are errors as there.
     ///
     /// ```
     /// use saltation::SceneConfig;
@@ -711,6 +745,7 @@ impl SceneConfig {
     /// let t = s.patched(r#"{"sleep_speed": 2e-4}"#).unwrap();
     /// assert_eq!((t.dissipation, t.sleep_speed), (0.03, 2e-4));
     /// assert!(s.patched("[1, 2]").is_err());
+    /// assert!(s.patched(r#"{"sleep_sped": 2e-4}"#).is_err());
     /// ```
     pub fn patched(&self, json: &str) -> Result<SceneConfig, serde_json::Error> {
         use serde::de::Error as _;
@@ -722,6 +757,12 @@ impl SceneConfig {
             ));
         };
         for (key, val) in p {
+            if let Some((_, why)) = Self::RETIRED.iter().find(|(k, _)| k == key) {
+                if val.is_null() {
+                    continue;
+                }
+                return Err(serde_json::Error::custom(format!("`{key}` {why}")));
+            }
             b.insert(key.clone(), val.clone());
         }
         serde_json::from_value(base)
@@ -834,15 +875,6 @@ impl SceneConfig {
         if self.tracer_every == 0 {
             return Err(ConfigError::new("tracer_every", 0.0, "must be >= 1"));
         }
-        if let Some(d) = self.fixed_depth_d
-            && !(d.is_finite() && d >= 0.0)
-        {
-            return Err(ConfigError::new(
-                "fixed_depth_d",
-                d,
-                "must be finite and >= 0",
-            ));
-        }
         if let Some(d) = self.frozen_depth_d
             && !(d.is_finite() && d >= 0.0)
         {
@@ -850,6 +882,15 @@ impl SceneConfig {
                 "frozen_depth_d",
                 d,
                 "must be finite and >= 0",
+            ));
+        }
+        if let Some(d) = self.frozen_depth_d
+            && !self.sleep
+        {
+            return Err(ConfigError::new(
+                "frozen_depth_d",
+                d,
+                "needs sleep on (the floor freezes grains asleep)",
             ));
         }
         if let Some(r) = &self.still_sleep {

@@ -66,6 +66,7 @@ pub enum ScheduleError {
 
 /// A piecewise-linear control value of time (see the module documentation).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Schedule {
     knots: Vec<(f64, f64)>,
 }

@@ -201,9 +201,6 @@ impl Simulation {
         let report = wind.update(Some(&solid))?;
         wind.set_bed_height(report.bed_height)?;
         wind.reset_to_log_law();
-        if let Some(depth) = scene.fixed_depth_d {
-            dem.fix_below(report.bed_height - depth * scene.diameter);
-        }
         // The grains at rest go into the static bins once; each window then
         // adds only the awake ones (exact: the bins are integer sums).
         let mut solid_static = wind.new_solid_bins();
@@ -926,7 +923,7 @@ mod tests {
     }
 
     #[test]
-    fn frozen_floor_is_off_by_default_and_follows_h0_when_on() {
+    fn frozen_floor_is_off_by_default_follows_h0_when_on_and_needs_sleeping() {
         let mut scene = windy_tiny_scene();
         assert_eq!(scene.frozen_depth_d, None);
         let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
@@ -942,9 +939,11 @@ mod tests {
             let h0 = sim.bed_height();
             assert_eq!(below.to_bits(), (h0 - 4.0 * scene.diameter).to_bits());
         }
+        // Without sleeping the floor would freeze nothing: an error, not a no-op.
         scene.sleep = false;
-        let off = Simulation::new(scene.clone(), &bed, 3).unwrap();
-        assert_eq!(off.dem.frozen_below(), None);
+        assert_eq!(scene.validate().unwrap_err().field, "frozen_depth_d");
+        assert!(Simulation::new(scene.clone(), &bed, 3).is_err());
+        scene.sleep = true;
         for bad in [f64::NAN, -1.0, f64::INFINITY] {
             scene.frozen_depth_d = Some(bad);
             assert_eq!(scene.validate().unwrap_err().field, "frozen_depth_d");

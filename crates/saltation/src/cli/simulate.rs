@@ -99,7 +99,7 @@ impl SimulateArgs {
                     path: path.display().to_string(),
                     source,
                 })?;
-                serde_json::from_str::<SceneConfig>(&text).map_err(|e| {
+                SceneConfig::from_json(&text).map_err(|e| {
                     CliError::Input(format!(
                         "{}: not a scene configuration: {e}",
                         path.display()
