@@ -236,7 +236,7 @@ fn feeding_launches_grains_into_the_air() {
 }
 
 #[test]
-fn a_misspelt_or_retired_config_key_is_an_input_error_not_ignored() {
+fn a_misspelt_or_retired_config_key_or_a_bad_schedule_is_an_input_error_not_ignored() {
     let dir = out_dir("config_typo");
     std::fs::create_dir_all(&dir).unwrap();
     for (name, text, says) in [
@@ -254,6 +254,17 @@ fn a_misspelt_or_retired_config_key_is_an_input_error_not_ignored() {
             "retired.json",
             r#"{"fixed_depth_d": 4.0}"#,
             "frozen_depth_d",
+        ),
+        // a schedule is checked as `Schedule::from_knots` checks it (an empty one panicked)
+        (
+            "no_knots.json",
+            r#"{"feed_rate": {"knots": []}}"#,
+            "at least one knot",
+        ),
+        (
+            "unsorted.json",
+            r#"{"shields_ratio": {"knots": [[1.0, 1.1], [0.5, 1.0]]}}"#,
+            "comes before",
         ),
     ] {
         let path = dir.join(name);

@@ -65,10 +65,38 @@ pub enum ScheduleError {
 }
 
 /// A piecewise-linear control value of time (see the module documentation).
+///
+/// In JSON it is `{"knots": [[t, v], ...]}`, read through
+/// [`Schedule::from_knots`], so a file with no knots, knots out of time
+/// order or an unknown key is an error, not a schedule:
+///
+/// ```
+/// use saltation::Schedule;
+///
+/// let s: Schedule = serde_json::from_str(r#"{"knots": [[0, 1.02], [2, 0.94]]}"#).unwrap();
+/// assert_eq!(s.value(1.0), 0.98);
+/// assert!(serde_json::from_str::<Schedule>(r#"{"knots": []}"#).is_err());
+/// assert!(serde_json::from_str::<Schedule>(r#"{"knots": [[1, 1.0], [0, 2.0]]}"#).is_err());
+/// assert!(serde_json::from_str::<Schedule>(r#"{"knot": [[0, 1.0]]}"#).is_err());
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "Knots")]
 pub struct Schedule {
     knots: Vec<(f64, f64)>,
+}
+
+/// The JSON form of a [`Schedule`], checked by [`Schedule::from_knots`].
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Knots {
+    knots: Vec<(f64, f64)>,
+}
+
+impl TryFrom<Knots> for Schedule {
+    type Error = ScheduleError;
+    fn try_from(k: Knots) -> Result<Self, ScheduleError> {
+        Schedule::from_knots(k.knots)
+    }
 }
 
 impl Schedule {
