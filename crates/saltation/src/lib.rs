@@ -36,6 +36,7 @@ pub mod saturation;
 pub mod scene;
 pub mod schedule;
 pub mod sim;
+pub mod threshold;
 
 pub use run::{RunOptions, RunReport, RunSummary, run_scene};
 pub use scene::{ConfigError, SceneConfig, TurbulenceMode};

@@ -1,0 +1,280 @@
+//! The dynamic (cessation) threshold θd of the paper scene by bisection of
+//! kick runs (`saltation::threshold`; saltation_physics.md §10, P3): at each
+//! θ/θc held constant, transport is started by feeding grains for a moment
+//! and left to itself; θd is bracketed between a θ/θc whose transport died
+//! and one whose transport reached the horizon. Each seed (bed and
+//! tracers) is bisected on its own, the seeds in parallel.
+//!
+//! ```text
+//! cargo run --release --example dynamic_threshold
+//! cargo run --release --example dynamic_threshold -- --low 0.85 --high 1.0 --tolerance 0.01 \
+//!     --seeds 1,2 --horizon 1 --bed-cache /tmp/beds --json
+//! cargo run --release --example dynamic_threshold -- --small 10,5,3 --low 0.5 --high 4
+//! ```
+//!
+//! The default is the mean wind alone (`--dissipation 0`): the model's
+//! impact threshold. With tracers on, the turbulence can also entrain the
+//! bed by itself, which a kick run does not tell from survival while the
+//! kick's grains still fly (see the module docs of `saltation::threshold`).
+//! A surviving run in the paper box costs minutes of CPU per simulated
+//! second (docs/performance.md); a dying one stops at its extinction.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use clap::Parser;
+use rayon::prelude::*;
+use saltation::SceneConfig;
+use saltation::bed::settled_bed;
+use saltation::threshold::{Bracket, KickOutcome, KickTest, bisect, kick_run};
+
+#[derive(Debug, Parser)]
+#[command(about = "Bracket the dynamic threshold θd/θc by kick runs")]
+struct Args {
+    /// Low end of the bracket (θ/θc).
+    #[arg(long, default_value_t = 0.8)]
+    low: f64,
+    /// High end of the bracket (θ/θc).
+    #[arg(long, default_value_t = 1.0)]
+    high: f64,
+    /// Width of the final bracket (θ/θc).
+    #[arg(long, default_value_t = 0.0125)]
+    tolerance: f64,
+    /// Instead of bisecting: one kick run per θ/θc given here (comma-separated)
+    /// and seed, all in parallel, and per θ/θc the fraction of seeds whose
+    /// transport survived. Near θd survival is a matter of chance in a small
+    /// box (one bed's kick can die at a θ/θc above one where it survived), so
+    /// this is the measurement to trust; a bisection assumes it is not.
+    #[arg(long, value_delimiter = ',')]
+    ratios: Option<Vec<f64>>,
+    /// ⟨ε⟩ (kg m⁻¹ s⁻³); 0 switches the tracers off (the mean wind alone).
+    #[arg(long, default_value_t = 0.0)]
+    dissipation: f64,
+    /// Seeds (beds and tracers), comma-separated; each is bisected on its own.
+    #[arg(long, alias = "seed", value_delimiter = ',', default_values_t = [1])]
+    seeds: Vec<u64>,
+    /// Simulated seconds a surviving run reaches.
+    #[arg(long, default_value_t = 1.0)]
+    horizon: f64,
+    /// The kick `RATE,SECONDS`: grains fed at RATE (kg m⁻¹ s⁻¹) for SECONDS.
+    #[arg(long, value_delimiter = ',', default_values_t = [0.02, 0.05])]
+    kick: Vec<f64>,
+    /// Seconds without an airborne grain that make the transport extinct.
+    #[arg(long, default_value_t = 0.1)]
+    quiet: f64,
+    /// A scene JSON (`SceneConfig`) instead of the paper's; the flags above
+    /// set θ/θc, ⟨ε⟩ and the feed over it.
+    #[arg(long, conflicts_with = "small")]
+    config: Option<PathBuf>,
+    /// A small box `LX,LZ,LAYERS` (footprint in D, bed layers), 150 D tall.
+    #[arg(long, value_delimiter = ',')]
+    small: Option<Vec<f64>>,
+    /// Folder of cached settled beds.
+    #[arg(long)]
+    bed_cache: Option<PathBuf>,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args = Args::parse();
+    let mut scene = match (&args.config, args.small.as_deref()) {
+        (Some(path), _) => SceneConfig::from_json(&std::fs::read_to_string(path)?)
+            .map_err(|e| format!("{}: not a scene configuration: {e}", path.display()))?,
+        (None, Some([lx, lz, layers])) => SceneConfig::small(*lx, *lz, *layers),
+        (None, Some(_)) => return Err("--small takes LX,LZ,LAYERS".into()),
+        (None, None) => SceneConfig::paper(),
+    };
+    if !(args.dissipation.is_finite() && args.dissipation >= 0.0) {
+        return Err(format!(
+            "--dissipation must be finite and >= 0, got {}",
+            args.dissipation
+        )
+        .into());
+    }
+    scene.dissipation = args.dissipation;
+    scene.validate()?;
+    let [rate, seconds] = args.kick[..] else {
+        return Err("--kick takes RATE,SECONDS".into());
+    };
+    let test = KickTest {
+        kick_rate: rate,
+        kick_duration: seconds,
+        horizon: args.horizon,
+        quiet: args.quiet,
+    };
+    let cache = args
+        .bed_cache
+        .clone()
+        .unwrap_or_else(|| std::env::temp_dir().join("saltation-beds"));
+    if !args.json {
+        writeln!(
+            std::io::stdout().lock(),
+            "dynamic threshold: box {:?} D, ⟨ε⟩ = {}, kick {} kg m⁻¹ s⁻¹ for {} s, horizon {} s, \
+             extinct after {} s without an airborne grain; bracket [{}, {}] to {}, seeds {:?}",
+            scene.box_d,
+            scene.dissipation,
+            test.kick_rate,
+            test.kick_duration,
+            test.horizon,
+            test.quiet,
+            args.low,
+            args.high,
+            args.tolerance,
+            args.seeds
+        )?;
+    }
+    let t = std::time::Instant::now();
+    if let Some(ratios) = &args.ratios {
+        return scan(&args, ratios, &scene, &test, &cache, t);
+    }
+    let results: Vec<(u64, Bracket)> = args
+        .seeds
+        .par_iter()
+        .map(|&seed| -> Result<(u64, Bracket), String> {
+            let (bed, _) = settled_bed(&scene, seed, &cache).map_err(|e| e.to_string())?;
+            let b = bisect(args.low, args.high, args.tolerance, |ratio| {
+                let o = kick_run(&scene, &bed, seed, ratio, &test)?;
+                if !args.json {
+                    let _ = writeln!(std::io::stdout().lock(), "{}", describe(seed, &o));
+                }
+                Ok(o)
+            })
+            .map_err(|e| e.to_string())?;
+            Ok((seed, b))
+        })
+        .collect::<Result<_, _>>()?;
+    let wall = t.elapsed().as_secs_f64();
+    if args.json {
+        let seeds: Vec<serde_json::Value> = results
+            .iter()
+            .map(|(seed, b)| serde_json::json!({"seed": seed, "bracket": b}))
+            .collect();
+        writeln!(
+            std::io::stdout().lock(),
+            "{}",
+            serde_json::json!({
+                "scene": scene,
+                "test": test,
+                "low": args.low,
+                "high": args.high,
+                "tolerance": args.tolerance,
+                "seeds": seeds,
+                "wall_s": wall,
+            })
+        )?;
+        return Ok(());
+    }
+    writeln!(
+        std::io::stdout().lock(),
+        "\n| seed | θd/θc above (kick died) | θd/θc at or below (kick survived) | runs |"
+    )?;
+    writeln!(std::io::stdout().lock(), "|---:|---:|---:|---:|")?;
+    let show = |x: Option<f64>| x.map_or("—".to_string(), |v| format!("{v:.5}"));
+    for (seed, b) in &results {
+        writeln!(
+            std::io::stdout().lock(),
+            "| {seed} | {} | {} | {} |",
+            show(b.dies),
+            show(b.survives),
+            b.runs.len()
+        )?;
+    }
+    writeln!(std::io::stdout().lock(), "total wall {wall:.0} s")?;
+    Ok(())
+}
+
+/// One line of a run's outcome.
+fn describe(seed: u64, o: &KickOutcome) -> String {
+    format!(
+        "seed {seed} θ/θc {:.5}: {} at {:.3} s (last airborne {:.3} s), airborne {:.2} on average \
+         after the kick, {:.2} and q = {:.3e} at the end; {:.0} s of wall",
+        o.shields_ratio,
+        if o.survived { "survived" } else { "died" },
+        o.time,
+        o.last_airborne,
+        o.airborne_mean,
+        o.airborne_end,
+        o.flux_end,
+        o.wall_s
+    )
+}
+
+/// `--ratios`: every (θ/θc, seed) once, then the survival fraction per θ/θc.
+fn scan(
+    args: &Args,
+    ratios: &[f64],
+    scene: &SceneConfig,
+    test: &KickTest,
+    cache: &std::path::Path,
+    t: std::time::Instant,
+) -> Result<(), Box<dyn std::error::Error>> {
+    // The beds first (one per seed, cached), then the runs, longest-lived
+    // (highest θ/θc) first so that the parallel queue ends together.
+    let beds = args
+        .seeds
+        .par_iter()
+        .map(|&seed| settled_bed(scene, seed, cache).map(|(b, _)| (seed, b)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut jobs: Vec<(f64, usize)> = ratios
+        .iter()
+        .flat_map(|&r| (0..beds.len()).map(move |k| (r, k)))
+        .collect();
+    jobs.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let runs = jobs
+        .par_iter()
+        .map(|&(ratio, k)| {
+            let (seed, bed) = &beds[k];
+            let o = kick_run(scene, bed, *seed, ratio, test)?;
+            if !args.json {
+                let _ = writeln!(std::io::stdout().lock(), "{}", describe(*seed, &o));
+            }
+            Ok((*seed, o))
+        })
+        .collect::<Result<Vec<_>, saltation::threshold::ThresholdError>>()?;
+    let wall = t.elapsed().as_secs_f64();
+    if args.json {
+        let rows: Vec<serde_json::Value> = runs
+            .iter()
+            .map(|(seed, o)| serde_json::json!({"seed": seed, "outcome": o}))
+            .collect();
+        writeln!(
+            std::io::stdout().lock(),
+            "{}",
+            serde_json::json!({"scene": scene, "test": test, "runs": rows, "wall_s": wall})
+        )?;
+        return Ok(());
+    }
+    writeln!(
+        std::io::stdout().lock(),
+        "\n| θ/θc | survived | seeds that survived | mean airborne after the kick (survivors) |"
+    )?;
+    writeln!(std::io::stdout().lock(), "|---:|---:|---|---:|")?;
+    for &r in ratios {
+        let of: Vec<&(u64, KickOutcome)> = runs
+            .iter()
+            .filter(|(_, o)| o.shields_ratio.to_bits() == r.to_bits())
+            .collect();
+        let alive: Vec<&(u64, KickOutcome)> =
+            of.iter().copied().filter(|(_, o)| o.survived).collect();
+        let mean = if alive.is_empty() {
+            "—".to_string()
+        } else {
+            format!(
+                "{:.2}",
+                alive.iter().map(|(_, o)| o.airborne_mean).sum::<f64>() / alive.len() as f64
+            )
+        };
+        let seeds: Vec<String> = alive.iter().map(|(s, _)| s.to_string()).collect();
+        writeln!(
+            std::io::stdout().lock(),
+            "| {r} | {} of {} | {} | {mean} |",
+            alive.len(),
+            of.len(),
+            seeds.join(", ")
+        )?;
+    }
+    writeln!(std::io::stdout().lock(), "total wall {wall:.0} s")?;
+    Ok(())
+}
