@@ -112,16 +112,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         writeln!(
             std::io::stdout().lock(),
             "dynamic threshold: box {:?} D, ⟨ε⟩ = {}, kick {} kg m⁻¹ s⁻¹ for {} s, horizon {} s, \
-             extinct after {} s without an airborne grain; bracket [{}, {}] to {}, seeds {:?}",
+             extinct after {} s without an airborne grain; {}, seeds {:?}",
             scene.box_d,
             scene.dissipation,
             test.kick_rate,
             test.kick_duration,
             test.horizon,
             test.quiet,
-            args.low,
-            args.high,
-            args.tolerance,
+            match &args.ratios {
+                Some(r) => format!("θ/θc {r:?}"),
+                None => format!(
+                    "bracket [{}, {}] to {}",
+                    args.low, args.high, args.tolerance
+                ),
+            },
             args.seeds
         )?;
     }
