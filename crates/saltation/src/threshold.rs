@@ -199,25 +199,15 @@ pub fn kick_run(
     sim.finish_observers();
     let time = sim.time();
     let series = &sim.observers().series;
-    let mean_from = |from: f64, v: &dyn Fn(usize) -> f64| {
-        let idx: Vec<usize> = (0..series.time.len())
-            .filter(|&i| series.time[i] >= from)
-            .collect();
-        if idx.is_empty() {
-            0.0
-        } else {
-            idx.iter().map(|&i| v(i)).sum::<f64>() / idx.len() as f64
-        }
-    };
     let end = time - test.quiet;
     Ok(KickOutcome {
         shields_ratio,
         survived: !extinct,
         time,
         last_airborne,
-        airborne_end: mean_from(end, &|i| series.airborne[i] as f64),
-        flux_end: mean_from(end, &|i| series.flux[i]),
-        airborne_mean: mean_from(kick_end, &|i| series.airborne[i] as f64),
+        airborne_end: series.mean_airborne(end).unwrap_or(0.0),
+        flux_end: series.mean_flux(end).unwrap_or(0.0),
+        airborne_mean: series.mean_airborne(kick_end).unwrap_or(0.0),
         wall_s,
         particle_steps: sim.particle_steps(),
     })
