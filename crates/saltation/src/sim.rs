@@ -480,7 +480,8 @@ impl Simulation {
             let below = h0 - deep.depth_d * self.scene.diameter;
             self.dem.set_deep_sleep(Some((below, deep.speed)))?;
         }
-        if let Some(depth) = self.scene.frozen_depth_d.filter(|_| self.scene.sleep) {
+        // (`validate` refuses a frozen floor without sleeping.)
+        if let Some(depth) = self.scene.frozen_depth_d {
             self.dem
                 .set_frozen_below(Some(h0 - depth * self.scene.diameter))?;
         }

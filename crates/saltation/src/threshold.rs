@@ -24,8 +24,8 @@
 //!   but an onset while the kick's grains still fly cannot be told from
 //!   their survival;
 //! * one θ/θc per run, held from the start: the tunnel's ramp-down runs
-//!   (P3's "from ramp-down runs") lag behind a falling θ and give a lower
-//!   value the faster the ramp.
+//!   (P3's "from ramp-down runs") see a θ that falls while the transport
+//!   adapts, so they need not give the same value (not compared here).
 //!
 //! ```
 //! use saltation::threshold::{bisect, KickOutcome};
