@@ -10,7 +10,14 @@
 //! cargo run --release --example dynamic_threshold -- --low 0.85 --high 1.0 --tolerance 0.01 \
 //!     --seeds 1,2 --horizon 1 --bed-cache /tmp/beds --json
 //! cargo run --release --example dynamic_threshold -- --small 10,5,3 --low 0.5 --high 4
+//! cargo run --release --example dynamic_threshold -- --ramp 1.2,0.1,0.3 --hold 0.5 --seeds 1,2
 //! ```
+//!
+//! `--ramp START,RATE,END` measures the cessation threshold the tunnel's way
+//! instead (P3's "from ramp-down runs"): the kick at START, `--hold` seconds
+//! there, then θ/θc falls at RATE per second to END; each seed's run reports
+//! the θ/θc at which its last grain landed, and the airborne count and flux
+//! per θ/θc bin on the way down.
 //!
 //! The default is the mean wind alone (`--dissipation 0`): the model's
 //! impact threshold. With tracers on, the turbulence can also entrain the
@@ -26,7 +33,9 @@ use clap::Parser;
 use rayon::prelude::*;
 use saltation::SceneConfig;
 use saltation::bed::settled_bed;
-use saltation::threshold::{Bracket, KickOutcome, KickTest, bisect, kick_run};
+use saltation::threshold::{
+    Bracket, KickOutcome, KickTest, RampOutcome, RampTest, bisect, kick_run, ramp_run,
+};
 
 #[derive(Debug, Parser)]
 #[command(about = "Bracket the dynamic threshold θd/θc by kick runs")]
@@ -45,8 +54,19 @@ struct Args {
     /// transport survived. Near θd survival is a matter of chance in a small
     /// box (one bed's kick can die at a θ/θc above one where it survived), so
     /// this is the measurement to trust; a bisection assumes it is not.
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', conflicts_with = "ramp")]
     ratios: Option<Vec<f64>>,
+    /// Instead of bisecting: one ramp-down run per seed, `START,RATE,END`
+    /// (θ/θc, θ/θc per second, θ/θc; module `saltation::threshold`,
+    /// `RampTest`).
+    #[arg(long, value_delimiter = ',')]
+    ramp: Option<Vec<f64>>,
+    /// `--ramp`: seconds at START after the kick, and at END after the ramp.
+    #[arg(long, default_value_t = 0.5)]
+    hold: f64,
+    /// `--ramp`: width of the θ/θc bins of the profile.
+    #[arg(long, default_value_t = 0.05)]
+    bin: f64,
     /// ⟨ε⟩ (kg m⁻¹ s⁻³); 0 switches the tracers off (the mean wind alone).
     #[arg(long, default_value_t = 0.0)]
     dissipation: f64,
@@ -108,6 +128,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .bed_cache
         .clone()
         .unwrap_or_else(|| std::env::temp_dir().join("saltation-beds"));
+    if let Some(ramp) = &args.ramp {
+        let [start, rate, end] = ramp[..] else {
+            return Err("--ramp takes START,RATE,END".into());
+        };
+        let ramp = RampTest {
+            start,
+            hold: args.hold,
+            rate,
+            end,
+            bin: args.bin,
+            kick: test,
+        };
+        return ramps(&args, &ramp, &scene, &cache);
+    }
     if !args.json {
         writeln!(
             std::io::stdout().lock(),
@@ -280,5 +314,118 @@ fn scan(
         )?;
     }
     writeln!(std::io::stdout().lock(), "total wall {wall:.0} s")?;
+    Ok(())
+}
+
+/// `--ramp`: one ramp-down run per seed, then the cessation θ/θc of each and
+/// the mean airborne count per θ/θc bin over the seeds.
+fn ramps(
+    args: &Args,
+    ramp: &RampTest,
+    scene: &SceneConfig,
+    cache: &std::path::Path,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let t = std::time::Instant::now();
+    ramp.schedule()?;
+    if !args.json {
+        writeln!(
+            std::io::stdout().lock(),
+            "ramp-down: box {:?} D, ⟨ε⟩ = {}, kick {} kg m⁻¹ s⁻¹ for {} s at θ/θc = {}, held {} s, \
+             then {} θc per s down to {} (reached at {:.3} s), extinct after {} s without an \
+             airborne grain; seeds {:?}",
+            scene.box_d,
+            scene.dissipation,
+            ramp.kick.kick_rate,
+            ramp.kick.kick_duration,
+            ramp.start,
+            ramp.hold,
+            ramp.rate,
+            ramp.end,
+            ramp.ramp_end(),
+            ramp.kick.quiet,
+            args.seeds
+        )?;
+    }
+    let runs = args
+        .seeds
+        .par_iter()
+        .map(|&seed| -> Result<(u64, RampOutcome), String> {
+            let (bed, _) = settled_bed(scene, seed, cache).map_err(|e| e.to_string())?;
+            let o = ramp_run(scene, &bed, seed, ramp).map_err(|e| e.to_string())?;
+            if !args.json {
+                let _ = writeln!(
+                    std::io::stdout().lock(),
+                    "seed {seed}: {} ({:.2} airborne at the ramp's start); last airborne at {:.3} s; \
+                     {:.0} s of wall",
+                    match (o.cessation, o.died_before_ramp) {
+                        (Some(c), _) => format!("ceased at θ/θc = {c:.4}"),
+                        (None, true) => "died before the ramp".to_string(),
+                        (None, false) => "survived the ramp".to_string(),
+                    },
+                    o.airborne_at_ramp_start,
+                    o.last_airborne,
+                    o.wall_s
+                );
+            }
+            Ok((seed, o))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let wall = t.elapsed().as_secs_f64();
+    if args.json {
+        let rows: Vec<serde_json::Value> = runs
+            .iter()
+            .map(|(seed, o)| serde_json::json!({"seed": seed, "outcome": o}))
+            .collect();
+        writeln!(
+            std::io::stdout().lock(),
+            "{}",
+            serde_json::json!({"scene": scene, "ramp": ramp, "runs": rows, "wall_s": wall})
+        )?;
+        return Ok(());
+    }
+    let mut out = std::io::stdout().lock();
+    writeln!(
+        out,
+        "\n| seed | cessation θ/θc | airborne at the ramp's start |"
+    )?;
+    writeln!(out, "|---:|---:|---:|")?;
+    for (seed, o) in &runs {
+        let c = match (o.cessation, o.died_before_ramp) {
+            (Some(c), _) => format!("{c:.4}"),
+            (None, true) => "died before the ramp".to_string(),
+            (None, false) => format!("below {} (survived)", ramp.end),
+        };
+        writeln!(out, "| {seed} | {c} | {:.2} |", o.airborne_at_ramp_start)?;
+    }
+    writeln!(
+        out,
+        "\n| θ/θc bin | runs in the bin | mean airborne | mean q (kg m⁻¹ s⁻¹) |"
+    )?;
+    writeln!(out, "|---:|---:|---:|---:|")?;
+    let mut centres: Vec<f64> = runs
+        .iter()
+        .flat_map(|(_, o)| o.profile.iter().map(|b| b.shields_ratio))
+        .collect();
+    centres.sort_by(|a, b| b.total_cmp(a));
+    centres.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    for c in centres {
+        let bins: Vec<_> = runs
+            .iter()
+            .filter_map(|(_, o)| {
+                o.profile
+                    .iter()
+                    .find(|b| (b.shields_ratio - c).abs() < 1e-9)
+            })
+            .collect();
+        let n = bins.len() as f64;
+        writeln!(
+            out,
+            "| {c:.3} | {} | {:.2} | {:.3e} |",
+            bins.len(),
+            bins.iter().map(|b| b.airborne).sum::<f64>() / n,
+            bins.iter().map(|b| b.flux).sum::<f64>() / n
+        )?;
+    }
+    writeln!(out, "total wall {wall:.0} s")?;
     Ok(())
 }

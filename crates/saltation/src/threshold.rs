@@ -171,10 +171,244 @@ pub fn kick_run(
         feed_rate: Schedule::constant(test.kick_rate).step(test.kick_duration, 0.0)?,
         ..scene.clone()
     };
-    let mut sim = Simulation::new(scene.clone(), bed, seed)?;
-    let steps = scene.steps_in(test.horizon);
-    let every = scene.steps_in(scene.sample_interval);
-    let kick_end = test.kick_duration;
+    let mut sim = Simulation::new(scene, bed, seed)?;
+    let run = run_until_extinct(&mut sim, test.kick_duration, test.quiet, test.horizon)?;
+    let time = sim.time();
+    let series = &sim.observers().series;
+    let end = time - test.quiet;
+    Ok(KickOutcome {
+        shields_ratio,
+        survived: !run.extinct,
+        time,
+        last_airborne: run.last_airborne,
+        airborne_end: series.mean_airborne(end).unwrap_or(0.0),
+        flux_end: series.mean_flux(end).unwrap_or(0.0),
+        airborne_mean: series.mean_airborne(test.kick_duration).unwrap_or(0.0),
+        wall_s: run.wall_s,
+        particle_steps: sim.particle_steps(),
+    })
+}
+
+/// A ramp-down run: transport is started by a kick at θ/θc = `start`, held
+/// there for `hold` seconds, then θ/θc falls at `rate` per second to `end`
+/// and stays there for `hold` seconds more (plus the quiet time of the
+/// extinction rule); the run stops at the transport's extinction (as in
+/// [`kick_run`]). The θ/θc at which the last
+/// grain landed is the **cessation threshold** of the run (P3's "from
+/// ramp-down runs").
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RampTest {
+    /// θ/θc of the kick and of the hold before the ramp (default 1.2).
+    pub start: f64,
+    /// Seconds at `start` after the kick, and at `end` after the ramp
+    /// (default 0.5).
+    pub hold: f64,
+    /// Rate of the ramp down, θ/θc per second (default 0.1).
+    pub rate: f64,
+    /// θ/θc at the end of the ramp (default 0.3).
+    pub end: f64,
+    /// Width of the θ/θc bins of [`RampOutcome::profile`] (default 0.05).
+    pub bin: f64,
+    /// The kick and the extinction rule (its `horizon` is not used: the
+    /// ramp sets the run's length).
+    pub kick: KickTest,
+}
+
+impl Default for RampTest {
+    fn default() -> Self {
+        RampTest {
+            start: 1.2,
+            hold: 0.5,
+            rate: 0.1,
+            end: 0.3,
+            bin: 0.05,
+            kick: KickTest::default(),
+        }
+    }
+}
+
+impl RampTest {
+    /// Time at which the ramp begins (s): the kick, then the hold.
+    pub fn ramp_start(&self) -> f64 {
+        self.kick.kick_duration + self.hold
+    }
+
+    /// Time at which the ramp reaches `end` (s).
+    pub fn ramp_end(&self) -> f64 {
+        self.ramp_start() + (self.start - self.end) / self.rate
+    }
+
+    /// The θ/θc schedule of the run.
+    pub fn schedule(&self) -> Result<Schedule, ThresholdError> {
+        self.validate()?;
+        Ok(Schedule::constant(self.start).ramp(self.ramp_start(), self.ramp_end(), self.end)?)
+    }
+
+    fn validate(&self) -> Result<(), ThresholdError> {
+        let pos = |x: f64| x.is_finite() && x > 0.0;
+        if !(pos(self.hold) && pos(self.rate) && pos(self.bin)) {
+            return Err(ThresholdError::Input(format!(
+                "hold, rate and bin must be finite and > 0, got {}, {}, {}",
+                self.hold, self.rate, self.bin
+            )));
+        }
+        if !(self.end.is_finite() && self.start.is_finite() && 0.0 <= self.end)
+            || self.end >= self.start
+        {
+            return Err(ThresholdError::Input(format!(
+                "the ramp needs 0 <= end < start, got start {} and end {}",
+                self.start, self.end
+            )));
+        }
+        KickTest {
+            horizon: self.kick.kick_duration + self.kick.quiet,
+            ..self.kick
+        }
+        .validate()
+    }
+}
+
+/// Mean airborne count and flux over the ramp's samples in one θ/θc bin.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RampBin {
+    /// Centre of the bin (θ/θc).
+    pub shields_ratio: f64,
+    /// Samples in the bin.
+    pub samples: usize,
+    /// Mean airborne count.
+    pub airborne: f64,
+    /// Mean flux q (kg m⁻¹ s⁻¹).
+    pub flux: f64,
+}
+
+/// What one ramp-down run did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RampOutcome {
+    /// θ/θc when the last grain was airborne, if the transport died on the
+    /// ramp or at its end (`None`: it survived the run, or it died during
+    /// the first hold, see `died_before_ramp`).
+    pub cessation: Option<f64>,
+    /// Whether the kick's transport died before the ramp began.
+    pub died_before_ramp: bool,
+    /// Time of the last sample with a grain airborne (s).
+    pub last_airborne: f64,
+    /// Simulated time reached (s).
+    pub time: f64,
+    /// Mean airborne count over the last `kick.quiet` seconds before the
+    /// ramp began: how much transport the ramp started from.
+    pub airborne_at_ramp_start: f64,
+    /// Mean airborne count and flux per θ/θc bin, from the ramp's start to
+    /// the end of the run, highest θ/θc first.
+    pub profile: Vec<RampBin>,
+    /// Wall time of the stepping loop (s).
+    pub wall_s: f64,
+    /// Awake grain-steps of the run.
+    pub particle_steps: u64,
+}
+
+/// Runs `scene` from `bed` (tracers and feeder seeded with `seed`) with the
+/// kick and the θ/θc ramp of `test` (the scene's own θ/θc and feed
+/// schedules are replaced), until the transport is extinct or the ramp and
+/// the hold after it are done.
+pub fn ramp_run(
+    scene: &SceneConfig,
+    bed: &Bed,
+    seed: u64,
+    test: &RampTest,
+) -> Result<RampOutcome, ThresholdError> {
+    let kick = &test.kick;
+    let scene = SceneConfig {
+        shields_ratio: test.schedule()?,
+        feed_rate: Schedule::constant(kick.kick_rate).step(kick.kick_duration, 0.0)?,
+        ..scene.clone()
+    };
+    let mut sim = Simulation::new(scene, bed, seed)?;
+    let horizon = test.ramp_end() + test.hold + kick.quiet;
+    let run = run_until_extinct(&mut sim, kick.kick_duration, kick.quiet, horizon)?;
+    let series = &sim.observers().series;
+    let ramp_start = test.ramp_start();
+    let died_before_ramp = run.extinct && run.last_airborne < ramp_start;
+    let cessation = (run.extinct && !died_before_ramp).then(|| {
+        let i = series.time.partition_point(|&t| t < run.last_airborne);
+        series.shields_ratio.get(i).copied().unwrap_or(test.end)
+    });
+    let before = series
+        .time
+        .iter()
+        .zip(&series.airborne)
+        .filter(|(t, _)| (ramp_start - kick.quiet..ramp_start).contains(*t))
+        .fold((0.0, 0usize), |(s, n), (_, &a)| (s + a as f64, n + 1));
+    let airborne_at_ramp_start = if before.1 > 0 {
+        before.0 / before.1 as f64
+    } else {
+        0.0
+    };
+    Ok(RampOutcome {
+        cessation,
+        died_before_ramp,
+        last_airborne: run.last_airborne,
+        time: sim.time(),
+        airborne_at_ramp_start,
+        profile: ramp_profile(&sim.observers().series, ramp_start, test),
+        wall_s: run.wall_s,
+        particle_steps: sim.particle_steps(),
+    })
+}
+
+/// The samples from `from` on, binned by θ/θc (bins of `test.bin` centred
+/// on `test.end + k bin`), highest θ/θc first; empty bins are left out.
+fn ramp_profile(
+    series: &crate::observe::TransportSeries,
+    from: f64,
+    test: &RampTest,
+) -> Vec<RampBin> {
+    let nbins = ((test.start - test.end) / test.bin).round() as usize + 1;
+    let mut acc = vec![(0usize, 0.0, 0.0); nbins];
+    for ((&t, &r), (&a, &q)) in series
+        .time
+        .iter()
+        .zip(&series.shields_ratio)
+        .zip(series.airborne.iter().zip(&series.flux))
+    {
+        if t < from {
+            continue;
+        }
+        let k = (((r - test.end) / test.bin).round().max(0.0) as usize).min(nbins - 1);
+        acc[k].0 += 1;
+        acc[k].1 += a as f64;
+        acc[k].2 += q;
+    }
+    acc.iter()
+        .enumerate()
+        .rev()
+        .filter(|(_, b)| b.0 > 0)
+        .map(|(k, &(n, a, q))| RampBin {
+            shields_ratio: test.end + k as f64 * test.bin,
+            samples: n,
+            airborne: a / n as f64,
+            flux: q / n as f64,
+        })
+        .collect()
+}
+
+/// How [`run_until_extinct`] ended.
+struct Extinction {
+    extinct: bool,
+    last_airborne: f64,
+    wall_s: f64,
+}
+
+/// Steps `sim` until `horizon`, or until no grain has been airborne in any
+/// sample for `quiet` seconds after `kick_end` (then `extinct`); the
+/// observers are finished either way.
+fn run_until_extinct(
+    sim: &mut Simulation,
+    kick_end: f64,
+    quiet: f64,
+    horizon: f64,
+) -> Result<Extinction, SimError> {
+    let steps = sim.scene().steps_in(horizon);
+    let every = sim.scene().steps_in(sim.scene().sample_interval);
     let mut last_airborne = 0.0;
     let t0 = Instant::now();
     let mut extinct = false;
@@ -190,26 +424,17 @@ pub fn kick_run(
         if a > 0 {
             last_airborne = t;
         }
-        if t >= kick_end + test.quiet && t - last_airborne.max(kick_end) >= test.quiet {
+        if t >= kick_end + quiet && t - last_airborne.max(kick_end) >= quiet {
             extinct = true;
             break;
         }
     }
     let wall_s = t0.elapsed().as_secs_f64();
     sim.finish_observers();
-    let time = sim.time();
-    let series = &sim.observers().series;
-    let end = time - test.quiet;
-    Ok(KickOutcome {
-        shields_ratio,
-        survived: !extinct,
-        time,
+    Ok(Extinction {
+        extinct,
         last_airborne,
-        airborne_end: series.mean_airborne(end).unwrap_or(0.0),
-        flux_end: series.mean_flux(end).unwrap_or(0.0),
-        airborne_mean: series.mean_airborne(kick_end).unwrap_or(0.0),
         wall_s,
-        particle_steps: sim.particle_steps(),
     })
 }
 
@@ -362,5 +587,76 @@ mod tests {
         assert!(high.survived, "{high:?}");
         assert!((high.time - test.horizon).abs() < 1e-9, "{high:?}");
         assert!(high.airborne_end > 0.0 && high.flux_end > 0.0, "{high:?}");
+    }
+
+    #[test]
+    fn ramp_test_refuses_a_ramp_that_does_not_go_down_and_places_its_schedule() {
+        let up = RampTest {
+            start: 0.5,
+            end: 0.9,
+            ..RampTest::default()
+        };
+        assert!(matches!(up.schedule(), Err(ThresholdError::Input(_))));
+        let flat = RampTest {
+            rate: 0.0,
+            ..RampTest::default()
+        };
+        assert!(matches!(flat.schedule(), Err(ThresholdError::Input(_))));
+        let t = RampTest::default();
+        let s = t.schedule().unwrap();
+        // kick 0.05 s + hold 0.5 s at 1.2, then 0.1 per second down to 0.3
+        assert!((t.ramp_start() - 0.55).abs() < 1e-12);
+        assert!((t.ramp_end() - 9.55).abs() < 1e-9);
+        assert!((s.value(0.3) - 1.2).abs() < 1e-12);
+        assert!((s.value(1.55) - 1.1).abs() < 1e-12);
+        assert!((s.value(20.0) - 0.3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn transport_on_a_fast_ramp_down_ceases_between_its_ends_with_less_flux_near_the_end() {
+        // The N4/N8 box family (≈ 160 grains), the mean wind alone: a kick
+        // survives at 6 θc (test above); the ramp ends in still air, where
+        // nothing keeps a grain flying (transport can outlast a fast ramp
+        // to 0.3 θc by more than 0.2 s in this box, and the grains of a
+        // strong one bounce for 0.27 s in still air).
+        let scene = SceneConfig {
+            dissipation: 0.0,
+            ..SceneConfig::small(10.0, 5.0, 3.0)
+        };
+        let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
+            .join("saltation-test-beds");
+        let (bed, _) = crate::bed::settled_bed(&scene, 1, &cache).unwrap();
+        let test = RampTest {
+            start: 2.0,
+            hold: 0.3,
+            rate: 20.0,
+            end: 0.0,
+            bin: 0.5,
+            kick: KickTest::default(),
+        };
+        let o = ramp_run(&scene, &bed, 1, &test).unwrap();
+        eprintln!("{o:?}");
+        assert!(
+            !o.died_before_ramp && o.airborne_at_ramp_start > 0.0,
+            "{o:?}"
+        );
+        let c = o
+            .cessation
+            .expect("the transport dies by the end of the ramp");
+        assert!((0.0..2.0).contains(&c), "{o:?}");
+        assert!(o.last_airborne > test.ramp_start(), "{o:?}");
+        // the profile runs from the top of the ramp down, and the flux at
+        // its top exceeds the flux of its last bin
+        let (top, last) = (&o.profile[0], &o.profile[o.profile.len() - 1]);
+        assert!((top.shields_ratio - 2.0).abs() < 0.26, "{o:?}");
+        assert!(
+            top.flux > last.flux && top.airborne > last.airborne,
+            "{o:?}"
+        );
+        assert!(
+            o.profile
+                .windows(2)
+                .all(|w| w[0].shields_ratio > w[1].shields_ratio)
+        );
     }
 }
