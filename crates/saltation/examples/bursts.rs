@@ -29,8 +29,11 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use clap::Parser;
 use rayon::prelude::*;
+#[path = "support/scene_args.rs"]
+mod scene_args;
 use saltation::bed::settled_bed;
-use saltation::{RunOptions, RunSummary, SceneConfig, Schedule, run_scene};
+use saltation::{RunOptions, RunSummary, Schedule, run_scene};
+use scene_args::SceneArgs;
 
 #[derive(Debug, Parser)]
 #[command(about = "The paper scene at θ/θc = 1.02 over a sweep of ⟨ε⟩, with burst statistics")]
@@ -58,9 +61,11 @@ struct Args {
     /// Folder of cached settled beds.
     #[arg(long)]
     bed_cache: Option<PathBuf>,
-    /// A smaller box `LX,LZ,LAYERS` (in D) instead of the paper's 50 × 7.5 D, 12 layers.
-    #[arg(long, value_delimiter = ',')]
-    small: Option<Vec<f64>>,
+    /// The scene (the paper's unless `--config`, `--small` (a smaller box
+    /// `LX,LZ,LAYERS` in D, 150 D tall) or `--footprint LX,LZ`); the flags
+    /// above are set over it.
+    #[command(flatten)]
+    scene: SceneArgs,
     /// Speed knob: a frozen floor this many D below h0: grains asleep below
     /// it are never woken (`SceneConfig::frozen_depth_d`, which follows h0;
     /// until 2026-12-22 this flag fixed the grains below the initial h0);
@@ -72,11 +77,7 @@ struct Args {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::parse();
-    let mut scene = match args.small.as_deref() {
-        Some([lx, lz, layers]) => SceneConfig::small(*lx, *lz, *layers),
-        Some(_) => return Err("--small takes LX,LZ,LAYERS".into()),
-        None => SceneConfig::paper(),
-    };
+    let mut scene = args.scene.scene()?;
     scene.shields_ratio = Schedule::constant(args.shields_ratio);
     if let Some(tl) = args.lagrangian_time {
         scene.lagrangian_time = tl;

@@ -33,6 +33,10 @@ use clap::Parser;
 use rayon::prelude::*;
 use saltation::SceneConfig;
 use saltation::bed::settled_bed;
+#[path = "support/scene_args.rs"]
+mod scene_args;
+use scene_args::SceneArgs;
+
 use saltation::threshold::{
     Bracket, KickOutcome, KickTest, RampOutcome, RampTest, bisect, kick_run, ramp_run,
 };
@@ -82,13 +86,10 @@ struct Args {
     /// Seconds without an airborne grain that make the transport extinct.
     #[arg(long, default_value_t = 0.1)]
     quiet: f64,
-    /// A scene JSON (`SceneConfig`) instead of the paper's; the flags above
-    /// set θ/θc, ⟨ε⟩ and the feed over it.
-    #[arg(long, conflicts_with = "small")]
-    config: Option<PathBuf>,
-    /// A small box `LX,LZ,LAYERS` (footprint in D, bed layers), 150 D tall.
-    #[arg(long, value_delimiter = ',')]
-    small: Option<Vec<f64>>,
+    /// The scene (the paper's unless `--config`, `--small` or `--footprint`);
+    /// the flags above set θ/θc, ⟨ε⟩ and the feed over it.
+    #[command(flatten)]
+    scene: SceneArgs,
     /// Folder of cached settled beds.
     #[arg(long)]
     bed_cache: Option<PathBuf>,
@@ -99,13 +100,7 @@ struct Args {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::parse();
-    let mut scene = match (&args.config, args.small.as_deref()) {
-        (Some(path), _) => SceneConfig::from_json(&std::fs::read_to_string(path)?)
-            .map_err(|e| format!("{}: not a scene configuration: {e}", path.display()))?,
-        (None, Some([lx, lz, layers])) => SceneConfig::small(*lx, *lz, *layers),
-        (None, Some(_)) => return Err("--small takes LX,LZ,LAYERS".into()),
-        (None, None) => SceneConfig::paper(),
-    };
+    let mut scene = args.scene.scene()?;
     if !(args.dissipation.is_finite() && args.dissipation >= 0.0) {
         return Err(format!(
             "--dissipation must be finite and >= 0, got {}",

@@ -28,10 +28,13 @@ use std::path::PathBuf;
 
 use clap::Parser;
 use rayon::prelude::*;
+#[path = "support/scene_args.rs"]
+mod scene_args;
+use saltation::Schedule;
 use saltation::bed::settled_bed;
 use saltation::observe::ProfileRow;
 use saltation::saturation::saturated_flux;
-use saltation::{SceneConfig, Schedule};
+use scene_args::SceneArgs;
 
 #[derive(Debug, Parser)]
 #[command(about = "Saturated flux against θ/θc, with the threshold-law fit")]
@@ -66,12 +69,10 @@ struct Args {
     /// (small boxes with a flat top layer) is never entrained by the wind.
     #[arg(long, value_delimiter = ',')]
     feed: Option<Vec<f64>>,
-    /// Footprint `LX,LZ` in D (the paper's box height and 12 layers).
-    #[arg(long, value_delimiter = ',', conflicts_with = "small")]
-    footprint: Option<Vec<f64>>,
-    /// A small box `LX,LZ,LAYERS` (footprint in D, bed layers), 150 D tall.
-    #[arg(long, value_delimiter = ',')]
-    small: Option<Vec<f64>>,
+    /// The scene (the paper's unless `--config`, `--small` or `--footprint`:
+    /// the paper's box height and 12 layers on another footprint).
+    #[command(flatten)]
+    scene: SceneArgs,
     /// Folder of cached settled beds.
     #[arg(long)]
     bed_cache: Option<PathBuf>,
@@ -192,19 +193,7 @@ fn mean(xs: impl Iterator<Item = f64>) -> Option<f64> {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::parse();
-    let mut scene = SceneConfig::paper();
-    if let Some(f) = &args.footprint {
-        let [lx, lz] = f[..] else {
-            return Err("--footprint takes LX,LZ".into());
-        };
-        scene.box_d = [lx, scene.box_d[1], lz];
-    }
-    if let Some(f) = &args.small {
-        let [lx, lz, layers] = f[..] else {
-            return Err("--small takes LX,LZ,LAYERS".into());
-        };
-        scene = SceneConfig::small(lx, lz, layers);
-    }
+    let mut scene = args.scene.scene()?;
     if args.ratios.iter().any(|r| !(r.is_finite() && *r > 0.0)) {
         return Err(format!("--ratios must be positive, got {:?}", args.ratios).into());
     }

@@ -89,6 +89,55 @@ struct Levels {
     /// `fixedF`: every grain F D below h0 fixed at the start
     /// (`Simulation::fix_below`, as the facade's retired `fixed_depth_d`).
     fixed: Option<f64>,
+    /// `spongeF@R`: a viscous sponge from F D below h0 down to the lowest
+    /// centre, its rate growing as the square of the depth into it to R
+    /// (1/s) at the bottom (a diagnostic: an absorbing layer, as if the bed
+    /// went on below).
+    sponge: Option<(f64, f64)>,
+}
+
+/// The sponge of `spongeF@R`: −m γ(y) v on every awake grain below `top`,
+/// γ = rate ((top − y) / (top − bottom))².
+struct Sponge {
+    top: f64,
+    bottom: f64,
+    rate: f64,
+}
+
+impl saltation_dem::Forcing for Sponge {
+    fn apply(
+        &mut self,
+        ctx: &saltation_dem::ForcingContext<'_>,
+        particles: &saltation_dem::ParticleView<'_>,
+        force: &mut [DVec3],
+    ) {
+        for &i in ctx.awake {
+            let i = i as usize;
+            let y = particles.position[i].y;
+            if y < self.top {
+                let f = ((self.top - y) / (self.top - self.bottom)).min(1.0);
+                force[i] -= self.rate * f * f * particles.mass[i] * particles.velocity[i];
+            }
+        }
+    }
+
+    fn touches_non_awake(&self) -> bool {
+        false
+    }
+}
+
+impl Levels {
+    /// The sponge of the rule, if any, on `bed` (grain diameter `d`).
+    fn sponge(&self, bed: &Bed, d: f64) -> Option<Sponge> {
+        let (depth, rate) = self.sponge?;
+        let top = bed.position.iter().map(|x| x.y).fold(f64::MIN, f64::max);
+        let bottom = bed.position.iter().map(|x| x.y).fold(f64::MAX, f64::min);
+        Some(Sponge {
+            top: top - (depth + 0.5) * d,
+            bottom,
+            rate,
+        })
+    }
 }
 
 impl Start<'_> {
@@ -187,7 +236,7 @@ struct Outcome {
 
 /// A rule name: `off`, `default`, or `+`-joined tokens `speedV`, `stepsN`,
 /// `wakeV`, `accV` (the acceleration acceptance, m/s²), `deepV`, `frozenF`, `fixedF`,
-/// `still` changing the defaults (e.g. `speed1e-3+steps300`).
+/// `spongeF@R`, `still` changing the defaults (e.g. `speed1e-3+steps300`).
 fn rule(name: &str) -> Result<(Option<SleepConfig>, bool, Levels), String> {
     let mut s = SleepConfig::default();
     let mut disp = false;
@@ -212,6 +261,13 @@ fn rule(name: &str) -> Result<(Option<SleepConfig>, bool, Levels), String> {
             levels.frozen = Some(v.parse().map_err(|_| bad())?);
         } else if let Some(v) = t.strip_prefix("fixed") {
             levels.fixed = Some(v.parse().map_err(|_| bad())?);
+        } else if let Some(v) = t.strip_prefix("sponge") {
+            let (f, r) = v.split_once('@').ok_or_else(bad)?;
+            let (f, r): (f64, f64) = (f.parse().map_err(|_| bad())?, r.parse().map_err(|_| bad())?);
+            if !(f.is_finite() && r.is_finite() && r >= 0.0) {
+                return Err(bad());
+            }
+            levels.sponge = Some((f, r));
         } else if let Some(v) = t.strip_prefix("acc") {
             s.acceleration = v.parse().map_err(|_| bad())?;
         } else {
@@ -236,6 +292,7 @@ fn impact(
     let mut sim = start.engine(sleep, levels)?;
     let pos = &start.bed.position;
     let mut g = Gravity::new(DVec3::new(0.0, -scene.gravity, 0.0));
+    let mut sponge = levels.sponge(start.bed, d);
     let n_bed = pos.len();
     let top = pos.iter().map(|x| x.y).fold(0.0, f64::max);
     let angle = 12f64.to_radians();
@@ -258,7 +315,10 @@ fn impact(
     let (mut awake_steps, mut rebound, mut hit, mut last_busy) = (0u64, f64::NAN, false, 0u64);
     let t0 = Instant::now();
     for s in 1..=steps {
-        sim.step(&mut [&mut g]);
+        match sponge.as_mut() {
+            Some(sp) => sim.step(&mut [&mut g, sp]),
+            None => sim.step(&mut [&mut g]),
+        }
         let awake = sim.awake().to_vec();
         awake_steps += awake.len() as u64;
         if awake.len() > 10 {
@@ -579,6 +639,7 @@ fn trace(
     let pos0 = start.bed.position.clone();
     let n_bed = pos0.len();
     let mut g = Gravity::new(DVec3::new(0.0, -scene.gravity, 0.0));
+    let mut sponge = levels.sponge(start.bed, d);
     let top = pos0.iter().map(|x| x.y).fold(0.0, f64::max);
     let angle = 12f64.to_radians();
     let k = sim.add_particle(
@@ -643,7 +704,10 @@ fn trace(
         "[{name}] t ms | awake (off: above a threshold) | quiet | depth <1,1-2,2-4,4-8,>=8 D | speed <1e-5,..,>=1e-3 | spin wr | |F|/m <1,..,>=100 | with a sliding contact | KE bed J; below the top layer and slower than 1e-2 m/s: translation, rotation | wakes | of them re-wakes | sleeps | |F|/m at sleep | |F|/m 1 step after wake | waker: impactor, |v_c|<wake, v_n approach<wake, other | no waker found | max generation | awake grain-steps"
     );
     for s in 1..=steps {
-        sim.step(&mut [&mut g]);
+        match sponge.as_mut() {
+            Some(sp) => sim.step(&mut [&mut g, sp]),
+            None => sim.step(&mut [&mut g]),
+        }
         let reb = sim.rebuild_count();
         if reb != adj_build {
             adj_build = reb;
