@@ -283,6 +283,10 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     /// this height (m; −∞ while off) the sleep speed is `deep_speed`.
     deep_below: f64,
     deep_speed: f64,
+    /// Quiet steps a grain below `deep_below` needs before it sleeps
+    /// ([`set_deep_sleep_steps`](Simulation::set_deep_sleep_steps); 0: the
+    /// rule's [`SleepConfig::steps`]).
+    deep_steps: u32,
     /// Frozen floor ([`set_frozen_below`](Simulation::set_frozen_below)):
     /// an asleep grain whose centre lies below this height (m; −∞ while off)
     /// is never woken, by contacts or by forcings.
@@ -360,6 +364,12 @@ fn wall_contact<L: ContactLaw>(
     };
     let (fnm, ft) = law.force(&c, k, hist);
     (fnm * normal + ft, -r * normal.cross(ft), fnm)
+}
+
+/// The quiet steps of a deep grain: `deep` if set (> 0), else the rule's.
+#[inline]
+fn deep_steps_or(deep: u32, rule: u32) -> u32 {
+    if deep > 0 { deep } else { rule }
 }
 
 /// Puts grain `i` to sleep: status, velocity, spin, force and torque (and its
@@ -659,6 +669,7 @@ impl<L: ContactLaw> Simulation<L> {
             wakers_valid: false,
             deep_below: f64::NEG_INFINITY,
             deep_speed: 0.0,
+            deep_steps: 0,
             frozen_below: f64::NEG_INFINITY,
         })
     }
@@ -947,6 +958,46 @@ impl<L: ContactLaw> Simulation<L> {
     /// [`set_deep_sleep`](Self::set_deep_sleep), if it is on.
     pub fn deep_sleep(&self) -> Option<(f64, f64)> {
         (self.deep_below > f64::NEG_INFINITY).then_some((self.deep_below, self.deep_speed))
+    }
+
+    /// How many consecutive quiet steps a grain below the deep-sleeping
+    /// height needs before it sleeps (`None`: the rule's
+    /// [`SleepConfig::steps`], the default). It acts only while deep
+    /// sleeping is on; 0 is an error and changes nothing.
+    ///
+    /// ```
+    /// use glam::DVec3;
+    /// use saltation_dem::{LinearSpringDashpot, Particles, SimBox, SimConfig, SleepConfig, Simulation};
+    /// let mut p = Particles::new();
+    /// p.push(DVec3::new(5e-4, 1e-4, 5e-4), 1e-4, 2650.0)?;
+    /// let law = LinearSpringDashpot::new(500.0, 0.5, 0.5)?;
+    /// let config = SimConfig { sleep: Some(SleepConfig::default()), ..SimConfig::default() };
+    /// let mut sim = Simulation::new(p, SimBox::new(1e-3, 1e-3, 1e-3)?, law, config)?;
+    /// sim.set_deep_sleep(Some((4e-4, 1e-3)))?;
+    /// sim.set_deep_sleep_steps(Some(250))?;
+    /// assert_eq!(sim.deep_sleep_steps(), Some(250));
+    /// assert!(sim.set_deep_sleep_steps(Some(0)).is_err());
+    /// assert_eq!(sim.deep_sleep_steps(), Some(250));
+    /// sim.set_deep_sleep_steps(None)?;
+    /// assert_eq!(sim.deep_sleep_steps(), None);
+    /// # Ok::<(), saltation_dem::DemError>(())
+    /// ```
+    pub fn set_deep_sleep_steps(&mut self, steps: Option<u32>) -> Result<(), DemError> {
+        if steps == Some(0) {
+            return Err(DemError::InvalidParameter {
+                name: "deep sleep steps",
+                value: 0.0,
+                reason: "must be at least 1",
+            });
+        }
+        self.deep_steps = steps.unwrap_or(0);
+        Ok(())
+    }
+
+    /// The quiet steps of [`set_deep_sleep_steps`](Self::set_deep_sleep_steps),
+    /// if set.
+    pub fn deep_sleep_steps(&self) -> Option<u32> {
+        (self.deep_steps > 0).then_some(self.deep_steps)
     }
 
     /// A frozen floor: an asleep grain whose centre lies below `below` (m) is
@@ -2439,6 +2490,7 @@ impl<L: ContactLaw> Simulation<L> {
                 (sc.speed * sc.speed, sc.acceleration * sc.acceleration)
             });
             let (deep_below, deep2) = (self.deep_below, self.deep_speed * self.deep_speed);
+            let deep_steps = self.deep_steps;
             for &i in &self.awake {
                 let i = i as usize;
                 let [qm, qi] = kf[i];
@@ -2447,10 +2499,10 @@ impl<L: ContactLaw> Simulation<L> {
                 (velocity[i], angular_velocity[i]) = (vi, wi);
                 let Some(sc) = sleep else { continue };
                 let (r, m, ii) = (radius[i], mass[i], inertia[i]);
-                let v2 = if position[i].y < deep_below {
-                    deep2
+                let (v2, steps) = if position[i].y < deep_below {
+                    (deep2, deep_steps_or(deep_steps, sc.steps))
                 } else {
-                    v2
+                    (v2, sc.steps)
                 };
                 let quiet = vi.length_squared() < v2
                     && (wi.length_squared() * r * r < v2
@@ -2460,7 +2512,7 @@ impl<L: ContactLaw> Simulation<L> {
                     && force[i].length_squared() < a2 * m * m;
                 if quiet {
                     self.sleep_count[i] += 1;
-                    if self.sleep_count[i] >= sc.steps {
+                    if self.sleep_count[i] >= steps {
                         let motion = [
                             &mut velocity[..],
                             &mut angular_velocity[..],
@@ -2521,15 +2573,16 @@ impl<L: ContactLaw> Simulation<L> {
         if let Some(sc) = self.sleep {
             let (v2, a2) = (sc.speed * sc.speed, sc.acceleration * sc.acceleration);
             let (deep_below, deep2) = (self.deep_below, self.deep_speed * self.deep_speed);
+            let deep_steps = deep_steps_or(self.deep_steps, sc.steps);
             for &i in &self.awake {
                 let i = i as usize;
                 let r = p.radius[i];
                 let m = p.mass[i];
                 let ii = p.inertia[i];
-                let v2 = if p.position[i].y < deep_below {
-                    deep2
+                let (v2, steps) = if p.position[i].y < deep_below {
+                    (deep2, deep_steps)
                 } else {
-                    v2
+                    (v2, sc.steps)
                 };
                 let quiet = p.velocity[i].length_squared() < v2
                     && (p.angular_velocity[i].length_squared() * r * r < v2
@@ -2539,7 +2592,7 @@ impl<L: ContactLaw> Simulation<L> {
                     && p.force[i].length_squared() < a2 * m * m;
                 if quiet {
                     self.sleep_count[i] += 1;
-                    if self.sleep_count[i] >= sc.steps {
+                    if self.sleep_count[i] >= steps {
                         let (status, motion) = sleep_parts(p);
                         fall_asleep(i, status, motion, &mut self.kin, &mut self.status_changes);
                     }
@@ -2750,6 +2803,7 @@ impl<L: ContactLaw> Simulation<L> {
                 (sc.speed * sc.speed, sc.acceleration * sc.acceleration)
             });
             let (deep_below, deep2) = (self.deep_below, self.deep_speed * self.deep_speed);
+            let deep_steps = self.deep_steps;
             #[allow(
                 clippy::needless_range_loop,
                 reason = "one loop over the awake list or over all grains"
@@ -2768,7 +2822,11 @@ impl<L: ContactLaw> Simulation<L> {
                 let Some(sc) = sleep else { continue };
                 let (ri, mi) = (r[i], m[i]);
                 let ii = inertia[i];
-                let v2 = if x[i].y < deep_below { deep2 } else { v2 };
+                let (v2, steps) = if x[i].y < deep_below {
+                    (deep2, deep_steps_or(deep_steps, sc.steps))
+                } else {
+                    (v2, sc.steps)
+                };
                 let quiet = vi.length_squared() < v2
                     && (wi.length_squared() * ri * ri < v2
                         || sc
@@ -2777,7 +2835,7 @@ impl<L: ContactLaw> Simulation<L> {
                     && fi.length_squared() < a2 * mi * mi;
                 if quiet {
                     sleep_count[i] += 1;
-                    if sleep_count[i] >= sc.steps {
+                    if sleep_count[i] >= steps {
                         fall_asleep(i, st, [v, w, f, t], kin, changes);
                     }
                 } else {

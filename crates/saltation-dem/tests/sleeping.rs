@@ -201,6 +201,84 @@ fn deep_sleep_puts_only_the_grains_below_its_height_to_sleep_at_its_speed() {
     }
 }
 
+/// `set_deep_sleep_steps`: deep grains quiet for fewer steps than the rule's
+/// 20 fall asleep after those, the grains above still need the 20; and
+/// setting the rule's own count changes no bit. Free grains at 0.1 m/s
+/// below a deep sleep speed of 0.2 m/s, both through `step` and through the
+/// staged calls; then the agitated packing for the bits.
+#[test]
+fn deep_sleep_steps_put_the_deep_grains_to_sleep_sooner_and_leave_the_others() {
+    for staged in [false, true] {
+        let mut p = saltation_dem::Particles::new();
+        for k in 0..8 {
+            let y = if k % 2 == 0 { 5.0 } else { 25.0 };
+            p.push(
+                DVec3::new((1.0 + 2.5 * k as f64) * D, y * D, 3.0 * D),
+                D,
+                2650.0,
+            )
+            .unwrap();
+        }
+        let b = SimBox::new(20.0 * D, 40.0 * D, 6.0 * D).unwrap();
+        let law = LinearSpringDashpot::new(500.0, 0.5, 0.5).unwrap();
+        let config = SimConfig {
+            sleep: Some(loose_sleep(0.2)),
+            ..SimConfig::default()
+        };
+        let mut sim = Simulation::new(p, b, law, config).unwrap();
+        for v in sim.particles_mut().velocity_mut() {
+            *v = DVec3::new(0.1, 0.0, 0.0);
+        }
+        sim.set_deep_sleep(Some((15.0 * D, 0.2))).unwrap();
+        assert!(sim.set_deep_sleep_steps(Some(0)).is_err());
+        assert_eq!(sim.deep_sleep_steps(), None);
+        sim.set_deep_sleep_steps(Some(5)).unwrap();
+        sim.prime(&mut []);
+        let step = |sim: &mut Simulation| {
+            if staged {
+                sim.drift();
+                sim.update_broad_phase();
+                sim.compute_contacts();
+                sim.kick();
+            } else {
+                sim.step(&mut []);
+            }
+        };
+        for _ in 0..10 {
+            step(&mut sim);
+        }
+        let asleep = |sim: &Simulation| {
+            let p = sim.particles();
+            (0..p.len())
+                .map(|i| p.status()[i] == Status::Asleep)
+                .collect::<Vec<_>>()
+        };
+        let deep: Vec<bool> = (0..8).map(|k| k % 2 == 0).collect();
+        assert_eq!(asleep(&sim), deep, "after 10 steps (staged: {staged})");
+        for _ in 0..20 {
+            step(&mut sim);
+        }
+        assert_eq!(
+            asleep(&sim),
+            vec![true; 8],
+            "after 30 steps (staged: {staged})"
+        );
+    }
+    let run = |steps: Option<u32>| {
+        let mut sim = scene();
+        sim.set_deep_sleep(Some((20.0 * D, 0.1))).unwrap();
+        sim.set_deep_sleep_steps(steps).unwrap();
+        let mut g = Gravity::earth();
+        for _ in 0..1500 {
+            sim.step(&mut [&mut g]);
+        }
+        common::state_bits(&sim)
+    };
+    let plain = run(None);
+    assert_eq!(run(Some(20)), plain);
+    assert_ne!(run(Some(3)), plain);
+}
+
 /// The agitated packing of [`scene`] with gravity and the [`Kicker`] (whose
 /// pushes above the wake acceleration wake sleepers), run for 1500 steps
 /// with the frozen floor at `frozen`; returns the state bits and, per step,

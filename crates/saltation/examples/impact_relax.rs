@@ -39,7 +39,11 @@
 //! e.g. `steps300`, `speed1e-3+steps300`,
 //! `wake3e-3`, `wake1e-2`, `deepV` (the sleep speed V for the grains more than
 //! 2.5 D below the highest centre: `Simulation::set_deep_sleep`, as the
-//! facade's `SceneConfig::deep_sleep` places it 2 D below h0), `frozenF` (a
+//! facade's `SceneConfig::deep_sleep` places it 2 D below h0), `deepstepsN`
+//! (the quiet steps those deep grains need: `Simulation::set_deep_sleep_steps`),
+//! `spongeF@R` (a diagnostic absorbing layer: a viscous force −m γ v on the
+//! awake grains from F D below h0 down, γ growing as the square of the depth
+//! into it to R 1/s at the lowest centre), `frozenF` (a
 //! frozen floor F D below h0, i.e. F + 0.5 D below the highest centre:
 //! `Simulation::set_frozen_below`, as the facade's `SceneConfig::frozen_depth_d`
 //! places it; combine it with `deepV` for the facade's default rule), `fixedF`
@@ -85,6 +89,9 @@ struct Start<'a> {
 #[derive(Clone, Copy, Default)]
 struct Levels {
     deep: Option<f64>,
+    /// `deepstepsN`: the quiet steps of the deep grains
+    /// (`Simulation::set_deep_sleep_steps`).
+    deep_steps: Option<u32>,
     frozen: Option<f64>,
     /// `fixedF`: every grain F D below h0 fixed at the start
     /// (`Simulation::fix_below`, as the facade's retired `fixed_depth_d`).
@@ -154,6 +161,7 @@ impl Start<'_> {
             // As the facade's `deep_sleep` (2 D below h0).
             sim.set_deep_sleep(Some((top - 2.5 * d, speed)))?;
         }
+        sim.set_deep_sleep_steps(levels.deep_steps)?;
         if let Some(depth) = levels.frozen {
             // As the facade's `frozen_depth_d` (F D below h0).
             sim.set_frozen_below(Some(top - (depth + 0.5) * d))?;
@@ -236,7 +244,7 @@ struct Outcome {
 
 /// A rule name: `off`, `default`, or `+`-joined tokens `speedV`, `stepsN`,
 /// `wakeV`, `accV` (the acceleration acceptance, m/s²), `deepV`, `frozenF`, `fixedF`,
-/// `spongeF@R`, `still` changing the defaults (e.g. `speed1e-3+steps300`).
+/// `deepstepsN`, `spongeF@R`, `still` changing the defaults (e.g. `speed1e-3+steps300`).
 fn rule(name: &str) -> Result<(Option<SleepConfig>, bool, Levels), String> {
     let mut s = SleepConfig::default();
     let mut disp = false;
@@ -255,6 +263,8 @@ fn rule(name: &str) -> Result<(Option<SleepConfig>, bool, Levels), String> {
             s.steps = v.parse().map_err(|_| bad())?;
         } else if let Some(v) = t.strip_prefix("wake") {
             s.wake_speed = v.parse().map_err(|_| bad())?;
+        } else if let Some(v) = t.strip_prefix("deepsteps") {
+            levels.deep_steps = Some(v.parse().map_err(|_| bad())?);
         } else if let Some(v) = t.strip_prefix("deep") {
             levels.deep = Some(v.parse().map_err(|_| bad())?);
         } else if let Some(v) = t.strip_prefix("frozen") {

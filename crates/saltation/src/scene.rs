@@ -135,6 +135,11 @@ pub struct DeepSleep {
     pub speed: f64,
     /// Depth below h0, in D, from which a grain counts as deep (default 2).
     pub depth_d: f64,
+    /// Quiet steps a deep grain needs before it sleeps (default `None`: the
+    /// scene's `sleep_steps`; `Simulation::set_deep_sleep_steps` of the DEM
+    /// crate). Left out of the JSON while `None`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub steps: Option<u32>,
 }
 
 impl Default for DeepSleep {
@@ -142,6 +147,7 @@ impl Default for DeepSleep {
         DeepSleep {
             speed: 1e-3,
             depth_d: 2.0,
+            steps: None,
         }
     }
 }
@@ -160,6 +166,13 @@ impl DeepSleep {
                 "deep_sleep.depth_d",
                 self.depth_d,
                 "must be finite and >= 0",
+            ));
+        }
+        if self.steps == Some(0) {
+            return Err(ConfigError::new(
+                "deep_sleep.steps",
+                0.0,
+                "must be at least 1",
             ));
         }
         Ok(())

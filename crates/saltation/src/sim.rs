@@ -479,6 +479,7 @@ impl Simulation {
         if let Some(deep) = self.scene.deep_sleep.filter(|_| self.scene.sleep) {
             let below = h0 - deep.depth_d * self.scene.diameter;
             self.dem.set_deep_sleep(Some((below, deep.speed)))?;
+            self.dem.set_deep_sleep_steps(deep.steps)?;
         }
         // (`validate` refuses a frozen floor without sleeping.)
         if let Some(depth) = self.scene.frozen_depth_d {
@@ -916,6 +917,13 @@ mod tests {
                     ..DeepSleep::default()
                 },
                 "deep_sleep.depth_d",
+            ),
+            (
+                DeepSleep {
+                    steps: Some(0),
+                    ..DeepSleep::default()
+                },
+                "deep_sleep.steps",
             ),
         ] {
             scene.deep_sleep = Some(bad);

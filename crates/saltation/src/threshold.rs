@@ -23,9 +23,18 @@
 //!   A run stops at the kick's extinction, so a later onset is not counted,
 //!   but an onset while the kick's grains still fly cannot be told from
 //!   their survival;
-//! * one θ/θc per run, held from the start: the tunnel's ramp-down runs
+//! * one θ/θc per run, held from the start. The tunnel's ramp-down runs
 //!   (P3's "from ramp-down runs") see a θ that falls while the transport
-//!   adapts, so they need not give the same value (not compared here).
+//!   adapts: [`ramp_run`] makes those.
+//!
+//! A **ramp-down run** ([`ramp_run`], [`RampTest`]) starts transport by the
+//! same kick at a θ/θc well above θd, holds it there while the transport
+//! grows, then lowers θ/θc at a constant rate; the θ/θc at which the last
+//! grain lands is the run's **cessation threshold**. It lags the held-θ
+//! threshold by the time the transport takes to die (about the bottleneck
+//! time of a kick times the rate), and it is also a draw: the transport can
+//! die by chance above θd, where a kick run at that θ would be counted as
+//! dying too.
 //!
 //! ```
 //! use saltation::threshold::{bisect, KickOutcome};
