@@ -23,8 +23,9 @@ from concurrent.futures import ThreadPoolExecutor
 SETTINGS = {
     # The reference of every study: the plain sleeping rule of the DEM crate
     # everywhere (the scene's default before 2026-12-14, when deep_sleep,
-    # 1e-3 m/s below h0 - 2 D, became the default: that is "deep1e-3" and
-    # "scene_default" now).
+    # 1e-3 m/s below h0 - 2 D, became the default: that is "deep1e-3"; and
+    # "scene_default", today's default, is "deep1e-3_steps100" since
+    # 2026-12-22). --reference picks another setting as the reference.
     "default": {"deep_sleep": None},
     "scene_default": {},
     "steps300": {"sleep_steps": 300},
@@ -41,18 +42,28 @@ SETTINGS = {
     # when they ran (it is 1e-3 m/s now).
     "deep3e-4": {"deep_sleep": {"speed": 3e-4}},
     "deep1e-3": {"deep_sleep": {"speed": 1e-3}},
+    # Fewer quiet steps for the deep grains (DeepSleep::steps; the surface
+    # grains keep the rule's 1000). A deep_sleep object without "steps" gives
+    # the rule's 1000 (so "deep1e-3" is the scene default of 2026-12-14 to
+    # 2026-12-22); since 2026-12-22 the scene default ("scene_default") is
+    # "deep1e-3_steps100".
+    "deep1e-3_steps250": {"deep_sleep": {"speed": 1e-3, "steps": 250}},
+    "deep1e-3_steps100": {"deep_sleep": {"speed": 1e-3, "steps": 100}},
+    "deep1e-3_steps50": {"deep_sleep": {"speed": 1e-3, "steps": 50}},
     # The displacement rule (SceneConfig::still_sleep, its defaults).
     "still": {"still_sleep": {}},
 }
 
 
-def run(binary, name, cfg, seed, duration, dissipation, shields):
+def run(binary, name, cfg, seed, duration, dissipation, shields, bed_cache):
     with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
         json.dump(cfg, f)
         path = f.name
     cmd = [binary, "simulate", "--config", path, "--dissipation", str(dissipation),
            "--duration", str(duration), "--seed", str(seed),
            "--shields-ratio", repr(shields), "--json"]
+    if bed_cache:
+        cmd += ["--bed-cache", bed_cache]
     env = dict(os.environ, RAYON_NUM_THREADS="1")
     out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=True).stdout
     os.unlink(path)
@@ -71,9 +82,18 @@ def main():
     ap.add_argument("--settings", nargs="+", default=list(SETTINGS))
     ap.add_argument("--out", default="target/sleep_study.jsonl")
     ap.add_argument("--report-only", action="store_true")
-    ap.add_argument("--perturb", nargs="*", default=["default"],
+    ap.add_argument("--extra", default=None,
+                    help="a JSON object merged into every setting's scene config, e.g. a feed kick "
+                         "'{\"feed_rate\": {\"knots\": [[0, 0.02], [0.05, 0.02], [0.05, 0]]}}'")
+    ap.add_argument("--bed-cache", default=None, help="folder of cached beds (the CLI's default if not given)")
+    ap.add_argument("--reference", default="default",
+                    help="the setting every change is taken against (default: the plain rule)")
+    ap.add_argument("--perturb", nargs="*", default=None,
                     help="settings also run with theta/theta_c x (1 + 1e-7)")
     a = ap.parse_args()
+    if a.perturb is None:
+        a.perturb = [a.reference]
+    R = a.reference
     base = 1.02
     perturbed = base * (1 + 1e-7)
     done = []
@@ -87,10 +107,11 @@ def main():
         todo = [(n, base) for n in a.settings] + [(n, perturbed) for n in a.perturb]
         for n, s in todo:
             if (n, seed, s) not in have:
-                jobs.append((n, SETTINGS[n], seed, s))
+                cfg = dict(SETTINGS[n], **(json.loads(a.extra) if a.extra else {}))
+                jobs.append((n, cfg, seed, s))
     if not a.report_only and jobs:
         with ThreadPoolExecutor(a.jobs) as ex, open(a.out, "a") as out:
-            futs = [ex.submit(run, a.binary, n, c, seed, a.duration, a.dissipation, s)
+            futs = [ex.submit(run, a.binary, n, c, seed, a.duration, a.dissipation, s, a.bed_cache)
                     for n, c, seed, s in jobs]
             for f in futs:
                 d = f.result()
@@ -100,7 +121,7 @@ def main():
                 print(f"{d['setting']:>20} seed {d['seed']} theta {d['shields']}: "
                       f"wall {d['wall_s']:.1f} s, flux {d['mean_flux']:.4g}", file=sys.stderr)
     rows = [d for d in done if abs(d["duration"] - a.duration) < 1e-9 and d["seed"] in a.seeds]
-    ref = {d["seed"]: d for d in rows if d["setting"] == "default" and d["shields"] == base}
+    ref = {d["seed"]: d for d in rows if d["setting"] == R and d["shields"] == base}
     print(f"duration {a.duration} s, dissipation {a.dissipation}, seeds {a.seeds}")
     print("| setting | seed | wall s | mean awake | mean_flux | change | airborne | bursts |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
@@ -119,7 +140,7 @@ def main():
     # the perturbed-theta rows of the default give the chaos floor.
     import math
     print()
-    print("| setting | awake grain-steps / default's | rms log flux ratio to default (seeds with flux > 1e-5) | mean airborne |")
+    print(f"| setting | awake grain-steps / {R}'s | rms log flux ratio to {R} (seeds with flux > 1e-5) | mean airborne |")
     print("|---|---:|---:|---:|")
     for n, s in order:
         sel = [d for d in rows if d["setting"] == n and d["shields"] == s and d["seed"] in ref]
@@ -137,17 +158,17 @@ def main():
     # the seeds where all four runs carry flux (> 1e-5); mean ± standard
     # error over the seeds, and the default's own spread (the rms over the
     # seeds of half the ln ratio of its two runs: the noise of a pair mean).
-    both = [n for n in a.settings if n in a.perturb and n != "default"]
-    if "default" in a.perturb and both:
+    both = [n for n in a.settings if n in a.perturb and n != R]
+    if R in a.perturb and both:
         def runs(n, seed):
             return [d for d in rows if d["setting"] == n and d["seed"] == seed]
         print()
-        print("| setting | seeds | per-seed change of the pair mean of ln q | mean ± s.e. | default's pair noise (rms) | awake grain-steps / default's, all runs |")
+        print(f"| setting | seeds | per-seed change of the pair mean of ln q | mean ± s.e. | {R}'s pair noise (rms) | awake grain-steps / {R}'s, all runs |")
         print("|---|---:|---|---:|---:|---:|")
         for n in both:
             diffs, noise, aw_n, aw_d = [], [], 0, 0
             for seed in a.seeds:
-                rs, rd = runs(n, seed), runs("default", seed)
+                rs, rd = runs(n, seed), runs(R, seed)
                 if len(rs) != 2 or len(rd) != 2:
                     continue
                 aw_n += sum(d["particle_steps"] for d in rs)

@@ -48,7 +48,7 @@ use saltation_dem::{
     prepare_bed as dem_prepare_bed,
 };
 
-use crate::scene::{BedConditioning, SceneConfig, TurbulenceMode};
+use crate::scene::{BedConditioning, DeepSleep, SceneConfig, TurbulenceMode};
 use crate::schedule::Schedule;
 
 /// A packing: centres, radii and (optionally) the engine statuses at the end
@@ -201,7 +201,11 @@ pub fn conditioning_scene(scene: &SceneConfig, conditioning: &BedConditioning) -
         // and roll off when the run wakes it.
         wake_on_load_change: false,
         still_sleep: paper.still_sleep,
-        deep_sleep: paper.deep_sleep,
+        // The deep rule the conditioned beds were calibrated with: the
+        // rule's quiet steps for the deep grains too, as before
+        // `DeepSleep::steps` (its default of 100 is a speed knob of the
+        // runs); `None` is left out of the key, which therefore stays.
+        deep_sleep: paper.deep_sleep.map(|d| DeepSleep { steps: None, ..d }),
         sleep_free_spin: paper.sleep_free_spin,
         frozen_depth_d: paper.frozen_depth_d,
         ..scene.clone()

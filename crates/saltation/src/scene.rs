@@ -116,7 +116,11 @@ impl Default for StillSleep {
 /// surface; the height follows h0 at every wind update. Needs `sleep` on.
 /// Measured (docs/performance.md, `## saltation`): 0.48× the awake
 /// grain-steps behind an impact and ≈ 0.5× in 0.2 s and 0.5 s transport
-/// runs, no flux change resolved; the paper scene's default.
+/// runs, no flux change resolved; the paper scene's default. The deep
+/// grains also need fewer quiet steps, `steps` (default 100 of the rule's
+/// 1 000): another 0.66× behind an impact and 0.65× in kicked transport,
+/// no flux change resolved (docs/performance.md, `### Fewer quiet steps for
+/// the deep grains`).
 ///
 /// ```
 /// use saltation::scene::{DeepSleep, SceneConfig};
@@ -126,6 +130,12 @@ impl Default for StillSleep {
 /// assert!(scene.validate().is_ok());
 /// let parsed: SceneConfig = serde_json::from_str(r#"{"deep_sleep": {"depth_d": 3.0}}"#).unwrap();
 /// assert_eq!(parsed.deep_sleep.unwrap().speed, DeepSleep::default().speed);
+/// // without `steps` (older files): the rule's quiet steps for the deep grains
+/// assert_eq!(parsed.deep_sleep.unwrap().steps, None);
+/// assert_eq!(SceneConfig::paper().deep_sleep.unwrap().steps, Some(100));
+/// let json = serde_json::to_string(&SceneConfig::paper()).unwrap();
+/// let back: SceneConfig = serde_json::from_str(&json).unwrap();
+/// assert_eq!(back.deep_sleep, SceneConfig::paper().deep_sleep);
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -135,10 +145,14 @@ pub struct DeepSleep {
     pub speed: f64,
     /// Depth below h0, in D, from which a grain counts as deep (default 2).
     pub depth_d: f64,
-    /// Quiet steps a deep grain needs before it sleeps (default `None`: the
-    /// scene's `sleep_steps`; `Simulation::set_deep_sleep_steps` of the DEM
-    /// crate). Left out of the JSON while `None`.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    /// Quiet steps a deep grain needs before it sleeps (`Some(100)` in
+    /// [`DeepSleep::default`], hence in the paper scene; `None`: the scene's
+    /// `sleep_steps`, the rule before 2026-12-22;
+    /// `Simulation::set_deep_sleep_steps` of the DEM crate). In JSON a
+    /// `deep_sleep` object without `steps` means `None`, so that the scene
+    /// files and run metadata written before the field existed run as they
+    /// did; `None` is left out when written.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub steps: Option<u32>,
 }
 
@@ -147,7 +161,7 @@ impl Default for DeepSleep {
         DeepSleep {
             speed: 1e-3,
             depth_d: 2.0,
-            steps: None,
+            steps: Some(100),
         }
     }
 }

@@ -636,9 +636,9 @@ mod tests {
             .join("saltation-test-beds");
         let (bed, _) = crate::bed::settled_bed(&scene, 1, &cache).unwrap();
         let test = RampTest {
-            start: 2.0,
+            start: 3.0,
             hold: 0.3,
-            rate: 20.0,
+            rate: 30.0,
             end: 0.0,
             bin: 0.5,
             kick: KickTest::default(),
@@ -652,12 +652,12 @@ mod tests {
         let c = o
             .cessation
             .expect("the transport dies by the end of the ramp");
-        assert!((0.0..2.0).contains(&c), "{o:?}");
+        assert!((0.0..3.0).contains(&c), "{o:?}");
         assert!(o.last_airborne > test.ramp_start(), "{o:?}");
         // the profile runs from the top of the ramp down, and the flux at
         // its top exceeds the flux of its last bin
         let (top, last) = (&o.profile[0], &o.profile[o.profile.len() - 1]);
-        assert!((top.shields_ratio - 2.0).abs() < 0.26, "{o:?}");
+        assert!((top.shields_ratio - 3.0).abs() < 0.26, "{o:?}");
         assert!(
             top.flux > last.flux && top.airborne > last.airborne,
             "{o:?}"
