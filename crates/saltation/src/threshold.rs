@@ -5,7 +5,9 @@
 //!
 //! A **kick run** ([`kick_run`]) holds θ/θc constant, starts transport by
 //! feeding grains for a moment ([`KickTest::kick_rate`] for
-//! [`KickTest::kick_duration`]) and then leaves it to itself. The kick's
+//! [`KickTest::kick_duration`]; the scene's feeder launches surface grains
+//! straight up to `feed_height_d` above h0, so they start slow) and then
+//! leaves it to itself. The kick's
 //! transport is **extinct** once no grain has been airborne (centre above
 //! h0 + `airborne_height_d` D, the scene's airborne count) in any sample for
 //! [`KickTest::quiet`] seconds after the feeding ended; the run then stops.
@@ -30,11 +32,14 @@
 //! A **ramp-down run** ([`ramp_run`], [`RampTest`]) starts transport by the
 //! same kick at a θ/θc well above θd, holds it there while the transport
 //! grows, then lowers θ/θc at a constant rate; the θ/θc at which the last
-//! grain lands is the run's **cessation threshold**. It lags the held-θ
-//! threshold by the time the transport takes to die (about the bottleneck
-//! time of a kick times the rate), and it is also a draw: the transport can
-//! die by chance above θd, where a kick run at that θ would be counted as
-//! dying too.
+//! grain lands is the run's **cessation threshold**. It lags a held-θ
+//! threshold by the time the transport takes to die times the rate, and it
+//! is a draw: the transport can die by chance anywhere its few grains
+//! carry it. The two measure different things: a kick run asks whether the
+//! wind can turn a handful of slow launched grains into saltation, a ramp
+//! whether saltation that is already going can keep itself going. In the
+//! paper box the second holds far lower (docs/validation.md, `### Ramp-down
+//! runs`).
 //!
 //! ```
 //! use saltation::threshold::{bisect, KickOutcome};
