@@ -125,6 +125,15 @@ fn a_forcing_listing_the_sleepers_it_touched_gives_the_run_of_a_full_wake_scan()
     assert!(full == listed, "trajectories differ");
 }
 
+/// The state bits of `sim` after 1500 steps under gravity.
+fn bits_after_1500_steps_under_gravity(mut sim: Simulation) -> Vec<u64> {
+    let mut g = Gravity::earth();
+    for _ in 0..1500 {
+        sim.step(&mut [&mut g]);
+    }
+    common::state_bits(&sim)
+}
+
 /// `set_deep_sleep` with the configured sleep speed, or with a height below
 /// every grain, leaves a run bit-identical to one without it (the sleeping
 /// bookkeeping only picks the threshold per grain).
@@ -133,17 +142,52 @@ fn deep_sleep_at_the_sleep_speed_or_below_every_grain_changes_no_bit() {
     let run = |deep: Option<(f64, f64)>| {
         let mut sim = scene();
         sim.set_deep_sleep(deep).unwrap();
-        let mut g = Gravity::earth();
-        for _ in 0..1500 {
-            sim.step(&mut [&mut g]);
-        }
-        common::state_bits(&sim)
+        bits_after_1500_steps_under_gravity(sim)
     };
     let plain = run(None);
     assert_eq!(run(Some((20.0 * D, 0.05))), plain);
     assert_eq!(run(Some((-1.0, 1.0))), plain);
     // A higher speed there does change the run (the test is not vacuous).
     assert_ne!(run(Some((20.0 * D, 0.5))), plain);
+}
+
+/// One step with no forcing: `step`, or with `staged` the staged calls
+/// (drift, broad phase, contacts, kick).
+fn step_without_forcings(sim: &mut Simulation, staged: bool) {
+    if staged {
+        sim.drift();
+        sim.update_broad_phase();
+        sim.compute_contacts();
+        sim.kick();
+    } else {
+        sim.step(&mut []);
+    }
+}
+
+/// Eight free grains, every other one at 5 D and the rest at 25 D, moving
+/// at 0.1 m/s, with the loose sleeping rule at `sleep_speed`.
+fn free_grains_at_a_tenth_of_a_metre_per_second(sleep_speed: f64) -> Simulation {
+    let mut p = saltation_dem::Particles::new();
+    for k in 0..8 {
+        let y = if k % 2 == 0 { 5.0 } else { 25.0 };
+        p.push(
+            DVec3::new((1.0 + 2.5 * k as f64) * D, y * D, 3.0 * D),
+            D,
+            2650.0,
+        )
+        .unwrap();
+    }
+    let b = SimBox::new(20.0 * D, 40.0 * D, 6.0 * D).unwrap();
+    let law = LinearSpringDashpot::new(500.0, 0.5, 0.5).unwrap();
+    let config = SimConfig {
+        sleep: Some(loose_sleep(sleep_speed)),
+        ..SimConfig::default()
+    };
+    let mut sim = Simulation::new(p, b, law, config).unwrap();
+    for v in sim.particles_mut().velocity_mut() {
+        *v = DVec3::new(0.1, 0.0, 0.0);
+    }
+    sim
 }
 
 /// Free grains moving at 0.1 m/s, between the sleep speed (0.05 m/s) and a
@@ -153,40 +197,14 @@ fn deep_sleep_at_the_sleep_speed_or_below_every_grain_changes_no_bit() {
 #[test]
 fn deep_sleep_puts_only_the_grains_below_its_height_to_sleep_at_its_speed() {
     for staged in [false, true] {
-        let mut p = saltation_dem::Particles::new();
-        for k in 0..8 {
-            let y = if k % 2 == 0 { 5.0 } else { 25.0 };
-            p.push(
-                DVec3::new((1.0 + 2.5 * k as f64) * D, y * D, 3.0 * D),
-                D,
-                2650.0,
-            )
-            .unwrap();
-        }
-        let b = SimBox::new(20.0 * D, 40.0 * D, 6.0 * D).unwrap();
-        let law = LinearSpringDashpot::new(500.0, 0.5, 0.5).unwrap();
-        let config = SimConfig {
-            sleep: Some(loose_sleep(0.05)),
-            ..SimConfig::default()
-        };
-        let mut sim = Simulation::new(p, b, law, config).unwrap();
-        for v in sim.particles_mut().velocity_mut() {
-            *v = DVec3::new(0.1, 0.0, 0.0);
-        }
+        let mut sim = free_grains_at_a_tenth_of_a_metre_per_second(0.05);
         sim.set_deep_sleep(Some((15.0 * D, 0.2))).unwrap();
         assert!(sim.set_deep_sleep(Some((f64::NAN, 0.2))).is_err());
         assert!(sim.set_deep_sleep(Some((15.0 * D, 0.0))).is_err());
         assert_eq!(sim.deep_sleep(), Some((15.0 * D, 0.2)));
         sim.prime(&mut []);
         for _ in 0..100 {
-            if staged {
-                sim.drift();
-                sim.update_broad_phase();
-                sim.compute_contacts();
-                sim.kick();
-            } else {
-                sim.step(&mut []);
-            }
+            step_without_forcings(&mut sim, staged);
         }
         let p = sim.particles();
         for i in 0..p.len() {
@@ -209,41 +227,13 @@ fn deep_sleep_puts_only_the_grains_below_its_height_to_sleep_at_its_speed() {
 #[test]
 fn deep_sleep_steps_put_the_deep_grains_to_sleep_sooner_and_leave_the_others() {
     for staged in [false, true] {
-        let mut p = saltation_dem::Particles::new();
-        for k in 0..8 {
-            let y = if k % 2 == 0 { 5.0 } else { 25.0 };
-            p.push(
-                DVec3::new((1.0 + 2.5 * k as f64) * D, y * D, 3.0 * D),
-                D,
-                2650.0,
-            )
-            .unwrap();
-        }
-        let b = SimBox::new(20.0 * D, 40.0 * D, 6.0 * D).unwrap();
-        let law = LinearSpringDashpot::new(500.0, 0.5, 0.5).unwrap();
-        let config = SimConfig {
-            sleep: Some(loose_sleep(0.2)),
-            ..SimConfig::default()
-        };
-        let mut sim = Simulation::new(p, b, law, config).unwrap();
-        for v in sim.particles_mut().velocity_mut() {
-            *v = DVec3::new(0.1, 0.0, 0.0);
-        }
+        let mut sim = free_grains_at_a_tenth_of_a_metre_per_second(0.2);
         sim.set_deep_sleep(Some((15.0 * D, 0.2))).unwrap();
         assert!(sim.set_deep_sleep_steps(Some(0)).is_err());
         assert_eq!(sim.deep_sleep_steps(), None);
         sim.set_deep_sleep_steps(Some(5)).unwrap();
         sim.prime(&mut []);
-        let step = |sim: &mut Simulation| {
-            if staged {
-                sim.drift();
-                sim.update_broad_phase();
-                sim.compute_contacts();
-                sim.kick();
-            } else {
-                sim.step(&mut []);
-            }
-        };
+        let step = |sim: &mut Simulation| step_without_forcings(sim, staged);
         for _ in 0..10 {
             step(&mut sim);
         }
@@ -268,11 +258,7 @@ fn deep_sleep_steps_put_the_deep_grains_to_sleep_sooner_and_leave_the_others() {
         let mut sim = scene();
         sim.set_deep_sleep(Some((20.0 * D, 0.1))).unwrap();
         sim.set_deep_sleep_steps(steps).unwrap();
-        let mut g = Gravity::earth();
-        for _ in 0..1500 {
-            sim.step(&mut [&mut g]);
-        }
-        common::state_bits(&sim)
+        bits_after_1500_steps_under_gravity(sim)
     };
     let plain = run(None);
     assert_eq!(run(Some(20)), plain);

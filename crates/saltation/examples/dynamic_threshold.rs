@@ -268,16 +268,7 @@ fn scan(
         .collect::<Result<Vec<_>, saltation::threshold::ThresholdError>>()?;
     let wall = t.elapsed().as_secs_f64();
     if args.json {
-        let rows: Vec<serde_json::Value> = runs
-            .iter()
-            .map(|(seed, o)| serde_json::json!({"seed": seed, "outcome": o}))
-            .collect();
-        writeln!(
-            std::io::stdout().lock(),
-            "{}",
-            serde_json::json!({"scene": scene, "test": test, "runs": rows, "wall_s": wall})
-        )?;
-        return Ok(());
+        return print_runs_json(scene, ("test", serde_json::json!(test)), &runs, wall);
     }
     writeln!(
         std::io::stdout().lock(),
@@ -367,16 +358,7 @@ fn ramps(
         .collect::<Result<Vec<_>, _>>()?;
     let wall = t.elapsed().as_secs_f64();
     if args.json {
-        let rows: Vec<serde_json::Value> = runs
-            .iter()
-            .map(|(seed, o)| serde_json::json!({"seed": seed, "outcome": o}))
-            .collect();
-        writeln!(
-            std::io::stdout().lock(),
-            "{}",
-            serde_json::json!({"scene": scene, "ramp": ramp, "runs": rows, "wall_s": wall})
-        )?;
-        return Ok(());
+        return print_runs_json(scene, ("ramp", serde_json::json!(ramp)), &runs, wall);
     }
     let mut out = std::io::stdout().lock();
     writeln!(
@@ -422,5 +404,23 @@ fn ramps(
         )?;
     }
     writeln!(out, "total wall {wall:.0} s")?;
+    Ok(())
+}
+
+/// The `--json` object of `--ratios` and `--ramp`: the scene, the test
+/// (`(key, value)`), one `{"seed", "outcome"}` per run, and the wall time.
+fn print_runs_json<O: serde::Serialize>(
+    scene: &SceneConfig,
+    (key, test): (&str, serde_json::Value),
+    runs: &[(u64, O)],
+    wall: f64,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let rows: Vec<serde_json::Value> = runs
+        .iter()
+        .map(|(seed, o)| serde_json::json!({"seed": seed, "outcome": o}))
+        .collect();
+    let mut obj = serde_json::json!({"scene": scene, "runs": rows, "wall_s": wall});
+    obj[key] = test;
+    writeln!(std::io::stdout().lock(), "{obj}")?;
     Ok(())
 }

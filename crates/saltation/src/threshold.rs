@@ -572,9 +572,9 @@ mod tests {
         ));
     }
 
-    #[test]
-    fn a_kick_dies_far_below_the_threshold_and_survives_far_above_it() {
-        // The N4/N8 box family (≈ 160 grains), the mean wind alone.
+    /// The N4/N8 box family (≈ 160 grains) with the mean wind alone, and
+    /// its cached bed of seed 1.
+    fn small_box_without_tracers() -> (SceneConfig, Bed) {
         let scene = SceneConfig {
             dissipation: 0.0,
             ..SceneConfig::small(10.0, 5.0, 3.0)
@@ -582,6 +582,12 @@ mod tests {
         let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
             .join("saltation-test-beds");
         let (bed, _) = crate::bed::settled_bed(&scene, 1, &cache).unwrap();
+        (scene, bed)
+    }
+
+    #[test]
+    fn a_kick_dies_far_below_the_threshold_and_survives_far_above_it() {
+        let (scene, bed) = small_box_without_tracers();
         let test = KickTest {
             horizon: 0.25,
             ..KickTest::default()
@@ -633,13 +639,7 @@ mod tests {
         // nothing keeps a grain flying (transport can outlast a fast ramp
         // to 0.3 θc by more than 0.2 s in this box, and the grains of a
         // strong one bounce for 0.27 s in still air).
-        let scene = SceneConfig {
-            dissipation: 0.0,
-            ..SceneConfig::small(10.0, 5.0, 3.0)
-        };
-        let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
-            .join("saltation-test-beds");
-        let (bed, _) = crate::bed::settled_bed(&scene, 1, &cache).unwrap();
+        let (scene, bed) = small_box_without_tracers();
         let test = RampTest {
             start: 3.0,
             hold: 0.3,
