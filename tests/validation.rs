@@ -40,16 +40,17 @@ impl saltation::observe::Observer for StressBalance {
 /// N4: in a run with transport, the time-averaged air-borne stress of the
 /// wind profile (the mixing-length stress of the relaxed profile, not τ − τg
 /// by definition) plus the grain-borne stress equals the imposed τ at every
-/// height above the bed surface (2 %). (Until 2026-12-22 it also asked for
-/// more than 50 cells that no grain reached; at θ/θc = 6 grains can fly
-/// over the 150 D box, and in today's run they carry 18–30 % of τ up to its
-/// top, so there are none: the count is printed, not asserted.)
-/// Small box (10 × 150 × 5 D, 3 layers) at θ/θc = 6, transport started by
-/// feeding for 50 ms, 100 ms of relaxation then 300 ms averaged.
+/// height above the bed surface (2 %), and τa = τ where no grain ever was.
+/// Small box (10 × 300 × 5 D, 3 layers; 300 D tall since 2026-12-22, when
+/// the grains of the 150 D box's run reached its top and left no cell
+/// untouched) at θ/θc = 6, transport started by feeding for 50 ms, 100 ms
+/// of relaxation then 300 ms averaged.
 #[test]
 #[ignore = "slow validation; run in release with --ignored"]
 fn n4_air_plus_grain_stress_balances_the_imposed_stress() {
     let mut scene = SceneConfig::small(10.0, 5.0, 3.0);
+    // 300 D tall, so that the layer above the saltating grains is in the box.
+    scene.box_d[1] = 300.0;
     scene.shields_ratio = saltation::Schedule::constant(6.0);
     scene.feed_rate = saltation::Schedule::constant(0.02).step(0.05, 0.0).unwrap();
     ensure_cached_bed(&scene, 1).unwrap();
@@ -93,22 +94,23 @@ fn n4_air_plus_grain_stress_balances_the_imposed_stress() {
             (worst, worst_y) = (err, (k as f64 + 0.5) * cell);
         }
         checked += 1;
-        // Nearly free of grains: one grain that flew through a cell once
-        // (at θ/θc = 6 one can reach the box's top) leaves τa = τ there.
-        if balance.grain[k] / (n as f64) < 1e-3 * tau {
+        if balance.grain[k] == 0.0 {
             free += 1;
         }
     }
     eprintln!(
         "N4: {airborne:.2} airborne, largest τg/τ {grain_share:.3}; worst |⟨τa + τg⟩/τ − 1| = \
-         {:.3} % at y = {worst_y:.3e} m over {checked} cells ({free} with τg < 0.1 % of τ)",
+         {:.3} % at y = {worst_y:.3e} m over {checked} cells ({free} never reached by a grain)",
         100.0 * worst
     );
     assert!(
         airborne > 1.0 && grain_share > 0.3,
         "no transport to test the balance under: {airborne:.2} airborne, τg/τ ≤ {grain_share:.3}"
     );
-    assert!(checked > 100, "{checked} cells checked");
+    assert!(
+        checked > 100 && free > 50,
+        "{checked} cells checked, {free} free of grains"
+    );
     assert!(
         worst < 0.02,
         "⟨τa + τg⟩ off τ by {:.2} % at y = {worst_y:.3e} m",
