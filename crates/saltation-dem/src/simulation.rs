@@ -366,10 +366,49 @@ fn wall_contact<L: ContactLaw>(
     (fnm * normal + ft, -r * normal.cross(ft), fnm)
 }
 
-/// The quiet steps of a deep grain: `deep` if set (> 0), else the rule's.
-#[inline]
-fn deep_steps_or(deep: u32, rule: u32) -> u32 {
-    if deep > 0 { deep } else { rule }
+/// The squared speed and acceleration below which an awake grain counts a
+/// quiet step, and how many it needs, resolved once per pass: the sleeping
+/// rule, and below `deep_below` the deep sleep speed and quiet steps
+/// ([`Simulation::set_deep_sleep`], [`Simulation::set_deep_sleep_steps`]).
+#[derive(Clone, Copy)]
+struct QuietRule {
+    v2: f64,
+    a2: f64,
+    steps: u32,
+    deep_below: f64,
+    deep_v2: f64,
+    deep_steps: u32,
+}
+
+impl QuietRule {
+    /// With sleeping off every threshold is zero (the passes skip the rule).
+    fn new(sleep: Option<SleepConfig>, deep_below: f64, deep_speed: f64, deep_steps: u32) -> Self {
+        let (v2, a2, steps) = sleep.map_or((0.0, 0.0, 0), |sc| {
+            (
+                sc.speed * sc.speed,
+                sc.acceleration * sc.acceleration,
+                sc.steps,
+            )
+        });
+        QuietRule {
+            v2,
+            a2,
+            steps,
+            deep_below,
+            deep_v2: deep_speed * deep_speed,
+            deep_steps: if deep_steps > 0 { deep_steps } else { steps },
+        }
+    }
+
+    /// The squared quiet speed and the quiet steps of a grain at height `y`.
+    #[inline]
+    fn at(&self, y: f64) -> (f64, u32) {
+        if y < self.deep_below {
+            (self.deep_v2, self.deep_steps)
+        } else {
+            (self.v2, self.steps)
+        }
+    }
 }
 
 /// Puts grain `i` to sleep: status, velocity, spin, force and torque (and its
@@ -2486,11 +2525,7 @@ impl<L: ContactLaw> Simulation<L> {
                 ..
             } = p;
             let sleep = self.sleep;
-            let (v2, a2) = sleep.map_or((0.0, 0.0), |sc| {
-                (sc.speed * sc.speed, sc.acceleration * sc.acceleration)
-            });
-            let (deep_below, deep2) = (self.deep_below, self.deep_speed * self.deep_speed);
-            let deep_steps = self.deep_steps;
+            let rule = QuietRule::new(sleep, self.deep_below, self.deep_speed, self.deep_steps);
             for &i in &self.awake {
                 let i = i as usize;
                 let [qm, qi] = kf[i];
@@ -2499,17 +2534,13 @@ impl<L: ContactLaw> Simulation<L> {
                 (velocity[i], angular_velocity[i]) = (vi, wi);
                 let Some(sc) = sleep else { continue };
                 let (r, m, ii) = (radius[i], mass[i], inertia[i]);
-                let (v2, steps) = if position[i].y < deep_below {
-                    (deep2, deep_steps_or(deep_steps, sc.steps))
-                } else {
-                    (v2, sc.steps)
-                };
+                let (v2, steps) = rule.at(position[i].y);
                 let quiet = vi.length_squared() < v2
                     && (wi.length_squared() * r * r < v2
                         || sc
                             .free_spin
                             .is_some_and(|t| torque[i].length_squared() * r * r < t * t * ii * ii))
-                    && force[i].length_squared() < a2 * m * m;
+                    && force[i].length_squared() < rule.a2 * m * m;
                 if quiet {
                     self.sleep_count[i] += 1;
                     if self.sleep_count[i] >= steps {
@@ -2569,27 +2600,26 @@ impl<L: ContactLaw> Simulation<L> {
     /// After the second half-kick: counts the quiet steps of the awake
     /// particles and puts those quiet for long enough to sleep.
     fn sleep_bookkeeping(&mut self) {
+        let rule = QuietRule::new(
+            self.sleep,
+            self.deep_below,
+            self.deep_speed,
+            self.deep_steps,
+        );
         let p = &mut self.particles;
         if let Some(sc) = self.sleep {
-            let (v2, a2) = (sc.speed * sc.speed, sc.acceleration * sc.acceleration);
-            let (deep_below, deep2) = (self.deep_below, self.deep_speed * self.deep_speed);
-            let deep_steps = deep_steps_or(self.deep_steps, sc.steps);
             for &i in &self.awake {
                 let i = i as usize;
                 let r = p.radius[i];
                 let m = p.mass[i];
                 let ii = p.inertia[i];
-                let (v2, steps) = if p.position[i].y < deep_below {
-                    (deep2, deep_steps)
-                } else {
-                    (v2, sc.steps)
-                };
+                let (v2, steps) = rule.at(p.position[i].y);
                 let quiet = p.velocity[i].length_squared() < v2
                     && (p.angular_velocity[i].length_squared() * r * r < v2
                         || sc.free_spin.is_some_and(|t| {
                             p.torque[i].length_squared() * r * r < t * t * ii * ii
                         }))
-                    && p.force[i].length_squared() < a2 * m * m;
+                    && p.force[i].length_squared() < rule.a2 * m * m;
                 if quiet {
                     self.sleep_count[i] += 1;
                     if self.sleep_count[i] >= steps {
@@ -2799,11 +2829,7 @@ impl<L: ContactLaw> Simulation<L> {
             let all_awake = awake.len() == n;
             let sparse = awake.len() * SPARSE_BELOW < n;
             let sleep = self.sleep;
-            let (v2, a2) = sleep.map_or((0.0, 0.0), |sc| {
-                (sc.speed * sc.speed, sc.acceleration * sc.acceleration)
-            });
-            let (deep_below, deep2) = (self.deep_below, self.deep_speed * self.deep_speed);
-            let deep_steps = self.deep_steps;
+            let rule = QuietRule::new(sleep, self.deep_below, self.deep_speed, self.deep_steps);
             #[allow(
                 clippy::needless_range_loop,
                 reason = "one loop over the awake list or over all grains"
@@ -2822,17 +2848,13 @@ impl<L: ContactLaw> Simulation<L> {
                 let Some(sc) = sleep else { continue };
                 let (ri, mi) = (r[i], m[i]);
                 let ii = inertia[i];
-                let (v2, steps) = if x[i].y < deep_below {
-                    (deep2, deep_steps_or(deep_steps, sc.steps))
-                } else {
-                    (v2, sc.steps)
-                };
+                let (v2, steps) = rule.at(x[i].y);
                 let quiet = vi.length_squared() < v2
                     && (wi.length_squared() * ri * ri < v2
                         || sc
                             .free_spin
                             .is_some_and(|t| ta.length_squared() * ri * ri < t * t * ii * ii))
-                    && fi.length_squared() < a2 * mi * mi;
+                    && fi.length_squared() < rule.a2 * mi * mi;
                 if quiet {
                     sleep_count[i] += 1;
                     if sleep_count[i] >= steps {
