@@ -2,6 +2,7 @@
 
 use std::io::{BufRead, Write};
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use glam::DVec3;
 
@@ -221,10 +222,37 @@ pub fn draw_diameters(n: usize, mean: f64, sigma: f64, seed: u64) -> Result<Vec<
 /// is below 1e-4 m/s and the kinetic energy below 1e-3 N m g D.
 ///
 /// Returns [`DemError::InvalidParameter`] if it has not settled within `max_time`.
+/// [`prepare_bed_or_stop`] is the same settling, which a flag set from
+/// another thread (a Ctrl-C handler) interrupts.
 pub fn prepare_bed<L: crate::ContactLaw>(
     spec: &BedSpec,
     law: L,
     config: crate::SimConfig,
+) -> Result<PreparedBed<L>, DemError> {
+    prepare_bed_or_stop(spec, law, config, &AtomicBool::new(false))
+}
+
+/// [`prepare_bed`], which returns [`DemError::Interrupted`] once `stop` is
+/// set (checked before every millisecond of simulated settling, about 5 000
+/// steps at the paper's time step). An unset flag gives [`prepare_bed`]'s
+/// bed, bit for bit.
+///
+/// ```
+/// use std::sync::atomic::AtomicBool;
+/// use saltation_dem::{prepare_bed_or_stop, BedSpec, DemError, LinearSpringDashpot, SimConfig};
+///
+/// let spec = BedSpec::paper(2e-3, 2e-3, 7);
+/// let law = LinearSpringDashpot::new(500.0, 0.9, 0.5)?;
+/// let stop = AtomicBool::new(true); // set by a Ctrl-C handler
+/// let stopped = prepare_bed_or_stop(&spec, law, SimConfig::default(), &stop);
+/// assert!(matches!(stopped, Err(DemError::Interrupted { .. })));
+/// # Ok::<(), DemError>(())
+/// ```
+pub fn prepare_bed_or_stop<L: crate::ContactLaw>(
+    spec: &BedSpec,
+    law: L,
+    config: crate::SimConfig,
+    stop: &AtomicBool,
 ) -> Result<PreparedBed<L>, DemError> {
     use rand::{RngExt, SeedableRng};
     for (name, v) in [
@@ -285,6 +313,9 @@ pub fn prepare_bed<L: crate::ContactLaw>(
     let check_every = ((1e-3 / sim.dt()).ceil() as u64).max(1);
     let mut undamped_since: Option<f64> = None;
     loop {
+        if stop.load(Ordering::Relaxed) {
+            return Err(DemError::Interrupted { time: sim.time() });
+        }
         for _ in 0..check_every {
             if undamped_since.is_some() {
                 sim.step(&mut [&mut grav]);

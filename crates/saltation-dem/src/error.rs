@@ -64,6 +64,13 @@ pub enum DemError {
     /// A checkpoint or bed file is malformed.
     #[error("bad file format: {0}")]
     BadFormat(String),
+    /// A long preparation ([`crate::prepare_bed_or_stop`]) was stopped by its
+    /// flag before it finished.
+    #[error("interrupted after {time:.3} s of simulated time")]
+    Interrupted {
+        /// Simulated time reached when the flag was seen (s).
+        time: f64,
+    },
     /// A rayon thread pool could not be built.
     #[error("thread pool: {0}")]
     ThreadPool(#[from] rayon::ThreadPoolBuildError),

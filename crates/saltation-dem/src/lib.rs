@@ -33,7 +33,7 @@ mod rolling;
 mod sim_box;
 mod simulation;
 
-pub use bed::{BedFile, BedSpec, PreparedBed, draw_diameters, prepare_bed};
+pub use bed::{BedFile, BedSpec, PreparedBed, draw_diameters, prepare_bed, prepare_bed_or_stop};
 pub use broad_phase::{BroadPhase, BroadPhaseKind, CellList, ParryBvh};
 pub use checkpoint::CHECKPOINT_VERSION;
 pub use contact::{ContactKinematics, ContactLaw, HertzMindlin, HertzPair, LinearSpringDashpot};

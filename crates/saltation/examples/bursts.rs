@@ -31,7 +31,7 @@ use clap::Parser;
 use rayon::prelude::*;
 #[path = "support/scene_args.rs"]
 mod scene_args;
-use saltation::bed::settled_bed;
+use saltation::bed::settled_bed_or_stop;
 use saltation::{RunOptions, RunSummary, Schedule, run_scene};
 use scene_args::SceneArgs;
 
@@ -112,7 +112,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let cached: Vec<bool> = args
         .seeds
         .par_iter()
-        .map(|&seed| settled_bed(&scene, seed, &cache).map(|(_, c)| c))
+        .map(|&seed| settled_bed_or_stop(&scene, seed, &cache, &stop).map(|(_, c)| c))
         .collect::<Result<_, _>>()?;
     let mut out = std::io::stdout().lock();
     writeln!(

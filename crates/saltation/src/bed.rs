@@ -41,11 +41,12 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use glam::DVec3;
 use saltation_dem::{
     BedSpec, DemError, LinearSpringDashpot, PreparedBed, SimBox, SimConfig, SleepConfig, Status,
-    prepare_bed as dem_prepare_bed,
+    prepare_bed_or_stop as dem_prepare_bed_or_stop,
 };
 
 use crate::scene::{BedConditioning, DeepSleep, SceneConfig, TurbulenceMode};
@@ -102,6 +103,16 @@ pub enum BedError {
     /// could not be set up or run, or the bed did not become quiet in time.
     #[error("bed conditioning: {0}")]
     Conditioning(String),
+    /// The preparation was stopped by its flag ([`settled_bed_or_stop`]; a
+    /// Ctrl-C or SIGTERM in `saltation simulate`) before the bed was ready.
+    /// Nothing was cached for that bed: a later call prepares it afresh.
+    #[error("bed preparation interrupted during the {stage} after {time:.3} s of simulated time")]
+    Interrupted {
+        /// `settling` (the pour-and-settle in still air) or `conditioning`.
+        stage: &'static str,
+        /// Simulated time of that stage when the flag was seen (s).
+        time: f64,
+    },
 }
 
 /// Settles the scene's bed with the DEM crate's pour-and-settle
@@ -113,16 +124,21 @@ pub enum BedError {
 /// [`SceneConfig::bed_conditioning`] the settled bed is then conditioned
 /// ([`condition_bed`]) and the conditioned bed is returned.
 pub fn prepare_bed(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
-    let bed = settled_in_still_air(scene, seed)?;
+    let never = AtomicBool::new(false);
+    let bed = settled_in_still_air(scene, seed, &never)?;
     match &scene.bed_conditioning {
-        Some(c) => Ok(condition_bed(scene, &bed, c)?.0),
+        Some(c) => Ok(condition_bed_or_stop(scene, &bed, c, &never)?.0),
         None => Ok(bed),
     }
 }
 
 /// [`prepare_engine`]'s settled engine as a [`Bed`] (with its state).
-fn settled_in_still_air(scene: &SceneConfig, seed: u64) -> Result<Bed, BedError> {
-    let prepared = prepare_engine(scene, seed)?;
+fn settled_in_still_air(
+    scene: &SceneConfig,
+    seed: u64,
+    stop: &AtomicBool,
+) -> Result<Bed, BedError> {
+    let prepared = prepare_engine_or_stop(scene, seed, stop)?;
     let p = prepared.simulation.particles();
     let mut state = Vec::new();
     prepared.simulation.save_checkpoint(&mut state)?;
@@ -239,6 +255,17 @@ pub fn condition_bed(
     bed: &Bed,
     conditioning: &BedConditioning,
 ) -> Result<(Bed, ConditioningReport), BedError> {
+    condition_bed_or_stop(scene, bed, conditioning, &AtomicBool::new(false))
+}
+
+/// [`condition_bed`], stopped by `stop` ([`BedError::Interrupted`], checked
+/// every millisecond of simulated time).
+fn condition_bed_or_stop(
+    scene: &SceneConfig,
+    bed: &Bed,
+    conditioning: &BedConditioning,
+    stop: &AtomicBool,
+) -> Result<(Bed, ConditioningReport), BedError> {
     let [lx, _, lz] = scene.box_size();
     let d = scene.diameter;
     let periodic = |a: DVec3, b: DVec3| {
@@ -250,7 +277,14 @@ pub fn condition_bed(
     let mut current = bed.clone();
     let mut time = 0.0;
     for cycle in 1..=conditioning.max_cycles {
-        let (next, h0, cycle_time) = condition_cycle(scene, &current, conditioning)?;
+        let (next, h0, cycle_time) =
+            condition_cycle(scene, &current, conditioning, stop).map_err(|e| match e {
+                BedError::Interrupted { stage, time: t } => BedError::Interrupted {
+                    stage,
+                    time: time + t,
+                },
+                other => other,
+            })?;
         time += cycle_time;
         // the largest move of a surface grain over the whole cycle
         let surface_move = current
@@ -291,6 +325,7 @@ fn condition_cycle(
     scene: &SceneConfig,
     bed: &Bed,
     conditioning: &BedConditioning,
+    stop: &AtomicBool,
 ) -> Result<(Bed, f64, f64), BedError> {
     let fail = |e: crate::SimError| BedError::Conditioning(e.to_string());
     let cscene = conditioning_scene(scene, conditioning);
@@ -312,6 +347,12 @@ fn condition_cycle(
         step += 1;
         if !step.is_multiple_of(check) {
             continue;
+        }
+        if stop.load(Ordering::Relaxed) {
+            return Err(BedError::Interrupted {
+                stage: "conditioning",
+                time: sim.time(),
+            });
         }
         let surface = sim.bed_height() - d;
         let position = sim.dem().particles().position();
@@ -360,6 +401,15 @@ pub fn prepare_engine(
     scene: &SceneConfig,
     seed: u64,
 ) -> Result<PreparedBed<LinearSpringDashpot>, BedError> {
+    prepare_engine_or_stop(scene, seed, &AtomicBool::new(false))
+}
+
+/// [`prepare_engine`], stopped by `stop` ([`BedError::Interrupted`]).
+fn prepare_engine_or_stop(
+    scene: &SceneConfig,
+    seed: u64,
+    stop: &AtomicBool,
+) -> Result<PreparedBed<LinearSpringDashpot>, BedError> {
     let [lx, ly, lz] = scene.box_size();
     let mut spec = BedSpec::paper(lx, lz, seed);
     spec.layers = scene.bed_layers;
@@ -377,7 +427,13 @@ pub fn prepare_engine(
         sleep: scene.sleep.then(SleepConfig::default),
         ..SimConfig::default()
     };
-    let prepared = dem_prepare_bed(&spec, law, config)?;
+    let prepared = dem_prepare_bed_or_stop(&spec, law, config, stop).map_err(|e| match e {
+        DemError::Interrupted { time } => BedError::Interrupted {
+            stage: "settling",
+            time,
+        },
+        other => BedError::Dem(other),
+    })?;
     let p = prepared.simulation.particles();
     let top = p
         .position()
@@ -452,7 +508,7 @@ pub fn preparation_fingerprint(scene: &SceneConfig) -> Result<u64, BedError> {
     let [fx, fy, fz] = FINGERPRINT_BOX_D;
     tiny.box_d = [fx * widen, fy, fz * widen];
     tiny.bed_layers = FINGERPRINT_LAYERS;
-    let bed = settled_in_still_air(&tiny, FINGERPRINT_SEED)?;
+    let bed = settled_in_still_air(&tiny, FINGERPRINT_SEED, &AtomicBool::new(false))?;
     let mut bytes = bed.state.unwrap_or_default();
     if let Some(c) = &scene.bed_conditioning {
         // The conditioning's code path too (wind, drag, waking, its end), on
@@ -462,7 +518,7 @@ pub fn preparation_fingerprint(scene: &SceneConfig) -> Result<u64, BedError> {
         // distribution need not settle within `bed_max_time` in this box.
         tiny.diameter_sigma = SceneConfig::paper().diameter_sigma;
         tiny.box_d = FINGERPRINT_CONDITIONING_BOX_D;
-        let settled = settled_in_still_air(&tiny, FINGERPRINT_SEED)?;
+        let settled = settled_in_still_air(&tiny, FINGERPRINT_SEED, &AtomicBool::new(false))?;
         let (conditioned, _) = condition_bed(&tiny, &settled, c)?;
         bytes.extend(conditioned.state.unwrap_or_default());
     }
@@ -723,6 +779,32 @@ pub fn settled_bed(
     seed: u64,
     cache_dir: &Path,
 ) -> Result<(Bed, bool), BedError> {
+    settled_bed_or_stop(scene, seed, cache_dir, &AtomicBool::new(false))
+}
+
+/// [`settled_bed`], which a flag set from another thread (a Ctrl-C handler)
+/// stops: it is checked every millisecond of simulated time while a bed is
+/// settled or conditioned, and once it is set the call returns
+/// [`BedError::Interrupted`] and caches nothing more (a settled bed that was
+/// finished and saved before the conditioning was stopped stays cached). An
+/// unset flag gives [`settled_bed`]'s bed, bit for bit.
+///
+/// ```
+/// use std::sync::atomic::AtomicBool;
+/// use saltation::bed::{settled_bed_or_stop, BedError};
+/// use saltation::SceneConfig;
+///
+/// let cache = std::env::temp_dir().join("saltation-doc-stopped-beds");
+/// let stop = AtomicBool::new(true); // as a Ctrl-C handler leaves it
+/// let stopped = settled_bed_or_stop(&SceneConfig::paper(), 99, &cache, &stop);
+/// assert!(matches!(stopped, Err(BedError::Interrupted { stage: "settling", .. })));
+/// ```
+pub fn settled_bed_or_stop(
+    scene: &SceneConfig,
+    seed: u64,
+    cache_dir: &Path,
+    stop: &AtomicBool,
+) -> Result<(Bed, bool), BedError> {
     let key = cache_key(scene, seed)?;
     let path = cache_path(scene, seed, cache_dir)?;
     if path.exists()
@@ -738,10 +820,10 @@ pub fn settled_bed(
                 bed_conditioning: None,
                 ..scene.clone()
             };
-            let (settled, _) = settled_bed(&still, seed, cache_dir)?;
-            condition_bed(scene, &settled, c)?.0
+            let (settled, _) = settled_bed_or_stop(&still, seed, cache_dir, stop)?;
+            condition_bed_or_stop(scene, &settled, c, stop)?.0
         }
-        None => prepare_bed(scene, seed)?,
+        None => settled_in_still_air(scene, seed, stop)?,
     };
     save_bed(&bed, &key, &path)?;
     Ok((bed, false))
@@ -941,6 +1023,36 @@ mod tests {
             .map(|(a, b)| (*b - *a).length())
             .fold(0.0, f64::max);
         assert!(moved < 0.01 * scene.diameter, "moved {moved} m");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_stop_flag_interrupts_the_settling_and_the_conditioning_and_caches_only_finished_beds() {
+        let dir = std::env::temp_dir().join(format!("saltation-stop-bed-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let still = little_scene();
+        let mut scene = still.clone();
+        scene.bed_conditioning = Some(BedConditioning::default());
+        let stop = AtomicBool::new(true);
+        match settled_bed_or_stop(&scene, 7, &dir, &stop) {
+            Err(BedError::Interrupted { stage, .. }) => assert_eq!(stage, "settling"),
+            other => panic!("expected an interrupted settling, got {other:?}"),
+        }
+        assert!(!dir.exists(), "nothing cached");
+        // With the still-air bed cached, the stop lands in the conditioning,
+        // and the settled bed stays cached beside no conditioned one.
+        let (settled, _) = settled_bed(&still, 7, &dir).unwrap();
+        match settled_bed_or_stop(&scene, 7, &dir, &stop) {
+            Err(BedError::Interrupted { stage, .. }) => assert_eq!(stage, "conditioning"),
+            other => panic!("expected an interrupted conditioning, got {other:?}"),
+        }
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
+        // An unset flag changes no bit.
+        let (again, cached) =
+            settled_bed_or_stop(&still, 7, &dir, &AtomicBool::new(false)).unwrap();
+        assert!(cached);
+        assert_eq!(again, settled);
+        assert_eq!(prepare_bed(&still, 7).unwrap(), settled);
         let _ = std::fs::remove_dir_all(&dir);
     }
 

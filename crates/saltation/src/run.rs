@@ -21,7 +21,7 @@ use std::time::Instant;
 use saltation_bursts::{Activity, Config as BurstConfig, Merge, Rational, detect_series};
 use serde::Serialize;
 
-use crate::bed::{BedError, settled_bed};
+use crate::bed::{BedError, cache_path, settled_bed_or_stop};
 use crate::observe::{SplashSummary, TransportSeries};
 use crate::output::{self, CcdfFit, OutputError};
 use crate::scene::{ConfigError, SceneConfig};
@@ -240,7 +240,28 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
         prepare_out_dir(dir)?;
         write_metadata(dir, scene, options, None)?;
     }
-    let (bed, from_cache) = settled_bed(scene, options.seed, &options.cache_dir())?;
+    let cache = options.cache_dir();
+    // The bed's preparation (≈ 1–2 min when it is not cached) stops at the
+    // flag too: Ctrl-C then ends the run with `BedError::Interrupted`, and
+    // what was written (the metadata) stays.
+    let spinner =
+        (options.progress && !cache_path(scene, options.seed, &cache)?.exists()).then(|| {
+            let s = indicatif::ProgressBar::new_spinner();
+            s.set_message(format!(
+                "preparing the bed of seed {} (cached in {} for later runs)",
+                options.seed,
+                cache.display()
+            ));
+            s.enable_steady_tick(std::time::Duration::from_millis(200));
+            s
+        });
+    let never = AtomicBool::new(false);
+    let stop = options.stop.as_deref().unwrap_or(&never);
+    let prepared = settled_bed_or_stop(scene, options.seed, &cache, stop);
+    if let Some(s) = spinner {
+        s.finish_and_clear();
+    }
+    let (bed, from_cache) = prepared?;
     let mut sim = Simulation::new(scene.clone(), &bed, options.seed)?;
 
     let steps = scene.steps_in(options.duration);

@@ -69,13 +69,20 @@ pub enum CliError {
     /// A library of the workspace rejected the request.
     #[error(transparent)]
     Library(#[from] Box<dyn std::error::Error + Send + Sync>),
+    /// Ctrl-C or SIGTERM stopped the command before it had a result to
+    /// write (a run stopped while its bed was prepared); what was written
+    /// before stays.
+    #[error("{0}")]
+    Interrupted(String),
 }
 
 impl CliError {
-    /// The process exit code for this error: 2 for bad input, 1 otherwise.
+    /// The process exit code for this error: 2 for bad input, 130 (the
+    /// shell's code for SIGINT) when interrupted, 1 otherwise.
     pub fn exit_code(&self) -> u8 {
         match self {
             CliError::Input(_) => 2,
+            CliError::Interrupted(_) => 130,
             CliError::Io { .. } | CliError::Library(_) => 1,
         }
     }

@@ -231,6 +231,15 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
             path: o.path().display().to_string(),
             source: std::io::Error::other(o.to_string()),
         },
+        crate::run::RunError::Bed(b @ crate::bed::BedError::Interrupted { .. }) => {
+            CliError::Interrupted(format!(
+                "{b}; no simulation ran and that bed was not cached{}",
+                match &args.out {
+                    Some(dir) => format!(" (the run's metadata is in {})", dir.display()),
+                    None => String::new(),
+                }
+            ))
+        }
         other => CliError::Library(Box::new(other)),
     })?;
     let s = &report.summary;
