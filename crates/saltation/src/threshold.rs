@@ -45,7 +45,10 @@
 //! use saltation::threshold::{bisect, KickOutcome};
 //!
 //! // A stand-in for kick runs: transport survives from θ/θc = 0.913 on.
-//! let run = |ratio: f64| Ok(KickOutcome::stand_in(ratio, ratio >= 0.913));
+//! let run = |shields_ratio: f64| {
+//!     let survived = shields_ratio >= 0.913;
+//!     Ok(KickOutcome { shields_ratio, survived, ..KickOutcome::default() })
+//! };
 //! let b = bisect(0.85, 1.0, 0.01, run).unwrap();
 //! let (dies, survives) = (b.dies.unwrap(), b.survives.unwrap());
 //! assert!(dies < 0.913 && 0.913 <= survives && survives - dies <= 0.01);
@@ -107,8 +110,9 @@ impl KickTest {
     }
 }
 
-/// What one kick run did.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// What one kick run did. (`Default`: a run at θ/θc = 0 that died at once
+/// and cost nothing, e.g. the base of a stand-in outcome for [`bisect`].)
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct KickOutcome {
     /// θ/θc of the run.
     pub shields_ratio: f64,
@@ -129,24 +133,6 @@ pub struct KickOutcome {
     pub wall_s: f64,
     /// Awake grain-steps of the run.
     pub particle_steps: u64,
-}
-
-impl KickOutcome {
-    /// An outcome with only `shields_ratio` and `survived` set, for tests
-    /// and examples of [`bisect`].
-    pub fn stand_in(shields_ratio: f64, survived: bool) -> Self {
-        KickOutcome {
-            shields_ratio,
-            survived,
-            time: 0.0,
-            last_airborne: 0.0,
-            airborne_end: 0.0,
-            flux_end: 0.0,
-            airborne_mean: 0.0,
-            wall_s: 0.0,
-            particle_steps: 0,
-        }
-    }
 }
 
 /// Why a threshold measurement failed.
@@ -528,19 +514,28 @@ pub fn bisect(
 mod tests {
     use super::*;
 
+    /// A kick run's outcome at `shields_ratio`, nothing else set.
+    fn stand_in(shields_ratio: f64, survived: bool) -> Result<KickOutcome, ThresholdError> {
+        Ok(KickOutcome {
+            shields_ratio,
+            survived,
+            ..KickOutcome::default()
+        })
+    }
+
     #[test]
     fn bisect_reports_a_threshold_outside_the_bracket_and_refuses_a_bad_one() {
-        let above = bisect(0.5, 0.8, 0.01, |r| Ok(KickOutcome::stand_in(r, r >= 0.9))).unwrap();
+        let above = bisect(0.5, 0.8, 0.01, |r| stand_in(r, r >= 0.9)).unwrap();
         assert_eq!(
             (above.dies, above.survives, above.runs.len()),
             (Some(0.8), None, 1)
         );
-        let below = bisect(0.5, 0.8, 0.01, |r| Ok(KickOutcome::stand_in(r, r >= 0.2))).unwrap();
+        let below = bisect(0.5, 0.8, 0.01, |r| stand_in(r, r >= 0.2)).unwrap();
         assert_eq!(
             (below.dies, below.survives, below.runs.len()),
             (None, Some(0.5), 2)
         );
-        let never = |r| Ok(KickOutcome::stand_in(r, true));
+        let never = |r| stand_in(r, true);
         assert!(bisect(0.8, 0.5, 0.01, never).is_err());
         assert!(bisect(0.5, 0.8, 0.0, never).is_err());
         assert!(bisect(f64::NAN, 0.8, 0.01, never).is_err());
