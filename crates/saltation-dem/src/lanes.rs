@@ -478,34 +478,12 @@ pub(crate) fn pair_chunk<L: ContactLaw>(
 ) {
     let n = pairs.len();
     debug_assert!(n <= CHUNK && consts.len() == n && hist.len() == n);
-    let mut idx = [0u16; CHUNK + LANES];
-    let mut m = 0usize;
-    let (p4, pt) = pairs.as_chunks::<LANES>();
-    // Note the touching pairs; zero the histories of the others (branch-free).
-    let mut push = |bits: u32, base: usize, hs: &mut [DVec3]| {
-        for (l, h) in hs.iter_mut().enumerate() {
-            let off = u32::from(inactive(&pairs[base + l]));
-            let apart = (bits >> l) & 1;
-            idx[m] = (base + l) as u16;
-            m += ((apart | off) ^ 1) as usize;
-            *h = keep_if_zero(apart & (off ^ 1), *h);
-        }
-    };
-    let (h4, ht) = hist.as_chunks_mut::<LANES>();
-    for (b, (p, h)) in p4.iter().zip(h4.iter_mut()).enumerate() {
-        push(apart_bits(kin, p, pb, 0.0), b * LANES, h);
-    }
-    if !pt.is_empty() {
-        let t = pt.len();
-        let p: [[u32; 2]; LANES] = std::array::from_fn(|l| pt[l.min(t - 1)]);
-        push(apart_bits(kin, &p, pb, 0.0), n - t, ht);
-    }
-    touching_batches(
+    pair_chunk_near(
         law,
         kin,
         pairs,
-        &idx[..m],
-        |l| l,
+        &IN_ORDER[..n],
+        inactive,
         consts,
         hist,
         pb,
@@ -513,6 +491,18 @@ pub(crate) fn pair_chunk<L: ContactLaw>(
         sink,
     );
 }
+
+/// `IN_ORDER[l] == l`: the slots of a chunk whose constants and histories
+/// lie in pair order ([`pair_chunk`]).
+static IN_ORDER: [u32; CHUNK] = {
+    let mut a = [0u32; CHUNK];
+    let mut i = 0;
+    while i < CHUNK {
+        a[i] = i as u32;
+        i += 1;
+    }
+    a
+};
 
 /// [`pair_chunk`] over a chunk of a sublist of the pair list (the near list,
 /// the active pairs): pair `l` of the chunk has its constants and history at

@@ -210,6 +210,19 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     active_pairs: Vec<u32>,
     /// The pairs of `active_pairs`, in its order.
     active_list: Vec<[u32; 2]>,
+    /// Per entry of `active_pairs`: the awake grain whose list it was
+    /// gathered from (the pair's lowest awake grain); ascending.
+    active_owner: Vec<u32>,
+    /// `active_pairs` and `active_owner` are the gathering of the current
+    /// pair list at the statuses of the last refresh, so that the next one
+    /// may regather only the grains a status change touched.
+    active_gathered: bool,
+    /// Scratch of the incremental gathering: the grains to regather, and
+    /// the new lists before they are swapped in.
+    active_regather: Vec<u32>,
+    active_pairs_scratch: Vec<u32>,
+    active_owner_scratch: Vec<u32>,
+    active_list_scratch: Vec<[u32; 2]>,
     /// The active near list: the entries of the active list (same order;
     /// indices into `pairs`, and the pairs) closer than `active_near_margin`
     /// to contact, with a history other than +0, or with a grain of
@@ -671,6 +684,12 @@ impl<L: ContactLaw> Simulation<L> {
             awake: Vec::new(),
             active_pairs: Vec::new(),
             active_list: Vec::new(),
+            active_owner: Vec::new(),
+            active_gathered: false,
+            active_regather: Vec::new(),
+            active_pairs_scratch: Vec::new(),
+            active_owner_scratch: Vec::new(),
+            active_list_scratch: Vec::new(),
             active_near_idx: Vec::new(),
             active_near_pairs: Vec::new(),
             active_near_valid: false,
@@ -1235,8 +1254,12 @@ impl<L: ContactLaw> Simulation<L> {
     /// Brings the awake list and the active-pair list up to date. A full
     /// status scan happens only after an external change (`sets_dirty`); the
     /// engine's own wake/sleep switches are merged into the sorted awake list
-    /// in O(awake + changes), and the active pairs are then gathered from the
-    /// awake particles' pair lists (O(their pairs)) when few are awake.
+    /// in O(awake + changes), and when few are awake the active pairs are
+    /// then gathered from the awake particles' pair lists: from scratch
+    /// (O(their pairs)) after a new pair list or a full scan, else by
+    /// regathering only the runs of the switched grains and of the grains
+    /// above them in a pair (O(their pairs) + a copy of the rest), the same
+    /// list entry for entry.
     fn refresh_sets(&mut self) {
         if !(self.sets_dirty || self.active_dirty || !self.status_changes.is_empty()) {
             return;
@@ -1246,9 +1269,14 @@ impl<L: ContactLaw> Simulation<L> {
         }
         self.sync_particle_count();
         let n = self.particles.len();
+        // The grains whose status switched since the last refresh (sorted,
+        // once each); empty after a full recount, which also forgets the
+        // gathering (the switched grains are not known then).
+        let changes_known = !self.sets_dirty;
         if self.sets_dirty {
             self.sets_dirty = false;
             self.status_changes.clear();
+            self.active_gathered = false;
             let p = &mut self.particles;
             self.awake.clear();
             self.n_fixed = 0;
@@ -1303,43 +1331,132 @@ impl<L: ContactLaw> Simulation<L> {
                 }
             }
             std::mem::swap(&mut self.awake, &mut self.awake_scratch);
-            ch.clear();
         }
         self.n_asleep = n - self.awake.len() - self.n_fixed;
         self.active_dirty = false;
         self.active_near_valid = false;
         let st = &self.particles.status;
-        self.active_pairs.clear();
         if self.pairs.is_empty() || self.need_rebuild || self.csr_offset.len() != st.len() + 1 {
             // No (current) pair list yet: the rebuild refreshes the sets again.
             self.active_dirty = true;
+            self.active_gathered = false;
+            self.active_pairs.clear();
+            self.active_owner.clear();
+            self.active_list.clear();
         } else if self.awake.len() * SPARSE_BELOW < st.len() {
             // Few awake: collect their pairs from the per-particle lists.
-            // Each pair once, in a deterministic order (awake particles ascending,
-            // then their pair lists); marks use an epoch so they never need clearing.
-            self.pair_mark.resize(self.pairs.len(), 0);
-            self.mark_epoch = self.mark_epoch.wrapping_add(1);
-            if self.mark_epoch == 0 {
-                self.pair_mark.iter_mut().for_each(|m| *m = 0);
-                self.mark_epoch = 1;
+            // Each pair once, in a deterministic order (awake particles
+            // ascending, then their pair lists): pair q is gathered from its
+            // lowest awake grain.
+            if changes_known && self.active_gathered {
+                self.regather_active_pairs();
+            } else {
+                self.gather_active_pairs();
             }
-            for &i in &self.awake {
-                let i = i as usize;
-                let (a, b) = (self.csr_offset[i] as usize, self.csr_offset[i + 1] as usize);
-                for e in &self.csr_entry[a..b] {
-                    let q = (e >> 1) as usize;
-                    if self.pair_mark[q] != self.mark_epoch {
-                        self.pair_mark[q] = self.mark_epoch;
-                        self.active_pairs.push(q as u32);
-                    }
+            self.active_gathered = true;
+        } else {
+            self.active_gathered = false;
+            self.active_pairs.clear();
+            self.active_owner.clear();
+            self.active_list.clear();
+        }
+        // Many awake: no list (the passes filter the whole or the near list by status).
+        self.status_changes.clear();
+    }
+
+    /// [`Self::refresh_sets`]' gathering of the active pairs from every
+    /// awake grain's list (marks with an epoch, so that they never need
+    /// clearing, keep each pair once).
+    fn gather_active_pairs(&mut self) {
+        self.active_pairs.clear();
+        self.active_owner.clear();
+        self.pair_mark.resize(self.pairs.len(), 0);
+        self.mark_epoch = self.mark_epoch.wrapping_add(1);
+        if self.mark_epoch == 0 {
+            self.pair_mark.iter_mut().for_each(|m| *m = 0);
+            self.mark_epoch = 1;
+        }
+        for &i in &self.awake {
+            let (a, b) = (
+                self.csr_offset[i as usize] as usize,
+                self.csr_offset[i as usize + 1] as usize,
+            );
+            for e in &self.csr_entry[a..b] {
+                let q = (e >> 1) as usize;
+                if self.pair_mark[q] != self.mark_epoch {
+                    self.pair_mark[q] = self.mark_epoch;
+                    self.active_pairs.push(q as u32);
+                    self.active_owner.push(i);
                 }
             }
         }
-        // Many awake: no list (the passes filter the whole or the near list by status).
         self.active_list.clear();
         let pairs = &self.pairs;
         self.active_list
             .extend(self.active_pairs.iter().map(|&q| pairs[q as usize]));
+    }
+
+    /// The gathering of [`Self::gather_active_pairs`] from the last one and
+    /// the switched grains (`status_changes`, sorted), the same lists entry
+    /// for entry: grain i's run of them (its pairs whose other grain is not
+    /// awake below it, in its list's order) changes only when i itself
+    /// switched or a grain below it in one of its pairs did. Those runs are
+    /// dropped and, for the grains awake now, gathered again; the runs
+    /// between them are copied from the last lists.
+    fn regather_active_pairs(&mut self) {
+        let st = &self.particles.status;
+        let (off, ent, pairs) = (&self.csr_offset, &self.csr_entry, &self.pairs);
+        let n = st.len();
+        let other = |e: u32| pairs[(e >> 1) as usize][((e & 1) ^ 1) as usize];
+        let touched = &mut self.active_regather;
+        touched.clear();
+        for &c in &self.status_changes {
+            if c as usize >= n {
+                continue;
+            }
+            touched.push(c);
+            for &e in &ent[off[c as usize] as usize..off[c as usize + 1] as usize] {
+                let j = other(e);
+                if j > c && st[j as usize].is_awake() {
+                    touched.push(j);
+                }
+            }
+        }
+        touched.sort_unstable();
+        touched.dedup();
+        let (old_q, old_o, old_l) = (&self.active_pairs, &self.active_owner, &self.active_list);
+        let (new_q, new_o, new_l) = (
+            &mut self.active_pairs_scratch,
+            &mut self.active_owner_scratch,
+            &mut self.active_list_scratch,
+        );
+        new_q.clear();
+        new_o.clear();
+        new_l.clear();
+        let mut k = 0usize;
+        for &i in touched.iter() {
+            let end = k + old_o[k..].partition_point(|&o| o < i);
+            new_q.extend_from_slice(&old_q[k..end]);
+            new_o.extend_from_slice(&old_o[k..end]);
+            new_l.extend_from_slice(&old_l[k..end]);
+            k = end + old_o[end..].partition_point(|&o| o == i);
+            if st[i as usize].is_awake() {
+                for &e in &ent[off[i as usize] as usize..off[i as usize + 1] as usize] {
+                    let j = other(e);
+                    if !(j < i && st[j as usize].is_awake()) {
+                        new_q.push(e >> 1);
+                        new_o.push(i);
+                        new_l.push(pairs[(e >> 1) as usize]);
+                    }
+                }
+            }
+        }
+        new_q.extend_from_slice(&old_q[k..]);
+        new_o.extend_from_slice(&old_o[k..]);
+        new_l.extend_from_slice(&old_l[k..]);
+        std::mem::swap(&mut self.active_pairs, &mut self.active_pairs_scratch);
+        std::mem::swap(&mut self.active_owner, &mut self.active_owner_scratch);
+        std::mem::swap(&mut self.active_list, &mut self.active_list_scratch);
     }
 
     /// Brings `kick_factors` up to date with the particle arrays.
@@ -1865,6 +1982,7 @@ impl<L: ContactLaw> Simulation<L> {
         self.wake_list.clear();
         self.derive_roll_data();
         self.active_dirty = true;
+        self.active_gathered = false;
         self.active_near_valid = false;
         self.active_near_reusable = false;
     }
@@ -3130,6 +3248,51 @@ mod tests {
         }
         c[4] = sim.active_updates as usize;
         (bits(&sim), c)
+    }
+
+    #[test]
+    fn regathering_the_active_pairs_after_status_changes_gives_the_full_gathering() {
+        // The stack's grains fall asleep, then a grain dropped onto it wakes
+        // some; every step, the active pairs (regathered from the last
+        // gathering wherever only the engine switched statuses) are
+        // compared with a gathering from scratch.
+        let mut sim = creeping_stack(3);
+        let mut g = Gravity::earth();
+        let mut prev: Vec<u32> = Vec::new();
+        let (mut checked, mut woken, mut slept) = (0, 0, 0);
+        for step in 0..3000 {
+            if step == 1500 {
+                let d = 2e-4;
+                let p = sim.particles_mut();
+                let i = p.push(DVec3::new(5.1 * d, 4.0 * d, 5.2 * d), 0.5 * d, 2650.0);
+                p.velocity_mut()[i.unwrap()] = DVec3::new(0.3, -0.8, 0.1);
+            }
+            sim.step(&mut [&mut g]);
+            let incremental = sim.active_gathered && !sim.sets_dirty;
+            sim.refresh_sets();
+            if !sim.sparse() {
+                continue;
+            }
+            if incremental && step > 1500 {
+                woken += sim.awake.iter().filter(|i| !prev.contains(i)).count();
+            }
+            if incremental {
+                slept += prev.iter().filter(|i| !sim.awake.contains(i)).count();
+                checked += 1;
+            }
+            prev.clone_from(&sim.awake);
+            let q = sim.active_pairs.clone();
+            let (o, l) = (sim.active_owner.clone(), sim.active_list.clone());
+            sim.gather_active_pairs();
+            assert_eq!(q, sim.active_pairs, "pair indices at step {step}");
+            assert_eq!(o, sim.active_owner, "owners at step {step}");
+            assert_eq!(l, sim.active_list, "pairs at step {step}");
+        }
+        assert!(checked > 2000, "{checked} regathered lists checked");
+        assert!(
+            woken > 10 && slept > 100,
+            "{woken} woken, {slept} fell asleep"
+        );
     }
 
     #[test]
