@@ -310,6 +310,52 @@ impl BedConditioning {
     }
 }
 
+/// Rolling resistance of the grain contacts ([`SceneConfig::rolling_resistance`];
+/// off in the paper scene, saltation_physics.md §3 has none): the DEM crate's
+/// `RollingResistance`, the elastic–plastic spring–dashpot of Ai, Chen,
+/// Rotter & Ooi (2011, model C), with its rolling stiffness from the scene's
+/// tangential stiffness (`k_r = k_t R_eff²`, `k_t = stiffness_ratio ×
+/// stiffness`). A rolling grain on a plane at full mobilisation decelerates
+/// at (5/7) μr g; the torque also damps the rocking and spinning of grains
+/// in their pockets, and takes energy from low-speed rebounds. In JSON
+/// `"rolling_resistance": {"friction": 0.1}` (the damping ratio defaults to
+/// Ai et al.'s 0.3). It applies to the bed's conditioning and to the run,
+/// not to the settling in still air (the DEM's pour-and-settle has none), so
+/// a conditioned bed with it has a cache key of its own and the settled bed
+/// it starts from is shared. Pairs take the scalar contact kernel when it
+/// is on (no SIMD).
+///
+/// ```
+/// use saltation::scene::{Rolling, SceneConfig};
+///
+/// let scene: SceneConfig =
+///     serde_json::from_str(r#"{"rolling_resistance": {"friction": 0.2}}"#).unwrap();
+/// assert_eq!(scene.rolling_resistance, Some(Rolling { friction: 0.2, damping_ratio: 0.3 }));
+/// assert!(SceneConfig::paper().rolling_resistance.is_none());
+/// let bad: SceneConfig =
+///     serde_json::from_str(r#"{"rolling_resistance": {"friction": -1}}"#).unwrap();
+/// assert!(bad.validate().is_err());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Rolling {
+    /// Rolling friction coefficient μr ≥ 0 (default 0.1): the spring's cap is
+    /// μr R_eff F_n.
+    pub friction: f64,
+    /// Damping ratio η_r ≥ 0 of the rolling dashpot below the cap (default
+    /// 0.3, Ai et al.).
+    pub damping_ratio: f64,
+}
+
+impl Default for Rolling {
+    fn default() -> Self {
+        Rolling {
+            friction: 0.1,
+            damping_ratio: 0.3,
+        }
+    }
+}
+
 /// Every parameter of a run. [`SceneConfig::paper`] (= `Default`) is the
 /// paper's numerical setup with the defaults of `saltation_physics.md`; each
 /// field is recorded in the run's metadata JSON.
@@ -366,6 +412,9 @@ pub struct SceneConfig {
     /// (docs/performance.md). Part of the bed preparation (and its cache key
     /// when non-zero).
     pub tangential_damping_ratio: f64,
+    /// Rolling resistance of the contacts (see [`Rolling`]); `None` (the
+    /// default, the spec's model) has none.
+    pub rolling_resistance: Option<Rolling>,
     /// DEM time step (s). Default 1e-6.
     pub dt: f64,
     /// Gravitational acceleration (m/s²).
@@ -571,6 +620,7 @@ impl SceneConfig {
             restitution: 0.9,
             friction: 0.5,
             tangential_damping_ratio: 0.0,
+            rolling_resistance: None,
             dt: 1e-6,
             gravity: 9.81,
             sleep: true,
@@ -802,6 +852,20 @@ impl SceneConfig {
             .with_tangential_damping_ratio(self.tangential_damping_ratio)
     }
 
+    /// The DEM's rolling resistance of [`SceneConfig::rolling_resistance`]
+    /// (`None` when off).
+    pub fn rolling_law(&self) -> Result<Option<saltation_dem::RollingResistance>, DemError> {
+        self.rolling_resistance
+            .map(|r| {
+                saltation_dem::RollingResistance::new(
+                    self.stiffness_ratio * self.stiffness,
+                    r.friction,
+                    r.damping_ratio,
+                )
+            })
+            .transpose()
+    }
+
     /// Number of DEM steps in `seconds`, rounded to the nearest step (at least 1).
     pub fn steps_in(&self, seconds: f64) -> u64 {
         ((seconds / self.dt).round() as u64).max(1)
@@ -934,6 +998,16 @@ impl SceneConfig {
         }
         if let Some(c) = &self.bed_conditioning {
             c.validate()?;
+        }
+        if let Some(r) = &self.rolling_resistance {
+            for (field, v) in [
+                ("rolling_resistance.friction", r.friction),
+                ("rolling_resistance.damping_ratio", r.damping_ratio),
+            ] {
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(ConfigError::new(field, v, "must be finite and >= 0"));
+                }
+            }
         }
         if let Some(r) = &self.deep_sleep {
             r.validate()?;

@@ -162,6 +162,12 @@ impl Simulation {
         if let Some(status) = &bed.status {
             dem.particles_mut().status_mut().copy_from_slice(status);
         }
+        // The scene's rolling resistance; a bed state conditioned with the
+        // same one keeps its rolling springs.
+        let rolling = scene.rolling_law()?;
+        if dem.rolling_resistance() != rolling.as_ref() {
+            dem.set_rolling_resistance(rolling);
+        }
 
         // The wind over the bed: h0 from the solid fraction of the packing.
         let t0 = 0.0;
@@ -878,6 +884,52 @@ mod tests {
         });
         let sim = check_incremental_sets(scene);
         assert!(sim.still_slept() > 0, "the rule put nobody to sleep");
+    }
+
+    #[test]
+    fn the_scenes_rolling_resistance_reaches_the_engine_and_its_conditioned_bed_keeps_the_springs()
+    {
+        use crate::bed::cache_path;
+        use crate::scene::Rolling;
+        let scene = windy_tiny_scene();
+        assert!(scene.bed_conditioning.is_some() && scene.rolling_resistance.is_none());
+        let mut rolling = scene.clone();
+        rolling.rolling_resistance = Some(Rolling {
+            friction: 0.2,
+            ..Rolling::default()
+        });
+        let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
+            .join("saltation-test-beds");
+        assert_ne!(
+            cache_path(&scene, 3, &cache).unwrap(),
+            cache_path(&rolling, 3, &cache).unwrap(),
+            "a bed conditioned with rolling resistance has a key of its own"
+        );
+        let (plain_bed, _) = settled_bed(&scene, 3, &cache).unwrap();
+        let plain = Simulation::new(scene.clone(), &plain_bed, 3).unwrap();
+        assert!(plain.dem.rolling_resistance().is_none());
+        let (bed, _) = settled_bed(&rolling, 3, &cache).unwrap();
+        let sim = Simulation::new(rolling.clone(), &bed, 3).unwrap();
+        let law = sim.dem.rolling_resistance().copied().unwrap();
+        approx::assert_relative_eq!(law.friction(), 0.2);
+        approx::assert_relative_eq!(law.damping_ratio(), 0.3);
+        approx::assert_relative_eq!(law.stiffness(), scene.stiffness_ratio * scene.stiffness);
+        // The conditioning ran with it: the run starts with the springs it
+        // loaded. The same bed with another μr: the law is replaced and the
+        // springs start at zero, so after the start's force evaluation they
+        // hold one step's increment of a bed at rest.
+        let load = |sim: &Simulation| {
+            let h = sim.dem.rolling_histories();
+            h.iter().map(|h| h.length()).sum::<f64>()
+        };
+        rolling.rolling_resistance = Some(Rolling::default());
+        let other = Simulation::new(rolling, &bed, 3).unwrap();
+        approx::assert_relative_eq!(other.dem.rolling_resistance().unwrap().friction(), 0.1);
+        let (kept, reset) = (load(&sim), load(&other));
+        assert!(
+            kept > 100.0 * reset,
+            "springs kept {kept:e}, reset {reset:e}"
+        );
     }
 
     #[test]
