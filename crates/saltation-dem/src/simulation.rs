@@ -223,6 +223,15 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     active_pairs_scratch: Vec<u32>,
     active_owner_scratch: Vec<u32>,
     active_list_scratch: Vec<[u32; 2]>,
+    /// Per entry of the active near list: its owner in the active list.
+    active_near_owner: Vec<u32>,
+    /// Since the active near list was derived, the active lists were only
+    /// regathered (`active_near_chain`), and these grains' runs changed
+    /// (`active_near_touched`, with repeats): the other runs of the near
+    /// list are still those of the active list.
+    active_near_chain: bool,
+    active_near_touched: Vec<u32>,
+    active_near_scratch: (Vec<u32>, Vec<[u32; 2]>, Vec<u32>),
     /// The active near list: the entries of the active list (same order;
     /// indices into `pairs`, and the pairs) closer than `active_near_margin`
     /// to contact, with a history other than +0, or with a grain of
@@ -255,6 +264,9 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     /// Active near lists derived from the decisions (status changes only).
     #[cfg(test)]
     active_updates: u64,
+    /// Of those, the ones spliced from the last near list.
+    #[cfg(test)]
+    active_splices: u64,
     /// Whether the sparse pass uses the active near list (off only in the
     /// tests that compare the two).
     active_near_on: bool,
@@ -690,6 +702,10 @@ impl<L: ContactLaw> Simulation<L> {
             active_pairs_scratch: Vec::new(),
             active_owner_scratch: Vec::new(),
             active_list_scratch: Vec::new(),
+            active_near_owner: Vec::new(),
+            active_near_chain: false,
+            active_near_touched: Vec::new(),
+            active_near_scratch: Default::default(),
             active_near_idx: Vec::new(),
             active_near_pairs: Vec::new(),
             active_near_valid: false,
@@ -702,6 +718,8 @@ impl<L: ContactLaw> Simulation<L> {
             active_near_reusable: false,
             #[cfg(test)]
             active_updates: 0,
+            #[cfg(test)]
+            active_splices: 0,
             active_near_on: true,
             n_asleep: 0,
             n_fixed: 0,
@@ -1340,6 +1358,7 @@ impl<L: ContactLaw> Simulation<L> {
             // No (current) pair list yet: the rebuild refreshes the sets again.
             self.active_dirty = true;
             self.active_gathered = false;
+            self.active_near_chain = false;
             self.active_pairs.clear();
             self.active_owner.clear();
             self.active_list.clear();
@@ -1350,12 +1369,16 @@ impl<L: ContactLaw> Simulation<L> {
             // lowest awake grain.
             if changes_known && self.active_gathered {
                 self.regather_active_pairs();
+                self.active_near_touched
+                    .extend_from_slice(&self.active_regather);
             } else {
                 self.gather_active_pairs();
+                self.active_near_chain = false;
             }
             self.active_gathered = true;
         } else {
             self.active_gathered = false;
+            self.active_near_chain = false;
             self.active_pairs.clear();
             self.active_owner.clear();
             self.active_list.clear();
@@ -2377,6 +2400,9 @@ impl<L: ContactLaw> Simulation<L> {
                 if !self.active_near_on {
                     self.active_near_idx.clone_from(&self.active_pairs);
                     self.active_near_pairs.clone_from(&self.active_list);
+                    self.active_near_owner.clone_from(&self.active_owner);
+                    self.active_near_chain = true;
+                    self.active_near_touched.clear();
                     self.active_near_reusable = false;
                 } else if !self.active_near_valid && self.active_near_reusable && within {
                     // Only the statuses changed since the decisions: a pair
@@ -2388,9 +2414,11 @@ impl<L: ContactLaw> Simulation<L> {
                     // woken since) are tested now, against the same bound.
                     let fast = &self.active_fast;
                     let (mark, now) = (&mut self.active_mark, self.active_epoch << 1);
-                    self.active_near_idx.clear();
-                    self.active_near_pairs.clear();
-                    for (pr, &q) in self.active_list.iter().zip(&self.active_pairs) {
+                    // Whether entry `t` of the active list stays (its
+                    // decision, taken now if it has none of this epoch).
+                    let (aq, al, ao) = (&self.active_pairs, &self.active_list, &self.active_owner);
+                    let mut keeps = |t: usize| {
+                        let (q, pr) = (aq[t], &al[t]);
                         let m = &mut mark[q as usize];
                         if *m & !1 != now {
                             let h = hs[q as usize];
@@ -2401,11 +2429,64 @@ impl<L: ContactLaw> Simulation<L> {
                                 || !apart_one(kin, pr, &pb, margin);
                             *m = now | u32::from(keep);
                         }
-                        if *m & 1 == 1 {
-                            self.active_near_idx.push(q);
-                            self.active_near_pairs.push(*pr);
+                        *m & 1 == 1
+                    };
+                    let (ni, np, no) = &mut self.active_near_scratch;
+                    ni.clear();
+                    np.clear();
+                    no.clear();
+                    if self.active_near_chain {
+                        // The active list was regathered from the one this
+                        // near list filters: only the regathered runs are
+                        // filtered again (every other entry has its
+                        // decision of this epoch, which the near list
+                        // shows), the near list's other runs are copied.
+                        let (oi, op, oo) = (
+                            &self.active_near_idx,
+                            &self.active_near_pairs,
+                            &self.active_near_owner,
+                        );
+                        let touched = &mut self.active_near_touched;
+                        touched.sort_unstable();
+                        touched.dedup();
+                        let (mut k, mut a) = (0usize, 0usize);
+                        for &i in touched.iter() {
+                            let end = k + oo[k..].partition_point(|&o| o < i);
+                            ni.extend_from_slice(&oi[k..end]);
+                            np.extend_from_slice(&op[k..end]);
+                            no.extend_from_slice(&oo[k..end]);
+                            k = end + oo[end..].partition_point(|&o| o == i);
+                            let s0 = a + ao[a..].partition_point(|&o| o < i);
+                            a = s0 + ao[s0..].partition_point(|&o| o == i);
+                            for t in s0..a {
+                                if keeps(t) {
+                                    ni.push(aq[t]);
+                                    np.push(al[t]);
+                                    no.push(i);
+                                }
+                            }
+                        }
+                        ni.extend_from_slice(&oi[k..]);
+                        np.extend_from_slice(&op[k..]);
+                        no.extend_from_slice(&oo[k..]);
+                        #[cfg(test)]
+                        {
+                            self.active_splices += 1;
+                        }
+                    } else {
+                        for t in 0..aq.len() {
+                            if keeps(t) {
+                                ni.push(aq[t]);
+                                np.push(al[t]);
+                                no.push(ao[t]);
+                            }
                         }
                     }
+                    std::mem::swap(ni, &mut self.active_near_idx);
+                    std::mem::swap(np, &mut self.active_near_pairs);
+                    std::mem::swap(no, &mut self.active_near_owner);
+                    self.active_near_chain = true;
+                    self.active_near_touched.clear();
                     self.active_near_valid = true;
                     #[cfg(test)]
                     {
@@ -2437,6 +2518,18 @@ impl<L: ContactLaw> Simulation<L> {
                         &mut self.active_near_idx,
                         &mut self.active_near_pairs,
                     );
+                    // The owners of the entries kept (a subsequence of the
+                    // active list, in its order).
+                    self.active_near_owner.clear();
+                    let mut t = 0usize;
+                    for &q in &self.active_near_idx {
+                        while self.active_pairs[t] != q {
+                            t += 1;
+                        }
+                        self.active_near_owner.push(self.active_owner[t]);
+                    }
+                    self.active_near_chain = true;
+                    self.active_near_touched.clear();
                     self.active_near_valid = true;
                     self.active_near_travel = 0.0;
                     // Note the decisions (epoch `active_epoch`).
@@ -3226,11 +3319,11 @@ mod tests {
     /// filters with a fast grain, the steps with few awake (sparse), and the
     /// lists derived from the last filter's decisions after status changes,
     /// of 3000 steps of [`creeping_stack`] with the active near list on or off.
-    fn active_near_run(on: bool) -> (Vec<u64>, [usize; 5]) {
+    fn active_near_run(on: bool) -> (Vec<u64>, [usize; 6]) {
         let mut sim = creeping_stack(3);
         sim.active_near_on = on;
         let mut g = Gravity::earth();
-        let mut c = [0usize; 5];
+        let mut c = [0usize; 6];
         let mut travel = 0.0;
         for _ in 0..3000 {
             sim.step(&mut [&mut g]);
@@ -3247,6 +3340,7 @@ mod tests {
             travel = sim.active_near_travel;
         }
         c[4] = sim.active_updates as usize;
+        c[5] = sim.active_splices as usize;
         (bits(&sim), c)
     }
 
@@ -3297,10 +3391,14 @@ mod tests {
 
     #[test]
     fn active_near_list_skips_pairs_apart_and_keeps_the_bits_of_the_active_list() {
-        let (near, [in_use, filters, fast, sparse, updates]) = active_near_run(true);
+        let (near, [in_use, filters, fast, sparse, updates, splices]) = active_near_run(true);
         assert!(
             updates > 5,
             "{updates} lists from the decisions after status changes"
+        );
+        assert!(
+            splices > 5,
+            "{splices} of them spliced from the last near list"
         );
         assert!(sparse > 2500, "few awake in {sparse} of 3000 steps");
         assert!(in_use > 2000, "active near list in use in {in_use} steps");
