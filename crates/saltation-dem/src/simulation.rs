@@ -220,9 +220,7 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     /// Scratch of the incremental gathering: the grains to regather, and
     /// the new lists before they are swapped in.
     active_regather: Vec<u32>,
-    active_pairs_scratch: Vec<u32>,
-    active_owner_scratch: Vec<u32>,
-    active_list_scratch: Vec<[u32; 2]>,
+    active_scratch: OwnedPairs,
     /// Per entry of the active near list: its owner in the active list.
     active_near_owner: Vec<u32>,
     /// Since the active near list was derived, the active lists were only
@@ -231,7 +229,7 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     /// list are still those of the active list.
     active_near_chain: bool,
     active_near_touched: Vec<u32>,
-    active_near_scratch: (Vec<u32>, Vec<[u32; 2]>, Vec<u32>),
+    active_near_scratch: OwnedPairs,
     /// The active near list: the entries of the active list (same order;
     /// indices into `pairs`, and the pairs) closer than `active_near_margin`
     /// to contact, with a history other than +0, or with a grain of
@@ -330,6 +328,37 @@ fn pair_constants<L: ContactLaw>(law: &L, p: &Particles, pr: &[u32; 2]) -> L::Pa
 fn half_kick(v: &mut DVec3, w: &mut DVec3, f: DVec3, t: DVec3, m: f64, inertia: f64, hdt: f64) {
     *v += f * (hdt / m);
     *w += t * (hdt / inertia);
+}
+
+/// Parallel lists sorted by owner: pair index, pair, owner grain (the
+/// active lists and the active near list).
+type OwnedPairs = (Vec<u32>, Vec<[u32; 2]>, Vec<u32>);
+
+/// Rebuilds owner-sorted lists from `old` into `new`: the runs of the owners
+/// in `touched` (ascending) are dropped and `fill(owner, new)` appends their
+/// new runs in their place; the runs between them are copied whole.
+fn splice_runs(
+    old: (&[u32], &[[u32; 2]], &[u32]),
+    touched: &[u32],
+    new: &mut OwnedPairs,
+    mut fill: impl FnMut(u32, &mut OwnedPairs),
+) {
+    let (oq, op, oo) = old;
+    new.0.clear();
+    new.1.clear();
+    new.2.clear();
+    let mut k = 0usize;
+    for &i in touched {
+        let end = k + oo[k..].partition_point(|&o| o < i);
+        new.0.extend_from_slice(&oq[k..end]);
+        new.1.extend_from_slice(&op[k..end]);
+        new.2.extend_from_slice(&oo[k..end]);
+        k = end + oo[end..].partition_point(|&o| o == i);
+        fill(i, new);
+    }
+    new.0.extend_from_slice(&oq[k..]);
+    new.1.extend_from_slice(&op[k..]);
+    new.2.extend_from_slice(&oo[k..]);
 }
 
 /// The one-thread drift of one awake particle: the first half-kick of
@@ -699,9 +728,7 @@ impl<L: ContactLaw> Simulation<L> {
             active_owner: Vec::new(),
             active_gathered: false,
             active_regather: Vec::new(),
-            active_pairs_scratch: Vec::new(),
-            active_owner_scratch: Vec::new(),
-            active_list_scratch: Vec::new(),
+            active_scratch: Default::default(),
             active_near_owner: Vec::new(),
             active_near_chain: false,
             active_near_touched: Vec::new(),
@@ -1447,39 +1474,27 @@ impl<L: ContactLaw> Simulation<L> {
         }
         touched.sort_unstable();
         touched.dedup();
-        let (old_q, old_o, old_l) = (&self.active_pairs, &self.active_owner, &self.active_list);
-        let (new_q, new_o, new_l) = (
-            &mut self.active_pairs_scratch,
-            &mut self.active_owner_scratch,
-            &mut self.active_list_scratch,
+        let old = (
+            &self.active_pairs[..],
+            &self.active_list[..],
+            &self.active_owner[..],
         );
-        new_q.clear();
-        new_o.clear();
-        new_l.clear();
-        let mut k = 0usize;
-        for &i in touched.iter() {
-            let end = k + old_o[k..].partition_point(|&o| o < i);
-            new_q.extend_from_slice(&old_q[k..end]);
-            new_o.extend_from_slice(&old_o[k..end]);
-            new_l.extend_from_slice(&old_l[k..end]);
-            k = end + old_o[end..].partition_point(|&o| o == i);
+        splice_runs(old, touched, &mut self.active_scratch, |i, new| {
             if st[i as usize].is_awake() {
                 for &e in &ent[off[i as usize] as usize..off[i as usize + 1] as usize] {
                     let j = other(e);
                     if !(j < i && st[j as usize].is_awake()) {
-                        new_q.push(e >> 1);
-                        new_o.push(i);
-                        new_l.push(pairs[(e >> 1) as usize]);
+                        new.0.push(e >> 1);
+                        new.1.push(pairs[(e >> 1) as usize]);
+                        new.2.push(i);
                     }
                 }
             }
-        }
-        new_q.extend_from_slice(&old_q[k..]);
-        new_o.extend_from_slice(&old_o[k..]);
-        new_l.extend_from_slice(&old_l[k..]);
-        std::mem::swap(&mut self.active_pairs, &mut self.active_pairs_scratch);
-        std::mem::swap(&mut self.active_owner, &mut self.active_owner_scratch);
-        std::mem::swap(&mut self.active_list, &mut self.active_list_scratch);
+        });
+        let new = &mut self.active_scratch;
+        std::mem::swap(&mut self.active_pairs, &mut new.0);
+        std::mem::swap(&mut self.active_list, &mut new.1);
+        std::mem::swap(&mut self.active_owner, &mut new.2);
     }
 
     /// Brings `kick_factors` up to date with the particle arrays.
@@ -2431,60 +2446,52 @@ impl<L: ContactLaw> Simulation<L> {
                         }
                         *m & 1 == 1
                     };
-                    let (ni, np, no) = &mut self.active_near_scratch;
-                    ni.clear();
-                    np.clear();
-                    no.clear();
+                    let new = &mut self.active_near_scratch;
                     if self.active_near_chain {
-                        // The active list was regathered from the one this
-                        // near list filters: only the regathered runs are
-                        // filtered again (every other entry has its
+                        // Since this near list was derived the active list
+                        // was only regathered: only the runs that changed
+                        // are filtered again (every other entry has its
                         // decision of this epoch, which the near list
                         // shows), the near list's other runs are copied.
-                        let (oi, op, oo) = (
-                            &self.active_near_idx,
-                            &self.active_near_pairs,
-                            &self.active_near_owner,
-                        );
                         let touched = &mut self.active_near_touched;
                         touched.sort_unstable();
                         touched.dedup();
-                        let (mut k, mut a) = (0usize, 0usize);
-                        for &i in touched.iter() {
-                            let end = k + oo[k..].partition_point(|&o| o < i);
-                            ni.extend_from_slice(&oi[k..end]);
-                            np.extend_from_slice(&op[k..end]);
-                            no.extend_from_slice(&oo[k..end]);
-                            k = end + oo[end..].partition_point(|&o| o == i);
+                        let old = (
+                            &self.active_near_idx[..],
+                            &self.active_near_pairs[..],
+                            &self.active_near_owner[..],
+                        );
+                        let mut a = 0usize;
+                        splice_runs(old, touched, new, |i, new| {
                             let s0 = a + ao[a..].partition_point(|&o| o < i);
                             a = s0 + ao[s0..].partition_point(|&o| o == i);
                             for t in s0..a {
                                 if keeps(t) {
-                                    ni.push(aq[t]);
-                                    np.push(al[t]);
-                                    no.push(i);
+                                    new.0.push(aq[t]);
+                                    new.1.push(al[t]);
+                                    new.2.push(i);
                                 }
                             }
-                        }
-                        ni.extend_from_slice(&oi[k..]);
-                        np.extend_from_slice(&op[k..]);
-                        no.extend_from_slice(&oo[k..]);
+                        });
                         #[cfg(test)]
                         {
                             self.active_splices += 1;
                         }
                     } else {
+                        new.0.clear();
+                        new.1.clear();
+                        new.2.clear();
                         for t in 0..aq.len() {
                             if keeps(t) {
-                                ni.push(aq[t]);
-                                np.push(al[t]);
-                                no.push(ao[t]);
+                                new.0.push(aq[t]);
+                                new.1.push(al[t]);
+                                new.2.push(ao[t]);
                             }
                         }
                     }
-                    std::mem::swap(ni, &mut self.active_near_idx);
-                    std::mem::swap(np, &mut self.active_near_pairs);
-                    std::mem::swap(no, &mut self.active_near_owner);
+                    std::mem::swap(&mut new.0, &mut self.active_near_idx);
+                    std::mem::swap(&mut new.1, &mut self.active_near_pairs);
+                    std::mem::swap(&mut new.2, &mut self.active_near_owner);
                     self.active_near_chain = true;
                     self.active_near_touched.clear();
                     self.active_near_valid = true;
