@@ -335,20 +335,23 @@ fn half_kick(v: &mut DVec3, w: &mut DVec3, f: DVec3, t: DVec3, m: f64, inertia: 
 type OwnedPairs = (Vec<u32>, Vec<[u32; 2]>, Vec<u32>);
 
 /// Rebuilds owner-sorted lists from `old` into `new`: the runs of the owners
-/// in `touched` (ascending) are dropped and `fill(owner, new)` appends their
-/// new runs in their place; the runs between them are copied whole.
+/// in `touched` (sorted here, repeats dropped) are dropped and `fill(owner,
+/// new)` appends their new runs in their place; the runs between them are
+/// copied whole.
 fn splice_runs(
     old: (&[u32], &[[u32; 2]], &[u32]),
-    touched: &[u32],
+    touched: &mut Vec<u32>,
     new: &mut OwnedPairs,
     mut fill: impl FnMut(u32, &mut OwnedPairs),
 ) {
+    touched.sort_unstable();
+    touched.dedup();
     let (oq, op, oo) = old;
     new.0.clear();
     new.1.clear();
     new.2.clear();
     let mut k = 0usize;
-    for &i in touched {
+    for &i in touched.iter() {
         let end = k + oo[k..].partition_point(|&o| o < i);
         new.0.extend_from_slice(&oq[k..end]);
         new.1.extend_from_slice(&op[k..end]);
@@ -1472,8 +1475,6 @@ impl<L: ContactLaw> Simulation<L> {
                 }
             }
         }
-        touched.sort_unstable();
-        touched.dedup();
         let old = (
             &self.active_pairs[..],
             &self.active_list[..],
@@ -2454,8 +2455,6 @@ impl<L: ContactLaw> Simulation<L> {
                         // decision of this epoch, which the near list
                         // shows), the near list's other runs are copied.
                         let touched = &mut self.active_near_touched;
-                        touched.sort_unstable();
-                        touched.dedup();
                         let old = (
                             &self.active_near_idx[..],
                             &self.active_near_pairs[..],
