@@ -1399,8 +1399,10 @@ impl<L: ContactLaw> Simulation<L> {
             // lowest awake grain.
             if changes_known && self.active_gathered {
                 self.regather_active_pairs();
-                self.active_near_touched
-                    .extend_from_slice(&self.active_regather);
+                if self.active_near_chain {
+                    self.active_near_touched
+                        .extend_from_slice(&self.active_regather);
+                }
             } else {
                 self.gather_active_pairs();
                 self.active_near_chain = false;
