@@ -268,6 +268,9 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     /// Whether the sparse pass uses the active near list (off only in the
     /// tests that compare the two).
     active_near_on: bool,
+    /// Whether the rolling-resistance pass visits only the active pairs
+    /// while few are awake (off only in the test that compares the two).
+    rolling_sparse_on: bool,
     n_asleep: usize,
     n_fixed: usize,
     /// The awake set must be recounted from the statuses (external change).
@@ -751,6 +754,7 @@ impl<L: ContactLaw> Simulation<L> {
             #[cfg(test)]
             active_splices: 0,
             active_near_on: true,
+            rolling_sparse_on: true,
             n_asleep: 0,
             n_fixed: 0,
             sets_dirty: true,
@@ -2185,104 +2189,128 @@ impl<L: ContactLaw> Simulation<L> {
         if self.rolling.is_some() {
             // Rolling resistance: per pair (scalar kernel plus rolling torque), then
             // a per-particle gather in pair order; the same for any thread count.
+            // While few are awake only their pairs (the active list) and
+            // they are visited, in the same order of additions: the same bits.
+            let sparse = self.rolling_sparse_on && self.awake.len() * SPARSE_BELOW < n_particles;
             let roll_const = &self.roll_const;
             let wall_roll_const = &self.wall_roll_const;
             // Every entry read below (the pairs of awake grains) is written first.
             self.pair_force
                 .resize(self.pairs.len(), PairForce::default());
-            (
-                self.pairs.par_iter(),
-                pair_const.par_iter(),
-                self.history.par_iter_mut(),
-                self.pair_force.par_iter_mut(),
-                roll_const.par_iter(),
-                self.roll_history.par_iter_mut(),
-                self.pair_roll.par_iter_mut(),
-            )
-                .into_par_iter()
-                .with_min_len(512)
-                .for_each(|(pr, gc, h, out, rc, rh, ro)| {
-                    let (i, j) = (pr[0] as usize, pr[1] as usize);
-                    if all_awake || st[i].is_awake() || st[j].is_awake() {
-                        let (pf, contact) = pair_one_detail(law, kin, pr, gc, h, &pb, dt);
-                        *out = pf;
-                        *ro = match contact {
-                            Some((fnm, n)) => {
-                                RollingResistance::torque(rc, n, ang[i] - ang[j], fnm, dt, rh)
-                            }
-                            None => {
-                                *rh = DVec3::ZERO;
-                                DVec3::ZERO
-                            }
-                        };
+            let one = |pr: &[u32; 2],
+                       gc: &L::PairConstants,
+                       h: &mut DVec3,
+                       rc: &RollConst,
+                       rh: &mut DVec3|
+             -> (PairForce, DVec3) {
+                let (i, j) = (pr[0] as usize, pr[1] as usize);
+                let (pf, contact) = pair_one_detail(law, kin, pr, gc, h, &pb, dt);
+                let ro = match contact {
+                    Some((fnm, n)) => {
+                        RollingResistance::torque(rc, n, ang[i] - ang[j], fnm, dt, rh)
                     }
-                });
+                    None => {
+                        *rh = DVec3::ZERO;
+                        DVec3::ZERO
+                    }
+                };
+                (pf, ro)
+            };
+            if sparse {
+                let (hs, rhs) = (&mut self.history, &mut self.roll_history);
+                let (pfs, ros) = (&mut self.pair_force, &mut self.pair_roll);
+                for (&q, pr) in self.active_pairs.iter().zip(&self.active_list) {
+                    let q = q as usize;
+                    (pfs[q], ros[q]) =
+                        one(pr, &pair_const[q], &mut hs[q], &roll_const[q], &mut rhs[q]);
+                }
+            } else {
+                (
+                    self.pairs.par_iter(),
+                    pair_const.par_iter(),
+                    self.history.par_iter_mut(),
+                    self.pair_force.par_iter_mut(),
+                    roll_const.par_iter(),
+                    self.roll_history.par_iter_mut(),
+                    self.pair_roll.par_iter_mut(),
+                )
+                    .into_par_iter()
+                    .with_min_len(512)
+                    .for_each(|(pr, gc, h, out, rc, rh, ro)| {
+                        let (i, j) = (pr[0] as usize, pr[1] as usize);
+                        if all_awake || st[i].is_awake() || st[j].is_awake() {
+                            (*out, *ro) = one(pr, gc, h, rc, rh);
+                        }
+                    });
+            }
             let (pf, ro) = (&self.pair_force, &self.pair_roll);
             let (off, ent) = (&self.csr_offset, &self.csr_entry);
             let wall_candidate = &self.wall_candidate;
-            (
-                force.par_iter_mut(),
-                torque.par_iter_mut(),
-                self.wall_history.par_iter_mut(),
-                self.wall_roll_history.par_iter_mut(),
-            )
-                .into_par_iter()
-                .with_min_len(512)
-                .enumerate()
-                .for_each(|(i, (fo, to, wh, wrh))| {
-                    if !(all_awake || st[i].is_awake()) {
-                        return;
-                    }
-                    let (x, v, w, r) = (pos[i], vel[i], ang[i], rad[i]);
-                    let mut f = DVec3::ZERO;
-                    let mut t = DVec3::ZERO;
-                    if wall_candidate[i] {
-                        let walls_of =
-                            [(r - x.y, DVec3::Y, true), (x.y + r - ly, DVec3::NEG_Y, top)];
-                        for (s, (ov, nrm, on)) in walls_of.into_iter().enumerate() {
-                            if on && ov > 0.0 {
-                                let (wf, wt, fnm) = wall_contact(
-                                    law,
-                                    &wall_const[i],
-                                    dt,
-                                    ov,
-                                    nrm,
-                                    v,
-                                    w,
-                                    r,
-                                    &mut wh[s],
-                                );
-                                f += wf;
-                                t += wt;
-                                t += RollingResistance::torque(
-                                    &wall_roll_const[i],
-                                    nrm,
-                                    w,
-                                    fnm,
-                                    dt,
-                                    &mut wrh[s],
-                                );
-                            } else {
-                                wh[s] = DVec3::ZERO;
-                                wrh[s] = DVec3::ZERO;
-                            }
-                        }
-                    }
-                    for &e in &ent[off[i] as usize..off[i + 1] as usize] {
-                        let q = (e >> 1) as usize;
-                        let p = &pf[q];
-                        if e & 1 == 0 {
-                            f += p.f;
-                            t -= r * p.c;
-                            t += ro[q];
+            // Force and torque on awake particle i (walls, then its pairs in
+            // its list's order).
+            let gather = |i: usize, wh: &mut [DVec3; 2], wrh: &mut [DVec3; 2]| -> (DVec3, DVec3) {
+                let (x, v, w, r) = (pos[i], vel[i], ang[i], rad[i]);
+                let mut f = DVec3::ZERO;
+                let mut t = DVec3::ZERO;
+                if wall_candidate[i] {
+                    let walls_of = [(r - x.y, DVec3::Y, true), (x.y + r - ly, DVec3::NEG_Y, top)];
+                    for (s, (ov, nrm, on)) in walls_of.into_iter().enumerate() {
+                        if on && ov > 0.0 {
+                            let (wf, wt, fnm) =
+                                wall_contact(law, &wall_const[i], dt, ov, nrm, v, w, r, &mut wh[s]);
+                            f += wf;
+                            t += wt;
+                            t += RollingResistance::torque(
+                                &wall_roll_const[i],
+                                nrm,
+                                w,
+                                fnm,
+                                dt,
+                                &mut wrh[s],
+                            );
                         } else {
-                            f -= p.f;
-                            t -= r * p.c;
-                            t -= ro[q];
+                            wh[s] = DVec3::ZERO;
+                            wrh[s] = DVec3::ZERO;
                         }
                     }
-                    (*fo, *to) = (f, t);
-                });
+                }
+                for &e in &ent[off[i] as usize..off[i + 1] as usize] {
+                    let q = (e >> 1) as usize;
+                    let p = &pf[q];
+                    if e & 1 == 0 {
+                        f += p.f;
+                        t -= r * p.c;
+                        t += ro[q];
+                    } else {
+                        f -= p.f;
+                        t -= r * p.c;
+                        t -= ro[q];
+                    }
+                }
+                (f, t)
+            };
+            if sparse {
+                let (wh, wrh) = (&mut self.wall_history, &mut self.wall_roll_history);
+                for &i in &self.awake {
+                    let i = i as usize;
+                    (force[i], torque[i]) = gather(i, &mut wh[i], &mut wrh[i]);
+                }
+            } else {
+                (
+                    force.par_iter_mut(),
+                    torque.par_iter_mut(),
+                    self.wall_history.par_iter_mut(),
+                    self.wall_roll_history.par_iter_mut(),
+                )
+                    .into_par_iter()
+                    .with_min_len(512)
+                    .enumerate()
+                    .for_each(|(i, (fo, to, wh, wrh))| {
+                        if all_awake || st[i].is_awake() {
+                            (*fo, *to) = gather(i, wh, wrh);
+                        }
+                    });
+            }
             return false;
         }
         let serial =
@@ -3395,6 +3423,60 @@ mod tests {
             woken > 10 && slept > 100,
             "{woken} woken, {slept} fell asleep"
         );
+    }
+
+    /// State bits with the rolling springs and wall springs, steps with
+    /// few awake, and rolling springs loaded at the end, of 3000 steps of
+    /// [`creeping_stack`] with rolling resistance and a grain dropped onto
+    /// it half-way; the rolling pass over the active pairs only or not.
+    fn rolling_run(sparse: bool) -> (Vec<u64>, [usize; 3]) {
+        let mut sim = creeping_stack(3);
+        let kt = sim.law().kt();
+        sim.set_rolling_resistance(Some(RollingResistance::new(kt, 0.1, 0.3).unwrap()));
+        sim.rolling_sparse_on = sparse;
+        let mut g = Gravity::earth();
+        let mut c = [0usize; 3];
+        for step in 0..3000 {
+            if step == 1500 {
+                let d = 2e-4;
+                let p = sim.particles_mut();
+                let i = p.push(DVec3::new(5.1 * d, 4.0 * d, 5.2 * d), 0.5 * d, 2650.0);
+                p.velocity_mut()[i.unwrap()] = DVec3::new(0.3, -0.8, 0.1);
+            }
+            sim.step(&mut [&mut g]);
+            c[0] += usize::from(sim.sparse());
+        }
+        c[1] = sim
+            .rolling_histories()
+            .iter()
+            .filter(|m| m.length() > 0.0)
+            .count();
+        c[2] = sim.awake().len();
+        let mut b = bits(&sim);
+        let walls = sim
+            .wall_history
+            .iter()
+            .chain(&sim.wall_roll_history)
+            .flatten();
+        b.extend(
+            sim.rolling_histories()
+                .iter()
+                .chain(walls)
+                .flat_map(|v| v.to_array())
+                .map(f64::to_bits),
+        );
+        (b, c)
+    }
+
+    #[test]
+    fn rolling_resistance_over_the_active_pairs_keeps_the_bits_of_the_whole_list() {
+        let (active, [sparse, loaded, awake]) = rolling_run(true);
+        assert!(sparse > 2500, "few awake in {sparse} of 3000 steps");
+        assert!(loaded > 5, "{loaded} loaded rolling springs");
+        assert!(awake > 0, "{awake} awake at the end");
+        let (whole, [sparse_whole, ..]) = rolling_run(false);
+        assert_eq!(sparse, sparse_whole, "the same statuses");
+        assert_eq!(active, whole, "active pairs vs whole list");
     }
 
     #[test]
