@@ -654,26 +654,31 @@ pub(crate) fn near_filter(
 
 /// [`near_filter`] of a sublist of the pair list (the active pairs): pair
 /// `l` of `pairs` has its history at `slot[l]` of `hist` (the whole list's);
-/// a pair with `keep(pair)` stays whatever its distance. Pushes the slots
-/// and the pairs kept, in the order of `pairs`.
+/// a pair with `keep(pair)` stays whatever its distance. Pushes the slots,
+/// the pairs and the owners (`owner[l]`, carried along) kept, in the order
+/// of `pairs`.
 #[allow(
     clippy::too_many_arguments,
-    reason = "plain slices and the two outputs"
+    reason = "plain slices and the three outputs"
 )]
 pub(crate) fn near_filter_slots(
     kin: &[Kin],
     pairs: &[[u32; 2]],
     slot: &[u32],
+    owner: &[u32],
     hist: &[DVec3],
     pb: &Periodic,
     margin: f64,
     keep: impl Fn(&[u32; 2]) -> bool,
     near_idx: &mut Vec<u32>,
     near_pairs: &mut Vec<[u32; 2]>,
+    near_owner: &mut Vec<u32>,
 ) {
     debug_assert_eq!(pairs.len(), slot.len());
+    debug_assert_eq!(pairs.len(), owner.len());
     near_idx.clear();
     near_pairs.clear();
+    near_owner.clear();
     for_batches(pairs, |p, base, t| {
         let bits = apart_bits(kin, p, pb, margin);
         for l in 0..t {
@@ -683,6 +688,7 @@ pub(crate) fn near_filter_slots(
             if (bits >> l) & 1 == 0 || !zero || keep(&p[l]) {
                 near_idx.push(q);
                 near_pairs.push(p[l]);
+                near_owner.push(owner[base + l]);
             }
         }
     });

@@ -2547,23 +2547,15 @@ impl<L: ContactLaw> Simulation<L> {
                         kin,
                         &self.active_list,
                         &self.active_pairs,
+                        &self.active_owner,
                         hs,
                         &pb,
                         margin,
                         |[i, j]| fast[*i as usize] || fast[*j as usize],
                         &mut self.active_near_idx,
                         &mut self.active_near_pairs,
+                        &mut self.active_near_owner,
                     );
-                    // The owners of the entries kept (a subsequence of the
-                    // active list, in its order).
-                    self.active_near_owner.clear();
-                    let mut t = 0usize;
-                    for &q in &self.active_near_idx {
-                        while self.active_pairs[t] != q {
-                            t += 1;
-                        }
-                        self.active_near_owner.push(self.active_owner[t]);
-                    }
                     self.active_near_chain = true;
                     self.active_near_touched.clear();
                     self.active_near_valid = true;
