@@ -3343,6 +3343,14 @@ mod tests {
         sim
     }
 
+    /// Drops a grain onto [`creeping_stack`], fast enough to wake some of it.
+    fn drop_grain(sim: &mut Simulation) {
+        let d = 2e-4;
+        let p = sim.particles_mut();
+        let i = p.push(DVec3::new(5.1 * d, 4.0 * d, 5.2 * d), 0.5 * d, 2650.0);
+        p.velocity_mut()[i.unwrap()] = DVec3::new(0.3, -0.8, 0.1);
+    }
+
     /// State bits, steps with the active near list in use, its filters, the
     /// filters with a fast grain, the steps with few awake (sparse), and the
     /// lists derived from the last filter's decisions after status changes,
@@ -3384,10 +3392,7 @@ mod tests {
         let (mut checked, mut woken, mut slept) = (0, 0, 0);
         for step in 0..3000 {
             if step == 1500 {
-                let d = 2e-4;
-                let p = sim.particles_mut();
-                let i = p.push(DVec3::new(5.1 * d, 4.0 * d, 5.2 * d), 0.5 * d, 2650.0);
-                p.velocity_mut()[i.unwrap()] = DVec3::new(0.3, -0.8, 0.1);
+                drop_grain(&mut sim);
             }
             sim.step(&mut [&mut g]);
             let incremental = sim.active_gathered && !sim.sets_dirty;
@@ -3430,10 +3435,7 @@ mod tests {
         let mut c = [0usize; 3];
         for step in 0..3000 {
             if step == 1500 {
-                let d = 2e-4;
-                let p = sim.particles_mut();
-                let i = p.push(DVec3::new(5.1 * d, 4.0 * d, 5.2 * d), 0.5 * d, 2650.0);
-                p.velocity_mut()[i.unwrap()] = DVec3::new(0.3, -0.8, 0.1);
+                drop_grain(&mut sim);
             }
             sim.step(&mut [&mut g]);
             c[0] += usize::from(sim.sparse());
