@@ -2189,8 +2189,9 @@ impl<L: ContactLaw> Simulation<L> {
         if self.rolling.is_some() {
             // Rolling resistance: per pair (scalar kernel plus rolling torque), then
             // a per-particle gather in pair order; the same for any thread count.
-            // While few are awake only their pairs (the active list) and
-            // they are visited, in the same order of additions: the same bits.
+            // While few are awake, only the active pairs (those with an awake
+            // grain) and the awake grains are visited; each grain's sums run
+            // over its own pair list in the same order: the same bits.
             let sparse = self.rolling_sparse_on && self.awake.len() * SPARSE_BELOW < n_particles;
             let roll_const = &self.roll_const;
             let wall_roll_const = &self.wall_roll_const;
