@@ -85,28 +85,14 @@ impl Kin {
 }
 
 /// Minimum image of one periodic component (`|d| < l`): the same operations
-/// in [`pair_one`] and [`pair_lanes`].
+/// in [`pair_one_detail`] and [`pair_lanes`].
 #[inline(always)]
 fn min_image_scalar(d: f64, l: f64, h: f64) -> f64 {
     d - (if d > h { l } else { 0.0 }) + (if d < -h { l } else { 0.0 })
 }
 
-/// The force of one pair (the scalar kernel), updating its history.
-#[cfg(test)]
-#[inline(always)]
-pub(crate) fn pair_one<L: ContactLaw>(
-    law: &L,
-    kin: &[Kin],
-    pr: &[u32; 2],
-    k: &L::PairConstants,
-    h: &mut DVec3,
-    pb: &Periodic,
-    dt: f64,
-) -> PairForce {
-    pair_one_detail(law, kin, pr, k, h, pb, dt).0
-}
-
-/// [`pair_one`], also returning the normal force and the normal when in contact.
+/// The force of one pair (the scalar kernel), updating its history; also
+/// the normal force and the normal when in contact.
 #[inline(always)]
 pub(crate) fn pair_one_detail<L: ContactLaw>(
     law: &L,
@@ -329,7 +315,14 @@ pub(crate) fn pair_lanes<L: ContactLaw>(
             y: zero,
             z: zero,
         };
-        return PairLanes { f: z, c: z, ri, rj };
+        return PairLanes {
+            f: z,
+            c: z,
+            ri,
+            rj,
+            n: z,
+            fnm: zero,
+        };
     }
     let dist = dist2.sqrt();
     let one = F::splat(1.0);
@@ -389,17 +382,28 @@ pub(crate) fn pair_lanes<L: ContactLaw>(
             }
         }
     }
-    PairLanes { f, c: cr, ri, rj }
+    PairLanes {
+        f,
+        c: cr,
+        ri,
+        rj,
+        n,
+        fnm,
+    }
 }
 
 /// Output of [`pair_lanes`]: per lane the force on the first particle, `n × F_t`,
-/// and the two radii.
+/// the two radii, and for the lanes in contact the normal (from the second
+/// grain to the first) and the normal force, as the scalar kernel gives them
+/// ([`pair_one_detail`]; what the rolling torque reads).
 #[derive(Clone, Copy)]
 pub(crate) struct PairLanes {
     pub f: V3,
     pub c: V3,
     pub ri: F,
     pub rj: F,
+    pub n: V3,
+    pub fnm: F,
 }
 
 /// Bit `l` set when pair `l` is further apart than `margin`
@@ -757,13 +761,14 @@ mod tests {
             .collect();
         let h_in = h0.clone();
         let (mut hs, mut hv) = (h0.clone(), h0);
-        let scalar: Vec<PairForce> = pairs
+        let (scalar, contact): (Vec<PairForce>, Vec<_>) = pairs
             .iter()
             .zip(&k)
             .zip(hs.iter_mut())
-            .map(|((p, k), h)| pair_one(law, &kin, p, k, h, &pb, 1e-7))
-            .collect();
+            .map(|((p, k), h)| pair_one_detail(law, &kin, p, k, h, &pb, 1e-7))
+            .unzip();
         let mut lanes = vec![PairForce::default(); pairs.len()];
+        let mut lane_contact = vec![None; pairs.len()];
         // An odd length exercises padded last batches.
         let m = pairs.len() - 3;
         for (c, ((p, k), h)) in pairs[..m]
@@ -787,6 +792,8 @@ mod tests {
                             f: out.f.lane(l),
                             c: out.c.lane(l),
                         };
+                        let fnm = out.fnm.as_array()[l];
+                        lane_contact[c * CHUNK + q[l]] = Some((fnm, out.n.lane(l)));
                     }
                 },
             );
@@ -807,6 +814,14 @@ mod tests {
             assert_eq!(b(&scalar[q].f), b(&lanes[q].f), "force of pair {q}");
             assert_eq!(b(&scalar[q].c), b(&lanes[q].c), "n × F_t of pair {q}");
             assert_eq!(b(&hs[q]), b(&hv[q]), "history of pair {q}");
+            // The normal force and the normal (what the rolling torque reads)
+            // of each pair in contact; the others do not reach the sink.
+            let bits = |c: Option<(f64, DVec3)>| c.map(|(f, n)| (f.to_bits(), b(&n)));
+            assert_eq!(
+                bits(contact[q]),
+                bits(lane_contact[q]),
+                "contact of pair {q}"
+            );
         }
     }
 

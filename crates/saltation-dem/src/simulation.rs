@@ -298,6 +298,9 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     roll_const: Vec<RollConst>,
     wall_roll_const: Vec<RollConst>,
     pair_roll: Vec<DVec3>,
+    /// Scratch of the sparse rolling pass: per chunk, the touching pairs
+    /// (index in the chunk), their normal force and normal.
+    roll_touch: Vec<(u16, f64, DVec3)>,
     new_roll_history: Vec<DVec3>,
     wake_list: Vec<u32>,
     /// While `wakers_valid` (set by the drift of the awake list, cleared by
@@ -773,6 +776,7 @@ impl<L: ContactLaw> Simulation<L> {
             roll_const: Vec::new(),
             wall_roll_const: Vec::new(),
             pair_roll: Vec::new(),
+            roll_touch: Vec::new(),
             new_roll_history: Vec::new(),
             wake_list: Vec::new(),
             wakers: Vec::new(),
@@ -2224,12 +2228,49 @@ impl<L: ContactLaw> Simulation<L> {
                 (pf, ro)
             };
             if sparse {
+                // The active pairs a chunk at a time: the touching ones
+                // through the SIMD kernel (each lane the scalar kernel's
+                // force, normal force and normal, bit for bit), then their
+                // rolling torques; the others get the zeros of `one`.
                 let (hs, rhs) = (&mut self.history, &mut self.roll_history);
                 let (pfs, ros) = (&mut self.pair_force, &mut self.pair_roll);
-                for (&q, pr) in self.active_pairs.iter().zip(&self.active_list) {
-                    let q = q as usize;
-                    (pfs[q], ros[q]) =
-                        one(pr, &pair_const[q], &mut hs[q], &roll_const[q], &mut rhs[q]);
+                let touch = &mut self.roll_touch;
+                for (prs, slots) in self
+                    .active_list
+                    .chunks(CHUNK)
+                    .zip(self.active_pairs.chunks(CHUNK))
+                {
+                    touch.clear();
+                    let sink = |ts: &[usize; LANES], out: &PairLanes, m: usize| {
+                        for (l, &t) in ts.iter().enumerate().take(m) {
+                            pfs[slots[t] as usize] = PairForce {
+                                f: out.f.lane(l),
+                                c: out.c.lane(l),
+                            };
+                            touch.push((t as u16, out.fnm.as_array()[l], out.n.lane(l)));
+                        }
+                    };
+                    let active = |_: &[u32; 2]| false;
+                    pair_chunk_near(law, kin, prs, slots, active, pair_const, hs, &pb, dt, sink);
+                    let mut next = touch.iter().peekable();
+                    for (t, (&q, pr)) in slots.iter().zip(prs).enumerate() {
+                        let q = q as usize;
+                        if let Some(&(_, fnm, n)) = next.next_if(|c| c.0 as usize == t) {
+                            let w = ang[pr[0] as usize] - ang[pr[1] as usize];
+                            ros[q] = RollingResistance::torque(
+                                &roll_const[q],
+                                n,
+                                w,
+                                fnm,
+                                dt,
+                                &mut rhs[q],
+                            );
+                        } else {
+                            pfs[q] = PairForce::default();
+                            rhs[q] = DVec3::ZERO;
+                            ros[q] = DVec3::ZERO;
+                        }
+                    }
                 }
             } else {
                 (
