@@ -1174,11 +1174,11 @@ impl<L: ContactLaw> Simulation<L> {
     /// Switches rolling resistance on (with this model) or off. Switching it on
     /// starts every rolling spring at zero; switching it off drops them.
     ///
-    /// With it on, the contact pass evaluates each pair with the scalar kernel
-    /// (not the SIMD lanes) and visits every pair of an awake grain, also
-    /// those apart: per awake grain-step it costs about 1.8× the pass without
-    /// it (docs/performance.md). Sleeping works as without it: while fewer
-    /// than half the grains are awake only their pairs are visited.
+    /// With it on, the contact pass adds a scalar rolling torque per touching
+    /// pair and visits every pair of an awake grain, also those apart: per
+    /// awake grain-step a step costs about 1.6× one without it
+    /// (docs/performance.md). Sleeping works as without it: while fewer than
+    /// half the grains are awake only their pairs are visited.
     pub fn set_rolling_resistance(&mut self, rolling: Option<RollingResistance>) {
         self.rolling = rolling;
         self.roll_history.clear();
