@@ -85,15 +85,16 @@ impl Kin {
 }
 
 /// Minimum image of one periodic component (`|d| < l`): the same operations
-/// in [`pair_one_detail`] and [`pair_lanes`].
+/// in `pair_one_detail` (the scalar reference) and [`pair_lanes`].
 #[inline(always)]
 fn min_image_scalar(d: f64, l: f64, h: f64) -> f64 {
     d - (if d > h { l } else { 0.0 }) + (if d < -h { l } else { 0.0 })
 }
 
 /// The force of one pair (the scalar kernel), updating its history; also
-/// the normal force and the normal when in contact.
-#[inline(always)]
+/// the normal force and the normal when in contact: the reference the SIMD
+/// lanes are tested against, bit for bit.
+#[cfg(test)]
 pub(crate) fn pair_one_detail<L: ContactLaw>(
     law: &L,
     kin: &[Kin],
@@ -395,7 +396,7 @@ pub(crate) fn pair_lanes<L: ContactLaw>(
 /// Output of [`pair_lanes`]: per lane the force on the first particle, `n × F_t`,
 /// the two radii, and for the lanes in contact the normal (from the second
 /// grain to the first) and the normal force, as the scalar kernel gives them
-/// ([`pair_one_detail`]; what the rolling torque reads).
+/// (`pair_one_detail`; what the rolling torque reads).
 #[derive(Clone, Copy)]
 pub(crate) struct PairLanes {
     pub f: V3,
@@ -498,7 +499,7 @@ pub(crate) fn pair_chunk<L: ContactLaw>(
 
 /// `IN_ORDER[l] == l`: the slots of a chunk whose constants and histories
 /// lie in pair order ([`pair_chunk`]).
-static IN_ORDER: [u32; CHUNK] = {
+pub(crate) static IN_ORDER: [u32; CHUNK] = {
     let mut a = [0u32; CHUNK];
     let mut i = 0;
     while i < CHUNK {

@@ -8,11 +8,11 @@ use crate::broad_phase::{BroadPhase, BroadPhaseKind};
 use crate::contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 use crate::forcing::{Forcing, ForcingContext, ParticleView};
 use crate::lanes::{
-    CHUNK, Kin, LANES, PairForce, PairLanes, Periodic, apart_one, near_filter, near_filter_slots,
-    pair_chunk, pair_chunk_near, pair_one_detail,
+    CHUNK, IN_ORDER, Kin, LANES, PairForce, PairLanes, Periodic, apart_one, near_filter,
+    near_filter_slots, pair_chunk, pair_chunk_near,
 };
 use crate::particles::positive;
-use crate::rolling::{RollConst, RollingResistance};
+use crate::rolling::{RollConst, RollingResistance, rolling_chunk};
 use crate::{DemError, Particles, SimBox, Status};
 
 /// The awake set counts as sparse (the per-step work walks the awake list
@@ -298,9 +298,6 @@ pub struct Simulation<L: ContactLaw = LinearSpringDashpot> {
     roll_const: Vec<RollConst>,
     wall_roll_const: Vec<RollConst>,
     pair_roll: Vec<DVec3>,
-    /// Scratch of the sparse rolling pass: per chunk, the touching pairs
-    /// (index in the chunk), their normal force and normal.
-    roll_touch: Vec<(u16, f64, DVec3)>,
     new_roll_history: Vec<DVec3>,
     wake_list: Vec<u32>,
     /// While `wakers_valid` (set by the drift of the awake list, cleared by
@@ -776,7 +773,6 @@ impl<L: ContactLaw> Simulation<L> {
             roll_const: Vec::new(),
             wall_roll_const: Vec::new(),
             pair_roll: Vec::new(),
-            roll_touch: Vec::new(),
             new_roll_history: Vec::new(),
             wake_list: Vec::new(),
             wakers: Vec::new(),
@@ -2197,8 +2193,9 @@ impl<L: ContactLaw> Simulation<L> {
             (f, t)
         };
         if self.rolling.is_some() {
-            // Rolling resistance: per pair (scalar kernel plus rolling torque), then
-            // a per-particle gather in pair order; the same for any thread count.
+            // Rolling resistance: per pair (the SIMD kernel plus the rolling
+            // torque, `rolling_chunk`), then a per-particle gather in pair
+            // order; the same for any thread count.
             // While few are awake, only the active pairs (those with an awake
             // grain) and the awake grains are visited; each grain's sums run
             // over its own pair list in the same order: the same bits.
@@ -2208,87 +2205,44 @@ impl<L: ContactLaw> Simulation<L> {
             // Every entry read below (the pairs of awake grains) is written first.
             self.pair_force
                 .resize(self.pairs.len(), PairForce::default());
-            let one = |pr: &[u32; 2],
-                       gc: &L::PairConstants,
-                       h: &mut DVec3,
-                       rc: &RollConst,
-                       rh: &mut DVec3|
-             -> (PairForce, DVec3) {
-                let (i, j) = (pr[0] as usize, pr[1] as usize);
-                let (pf, contact) = pair_one_detail(law, kin, pr, gc, h, &pb, dt);
-                let ro = match contact {
-                    Some((fnm, n)) => {
-                        RollingResistance::torque(rc, n, ang[i] - ang[j], fnm, dt, rh)
-                    }
-                    None => {
-                        *rh = DVec3::ZERO;
-                        DVec3::ZERO
-                    }
-                };
-                (pf, ro)
-            };
             if sparse {
-                // The active pairs a chunk at a time: the touching ones
-                // through the SIMD kernel (each lane the scalar kernel's
-                // force, normal force and normal, bit for bit), then their
-                // rolling torques; the others get the zeros of `one`.
+                // The active pairs, a chunk at a time.
                 let (hs, rhs) = (&mut self.history, &mut self.roll_history);
                 let (pfs, ros) = (&mut self.pair_force, &mut self.pair_roll);
-                let touch = &mut self.roll_touch;
                 for (prs, slots) in self
                     .active_list
                     .chunks(CHUNK)
                     .zip(self.active_pairs.chunks(CHUNK))
                 {
-                    touch.clear();
-                    let sink = |ts: &[usize; LANES], out: &PairLanes, m: usize| {
-                        for (l, &t) in ts.iter().enumerate().take(m) {
-                            pfs[slots[t] as usize] = PairForce {
-                                f: out.f.lane(l),
-                                c: out.c.lane(l),
-                            };
-                            touch.push((t as u16, out.fnm.as_array()[l], out.n.lane(l)));
-                        }
-                    };
+                    let (springs, outs) =
+                        ((&mut hs[..], &mut rhs[..]), (&mut pfs[..], &mut ros[..]));
+                    let consts = (&pair_const[..], &roll_const[..]);
                     let active = |_: &[u32; 2]| false;
-                    pair_chunk_near(law, kin, prs, slots, active, pair_const, hs, &pb, dt, sink);
-                    let mut next = touch.iter().peekable();
-                    for (t, (&q, pr)) in slots.iter().zip(prs).enumerate() {
-                        let q = q as usize;
-                        if let Some(&(_, fnm, n)) = next.next_if(|c| c.0 as usize == t) {
-                            let w = ang[pr[0] as usize] - ang[pr[1] as usize];
-                            ros[q] = RollingResistance::torque(
-                                &roll_const[q],
-                                n,
-                                w,
-                                fnm,
-                                dt,
-                                &mut rhs[q],
-                            );
-                        } else {
-                            pfs[q] = PairForce::default();
-                            rhs[q] = DVec3::ZERO;
-                            ros[q] = DVec3::ZERO;
-                        }
-                    }
+                    rolling_chunk(
+                        law, kin, ang, prs, slots, active, consts, springs, outs, &pb, dt,
+                    );
                 }
             } else {
+                // The whole list, chunks in parallel, pairs with no awake grain left alone.
+                let inactive = |pr: &[u32; 2]| {
+                    !(all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake())
+                };
                 (
-                    self.pairs.par_iter(),
-                    pair_const.par_iter(),
-                    self.history.par_iter_mut(),
-                    self.pair_force.par_iter_mut(),
-                    roll_const.par_iter(),
-                    self.roll_history.par_iter_mut(),
-                    self.pair_roll.par_iter_mut(),
+                    self.pairs.par_chunks(CHUNK),
+                    pair_const.par_chunks(CHUNK),
+                    roll_const.par_chunks(CHUNK),
+                    self.history.par_chunks_mut(CHUNK),
+                    self.roll_history.par_chunks_mut(CHUNK),
+                    self.pair_force.par_chunks_mut(CHUNK),
+                    self.pair_roll.par_chunks_mut(CHUNK),
                 )
                     .into_par_iter()
-                    .with_min_len(512)
-                    .for_each(|(pr, gc, h, out, rc, rh, ro)| {
-                        let (i, j) = (pr[0] as usize, pr[1] as usize);
-                        if all_awake || st[i].is_awake() || st[j].is_awake() {
-                            (*out, *ro) = one(pr, gc, h, rc, rh);
-                        }
+                    .for_each(|(prs, gcs, rcs, hs, rhs, pfs, ros)| {
+                        let slots = &IN_ORDER[..prs.len()];
+                        let (consts, springs, outs) = ((gcs, rcs), (hs, rhs), (pfs, ros));
+                        rolling_chunk(
+                            law, kin, ang, prs, slots, inactive, consts, springs, outs, &pb, dt,
+                        );
                     });
             }
             let (pf, ro) = (&self.pair_force, &self.pair_roll);
