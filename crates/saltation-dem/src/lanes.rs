@@ -578,6 +578,12 @@ pub(crate) fn pair_chunk_near<L: ContactLaw>(
     );
 }
 
+/// Whether every component of `h` is +0 (the history of a pair apart).
+#[inline(always)]
+pub(crate) fn zero_bits(h: DVec3) -> bool {
+    (h.x.to_bits() | h.y.to_bits() | h.z.to_bits()) == 0
+}
+
 /// `h` when `apart == 0`, else zero (branch-free).
 #[inline(always)]
 fn keep_if_zero(apart: u32, h: DVec3) -> DVec3 {
@@ -647,9 +653,7 @@ pub(crate) fn near_filter(
     for_batches(pairs, |p, base, t| {
         let bits = apart_bits(kin, p, pb, margin);
         for l in 0..t {
-            let h = hist[base + l];
-            let zero = (h.x.to_bits() | h.y.to_bits() | h.z.to_bits()) == 0;
-            if (bits >> l) & 1 == 0 || !zero {
+            if (bits >> l) & 1 == 0 || !zero_bits(hist[base + l]) {
                 near_idx.push((base + l) as u32);
                 near_pairs.push(p[l]);
             }
@@ -659,7 +663,7 @@ pub(crate) fn near_filter(
 
 /// [`near_filter`] of a sublist of the pair list (the active pairs): pair
 /// `l` of `pairs` has its history at `slot[l]` of `hist` (the whole list's);
-/// a pair with `keep(pair)` stays whatever its distance. Pushes the slots,
+/// a pair with `keep(pair, slot)` stays whatever its distance. Pushes the slots,
 /// the pairs and the owners (`owner[l]`, carried along) kept, in the order
 /// of `pairs`.
 #[allow(
@@ -674,7 +678,7 @@ pub(crate) fn near_filter_slots(
     hist: &[DVec3],
     pb: &Periodic,
     margin: f64,
-    keep: impl Fn(&[u32; 2]) -> bool,
+    keep: impl Fn(&[u32; 2], u32) -> bool,
     near_idx: &mut Vec<u32>,
     near_pairs: &mut Vec<[u32; 2]>,
     near_owner: &mut Vec<u32>,
@@ -688,9 +692,7 @@ pub(crate) fn near_filter_slots(
         let bits = apart_bits(kin, p, pb, margin);
         for l in 0..t {
             let q = slot[base + l];
-            let h = hist[q as usize];
-            let zero = (h.x.to_bits() | h.y.to_bits() | h.z.to_bits()) == 0;
-            if (bits >> l) & 1 == 0 || !zero || keep(&p[l]) {
+            if (bits >> l) & 1 == 0 || !zero_bits(hist[q as usize]) || keep(&p[l], q) {
                 near_idx.push(q);
                 near_pairs.push(p[l]);
                 near_owner.push(owner[base + l]);

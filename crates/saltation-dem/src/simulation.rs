@@ -9,7 +9,7 @@ use crate::contact::{ContactKinematics, ContactLaw, LinearSpringDashpot};
 use crate::forcing::{Forcing, ForcingContext, ParticleView};
 use crate::lanes::{
     CHUNK, IN_ORDER, Kin, LANES, PairForce, PairLanes, Periodic, apart_one, near_filter,
-    near_filter_slots, pair_chunk, pair_chunk_near,
+    near_filter_slots, pair_chunk, pair_chunk_near, zero_bits,
 };
 use crate::particles::positive;
 use crate::rolling::{RollConst, RollingResistance, rolling_chunk};
@@ -1171,12 +1171,16 @@ impl<L: ContactLaw> Simulation<L> {
     /// starts every rolling spring at zero; switching it off drops them.
     ///
     /// With it on, the contact pass adds a scalar rolling torque per touching
-    /// pair and visits every pair of an awake grain, also those apart: per
-    /// awake grain-step a step costs about 1.6× one without it
+    /// pair and gathers each awake grain's forces through its pair list: per
+    /// awake grain-step a step costs about 1.5× one without it
     /// (docs/performance.md). Sleeping works as without it: while fewer than
-    /// half the grains are awake only their pairs are visited.
+    /// half the grains are awake only their pairs near contact are visited.
     pub fn set_rolling_resistance(&mut self, rolling: Option<RollingResistance>) {
         self.rolling = rolling;
+        // The active near list's decisions saw no rolling springs, and the
+        // per-pair outputs of the pairs it left out were not kept.
+        self.active_near_valid = false;
+        self.active_near_reusable = false;
         self.roll_history.clear();
         self.wall_roll_history.clear();
         if rolling.is_some() {
@@ -2192,27 +2196,192 @@ impl<L: ContactLaw> Simulation<L> {
             }
             (f, t)
         };
+        // The active near list of the sparse passes (few awake): the active
+        // pairs (those with an awake grain) closer than its margin to
+        // contact, with a tangential or rolling spring, or of a grain fast
+        // at the filter; refiltered when the active list or the statuses
+        // changed (the flag is cleared then) or when a counted grain may
+        // have moved 0.45 of its margin. A pair left out is out of contact
+        // with zero springs and stays so: the kernel would give it +0.
+        let sparse_pass = self.awake.len() * SPARSE_BELOW < n_particles
+            && (self.rolling.is_none() || self.rolling_sparse_on);
+        let mut near_changed = false;
+        if sparse_pass {
+            let hs = &self.history;
+            let rhs = self.rolling.is_some().then_some(&self.roll_history[..]);
+            let margin = self.active_near_margin;
+            let within = self.active_near_travel <= 0.45 * margin;
+            if !self.active_near_on {
+                self.active_near_idx.clone_from(&self.active_pairs);
+                self.active_near_pairs.clone_from(&self.active_list);
+                self.active_near_owner.clone_from(&self.active_owner);
+                self.active_near_chain = true;
+                self.active_near_touched.clear();
+                self.active_near_reusable = false;
+                near_changed = true;
+            } else if !self.active_near_valid && self.active_near_reusable && within {
+                // Only the statuses changed since the decisions: a pair
+                // dropped then is out of contact with a zero history and
+                // stays so (no counted grain moved 0.45 margin since, a
+                // fast one keeps all its pairs, a grain asleep since
+                // does not move), so the list is the active list filtered
+                // by them; the pairs new to the active list (of a grain
+                // woken since) are tested now, against the same bound.
+                let fast = &self.active_fast;
+                let (mark, now) = (&mut self.active_mark, self.active_epoch << 1);
+                // Whether entry `t` of the active list stays (its
+                // decision, taken now if it has none of this epoch).
+                let (aq, al, ao) = (&self.active_pairs, &self.active_list, &self.active_owner);
+                let mut keeps = |t: usize| {
+                    let (q, pr) = (aq[t], &al[t]);
+                    let m = &mut mark[q as usize];
+                    if *m & !1 != now {
+                        let zero = zero_bits(hs[q as usize])
+                            && rhs.is_none_or(|r| zero_bits(r[q as usize]));
+                        let keep = !zero
+                            || fast[pr[0] as usize]
+                            || fast[pr[1] as usize]
+                            || !apart_one(kin, pr, &pb, margin);
+                        *m = now | u32::from(keep);
+                    }
+                    *m & 1 == 1
+                };
+                let new = &mut self.active_near_scratch;
+                if self.active_near_chain {
+                    // Since this near list was derived the active list
+                    // was only regathered: only the runs that changed
+                    // are filtered again (every other entry has its
+                    // decision of this epoch, which the near list
+                    // shows), the near list's other runs are copied.
+                    let touched = &mut self.active_near_touched;
+                    let old = (
+                        &self.active_near_idx[..],
+                        &self.active_near_pairs[..],
+                        &self.active_near_owner[..],
+                    );
+                    let mut a = 0usize;
+                    splice_runs(old, touched, new, |i, new| {
+                        let s0 = a + ao[a..].partition_point(|&o| o < i);
+                        a = s0 + ao[s0..].partition_point(|&o| o == i);
+                        for t in s0..a {
+                            if keeps(t) {
+                                new.0.push(aq[t]);
+                                new.1.push(al[t]);
+                                new.2.push(i);
+                            }
+                        }
+                    });
+                    #[cfg(test)]
+                    {
+                        self.active_splices += 1;
+                    }
+                } else {
+                    new.0.clear();
+                    new.1.clear();
+                    new.2.clear();
+                    for t in 0..aq.len() {
+                        if keeps(t) {
+                            new.0.push(aq[t]);
+                            new.1.push(al[t]);
+                            new.2.push(ao[t]);
+                        }
+                    }
+                }
+                std::mem::swap(&mut new.0, &mut self.active_near_idx);
+                std::mem::swap(&mut new.1, &mut self.active_near_pairs);
+                std::mem::swap(&mut new.2, &mut self.active_near_owner);
+                self.active_near_chain = true;
+                self.active_near_touched.clear();
+                self.active_near_valid = true;
+                near_changed = true;
+                #[cfg(test)]
+                {
+                    self.active_updates += 1;
+                }
+            } else if !self.active_near_valid || !within {
+                let fast = &mut self.active_fast;
+                for &i in &self.active_fast_list {
+                    fast[i as usize] = false;
+                }
+                self.active_fast_list.clear();
+                fast.resize(n_particles, false);
+                let v_fast = 0.45 * margin / (ACTIVE_FAST_STEPS * dt);
+                for &i in &self.awake {
+                    if vel[i as usize].length_squared() > v_fast * v_fast {
+                        fast[i as usize] = true;
+                        self.active_fast_list.push(i);
+                    }
+                }
+                let fast = &*fast;
+                near_filter_slots(
+                    kin,
+                    &self.active_list,
+                    &self.active_pairs,
+                    &self.active_owner,
+                    hs,
+                    &pb,
+                    margin,
+                    |[i, j], q| {
+                        fast[*i as usize]
+                            || fast[*j as usize]
+                            || rhs.is_some_and(|r| !zero_bits(r[q as usize]))
+                    },
+                    &mut self.active_near_idx,
+                    &mut self.active_near_pairs,
+                    &mut self.active_near_owner,
+                );
+                self.active_near_chain = true;
+                self.active_near_touched.clear();
+                self.active_near_valid = true;
+                self.active_near_travel = 0.0;
+                // Note the decisions (epoch `active_epoch`).
+                self.active_epoch = self.active_epoch.wrapping_add(1) & (u32::MAX >> 1);
+                if self.active_epoch == 0 || self.active_mark.len() != self.pairs.len() {
+                    self.active_mark.clear();
+                    self.active_mark.resize(self.pairs.len(), 0);
+                    self.active_epoch = 1;
+                }
+                let now = self.active_epoch << 1;
+                for &q in &self.active_pairs {
+                    self.active_mark[q as usize] = now;
+                }
+                for &q in &self.active_near_idx {
+                    self.active_mark[q as usize] = now | 1;
+                }
+                self.active_near_reusable = true;
+                near_changed = true;
+            }
+        }
         if self.rolling.is_some() {
             // Rolling resistance: per pair (the SIMD kernel plus the rolling
             // torque, `rolling_chunk`), then a per-particle gather in pair
             // order; the same for any thread count.
-            // While few are awake, only the active pairs (those with an awake
-            // grain) and the awake grains are visited; each grain's sums run
-            // over its own pair list in the same order: the same bits.
-            let sparse = self.rolling_sparse_on && self.awake.len() * SPARSE_BELOW < n_particles;
+            // While few are awake, only the active near list and the awake
+            // grains are visited; each grain's sums run over its own pair
+            // list in the same order, and the active pairs left out of the
+            // near list add the +0 they would get: the same bits.
+            let sparse = sparse_pass;
             let roll_const = &self.roll_const;
             let wall_roll_const = &self.wall_roll_const;
             // Every entry read below (the pairs of awake grains) is written first.
             self.pair_force
                 .resize(self.pairs.len(), PairForce::default());
             if sparse {
-                // The active pairs, a chunk at a time.
                 let (hs, rhs) = (&mut self.history, &mut self.roll_history);
                 let (pfs, ros) = (&mut self.pair_force, &mut self.pair_roll);
+                if near_changed {
+                    // The pairs the near list leaves out get what the kernel
+                    // would give them (+0); the others are written below.
+                    for &q in &self.active_pairs {
+                        pfs[q as usize] = PairForce::default();
+                        ros[q as usize] = DVec3::ZERO;
+                    }
+                }
+                // The active near list, a chunk at a time.
                 for (prs, slots) in self
-                    .active_list
+                    .active_near_pairs
                     .chunks(CHUNK)
-                    .zip(self.active_pairs.chunks(CHUNK))
+                    .zip(self.active_near_idx.chunks(CHUNK))
                 {
                     let (springs, outs) =
                         ((&mut hs[..], &mut rhs[..]), (&mut pfs[..], &mut ros[..]));
@@ -2440,144 +2609,7 @@ impl<L: ContactLaw> Simulation<L> {
                 }
             } else {
                 // The active pairs gathered from the awake grains' pair lists,
-                // through the active near list: refiltered when the list or
-                // the statuses changed (the flag is cleared then) or when a
-                // counted grain may have moved 0.45 of its margin.
-                let margin = self.active_near_margin;
-                let within = self.active_near_travel <= 0.45 * margin;
-                if !self.active_near_on {
-                    self.active_near_idx.clone_from(&self.active_pairs);
-                    self.active_near_pairs.clone_from(&self.active_list);
-                    self.active_near_owner.clone_from(&self.active_owner);
-                    self.active_near_chain = true;
-                    self.active_near_touched.clear();
-                    self.active_near_reusable = false;
-                } else if !self.active_near_valid && self.active_near_reusable && within {
-                    // Only the statuses changed since the decisions: a pair
-                    // dropped then is out of contact with a zero history and
-                    // stays so (no counted grain moved 0.45 margin since, a
-                    // fast one keeps all its pairs, a grain asleep since
-                    // does not move), so the list is the active list filtered
-                    // by them; the pairs new to the active list (of a grain
-                    // woken since) are tested now, against the same bound.
-                    let fast = &self.active_fast;
-                    let (mark, now) = (&mut self.active_mark, self.active_epoch << 1);
-                    // Whether entry `t` of the active list stays (its
-                    // decision, taken now if it has none of this epoch).
-                    let (aq, al, ao) = (&self.active_pairs, &self.active_list, &self.active_owner);
-                    let mut keeps = |t: usize| {
-                        let (q, pr) = (aq[t], &al[t]);
-                        let m = &mut mark[q as usize];
-                        if *m & !1 != now {
-                            let h = hs[q as usize];
-                            let zero = (h.x.to_bits() | h.y.to_bits() | h.z.to_bits()) == 0;
-                            let keep = !zero
-                                || fast[pr[0] as usize]
-                                || fast[pr[1] as usize]
-                                || !apart_one(kin, pr, &pb, margin);
-                            *m = now | u32::from(keep);
-                        }
-                        *m & 1 == 1
-                    };
-                    let new = &mut self.active_near_scratch;
-                    if self.active_near_chain {
-                        // Since this near list was derived the active list
-                        // was only regathered: only the runs that changed
-                        // are filtered again (every other entry has its
-                        // decision of this epoch, which the near list
-                        // shows), the near list's other runs are copied.
-                        let touched = &mut self.active_near_touched;
-                        let old = (
-                            &self.active_near_idx[..],
-                            &self.active_near_pairs[..],
-                            &self.active_near_owner[..],
-                        );
-                        let mut a = 0usize;
-                        splice_runs(old, touched, new, |i, new| {
-                            let s0 = a + ao[a..].partition_point(|&o| o < i);
-                            a = s0 + ao[s0..].partition_point(|&o| o == i);
-                            for t in s0..a {
-                                if keeps(t) {
-                                    new.0.push(aq[t]);
-                                    new.1.push(al[t]);
-                                    new.2.push(i);
-                                }
-                            }
-                        });
-                        #[cfg(test)]
-                        {
-                            self.active_splices += 1;
-                        }
-                    } else {
-                        new.0.clear();
-                        new.1.clear();
-                        new.2.clear();
-                        for t in 0..aq.len() {
-                            if keeps(t) {
-                                new.0.push(aq[t]);
-                                new.1.push(al[t]);
-                                new.2.push(ao[t]);
-                            }
-                        }
-                    }
-                    std::mem::swap(&mut new.0, &mut self.active_near_idx);
-                    std::mem::swap(&mut new.1, &mut self.active_near_pairs);
-                    std::mem::swap(&mut new.2, &mut self.active_near_owner);
-                    self.active_near_chain = true;
-                    self.active_near_touched.clear();
-                    self.active_near_valid = true;
-                    #[cfg(test)]
-                    {
-                        self.active_updates += 1;
-                    }
-                } else if !self.active_near_valid || !within {
-                    let fast = &mut self.active_fast;
-                    for &i in &self.active_fast_list {
-                        fast[i as usize] = false;
-                    }
-                    self.active_fast_list.clear();
-                    fast.resize(n_particles, false);
-                    let v_fast = 0.45 * margin / (ACTIVE_FAST_STEPS * dt);
-                    for &i in &self.awake {
-                        if vel[i as usize].length_squared() > v_fast * v_fast {
-                            fast[i as usize] = true;
-                            self.active_fast_list.push(i);
-                        }
-                    }
-                    let fast = &*fast;
-                    near_filter_slots(
-                        kin,
-                        &self.active_list,
-                        &self.active_pairs,
-                        &self.active_owner,
-                        hs,
-                        &pb,
-                        margin,
-                        |[i, j]| fast[*i as usize] || fast[*j as usize],
-                        &mut self.active_near_idx,
-                        &mut self.active_near_pairs,
-                        &mut self.active_near_owner,
-                    );
-                    self.active_near_chain = true;
-                    self.active_near_touched.clear();
-                    self.active_near_valid = true;
-                    self.active_near_travel = 0.0;
-                    // Note the decisions (epoch `active_epoch`).
-                    self.active_epoch = self.active_epoch.wrapping_add(1) & (u32::MAX >> 1);
-                    if self.active_epoch == 0 || self.active_mark.len() != self.pairs.len() {
-                        self.active_mark.clear();
-                        self.active_mark.resize(self.pairs.len(), 0);
-                        self.active_epoch = 1;
-                    }
-                    let now = self.active_epoch << 1;
-                    for &q in &self.active_pairs {
-                        self.active_mark[q as usize] = now;
-                    }
-                    for &q in &self.active_near_idx {
-                        self.active_mark[q as usize] = now | 1;
-                    }
-                    self.active_near_reusable = true;
-                }
+                // through the active near list (refreshed above).
                 for (prs, slots) in self
                     .active_near_pairs
                     .chunks(CHUNK)
@@ -3241,6 +3273,11 @@ mod tests {
     /// vertical pairs touch, most lateral pairs of the Verlet list are apart
     /// and some of them close in and collide during the run.
     fn stack(sleep: bool) -> Simulation {
+        stack_with_friction(sleep, 0.5)
+    }
+
+    /// [`stack`] with this contact friction coefficient.
+    fn stack_with_friction(sleep: bool, friction: f64) -> Simulation {
         let d = 2e-4;
         let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
         let mut p = Particles::new();
@@ -3262,7 +3299,7 @@ mod tests {
             }
         }
         let b = SimBox::new(n as f64 * d, 20.0 * d, n as f64 * d).unwrap();
-        let law = LinearSpringDashpot::new(500.0, 0.9, 0.5).unwrap();
+        let law = LinearSpringDashpot::new(500.0, 0.9, friction).unwrap();
         // With sleeping on, thresholds that put the bottom layer to sleep
         // and keep the sliding top grains awake.
         let sleep = sleep.then_some(SleepConfig {
@@ -3332,7 +3369,12 @@ mod tests {
     /// `columns` rows of top grains moving (the others fall asleep, so few
     /// are awake), the first of them fast.
     fn creeping_stack(columns: usize) -> Simulation {
-        let mut sim = stack(true);
+        creeping_stack_with_friction(columns, 0.5)
+    }
+
+    /// [`creeping_stack`] with this contact friction coefficient.
+    fn creeping_stack_with_friction(columns: usize, friction: f64) -> Simulation {
+        let mut sim = stack_with_friction(true, friction);
         let n = sim.particles().len();
         let v = sim.particles_mut().velocity_mut();
         for (i, v) in v.iter_mut().enumerate() {
@@ -3425,22 +3467,58 @@ mod tests {
     }
 
     /// State bits with the rolling springs and wall springs, steps with
-    /// few awake, and rolling springs loaded at the end, of 3000 steps of
-    /// [`creeping_stack`] with rolling resistance and a grain dropped onto
-    /// it half-way; the rolling pass over the active pairs only or not.
-    fn rolling_run(sparse: bool) -> (Vec<u64>, [usize; 3]) {
-        let mut sim = creeping_stack(3);
+    /// few awake, rolling springs loaded at the end, and steps with the
+    /// active near list in use (shorter than the active list), of 3000
+    /// steps of [`creeping_stack`] with rolling resistance and a grain
+    /// dropped onto it half-way; the rolling pass over the active pairs
+    /// (through the active near list or not) or the whole list.
+    fn rolling_run(sparse: bool, near: bool, friction: f64) -> (Vec<u64>, [usize; 4]) {
+        let mut sim = creeping_stack_with_friction(3, friction);
+        if friction <= 0.0 {
+            // No tangential force spins a grain: the moving ones start spinning.
+            let p = sim.particles_mut();
+            let v = p.velocity().to_vec();
+            for (w, v) in p.angular_velocity_mut().iter_mut().zip(v) {
+                *w = DVec3::new(v.z, 0.0, -v.x) * 1e4;
+            }
+        }
         let kt = sim.law().kt();
         sim.set_rolling_resistance(Some(RollingResistance::new(kt, 0.1, 0.3).unwrap()));
         sim.rolling_sparse_on = sparse;
+        sim.active_near_on = near;
         let mut g = Gravity::earth();
-        let mut c = [0usize; 3];
+        let mut c = [0usize; 4];
         for step in 0..3000 {
             if step == 1500 {
                 drop_grain(&mut sim);
             }
+            if friction <= 0.0 && step == 2990 {
+                // The user moves an awake grain 0.02 D off a contact with a
+                // loaded rolling spring: at the next filter the pair is apart
+                // with its springs loaded, and must keep them no longer.
+                let pairs = sim.pairs().to_vec();
+                let awake = sim.awake().to_vec();
+                let q = (0..pairs.len())
+                    .find(|&q| {
+                        sim.rolling_histories()[q].length() > 0.0 && awake.contains(&pairs[q][0])
+                    })
+                    .expect("a loaded rolling spring of an awake grain");
+                let [i, j] = pairs[q].map(|k| k as usize);
+                let b = *sim.sim_box();
+                let p = sim.particles_mut();
+                let away = b
+                    .minimum_image(p.position()[i] - p.position()[j])
+                    .normalize()
+                    * 4e-6;
+                p.position_mut()[i] += away;
+            }
             sim.step(&mut [&mut g]);
             c[0] += usize::from(sim.sparse());
+            c[3] += usize::from(
+                sim.sparse()
+                    && sim.active_near_valid
+                    && sim.active_near_idx.len() < sim.active_pairs.len(),
+            );
         }
         c[1] = sim
             .rolling_histories()
@@ -3465,14 +3543,35 @@ mod tests {
     }
 
     #[test]
-    fn rolling_resistance_over_the_active_pairs_keeps_the_bits_of_the_whole_list() {
-        let (active, [sparse, loaded, awake]) = rolling_run(true);
-        assert!(sparse > 2500, "few awake in {sparse} of 3000 steps");
-        assert!(loaded > 5, "{loaded} loaded rolling springs");
-        assert!(awake > 0, "{awake} awake at the end");
-        let (whole, [sparse_whole, ..]) = rolling_run(false);
-        assert_eq!(sparse, sparse_whole, "the same statuses");
-        assert_eq!(active, whole, "active pairs vs whole list");
+    fn rolling_resistance_over_the_active_near_list_keeps_the_bits_of_the_whole_list() {
+        // Frictionless contacts too: spinning grains load the rolling
+        // springs, and a grain moved off a contact near the end leaves a
+        // pair apart with loaded springs at a filter. (A frictionless
+        // tangential spring is ±0, not always +0, so this does not reach a
+        // pair kept by its rolling spring alone; the filter tests both.)
+        for friction in [0.5, 0.0] {
+            let (near, [sparse, loaded, awake, in_use]) = rolling_run(true, true, friction);
+            assert!(sparse > 2500, "few awake in {sparse} of 3000 steps");
+            assert!(loaded > 5, "{loaded} loaded rolling springs");
+            assert!(awake > 0, "{awake} awake at the end");
+            assert!(in_use > 2000, "active near list in use in {in_use} steps");
+            let (active, [sparse_active, .., in_use_active]) = rolling_run(true, false, friction);
+            assert_eq!(in_use_active, 0, "the near list off");
+            let (whole, [sparse_whole, ..]) = rolling_run(false, true, friction);
+            assert_eq!(
+                sparse, sparse_active,
+                "the same statuses, friction {friction}"
+            );
+            assert_eq!(
+                sparse, sparse_whole,
+                "the same statuses, friction {friction}"
+            );
+            assert_eq!(
+                near, active,
+                "near list vs active pairs, friction {friction}"
+            );
+            assert_eq!(near, whole, "near list vs whole list, friction {friction}");
+        }
     }
 
     #[test]
