@@ -139,12 +139,13 @@ impl RollingResistance {
 }
 
 /// Forces and rolling torques of a chunk of up to [`CHUNK`] pairs: pair `l`
-/// of `pairs` has its constants, springs and outputs at `slot[l]` of the
-/// other slices. The touching pairs go through the SIMD kernel
+/// of `pairs` has its constants and springs at `slot[l]` of the other
+/// slices. The touching pairs go through the SIMD kernel
 /// ([`pair_chunk_near`]: each lane the scalar kernel's force, normal force
-/// and normal, bit for bit), then get their rolling torque; pairs apart get
-/// zero force, torque and springs, as the scalar kernel gives them; pairs
-/// with `inactive(pair)` (no awake grain) are left alone.
+/// and normal, bit for bit) and get their rolling torque: `out(l, slot,
+/// Some((force, torque)))`, in pair order. Pairs apart get zero springs, as
+/// the scalar kernel gives them, and `out(l, slot, None)`; pairs with
+/// `inactive(pair)` (no awake grain) are left alone.
 #[inline(always)]
 #[allow(
     clippy::too_many_arguments,
@@ -159,35 +160,31 @@ pub(crate) fn rolling_chunk<L: ContactLaw>(
     inactive: impl Fn(&[u32; 2]) -> bool,
     (consts, roll_consts): (&[L::PairConstants], &[RollConst]),
     (hist, roll_hist): (&mut [DVec3], &mut [DVec3]),
-    (force, roll): (&mut [PairForce], &mut [DVec3]),
     pb: &Periodic,
     dt: f64,
+    mut out: impl FnMut(usize, usize, Option<(PairForce, DVec3)>),
 ) {
-    // The touching pairs (index in the chunk, ascending), their normal
-    // force and normal.
-    let mut touch = [(0u16, 0.0, DVec3::ZERO); CHUNK];
-    let mut m = 0;
-    let sink = |ts: &[usize; LANES], out: &PairLanes, len: usize| {
+    // The touching pairs, one bit per pair of the chunk.
+    let mut touch = [0u64; CHUNK / 64];
+    let sink = |ts: &[usize; LANES], lanes: &PairLanes, len: usize| {
         for (l, &t) in ts.iter().enumerate().take(len) {
-            force[slot[t] as usize] = PairForce {
-                f: out.f.lane(l),
-                c: out.c.lane(l),
+            let (q, pr) = (slot[t] as usize, &pairs[t]);
+            let (fnm, n) = (lanes.fnm.as_array()[l], lanes.n.lane(l));
+            let w = angular_velocity[pr[0] as usize] - angular_velocity[pr[1] as usize];
+            let roll = RollingResistance::torque(&roll_consts[q], n, w, fnm, dt, &mut roll_hist[q]);
+            let force = PairForce {
+                f: lanes.f.lane(l),
+                c: lanes.c.lane(l),
             };
-            touch[m] = (t as u16, out.fnm.as_array()[l], out.n.lane(l));
-            m += 1;
+            out(t, q, Some((force, roll)));
+            touch[t / 64] |= 1 << (t % 64);
         }
     };
     pair_chunk_near(law, kin, pairs, slot, &inactive, consts, hist, pb, dt, sink);
-    let mut next = touch[..m].iter().peekable();
     for (t, (&q, pr)) in slot.iter().zip(pairs).enumerate() {
-        let q = q as usize;
-        if let Some(&(_, fnm, n)) = next.next_if(|c| c.0 as usize == t) {
-            let w = angular_velocity[pr[0] as usize] - angular_velocity[pr[1] as usize];
-            roll[q] = RollingResistance::torque(&roll_consts[q], n, w, fnm, dt, &mut roll_hist[q]);
-        } else if !inactive(pr) {
-            force[q] = PairForce::default();
-            roll_hist[q] = DVec3::ZERO;
-            roll[q] = DVec3::ZERO;
+        if (touch[t / 64] >> (t % 64)) & 1 == 0 && !inactive(pr) {
+            roll_hist[q as usize] = DVec3::ZERO;
+            out(t, q as usize, None);
         }
     }
 }

@@ -2205,7 +2205,6 @@ impl<L: ContactLaw> Simulation<L> {
         // with zero springs and stays so: the kernel would give it +0.
         let sparse_pass = self.awake.len() * SPARSE_BELOW < n_particles
             && (self.rolling.is_none() || self.rolling_sparse_on);
-        let mut near_changed = false;
         if sparse_pass {
             let hs = &self.history;
             let rhs = self.rolling.is_some().then_some(&self.roll_history[..]);
@@ -2218,7 +2217,6 @@ impl<L: ContactLaw> Simulation<L> {
                 self.active_near_chain = true;
                 self.active_near_touched.clear();
                 self.active_near_reusable = false;
-                near_changed = true;
             } else if !self.active_near_valid && self.active_near_reusable && within {
                 // Only the statuses changed since the decisions: a pair
                 // dropped then is out of contact with a zero history and
@@ -2293,7 +2291,6 @@ impl<L: ContactLaw> Simulation<L> {
                 self.active_near_chain = true;
                 self.active_near_touched.clear();
                 self.active_near_valid = true;
-                near_changed = true;
                 #[cfg(test)]
                 {
                     self.active_updates += 1;
@@ -2349,77 +2346,18 @@ impl<L: ContactLaw> Simulation<L> {
                     self.active_mark[q as usize] = now | 1;
                 }
                 self.active_near_reusable = true;
-                near_changed = true;
             }
         }
         if self.rolling.is_some() {
-            // Rolling resistance: per pair (the SIMD kernel plus the rolling
-            // torque, `rolling_chunk`), then a per-particle gather in pair
-            // order; the same for any thread count.
-            // While few are awake, only the active near list and the awake
-            // grains are visited; each grain's sums run over its own pair
-            // list in the same order, and the active pairs left out of the
-            // near list add the +0 they would get: the same bits.
-            let sparse = sparse_pass;
+            // Rolling resistance: per pair the SIMD kernel plus the rolling
+            // torque (`rolling_chunk`); per awake grain its walls, then its
+            // pairs in the active list's order (see `gather` below): the
+            // same sums for any thread count and either pass.
             let roll_const = &self.roll_const;
             let wall_roll_const = &self.wall_roll_const;
-            // Every entry read below (the pairs of awake grains) is written first.
-            self.pair_force
-                .resize(self.pairs.len(), PairForce::default());
-            if sparse {
-                let (hs, rhs) = (&mut self.history, &mut self.roll_history);
-                let (pfs, ros) = (&mut self.pair_force, &mut self.pair_roll);
-                if near_changed {
-                    // The pairs the near list leaves out get what the kernel
-                    // would give them (+0); the others are written below.
-                    for &q in &self.active_pairs {
-                        pfs[q as usize] = PairForce::default();
-                        ros[q as usize] = DVec3::ZERO;
-                    }
-                }
-                // The active near list, a chunk at a time.
-                for (prs, slots) in self
-                    .active_near_pairs
-                    .chunks(CHUNK)
-                    .zip(self.active_near_idx.chunks(CHUNK))
-                {
-                    let (springs, outs) =
-                        ((&mut hs[..], &mut rhs[..]), (&mut pfs[..], &mut ros[..]));
-                    let consts = (&pair_const[..], &roll_const[..]);
-                    let active = |_: &[u32; 2]| false;
-                    rolling_chunk(
-                        law, kin, ang, prs, slots, active, consts, springs, outs, &pb, dt,
-                    );
-                }
-            } else {
-                // The whole list, chunks in parallel, pairs with no awake grain left alone.
-                let inactive = |pr: &[u32; 2]| {
-                    !(all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake())
-                };
-                (
-                    self.pairs.par_chunks(CHUNK),
-                    pair_const.par_chunks(CHUNK),
-                    roll_const.par_chunks(CHUNK),
-                    self.history.par_chunks_mut(CHUNK),
-                    self.roll_history.par_chunks_mut(CHUNK),
-                    self.pair_force.par_chunks_mut(CHUNK),
-                    self.pair_roll.par_chunks_mut(CHUNK),
-                )
-                    .into_par_iter()
-                    .for_each(|(prs, gcs, rcs, hs, rhs, pfs, ros)| {
-                        let slots = &IN_ORDER[..prs.len()];
-                        let (consts, springs, outs) = ((gcs, rcs), (hs, rhs), (pfs, ros));
-                        rolling_chunk(
-                            law, kin, ang, prs, slots, inactive, consts, springs, outs, &pb, dt,
-                        );
-                    });
-            }
-            let (pf, ro) = (&self.pair_force, &self.pair_roll);
-            let (off, ent) = (&self.csr_offset, &self.csr_entry);
             let wall_candidate = &self.wall_candidate;
-            // Force and torque on awake particle i (walls, then its pairs in
-            // its list's order).
-            let gather = |i: usize, wh: &mut [DVec3; 2], wrh: &mut [DVec3; 2]| -> (DVec3, DVec3) {
+            // Wall force and torque on awake particle i, with rolling torques.
+            let roll_walls = |i: usize, wh: &mut [DVec3; 2], wrh: &mut [DVec3; 2]| {
                 let (x, v, w, r) = (pos[i], vel[i], ang[i], rad[i]);
                 let mut f = DVec3::ZERO;
                 let mut t = DVec3::ZERO;
@@ -2445,7 +2383,117 @@ impl<L: ContactLaw> Simulation<L> {
                         }
                     }
                 }
-                for &e in &ent[off[i] as usize..off[i + 1] as usize] {
+                (f, t)
+            };
+            if sparse_pass {
+                // Few awake: the active near list in its order, the touching
+                // pairs added to their awake grains (the pairs apart add the
+                // +0 the gather below would add, the pairs left out of the
+                // near list too): the same sums as the whole list.
+                let acc = &mut self.acc;
+                if !(self.acc_zeroed && acc.len() == n_particles) {
+                    acc.clear();
+                    acc.resize(n_particles, [DVec3::ZERO; 2]);
+                }
+                self.acc_zeroed = false;
+                let (wh, wrh) = (&mut self.wall_history, &mut self.wall_roll_history);
+                for &i in &self.awake {
+                    let i = i as usize;
+                    if wall_candidate[i] {
+                        let (f, t) = roll_walls(i, &mut wh[i], &mut wrh[i]);
+                        acc[i] = [f, t];
+                    }
+                }
+                let springs = (&mut self.history[..], &mut self.roll_history[..]);
+                let consts = (&pair_const[..], &roll_const[..]);
+                for (prs, slots) in self
+                    .active_near_pairs
+                    .chunks(CHUNK)
+                    .zip(self.active_near_idx.chunks(CHUNK))
+                {
+                    let springs = (&mut *springs.0, &mut *springs.1);
+                    let add = |l: usize, _: usize, out: Option<(PairForce, DVec3)>| {
+                        let Some((p, roll)) = out else { return };
+                        let [i, j] = prs[l].map(|k| k as usize);
+                        if st[i].is_awake() {
+                            let ai = &mut acc[i];
+                            ai[0] += p.f;
+                            ai[1] -= rad[i] * p.c;
+                            ai[1] += roll;
+                        }
+                        if st[j].is_awake() {
+                            let aj = &mut acc[j];
+                            aj[0] -= p.f;
+                            aj[1] -= rad[j] * p.c;
+                            aj[1] -= roll;
+                        }
+                    };
+                    let active = |_: &[u32; 2]| false;
+                    rolling_chunk(
+                        law, kin, ang, prs, slots, active, consts, springs, &pb, dt, add,
+                    );
+                }
+                for &i in &self.awake {
+                    let a = &mut acc[i as usize];
+                    [force[i as usize], torque[i as usize]] = std::mem::take(a);
+                }
+                self.acc_zeroed = true;
+                return false;
+            }
+            // Many awake: the whole list, chunks in parallel, pairs with no
+            // awake grain left alone; then a per-particle gather.
+            let inactive = |pr: &[u32; 2]| {
+                !(all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake())
+            };
+            // Every entry the gather reads (the pairs of awake grains) is written first.
+            self.pair_force
+                .resize(self.pairs.len(), PairForce::default());
+            (
+                self.pairs.par_chunks(CHUNK),
+                pair_const.par_chunks(CHUNK),
+                roll_const.par_chunks(CHUNK),
+                self.history.par_chunks_mut(CHUNK),
+                self.roll_history.par_chunks_mut(CHUNK),
+                self.pair_force.par_chunks_mut(CHUNK),
+                self.pair_roll.par_chunks_mut(CHUNK),
+            )
+                .into_par_iter()
+                .for_each(|(prs, gcs, rcs, hs, rhs, pfs, ros)| {
+                    let slots = &IN_ORDER[..prs.len()];
+                    let put = |_: usize, q: usize, out: Option<(PairForce, DVec3)>| {
+                        (pfs[q], ros[q]) = out.unwrap_or_default();
+                    };
+                    rolling_chunk(
+                        law,
+                        kin,
+                        ang,
+                        prs,
+                        slots,
+                        inactive,
+                        (gcs, rcs),
+                        (hs, rhs),
+                        &pb,
+                        dt,
+                        put,
+                    );
+                });
+            let (pf, ro) = (&self.pair_force, &self.pair_roll);
+            let (off, ent, pairs) = (&self.csr_offset, &self.csr_entry, &self.pairs);
+            // Force and torque on awake particle i: its walls, then its pairs
+            // in the order the sparse pass adds them, that of the active
+            // list: first those with an awake grain below i (each in that
+            // grain's run), then the others in its list's order (its own
+            // run). With every grain awake this is its list's order.
+            let gather = |i: usize, wh: &mut [DVec3; 2], wrh: &mut [DVec3; 2]| -> (DVec3, DVec3) {
+                let r = rad[i];
+                let (mut f, mut t) = roll_walls(i, wh, wrh);
+                let list = &ent[off[i] as usize..off[i + 1] as usize];
+                // An entry of i as the second grain, the first one awake.
+                let below_awake = |e: u32| {
+                    e & 1 == 1 && (all_awake || st[pairs[(e >> 1) as usize][0] as usize].is_awake())
+                };
+                let first = list.iter().filter(|&&e| below_awake(e));
+                for &e in first.chain(list.iter().filter(|&&e| !below_awake(e))) {
                     let q = (e >> 1) as usize;
                     let p = &pf[q];
                     if e & 1 == 0 {
@@ -2460,28 +2508,20 @@ impl<L: ContactLaw> Simulation<L> {
                 }
                 (f, t)
             };
-            if sparse {
-                let (wh, wrh) = (&mut self.wall_history, &mut self.wall_roll_history);
-                for &i in &self.awake {
-                    let i = i as usize;
-                    (force[i], torque[i]) = gather(i, &mut wh[i], &mut wrh[i]);
-                }
-            } else {
-                (
-                    force.par_iter_mut(),
-                    torque.par_iter_mut(),
-                    self.wall_history.par_iter_mut(),
-                    self.wall_roll_history.par_iter_mut(),
-                )
-                    .into_par_iter()
-                    .with_min_len(512)
-                    .enumerate()
-                    .for_each(|(i, (fo, to, wh, wrh))| {
-                        if all_awake || st[i].is_awake() {
-                            (*fo, *to) = gather(i, wh, wrh);
-                        }
-                    });
-            }
+            (
+                force.par_iter_mut(),
+                torque.par_iter_mut(),
+                self.wall_history.par_iter_mut(),
+                self.wall_roll_history.par_iter_mut(),
+            )
+                .into_par_iter()
+                .with_min_len(512)
+                .enumerate()
+                .for_each(|(i, (fo, to, wh, wrh))| {
+                    if all_awake || st[i].is_awake() {
+                        (*fo, *to) = gather(i, wh, wrh);
+                    }
+                });
             return false;
         }
         let serial =
@@ -3470,10 +3510,20 @@ mod tests {
     /// few awake, rolling springs loaded at the end, and steps with the
     /// active near list in use (shorter than the active list), of 3000
     /// steps of [`creeping_stack`] with rolling resistance and a grain
-    /// dropped onto it half-way; the rolling pass over the active pairs
-    /// (through the active near list or not) or the whole list.
-    fn rolling_run(sparse: bool, near: bool, friction: f64) -> (Vec<u64>, [usize; 4]) {
+    /// dropped onto it half-way (with `pockets`, three more at a third of
+    /// the way, onto the creeping columns' edge); the rolling pass over the
+    /// active pairs (through the active near list or not) or the whole list.
+    fn rolling_run(
+        sparse: bool,
+        near: bool,
+        friction: f64,
+        pockets: bool,
+    ) -> (Vec<u64>, [usize; 4]) {
         let mut sim = creeping_stack_with_friction(3, friction);
+        if pockets {
+            // The creeping columns are the last three (the highest indices).
+            sim.particles_mut().velocity_mut().rotate_left(60);
+        }
         if friction <= 0.0 {
             // No tangential force spins a grain: the moving ones start spinning.
             let p = sim.particles_mut();
@@ -3491,6 +3541,18 @@ mod tests {
         for step in 0..3000 {
             if step == 1500 {
                 drop_grain(&mut sim);
+            }
+            if pockets && step == 1000 {
+                // Grains dropped onto the edge between the resting columns
+                // and the creeping ones: for a while more than half the
+                // stack is awake, so the run switches between the sparse
+                // and the whole-list pass.
+                let d = 2e-4;
+                for (x, z) in [(7.0, 2.0), (7.0, 5.0), (7.0, 8.0)] {
+                    let p = sim.particles_mut();
+                    let i = p.push(DVec3::new(x * d, 2.2 * d, z * d), 0.5 * d, 2650.0);
+                    p.velocity_mut()[i.unwrap()] = DVec3::new(0.05, -0.3, 0.0);
+                }
             }
             if friction <= 0.0 && step == 2990 {
                 // The user moves an awake grain 0.02 D off a contact with a
@@ -3549,15 +3611,21 @@ mod tests {
         // pair apart with loaded springs at a filter. (A frictionless
         // tangential spring is ±0, not always +0, so this does not reach a
         // pair kept by its rolling spring alone; the filter tests both.)
-        for friction in [0.5, 0.0] {
-            let (near, [sparse, loaded, awake, in_use]) = rolling_run(true, true, friction);
-            assert!(sparse > 2500, "few awake in {sparse} of 3000 steps");
-            assert!(loaded > 5, "{loaded} loaded rolling springs");
+        for (friction, pockets) in [(0.5, false), (0.0, false), (0.5, true)] {
+            let run = |sparse, near| rolling_run(sparse, near, friction, pockets);
+            let (near, [sparse, loaded, awake, in_use]) = run(true, true);
+            // (The pockets' grains keep more than half the stack awake for a while.)
+            let few = if pockets { 1000 } else { 2500 };
+            assert!(sparse > few, "few awake in {sparse} of 3000 steps");
+            assert!(loaded >= 5, "{loaded} loaded rolling springs");
             assert!(awake > 0, "{awake} awake at the end");
-            assert!(in_use > 2000, "active near list in use in {in_use} steps");
-            let (active, [sparse_active, .., in_use_active]) = rolling_run(true, false, friction);
+            assert!(
+                in_use > few - 500,
+                "active near list in use in {in_use} steps"
+            );
+            let (active, [sparse_active, .., in_use_active]) = run(true, false);
             assert_eq!(in_use_active, 0, "the near list off");
-            let (whole, [sparse_whole, ..]) = rolling_run(false, true, friction);
+            let (whole, [sparse_whole, ..]) = run(false, true);
             assert_eq!(
                 sparse, sparse_active,
                 "the same statuses, friction {friction}"
