@@ -318,6 +318,29 @@ fn config_file_values_hold_unless_a_flag_overrides_them() {
 }
 
 #[test]
+fn config_written_inline_is_read_as_the_file_would_be() {
+    let scene =
+        |config: &str| match Cli::try_parse_from(["saltation", "simulate", "--config", config])
+            .unwrap()
+            .command
+        {
+            saltation::cli::Command::Simulate(a) => a.scene(),
+            _ => unreachable!("parsed a simulate command"),
+        };
+    let s = scene(r#" {"rolling_resistance": {"friction": 0.5}, "dissipation": 0.05}"#).unwrap();
+    assert!((s.dissipation - 0.05).abs() < 1e-15);
+    let rr = s.rolling_resistance.expect("rolling resistance on");
+    assert!((rr.friction - 0.5).abs() < 1e-15);
+    // a typo inline is the same input error as in a file, naming the field
+    let e = scene(r#"{"disipation": 0.05}"#).unwrap_err();
+    assert_eq!(e.exit_code(), 2, "{e}");
+    assert!(e.to_string().contains("disipation"), "{e}");
+    // a name that is not inline JSON is still a file, and a missing one says so
+    let e = scene("no-such-scene.json").unwrap_err();
+    assert!(e.to_string().contains("no-such-scene.json"), "{e}");
+}
+
+#[test]
 fn a_run_records_the_splash_statistics_and_both_bed_heights() {
     // A tiny bed under a strong wind, so that grains hop and splash.
     let mut scene = tiny_scene();

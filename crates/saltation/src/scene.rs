@@ -811,6 +811,25 @@ impl SceneConfig {
         SceneConfig::paper().patched(json)
     }
 
+    /// The JSON text that a `--config` argument gives: the argument itself
+    /// when it is an object written inline (it starts with `{`, after
+    /// spaces), otherwise the contents of the file it names.
+    ///
+    /// ```
+    /// use saltation::SceneConfig;
+    /// use std::path::Path;
+    ///
+    /// let inline = SceneConfig::json_of_arg(Path::new(r#" {"dissipation": 0.03}"#)).unwrap();
+    /// assert_eq!(SceneConfig::from_json(&inline).unwrap().dissipation, 0.03);
+    /// assert!(SceneConfig::json_of_arg(Path::new("no-such-scene.json")).is_err());
+    /// ```
+    pub fn json_of_arg(arg: &std::path::Path) -> std::io::Result<String> {
+        match arg.to_str() {
+            Some(text) if text.trim_start().starts_with('{') => Ok(text.to_owned()),
+            _ => std::fs::read_to_string(arg),
+        }
+    }
+
     /// This scene with the fields of a JSON object replaced (the others kept,
     /// unlike [`SceneConfig::from_json`], which starts from the defaults).
     /// Unknown and retired fields are errors as there.

@@ -1,4 +1,4 @@
-//! The scene flags the examples share: `--config FILE`, `--small LX,LZ,LAYERS`
+//! The scene flags the examples share: `--config FILE|JSON`, `--small LX,LZ,LAYERS`
 //! and `--footprint LX,LZ` (included by `#[path]` from each example).
 
 use std::path::PathBuf;
@@ -8,8 +8,9 @@ use saltation::SceneConfig;
 /// Which scene an example runs: the paper's by default.
 #[derive(Debug, clap::Args)]
 pub struct SceneArgs {
-    /// A scene JSON (`SceneConfig`: the paper's defaults patched by its keys)
-    /// instead of the paper's; the example's own flags are set over it.
+    /// A scene JSON, a file or an object written inline (`SceneConfig`: the
+    /// paper's defaults patched by its keys) instead of the paper's; the
+    /// example's own flags are set over it.
     #[arg(long, conflicts_with_all = ["small", "footprint"])]
     pub config: Option<PathBuf>,
     /// A small box `LX,LZ,LAYERS` (footprint in D, bed layers), 150 D tall.
@@ -25,7 +26,7 @@ impl SceneArgs {
     /// own settings).
     pub fn scene(&self) -> Result<SceneConfig, String> {
         if let Some(path) = &self.config {
-            let text = std::fs::read_to_string(path)
+            let text = SceneConfig::json_of_arg(path)
                 .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
             return SceneConfig::from_json(&text)
                 .map_err(|e| format!("{}: not a scene configuration: {e}", path.display()));

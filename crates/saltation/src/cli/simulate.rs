@@ -55,9 +55,10 @@ pub struct SimulateArgs {
     /// How the tracer velocity acts: relative-velocity (default), direct-force, off.
     #[arg(long, value_name = "MODE")]
     pub turbulence: Option<String>,
-    /// A scene as JSON (fields of `SceneConfig`; missing fields keep the
-    /// paper's defaults). Flags given on the command line override it.
-    #[arg(long, value_name = "FILE")]
+    /// A scene as JSON, a file or an object written inline (fields of
+    /// `SceneConfig`; missing fields keep the paper's defaults). Flags given
+    /// on the command line override it.
+    #[arg(long, value_name = "FILE|JSON")]
     pub config: Option<PathBuf>,
     /// Folder for the outputs (created if missing).
     #[arg(long, value_name = "DIR")]
@@ -95,7 +96,7 @@ impl SimulateArgs {
     pub fn scene(&self) -> Result<SceneConfig, CliError> {
         let mut scene = match &self.config {
             Some(path) => {
-                let text = std::fs::read_to_string(path).map_err(|source| CliError::Io {
+                let text = SceneConfig::json_of_arg(path).map_err(|source| CliError::Io {
                     path: path.display().to_string(),
                     source,
                 })?;
