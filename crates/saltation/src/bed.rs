@@ -629,6 +629,13 @@ fn cache_key(scene: &SceneConfig, seed: u64) -> Result<String, BedError> {
     // 3: the engine state (contact histories) is cached, not only positions;
     // 4: the key holds the preparation fingerprint
     key["format"] = serde_json::json!(4);
+    // A bed conditioned with rolling resistance: the order in which the
+    // rolling pass adds a grain's pairs (2: the active list's order in both
+    // passes, since 715a55f). It changed these beds, and the fingerprint's
+    // small bed does not show it (same fingerprint, other beds).
+    if scene.bed_conditioning.is_some() && scene.rolling_resistance.is_some() {
+        key["rolling_sums"] = serde_json::json!(2);
+    }
     Ok(key.to_string())
 }
 
@@ -932,6 +939,29 @@ mod tests {
         assert_eq!(
             damped.validate().unwrap_err().field,
             "tangential_damping_ratio"
+        );
+    }
+
+    #[test]
+    fn beds_conditioned_with_rolling_resistance_before_its_new_summation_order_are_not_reused() {
+        let plain = SceneConfig::paper();
+        assert!(!cache_key(&plain, 1).unwrap().contains("rolling_sums"));
+        let rolling =
+            SceneConfig::from_json(r#"{"rolling_resistance": {"friction": 0.5}}"#).unwrap();
+        let key = cache_key(&rolling, 1).unwrap();
+        assert!(key.contains("\"rolling_sums\":2"), "{key}");
+        // Settled in still air, where rolling resistance does not act: the key as before.
+        let still = SceneConfig {
+            bed_conditioning: None,
+            ..rolling.clone()
+        };
+        let still_plain = SceneConfig {
+            bed_conditioning: None,
+            ..plain
+        };
+        assert_eq!(
+            cache_key(&still, 1).unwrap(),
+            cache_key(&still_plain, 1).unwrap()
         );
     }
 
