@@ -2348,6 +2348,10 @@ impl<L: ContactLaw> Simulation<L> {
                 self.active_near_reusable = true;
             }
         }
+        // A pair with no awake grain: the passes over the whole list leave it alone.
+        let inactive = |pr: &[u32; 2]| {
+            !(all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake())
+        };
         if self.rolling.is_some() {
             // Rolling resistance: per pair the SIMD kernel plus the rolling
             // torque (`rolling_chunk`); per awake grain its walls, then its
@@ -2442,9 +2446,6 @@ impl<L: ContactLaw> Simulation<L> {
             }
             // Many awake: the whole list, chunks in parallel, pairs with no
             // awake grain left alone; then a per-particle gather.
-            let inactive = |pr: &[u32; 2]| {
-                !(all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake())
-            };
             // Every entry the gather reads (the pairs of awake grains) is written first.
             self.pair_force
                 .resize(self.pairs.len(), PairForce::default());
@@ -2611,9 +2612,6 @@ impl<L: ContactLaw> Simulation<L> {
                     }
                 }
             };
-            let inactive = |pr: &[u32; 2]| {
-                !(all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake())
-            };
             let hs = &mut self.history;
             if !sparse && self.near_valid && self.near_idx.len() * 10 < self.pairs.len() * 9 {
                 // The near list (pair order), pairs with no awake grain left alone.
@@ -2691,9 +2689,6 @@ impl<L: ContactLaw> Simulation<L> {
         // Per-pair forces, touching pairs LANES at a time (SIMD), pairs with no
         // awake grain left alone; bit-identical per pair to the scalar kernel
         // and to the serial path.
-        let inactive = |pr: &[u32; 2]| {
-            !(all_awake || st[pr[0] as usize].is_awake() || st[pr[1] as usize].is_awake())
-        };
         // Every chunk is cleared before it is written.
         self.pair_force
             .resize(self.pairs.len(), PairForce::default());
