@@ -2203,8 +2203,8 @@ impl<L: ContactLaw> Simulation<L> {
         // changed (the flag is cleared then) or when a counted grain may
         // have moved 0.45 of its margin. A pair left out is out of contact
         // with zero springs and stays so: the kernel would give it +0.
-        let sparse_pass = self.awake.len() * SPARSE_BELOW < n_particles
-            && (self.rolling.is_none() || self.rolling_sparse_on);
+        let few_awake = self.awake.len() * SPARSE_BELOW < n_particles;
+        let sparse_pass = few_awake && (self.rolling.is_none() || self.rolling_sparse_on);
         if sparse_pass {
             let hs = &self.history;
             let rhs = self.rolling.is_some().then_some(&self.roll_history[..]);
@@ -2432,9 +2432,19 @@ impl<L: ContactLaw> Simulation<L> {
                             aj[1] -= roll;
                         }
                     };
-                    let active = |_: &[u32; 2]| false;
+                    let none_inactive = |_: &[u32; 2]| false;
                     rolling_chunk(
-                        law, kin, ang, prs, slots, active, consts, springs, &pb, dt, add,
+                        law,
+                        kin,
+                        ang,
+                        prs,
+                        slots,
+                        none_inactive,
+                        consts,
+                        springs,
+                        &pb,
+                        dt,
+                        add,
                     );
                 }
                 for &i in &self.awake {
@@ -2525,14 +2535,13 @@ impl<L: ContactLaw> Simulation<L> {
                 });
             return false;
         }
-        let serial =
-            self.awake.len() * SPARSE_BELOW < n_particles || rayon::current_num_threads() == 1;
+        let serial = few_awake || rayon::current_num_threads() == 1;
         if serial {
             // Walls, then pairs in pair order (in the active list's order when
             // few are awake), added to their awake grains: per particle the same
             // sequence of additions as the parallel gather. Sums in `acc`,
             // which is zero outside the awake grains' entries between steps.
-            let sparse = self.awake.len() * SPARSE_BELOW < n_particles;
+            let sparse = few_awake;
             let acc = &mut self.acc;
             if !(self.acc_zeroed && acc.len() == n_particles) {
                 acc.clear();
