@@ -96,6 +96,17 @@ fn simulate_json_has_the_contract_keys() {
     assert!((v["duration"].as_f64().unwrap() - 0.002).abs() < 1e-9);
     assert!(v["particle_steps"].as_u64().unwrap() > 0);
     assert!(v["threads"].as_u64().unwrap() >= 1);
+    // The quiet time split at the first burst: the same keys as `saltation bursts`.
+    let onsets: u64 = ["first_onset", "between_bursts"]
+        .iter()
+        .map(|k| {
+            for sub in ["quiet_time", "onsets", "quiet_time_per_onset"] {
+                assert!(v[k].get(sub).is_some(), "missing {k}.{sub} in {text}");
+            }
+            v[k]["onsets"].as_u64().unwrap()
+        })
+        .sum();
+    assert_eq!(Some(onsets), v["burst_onsets"].as_u64());
 }
 
 #[test]

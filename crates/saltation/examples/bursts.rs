@@ -18,6 +18,14 @@
 //! the mean waiting time as the runs grow. With no onset the table shows
 //! the quiet time seen as a lower bound (`> T`).
 //!
+//! That pooled wait mixes two waits, which the last two columns give apart
+//! (`saltation_bursts::Detection::quiet_exposure_split`): `1st s`, the
+//! quiet time before each run's first burst per run that entrained (the
+//! wait for a bed at rest to entrain), and `between s`, the quiet time
+//! after a run's first burst per later onset (the wait between bursts).
+//! Short runs measure mostly the first; the 240 s records of
+//! docs/validation.md found the second three times longer.
+//!
 //! The settled beds are prepared once (cached per seed) and shared by the
 //! sweep; the runs go in parallel on the available cores. Ctrl-C ends the
 //! runs early; what was simulated so far is reported.
@@ -32,6 +40,7 @@ use rayon::prelude::*;
 #[path = "support/scene_args.rs"]
 mod scene_args;
 use saltation::bed::settled_bed_or_stop;
+use saltation::bursts::QuietExposure;
 use saltation::{RunOptions, RunSummary, Schedule, run_scene};
 use scene_args::SceneArgs;
 
@@ -179,13 +188,27 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut out = std::io::stdout().lock();
     writeln!(
         out,
-        "\npooled over the seeds (entrained: runs with grains airborne or a burst; wait: quiet time / onsets):"
+        "\npooled over the seeds (entrained: runs with grains airborne or a burst; wait: quiet time / onsets; 1st: before each run's first burst; between: after it):"
     )?;
     writeln!(
         out,
-        "{:>8} {:>8} {:>10} {:>12} {:>9} {:>7} {:>10} {:>8}",
-        "⟨ε⟩", "σu m/s", "entrained", "q kg/(m s)", "airborne", "onsets", "wait s", "wall s"
+        "{:>8} {:>8} {:>10} {:>12} {:>9} {:>7} {:>10} {:>8} {:>10} {:>10}",
+        "⟨ε⟩",
+        "σu m/s",
+        "entrained",
+        "q kg/(m s)",
+        "airborne",
+        "onsets",
+        "wait s",
+        "wall s",
+        "1st s",
+        "between s"
     )?;
+    // Quiet time per onset, or the quiet time seen as a lower bound.
+    let wait = |q: &QuietExposure| match q.mean_wait() {
+        Some(w) => format!("{w:.3}"),
+        None => format!("> {:.2}", q.quiet_seconds),
+    };
     for &eps in &args.eps {
         let runs: Vec<&RunSummary> = results
             .iter()
@@ -201,22 +224,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .iter()
             .filter(|s| s.airborne_mean > 0.0 || s.bursts > 0)
             .count();
-        let quiet: f64 = runs.iter().map(|s| s.quiet_time).sum();
-        let onsets: usize = runs.iter().map(|s| s.burst_onsets).sum();
-        let wait = match onsets {
-            0 => format!("> {quiet:.2}"),
-            k => format!("{:.3}", quiet / k as f64),
-        };
+        let mut pooled = [QuietExposure::default(); 3];
+        for s in &runs {
+            pooled[0] += QuietExposure {
+                quiet_seconds: s.quiet_time,
+                onsets: s.burst_onsets,
+            };
+            pooled[1] += s.first_onset;
+            pooled[2] += s.between_bursts;
+        }
+        let onsets = pooled[0].onsets;
         let mut s = scene.clone();
         s.dissipation = eps;
         writeln!(
             out,
-            "{eps:>8} {:>8.3} {:>10} {:>12.3e} {:>9.3} {onsets:>7} {wait:>10} {:>8.1}",
+            "{eps:>8} {:>8.3} {:>10} {:>12.3e} {:>9.3} {onsets:>7} {:>10} {:>8.1} {:>10} {:>10}",
             s.tracer_sigma(),
             format!("{entrained}/{}", runs.len()),
             runs.iter().map(|s| s.mean_flux).sum::<f64>() / n,
             runs.iter().map(|s| s.airborne_mean).sum::<f64>() / n,
+            wait(&pooled[0]),
             runs.iter().map(|s| s.wall_s).sum::<f64>(),
+            wait(&pooled[1]),
+            wait(&pooled[2]),
         )?;
     }
     Ok(())

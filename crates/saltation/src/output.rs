@@ -22,6 +22,8 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 use plotters::prelude::*;
 
+use saltation_bursts::QuietExposure;
+
 use crate::observe::{Hop, Impact, ProfileRow};
 
 /// Writing an output file failed.
@@ -427,6 +429,33 @@ pub fn plot_burst_ccdfs(
         waiting_times,
         fit(waiting_times),
     )
+}
+
+/// A quiet-time exposure as the JSON object every output of ours prints
+/// for it: `quiet_time` (s), `onsets` and `quiet_time_per_onset` (s, `null`
+/// without an onset).
+///
+/// ```
+/// use saltation::bursts::QuietExposure;
+/// let q = QuietExposure { quiet_seconds: 6.0, onsets: 2 };
+/// let v = saltation::output::exposure_json(&q);
+/// assert_eq!(v["quiet_time_per_onset"], 3.0);
+/// assert_eq!(v["onsets"], 2);
+/// ```
+pub fn exposure_json(q: &QuietExposure) -> serde_json::Value {
+    serde_json::json!({
+        "quiet_time": q.quiet_seconds,
+        "onsets": q.onsets,
+        "quiet_time_per_onset": q.mean_wait(),
+    })
+}
+
+/// Serializes a [`QuietExposure`] as [`exposure_json`] writes it.
+pub(crate) fn serialize_exposure<S: serde::Serializer>(
+    q: &QuietExposure,
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    serde::Serialize::serialize(&exposure_json(q), s)
 }
 
 #[cfg(test)]

@@ -18,7 +18,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use saltation_bursts::{Activity, Config as BurstConfig, Merge, Rational, detect_series};
+use saltation_bursts::{
+    Activity, Config as BurstConfig, Merge, QuietExposure, Rational, detect_series,
+};
 use serde::Serialize;
 
 use crate::bed::{BedError, cache_path, settled_bed_or_stop};
@@ -118,6 +120,18 @@ pub struct BurstStats {
     pub quiet_time: f64,
     /// ...and onsets.
     pub onsets: usize,
+    /// The same exposure split in two
+    /// (`saltation_bursts::Detection::quiet_exposure_split`): the quiet time
+    /// before the record's first burst, and 1 onset if that burst started
+    /// inside the record. This is the wait for a bed's first onset: in runs
+    /// from rest too short for two bursts it is all the record holds.
+    #[serde(serialize_with = "output::serialize_exposure")]
+    pub first_onset: QuietExposure,
+    /// The quiet time and onsets after the record's first burst: the wait
+    /// between bursts (docs/validation.md: it can be several times longer
+    /// than the wait for a first onset).
+    #[serde(serialize_with = "output::serialize_exposure")]
+    pub between_bursts: QuietExposure,
 }
 
 impl BurstStats {
@@ -152,6 +166,7 @@ pub fn detect_bursts(
     cfg.quiet_before_start = from_rest;
     let d = detect_series(&cfg, counts).map_err(err)?;
     let quiet = d.quiet_exposure(dt);
+    let [first_onset, between_bursts] = d.quiet_exposure_split(dt);
     Ok(BurstStats {
         count: d.bursts.len(),
         sizes: d.sizes(),
@@ -159,6 +174,8 @@ pub fn detect_bursts(
         waiting_times: d.quiet_times(),
         quiet_time: quiet.quiet_seconds,
         onsets: quiet.onsets,
+        first_onset,
+        between_bursts,
     })
 }
 
@@ -181,6 +198,13 @@ pub struct RunSummary {
     /// estimates the mean waiting time in runs too short for two bursts
     /// (`saltation_bursts::QuietExposure`).
     pub burst_onsets: usize,
+    /// That quiet time and those onsets split: before the record's first
+    /// burst (the wait for a first onset)...
+    #[serde(serialize_with = "output::serialize_exposure")]
+    pub first_onset: QuietExposure,
+    /// ...and after it (the wait between bursts); see [`BurstStats::first_onset`].
+    #[serde(serialize_with = "output::serialize_exposure")]
+    pub between_bursts: QuietExposure,
     /// Wall time of the stepping loop (s).
     pub wall_s: f64,
     /// Σ over steps of the number of awake particles integrated.
@@ -340,6 +364,8 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
         mean_waiting_time: bursts.mean_waiting_time(),
         quiet_time: bursts.quiet_time,
         burst_onsets: bursts.onsets,
+        first_onset: bursts.first_onset,
+        between_bursts: bursts.between_bursts,
         wall_s,
         particle_steps: sim.particle_steps(),
         threads: rayon::current_num_threads(),
@@ -458,6 +484,8 @@ fn write_metadata(
             "mean_waiting_time": r.bursts.mean_waiting_time(),
             "quiet_time": r.bursts.quiet_time,
             "onsets": r.bursts.onsets,
+            "first_onset": output::exposure_json(&r.bursts.first_onset),
+            "between_bursts": output::exposure_json(&r.bursts.between_bursts),
             "sizes": r.bursts.sizes,
             "waiting_times": r.bursts.waiting_times,
         })),
@@ -560,4 +588,33 @@ fn write_outputs(
         &r.bursts.waiting_times,
     )?;
     write_metadata(dir, scene, options, Some(r))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn detected_quiet_time_is_split_at_the_first_burst_and_the_halves_add_up_to_it() {
+        // Frames of 10 ms: quiet 3 frames, a burst of 2, quiet 6, a burst
+        // of 1, quiet 2; bursts merge across at most 20 ms of quiet.
+        let counts = [0., 0., 0., 5., 5., 0., 0., 0., 0., 0., 0., 3., 0., 0.];
+        let b = detect_bursts(&counts, 0.01, 0.0, 0.02, true).unwrap();
+        assert_eq!(b.count, 2);
+        assert_eq!(b.onsets, 2);
+        assert_eq!(b.first_onset.onsets, 1);
+        assert_eq!(b.between_bursts.onsets, 1);
+        approx::assert_relative_eq!(b.first_onset.quiet_seconds, 0.03, max_relative = 1e-12);
+        approx::assert_relative_eq!(b.between_bursts.quiet_seconds, 0.08, max_relative = 1e-12);
+        approx::assert_relative_eq!(
+            b.first_onset.quiet_seconds + b.between_bursts.quiet_seconds,
+            b.quiet_time,
+            max_relative = 1e-12
+        );
+        // Without a burst the whole record waits for a first onset.
+        let b = detect_bursts(&[0.0; 5], 0.01, 0.0, 0.02, true).unwrap();
+        approx::assert_relative_eq!(b.first_onset.quiet_seconds, 0.05, max_relative = 1e-12);
+        assert_eq!((b.first_onset.onsets, b.between_bursts.onsets), (0, 0));
+        assert_eq!(b.between_bursts.quiet_seconds.to_bits(), 0f64.to_bits());
+    }
 }

@@ -156,13 +156,7 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
         split[0] += r.split[0];
         split[1] += r.split[1];
     }
-    let exposure = |q: &QuietExposure| {
-        json!({
-            "quiet_time": q.quiet_seconds,
-            "onsets": q.onsets,
-            "quiet_time_per_onset": q.mean_wait(),
-        })
-    };
+    let exposure = crate::output::exposure_json;
     let fits = if args.fit {
         Some(json!({
             "size": fit_or_why(&sizes),

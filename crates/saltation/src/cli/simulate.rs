@@ -14,6 +14,8 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
+use saltation_bursts::QuietExposure;
+
 use super::CliError;
 use crate::run::{RunOptions, RunSummary, run_scene};
 use crate::scene::{SceneConfig, TurbulenceMode};
@@ -188,6 +190,8 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
         "mean_waiting_time": s.mean_waiting_time,
         "quiet_time": s.quiet_time,
         "burst_onsets": s.burst_onsets,
+        "first_onset": crate::output::exposure_json(&s.first_onset),
+        "between_bursts": crate::output::exposure_json(&s.between_bursts),
         "wall_s": s.wall_s,
         "particle_steps": s.particle_steps,
         "threads": s.threads,
@@ -295,6 +299,20 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
                 s.quiet_time / n as f64
             ),
         }
+        .map_err(io)?;
+        let per_onset = |q: &QuietExposure| match q.mean_wait() {
+            Some(w) => format!(
+                "{:.3} s over {} ({w:.3} s per onset)",
+                q.quiet_seconds, q.onsets
+            ),
+            None => format!("{:.3} s, no onset", q.quiet_seconds),
+        };
+        writeln!(
+            out,
+            "  split          before the first burst {}; after it {}",
+            per_onset(&s.first_onset),
+            per_onset(&s.between_bursts)
+        )
         .map_err(io)?;
         writeln!(
             out,
