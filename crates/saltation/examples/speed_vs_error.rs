@@ -9,6 +9,7 @@
 //! cargo run --release -p saltation --example speed_vs_error -- --quick # ≈ 2 min
 //! RAYON_NUM_THREADS=1 cargo run --release -p saltation --example speed_vs_error -- --only sleep_flux # 36 min (2026-12-22; with --quick 45 s)
 //! cargo run --release -p saltation --example speed_vs_error -- --stdout
+//! cargo run --release -p saltation --example speed_vs_error -- --only kn --flux-duration 20   # N8 with 20 s averages
 //! ```
 //!
 //! Every measurement runs on one rayon thread, so the timings are ratios of
@@ -59,6 +60,11 @@ struct Args {
     /// the others from the existing file.
     #[arg(long, value_delimiter = ',')]
     only: Vec<String>,
+    /// Simulated seconds averaged by each saturated-flux run of the
+    /// stiffness table (criterion N8), after its 0.3 s transient (default 5;
+    /// with `--quick` 0.1): the block standard error falls as its square root.
+    #[arg(long)]
+    flux_duration: Option<f64>,
 }
 
 // ---------------------------------------------------------------------------
@@ -467,6 +473,7 @@ struct Ctx {
     quick: bool,
     figures: PathBuf,
     reps: usize,
+    flux_duration: Option<f64>,
 }
 
 impl Ctx {
@@ -770,6 +777,12 @@ fn kn_flux_table(c: &Ctx) -> Res<String> {
     } else {
         (0.3, 5.0, 0.2)
     };
+    let duration = c.flux_duration.unwrap_or(duration);
+    if !(duration.is_finite() && duration >= 2.0 * block) {
+        return Err(
+            format!("--flux-duration {duration}: needs at least two blocks of {block} s").into(),
+        );
+    }
     let kns: &[f64] = if c.quick {
         &[500.0, 1000.0]
     } else {
@@ -2081,6 +2094,7 @@ fn main() -> Res<()> {
         quick: args.quick,
         figures,
         reps: if args.quick { 1 } else { 3 },
+        flux_duration: args.flux_duration,
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let load0 = load_avg();
