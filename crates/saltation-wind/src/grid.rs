@@ -377,6 +377,11 @@ impl SolidBins {
         self.bins.get(k).map_or(0.0, |&q| q as f64 / VOLUME_SCALE)
     }
 
+    /// The highest cell holding solid, `None` when every cell is empty.
+    pub(crate) fn highest_occupied(&self) -> Option<usize> {
+        self.bins.iter().rposition(|&q| q != 0)
+    }
+
     /// Solid volume fraction of cell `k` for a footprint `area` (m²).
     pub fn solid_fraction(&self, k: usize, area: f64) -> f64 {
         self.cell_volume(k) / (area * self.grid.dy)

@@ -224,6 +224,13 @@ pub struct WindProfile {
     tau_g: Vec<f64>,
     window: GrainStressBins,
     steps: u32,
+    /// Per cell, for the h0 and cutoff of `logs_key` (their bits): the
+    /// logarithms [`Self::solve_fresh`] and [`Self::rebuild`] take, ln((y_hi −
+    /// h0)/dist) and ln(dist) (the same expressions, so the same values);
+    /// NaN for cells wholly below the cutoff, where neither is used. They
+    /// depend on h0 only, which stays put while the bed rests.
+    logs: Vec<[f64; 2]>,
+    logs_key: Option<[u64; 2]>,
 }
 
 impl WindProfile {
@@ -242,6 +249,8 @@ impl WindProfile {
             tau_g: vec![0.0; n + 1],
             window: GrainStressBins::new(cfg.grid),
             steps: 0,
+            logs: vec![[f64::NAN; 2]; n],
+            logs_key: None,
         };
         p.set_h0(cfg.initial_bed_height);
         p.reset_to_log_law();
@@ -477,10 +486,15 @@ impl WindProfile {
         let norm = 1.0 / (self.cfg.footprint_area * f64::from(self.steps));
         let raw = self.window.raw();
         let mut sum = raw[n];
-        self.tau_g[n] = force_from_fixed(sum) * norm;
+        let mut tau_g = force_from_fixed(sum) * norm;
+        self.tau_g[n] = tau_g;
         for k in (0..n).rev() {
-            sum = sum.wrapping_add(raw[k]);
-            self.tau_g[k] = force_from_fixed(sum) * norm;
+            // An empty bin leaves the sum, and so its value, as it was.
+            if raw[k] != 0 {
+                sum = sum.wrapping_add(raw[k]);
+                tau_g = force_from_fixed(sum) * norm;
+            }
+            self.tau_g[k] = tau_g;
         }
         let steps = self.steps;
         self.window.clear();
@@ -628,13 +642,42 @@ impl WindProfile {
         g.top()
     }
 
+    /// The per-cell logarithms of `logs` for the current h0 and cutoff.
+    fn ensure_logs(&mut self) {
+        let key = [self.h0.to_bits(), self.cutoff.to_bits()];
+        if self.logs_key == Some(key) {
+            return;
+        }
+        let g = self.cfg.grid;
+        let (h0, cut) = (self.h0, self.cutoff);
+        for (k, l) in self.logs.iter_mut().enumerate() {
+            let y_hi = g.face(k + 1);
+            if y_hi <= cut {
+                *l = [f64::NAN; 2];
+                continue;
+            }
+            // distance of the cell's lower end above h0: exactly y0 in the first cell
+            let dist = if g.face(k) <= cut {
+                self.cfg.roughness
+            } else {
+                g.face(k) - h0
+            };
+            *l = [((y_hi - h0) / dist).ln(), dist.ln()];
+        }
+        self.logs_key = Some(key);
+    }
+
     /// The fresh (unrelaxed) profile from `tau_g` into `fresh`.
     fn solve_fresh(&mut self) {
+        self.ensure_logs();
         let g = self.cfg.grid;
         let n = g.cells();
-        let (h0, cut) = (self.h0, self.cutoff);
+        let cut = self.cutoff;
         let rho = self.cfg.air.density;
         let kappa = self.cfg.kappa;
+        // The slope of the last cell, for the air stress it came from (the
+        // cells above the grains all have the same).
+        let mut last: Option<(u64, f64)> = None;
         self.fresh[0] = 0.0;
         for k in 0..n {
             let y_hi = g.face(k + 1);
@@ -642,22 +685,24 @@ impl WindProfile {
                 self.fresh[k + 1] = 0.0;
                 continue;
             }
-            let y_lo = g.face(k);
-            // distance of the cell's lower end above h0: exactly y0 in the first cell
-            let (dist, u_lo) = if y_lo <= cut {
-                (self.cfg.roughness, 0.0)
-            } else {
-                (y_lo - h0, self.fresh[k])
-            };
+            let u_lo = if g.face(k) <= cut { 0.0 } else { self.fresh[k] };
             let tau_a = self.tau - 0.5 * (self.tau_g[k] + self.tau_g[k + 1]);
-            let slope = tau_a.signum() * (tau_a.abs() / rho).sqrt() / kappa;
-            let u = u_lo + slope * ((y_hi - h0) / dist).ln();
+            let slope = match last {
+                Some((bits, slope)) if bits == tau_a.to_bits() => slope,
+                _ => {
+                    let slope = tau_a.signum() * (tau_a.abs() / rho).sqrt() / kappa;
+                    last = Some((tau_a.to_bits(), slope));
+                    slope
+                }
+            };
+            let u = u_lo + slope * self.logs[k][0];
             self.fresh[k + 1] = u.max(0.0);
         }
     }
 
     /// Per-cell log-interpolation coefficients from `nodes` and h0.
     fn rebuild(&mut self) {
+        self.ensure_logs();
         let g = self.cfg.grid;
         let n = g.cells();
         let (h0, cut) = (self.h0, self.cutoff);
@@ -667,15 +712,14 @@ impl WindProfile {
                 self.coef[k] = [0.0; 3];
                 continue;
             }
-            let y_lo = g.face(k);
-            let (dist, u_lo) = if y_lo <= cut {
+            let (dist, u_lo) = if g.face(k) <= cut {
                 (self.cfg.roughness, 0.0)
             } else {
-                (y_lo - h0, self.nodes[k])
+                (g.face(k) - h0, self.nodes[k])
             };
-            let l = ((y_hi - h0) / dist).ln();
+            let [l, ln_dist] = self.logs[k];
             let b = (self.nodes[k + 1] - u_lo) / l;
-            self.coef[k] = coefficients(u_lo, b, dist);
+            self.coef[k] = coefficients(u_lo, b, dist, ln_dist);
         }
         // Above the grid: the unladen log law continued from the top node.
         let b = self.cfg.shear_velocity / self.cfg.kappa;
@@ -685,7 +729,7 @@ impl WindProfile {
         } else {
             (top - h0, self.nodes[n])
         };
-        self.coef[n] = coefficients(u_lo, b, dist);
+        self.coef[n] = coefficients(u_lo, b, dist, dist.ln());
     }
 }
 
@@ -697,9 +741,9 @@ impl WindProfile {
 /// the bed or in choked cells (u_lo < |b|) the ratio form (a = u_lo, c = 1/dist) keeps full
 /// relative precision of the small speeds.
 #[inline]
-fn coefficients(u_lo: f64, b: f64, dist: f64) -> [f64; 3] {
+fn coefficients(u_lo: f64, b: f64, dist: f64, ln_dist: f64) -> [f64; 3] {
     if u_lo > 0.0 && u_lo >= b.abs() {
-        [u_lo - b * dist.ln(), b, 1.0]
+        [u_lo - b * ln_dist, b, 1.0]
     } else {
         [u_lo, b, 1.0 / dist]
     }
@@ -715,10 +759,15 @@ fn solid_fraction_bed_height(
     let g = *s.grid();
     let n = g.cells();
     let w = ((bulk_window / g.dy()).round() as usize).clamp(1, n);
-    // Densest stretch of w cells (first one on ties).
+    // Densest stretch of w cells (first one on ties). Once the window has
+    // passed the highest solid, `run` adds +0 − +0 and stays as it was (it
+    // is never −0), so nothing changes: the scan ends there.
+    let end = s
+        .highest_occupied()
+        .map_or(w, |top| (top + w + 1).clamp(w, n));
     let mut run: f64 = (0..w).map(|k| s.solid_fraction(k, area)).sum();
     let (mut best, mut best_k) = (run, 0usize);
-    for k in w..n {
+    for k in w..end {
         run += s.solid_fraction(k, area) - s.solid_fraction(k - w, area);
         if run > best * (1.0 + 1e-12) {
             best = run;
@@ -744,4 +793,93 @@ fn solid_fraction_bed_height(
         prev = phi;
     }
     Some(g.top())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// The solid-fraction rule as it was before its scan learned to stop
+    /// at the highest solid: the densest window searched over every cell.
+    fn bed_height_scanning_every_cell(
+        s: &SolidBins,
+        area: f64,
+        fraction: f64,
+        bulk_window: f64,
+    ) -> Option<f64> {
+        let g = *s.grid();
+        let n = g.cells();
+        let w = ((bulk_window / g.dy()).round() as usize).clamp(1, n);
+        let mut run: f64 = (0..w).map(|k| s.solid_fraction(k, area)).sum();
+        let (mut best, mut best_k) = (run, 0usize);
+        for k in w..n {
+            run += s.solid_fraction(k, area) - s.solid_fraction(k - w, area);
+            if run > best * (1.0 + 1e-12) {
+                best = run;
+                best_k = k + 1 - w;
+            }
+        }
+        let bulk = best / w as f64;
+        if bulk <= 0.0 {
+            return None;
+        }
+        let target = fraction * bulk;
+        let mut prev = s.solid_fraction(best_k, area);
+        for k in best_k + 1..n {
+            let phi = s.solid_fraction(k, area);
+            if phi < target {
+                let t = if prev > phi {
+                    (prev - target) / (prev - phi)
+                } else {
+                    0.0
+                };
+                return Some(g.centre(k - 1) + t * g.dy());
+            }
+            prev = phi;
+        }
+        Some(g.top())
+    }
+
+    #[test]
+    fn the_solid_fraction_rule_stops_at_the_highest_solid_with_the_bits_of_the_full_scan() {
+        let d = 2e-4;
+        let grid = Grid::new(0.0, 0.5 * d, 400).unwrap();
+        let area = 50.0 * 7.5 * d * d;
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        for case in 0..200 {
+            let mut s = SolidBins::new(grid);
+            // A bed of 1 to 12 layers, a third of its grains removed again
+            // (the sliding sums then leave rounding residues), and now and
+            // then a grain high in the air.
+            let layers = 1 + case % 12;
+            let mut added = Vec::new();
+            for _ in 0..(40 * layers) {
+                let y = rng.random_range(0.5 * d..(layers as f64 + 0.5) * d);
+                let r = rng.random_range(0.35 * d..0.65 * d);
+                s.add_sphere(y, r).unwrap();
+                added.push((y, r));
+            }
+            for &(y, r) in added.iter().step_by(3) {
+                s.remove_sphere(y, r).unwrap();
+            }
+            if case % 5 == 0 {
+                s.add_sphere(rng.random_range(20.0 * d..150.0 * d), 0.5 * d)
+                    .unwrap();
+            }
+            for w in [1usize, 2, 4, 9, 400] {
+                let window = w as f64 * grid.dy();
+                let expected = bed_height_scanning_every_cell(&s, area, 0.5, window);
+                let got = solid_fraction_bed_height(&s, area, 0.5, window);
+                assert_eq!(
+                    got.map(f64::to_bits),
+                    expected.map(f64::to_bits),
+                    "case {case}, window {w} cells"
+                );
+            }
+        }
+        let empty = SolidBins::new(grid);
+        assert_eq!(solid_fraction_bed_height(&empty, area, 0.5, d), None);
+        assert_eq!(bed_height_scanning_every_cell(&empty, area, 0.5, d), None);
+    }
 }
