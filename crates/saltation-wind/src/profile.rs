@@ -756,15 +756,42 @@ fn solid_fraction_bed_height(
     fraction: f64,
     bulk_window: f64,
 ) -> Option<f64> {
+    solid_fraction_bed_height_scan(s, area, fraction, bulk_window, ScanEnd::HighestSolid)
+}
+
+/// Where the search for the densest window ends.
+#[derive(Clone, Copy)]
+enum ScanEnd {
+    /// One window past the highest occupied bin: what the rule uses.
+    HighestSolid,
+    /// The top of the grid (the scan as it was; the tests' reference).
+    #[cfg(test)]
+    Top,
+}
+
+fn solid_fraction_bed_height_scan(
+    s: &SolidBins,
+    area: f64,
+    fraction: f64,
+    bulk_window: f64,
+    scan_end: ScanEnd,
+) -> Option<f64> {
     let g = *s.grid();
     let n = g.cells();
     let w = ((bulk_window / g.dy()).round() as usize).clamp(1, n);
     // Densest stretch of w cells (first one on ties). Once the window has
     // passed the highest solid, `run` adds +0 − +0 and stays as it was (it
-    // is never −0), so nothing changes: the scan ends there.
-    let end = s
-        .highest_occupied()
-        .map_or(w, |top| (top + w + 1).clamp(w, n));
+    // is never −0), so nothing changes: the scan ends there. (With bins
+    // that are never negative it could end once the highest solid has
+    // entered the window, since `run` only falls after that; the w cells
+    // more keep the bits even then, and cost nothing worth saving.)
+    let end = match scan_end {
+        ScanEnd::HighestSolid => s
+            .highest_occupied()
+            .map_or(w, |top| (top + w + 1).clamp(w, n)),
+        #[cfg(test)]
+        ScanEnd::Top => n,
+    };
     let mut run: f64 = (0..w).map(|k| s.solid_fraction(k, area)).sum();
     let (mut best, mut best_k) = (run, 0usize);
     for k in w..end {
@@ -808,37 +835,7 @@ mod tests {
         fraction: f64,
         bulk_window: f64,
     ) -> Option<f64> {
-        let g = *s.grid();
-        let n = g.cells();
-        let w = ((bulk_window / g.dy()).round() as usize).clamp(1, n);
-        let mut run: f64 = (0..w).map(|k| s.solid_fraction(k, area)).sum();
-        let (mut best, mut best_k) = (run, 0usize);
-        for k in w..n {
-            run += s.solid_fraction(k, area) - s.solid_fraction(k - w, area);
-            if run > best * (1.0 + 1e-12) {
-                best = run;
-                best_k = k + 1 - w;
-            }
-        }
-        let bulk = best / w as f64;
-        if bulk <= 0.0 {
-            return None;
-        }
-        let target = fraction * bulk;
-        let mut prev = s.solid_fraction(best_k, area);
-        for k in best_k + 1..n {
-            let phi = s.solid_fraction(k, area);
-            if phi < target {
-                let t = if prev > phi {
-                    (prev - target) / (prev - phi)
-                } else {
-                    0.0
-                };
-                return Some(g.centre(k - 1) + t * g.dy());
-            }
-            prev = phi;
-        }
-        Some(g.top())
+        solid_fraction_bed_height_scan(s, area, fraction, bulk_window, ScanEnd::Top)
     }
 
     #[test]
