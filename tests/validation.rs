@@ -320,21 +320,6 @@ fn p2_mean_waiting_time_decreases_with_dissipation_in_the_paper_box() {
     );
 }
 
-/// The N8 scene: the paper's physics in a 10 × 150 × 5 D box over 3 bed
-/// layers (about 160 grains) at θ/θc = 12, turbulence off (⟨ε⟩ = 0: the flux
-/// is carried by the mean wind and the splash alone, and the runs are
-/// deterministic), sleeping on. Its bed is the one settled in still air
-/// (the paper's default conditioning off): the conditioning is a
-/// sub-threshold preparation for runs near θc, and at 12 θc the first hops
-/// rebuild the surface within milliseconds.
-fn n8_scene() -> SceneConfig {
-    let mut s = SceneConfig::small(10.0, 5.0, 3.0);
-    s.shields_ratio = saltation::Schedule::constant(12.0);
-    s.dissipation = 0.0;
-    s.bed_conditioning = None;
-    s
-}
-
 /// N8: the saturated flux changes by less than 10 % when the contact
 /// stiffness doubles (kn = 500 → 1000 N/m, dt = 1e-6 → 7.07e-7 s, the wind
 /// window and tracer clocks kept in seconds), same bed and seed. The flux is
@@ -346,7 +331,7 @@ fn n8_scene() -> SceneConfig {
 #[test]
 #[ignore = "slow validation; run in release with --ignored"]
 fn n8_saturated_flux_changes_less_than_ten_percent_when_kn_doubles() {
-    use saltation::saturation::{saturated_flux, stiffer};
+    use saltation::saturation::{n8_scene, saturated_flux, stiffer};
     let scene = n8_scene();
     let seed = 1;
     let (bed, _) = settled_bed(&scene, seed, &bed_cache()).unwrap();

@@ -740,16 +740,6 @@ fn section_kn(c: &Ctx) -> Res<Section> {
     })
 }
 
-/// The N8 scene of tests/validation.rs: the paper's physics in a 10 × 150 × 5 D
-/// box over 3 bed layers (≈ 160 grains) at θ/θc = 12, turbulence off
-/// (⟨ε⟩ = 0, so the runs are deterministic), sleeping on.
-fn n8_scene() -> saltation::SceneConfig {
-    let mut s = saltation::SceneConfig::small(10.0, 5.0, 3.0);
-    s.shields_ratio = saltation::Schedule::constant(12.0);
-    s.dissipation = 0.0;
-    s
-}
-
 /// The folder where the example caches its settled beds.
 fn bed_cache() -> PathBuf {
     std::env::temp_dir().join("saltation-beds")
@@ -770,7 +760,7 @@ struct FluxRow {
 /// at the default kn as the floor. Runs two at a time on two threads (the
 /// results do not depend on it); the cost column is the particle-step count.
 fn kn_flux_table(c: &Ctx) -> Res<String> {
-    use saltation::saturation::{saturated_flux, stiffer};
+    use saltation::saturation::{n8_scene, saturated_flux, stiffer};
     let scene = n8_scene();
     let (transient, duration, block) = if c.quick {
         (0.05, 0.1, 0.025)
@@ -819,6 +809,16 @@ fn kn_flux_table(c: &Ctx) -> Res<String> {
             .collect()
     });
     let rows = rows.into_iter().collect::<Res<Vec<_>>>()?;
+    // A run without transport has no saturated flux to compare (it would
+    // enter the table as a 100 % difference): an error, not a row.
+    if let Some(r) = rows.iter().find(|r| !(r.q.mean > 0.0 && r.airborne > 0.0)) {
+        return Err(format!(
+            "N8 box, kn = {} N/m, seed {}: no transport after the {transient} s transient \
+             (q = {:e} kg/(m s), {:.1} airborne): no saturated flux to compare",
+            r.kn, r.seed, r.q.mean, r.airborne
+        )
+        .into());
+    }
     let seed1: Vec<&FluxRow> = rows.iter().filter(|r| r.seed == 1).collect();
     let reference = seed1.last().ok_or("no runs")?;
     let base = seed1
@@ -843,7 +843,7 @@ fn kn_flux_table(c: &Ctx) -> Res<String> {
     let mut md = String::new();
     writeln!(
         md,
-        "### Saturated flux of a small box (criterion N8)\n\nThe coupled simulator in the box of the N8 test (`tests/validation.rs`): 10 × 150 × 5 D, 3 bed layers (≈ 160 grains), θ/θc = 12 (u* = {:.3} m/s, well above the threshold so that the flux is steady and large), ⟨ε⟩ = 0 (turbulence off: deterministic runs), sleeping on; kn scaled with `saltation::saturation::stiffer` (dt ∝ 1/√kn, the wind window and tracer clocks kept in seconds), the same settled bed (prepared at kn = 500 N/m) and seed for every kn. q is the mean of the 1 ms flux samples over {duration} s after a {transient} s transient, its standard error from block means of {:.0} ms. Error: |q − q(kn = {:.0})| / q(kn = {:.0}), the stiffest contact as the reference (saltation_physics.md §3 asks for kn = 2000 N/m with dt = 5e-7 s). Cost: awake particle-steps (deterministic) relative to the default; the wall times are of runs two at a time on two threads.\n",
+        "### Saturated flux of a small box (criterion N8)\n\nThe coupled simulator in the box of the N8 test (`tests/validation.rs`): 10 × 150 × 5 D, 3 bed layers (≈ 160 grains), θ/θc = 12 (u* = {:.3} m/s, well above the threshold so that the flux is steady and large), ⟨ε⟩ = 0 (turbulence off: deterministic runs), sleeping on; kn scaled with `saltation::saturation::stiffer` (dt ∝ 1/√kn, the wind window and tracer clocks kept in seconds), the same bed, settled in still air at kn = 500 N/m (`saltation::saturation::n8_scene`, the test's scene: no conditioning), and seed for every kn. q is the mean of the 1 ms flux samples over {duration} s after a {transient} s transient, its standard error from block means of {:.0} ms. Error: |q − q(kn = {:.0})| / q(kn = {:.0}), the stiffest contact as the reference (saltation_physics.md §3 asks for kn = 2000 N/m with dt = 5e-7 s). Cost: awake particle-steps (deterministic) relative to the default; the wall times are of runs two at a time on two threads.\n",
         scene.shear_velocity(12.0),
         1e3 * block,
         reference.kn,

@@ -102,6 +102,30 @@ pub fn stiffer(scene: &SceneConfig, factor: f64) -> SceneConfig {
     }
 }
 
+/// The box of criterion N8 (saturated flux against the contact stiffness):
+/// the paper's physics in a 10 × 150 × 5 D box over 3 bed layers (about 160
+/// grains) at θ/θc = 12, turbulence off (⟨ε⟩ = 0: the flux is carried by the
+/// mean wind and the splash alone, and runs are deterministic), sleeping on.
+/// Its bed is the one settled in still air (the paper scene's conditioning
+/// off): the conditioning is a sub-threshold preparation for runs near θc,
+/// and at 12 θc the first hops rebuild the surface within milliseconds. The
+/// validation test and the speed-against-error report both run this scene.
+///
+/// ```
+/// let s = saltation::saturation::n8_scene();
+/// assert!((s.shields_ratio.value(0.0) - 12.0).abs() < 1e-12);
+/// assert_eq!(s.dissipation, 0.0);
+/// assert!(s.bed_conditioning.is_none());
+/// assert_eq!(s.box_d, [10.0, 150.0, 5.0]);
+/// ```
+pub fn n8_scene() -> SceneConfig {
+    let mut s = SceneConfig::small(10.0, 5.0, 3.0);
+    s.shields_ratio = crate::Schedule::constant(12.0);
+    s.dissipation = 0.0;
+    s.bed_conditioning = None;
+    s
+}
+
 /// Why a saturated-flux measurement failed.
 #[derive(Debug, thiserror::Error)]
 pub enum SaturationError {
