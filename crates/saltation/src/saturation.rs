@@ -108,7 +108,12 @@ pub fn stiffer(scene: &SceneConfig, factor: f64) -> SceneConfig {
 /// mean wind and the splash alone, and runs are deterministic), sleeping on.
 /// Its bed is the one settled in still air (the paper scene's conditioning
 /// off): the conditioning is a sub-threshold preparation for runs near θc,
-/// and at 12 θc the first hops rebuild the surface within milliseconds. The
+/// and at 12 θc the first hops rebuild the surface within milliseconds.
+/// Transport is started by feeding 0.02 kg m⁻¹ s⁻¹ for the first 50 ms (as
+/// N4 does): in a footprint this small only 1–4 grain centres of a settled
+/// bed lie above h0, the only grains the wind acts on (decisions.md D6), and
+/// in some beds they lie within y0 of it, where the wind speed is zero, so
+/// that the mean wind alone moves nothing at any θ/θc (seed 2's bed). The
 /// validation test and the speed-against-error report both run this scene.
 ///
 /// ```
@@ -117,12 +122,16 @@ pub fn stiffer(scene: &SceneConfig, factor: f64) -> SceneConfig {
 /// assert_eq!(s.dissipation, 0.0);
 /// assert!(s.bed_conditioning.is_none());
 /// assert_eq!(s.box_d, [10.0, 150.0, 5.0]);
+/// assert_eq!((s.feed_rate.value(0.0), s.feed_rate.value(0.06)), (0.02, 0.0));
 /// ```
 pub fn n8_scene() -> SceneConfig {
     let mut s = SceneConfig::small(10.0, 5.0, 3.0);
     s.shields_ratio = crate::Schedule::constant(12.0);
     s.dissipation = 0.0;
     s.bed_conditioning = None;
+    s.feed_rate = crate::Schedule::constant(0.02)
+        .step(0.05, 0.0)
+        .expect("a step at 50 ms to a finite rate is a valid schedule");
     s
 }
 
