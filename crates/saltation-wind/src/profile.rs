@@ -827,17 +827,6 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    /// The solid-fraction rule as it was before its scan learned to stop
-    /// at the highest solid: the densest window searched over every cell.
-    fn bed_height_scanning_every_cell(
-        s: &SolidBins,
-        area: f64,
-        fraction: f64,
-        bulk_window: f64,
-    ) -> Option<f64> {
-        solid_fraction_bed_height_scan(s, area, fraction, bulk_window, ScanEnd::Top)
-    }
-
     #[test]
     fn the_solid_fraction_rule_stops_at_the_highest_solid_with_the_bits_of_the_full_scan() {
         let d = 2e-4;
@@ -866,7 +855,8 @@ mod tests {
             }
             for w in [1usize, 2, 4, 9, 400] {
                 let window = w as f64 * grid.dy();
-                let expected = bed_height_scanning_every_cell(&s, area, 0.5, window);
+                // The scan as it was before it learned to stop at the highest solid.
+                let expected = solid_fraction_bed_height_scan(&s, area, 0.5, window, ScanEnd::Top);
                 let got = solid_fraction_bed_height(&s, area, 0.5, window);
                 assert_eq!(
                     got.map(f64::to_bits),
@@ -877,6 +867,9 @@ mod tests {
         }
         let empty = SolidBins::new(grid);
         assert_eq!(solid_fraction_bed_height(&empty, area, 0.5, d), None);
-        assert_eq!(bed_height_scanning_every_cell(&empty, area, 0.5, d), None);
+        assert_eq!(
+            solid_fraction_bed_height_scan(&empty, area, 0.5, d, ScanEnd::Top),
+            None
+        );
     }
 }
