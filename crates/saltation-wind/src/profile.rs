@@ -225,11 +225,12 @@ pub struct WindProfile {
     window: GrainStressBins,
     steps: u32,
     /// Per cell, for the h0 and cutoff of `logs_key` (their bits): the
-    /// logarithms [`Self::solve_fresh`] and [`Self::rebuild`] take, ln((y_hi −
-    /// h0)/dist) and ln(dist) (the same expressions, so the same values);
-    /// NaN for cells wholly below the cutoff, where neither is used. They
-    /// depend on h0 only, which stays put while the bed rests.
-    logs: Vec<[f64; 2]>,
+    /// distance `dist` of its lower end above h0 (y0 in the first cell) and
+    /// the logarithms [`Self::solve_fresh`] and [`Self::rebuild`] take,
+    /// ln((y_hi − h0)/dist) and ln(dist); NaN for cells wholly below the
+    /// cutoff, where none is used. They depend on h0 only, which stays put
+    /// while the bed rests.
+    logs: Vec<CellLogs>,
     logs_key: Option<[u64; 2]>,
 }
 
@@ -249,7 +250,7 @@ impl WindProfile {
             tau_g: vec![0.0; n + 1],
             window: GrainStressBins::new(cfg.grid),
             steps: 0,
-            logs: vec![[f64::NAN; 2]; n],
+            logs: vec![CellLogs::BELOW_CUTOFF; n],
             logs_key: None,
         };
         p.set_h0(cfg.initial_bed_height);
@@ -653,7 +654,7 @@ impl WindProfile {
         for (k, l) in self.logs.iter_mut().enumerate() {
             let y_hi = g.face(k + 1);
             if y_hi <= cut {
-                *l = [f64::NAN; 2];
+                *l = CellLogs::BELOW_CUTOFF;
                 continue;
             }
             // distance of the cell's lower end above h0: exactly y0 in the first cell
@@ -662,7 +663,11 @@ impl WindProfile {
             } else {
                 g.face(k) - h0
             };
-            *l = [((y_hi - h0) / dist).ln(), dist.ln()];
+            *l = CellLogs {
+                dist,
+                ln_ratio: ((y_hi - h0) / dist).ln(),
+                ln_dist: dist.ln(),
+            };
         }
         self.logs_key = Some(key);
     }
@@ -695,7 +700,7 @@ impl WindProfile {
                     slope
                 }
             };
-            let u = u_lo + slope * self.logs[k][0];
+            let u = u_lo + slope * self.logs[k].ln_ratio;
             self.fresh[k + 1] = u.max(0.0);
         }
     }
@@ -712,13 +717,13 @@ impl WindProfile {
                 self.coef[k] = [0.0; 3];
                 continue;
             }
-            let (dist, u_lo) = if g.face(k) <= cut {
-                (self.cfg.roughness, 0.0)
-            } else {
-                (g.face(k) - h0, self.nodes[k])
-            };
-            let [l, ln_dist] = self.logs[k];
-            let b = (self.nodes[k + 1] - u_lo) / l;
+            let u_lo = if g.face(k) <= cut { 0.0 } else { self.nodes[k] };
+            let CellLogs {
+                dist,
+                ln_ratio,
+                ln_dist,
+            } = self.logs[k];
+            let b = (self.nodes[k + 1] - u_lo) / ln_ratio;
             self.coef[k] = coefficients(u_lo, b, dist, ln_dist);
         }
         // Above the grid: the unladen log law continued from the top node.
@@ -731,6 +736,24 @@ impl WindProfile {
         };
         self.coef[n] = coefficients(u_lo, b, dist, dist.ln());
     }
+}
+
+/// A cell's distance above h0 and the logarithms the profile takes of it
+/// (`WindProfile::logs`).
+#[derive(Debug, Clone, Copy)]
+struct CellLogs {
+    dist: f64,
+    ln_ratio: f64,
+    ln_dist: f64,
+}
+
+impl CellLogs {
+    /// A cell wholly below the cutoff: nothing of it is used.
+    const BELOW_CUTOFF: Self = CellLogs {
+        dist: f64::NAN,
+        ln_ratio: f64::NAN,
+        ln_dist: f64::NAN,
+    };
 }
 
 /// Lookup coefficients [a, b, c] of a cell, u = a + b ln((y − h0) c), for a cell that starts
