@@ -266,11 +266,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut by_mobility = exposure.clone();
     by_mobility.sort_by(|a, b| b.mobility().total_cmp(&a.mobility()));
     let above_h0 = exposure.iter().filter(|e| e.height_d > 0.0).count();
+    // The wind acts only on centres above h0 (D6), and is zero up to h0 + y0.
+    let above_y0 = exposure
+        .iter()
+        .filter(|e| e.height_d > scene.roughness_d)
+        .count();
     let no_pivot = exposure.iter().filter(|e| e.pivot.is_none()).count();
     let movable = exposure.iter().filter(|e| e.mobility() > 1.0).count();
     let movable_half = exposure.iter().filter(|e| e.mobility() > 0.5).count();
     println!(
-        "seed {seed}: h0 = {:.3} D, {} grains within 1 D below h0 or above, {above_h0} above h0, {no_pivot} with no frictionless pocket, {movable} with f_w > f* ({movable_half} with f_w > f*/2)",
+        "seed {seed}: h0 = {:.3} D, {} grains within 1 D below h0 or above, {above_h0} above h0 ({above_y0} above h0 + y0, where the wind is not zero), {no_pivot} with no frictionless pocket, {movable} with f_w > f* ({movable_half} with f_w > f*/2)",
         h0 / d,
         exposure.len()
     );
