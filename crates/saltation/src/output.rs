@@ -450,6 +450,19 @@ pub fn exposure_json(q: &QuietExposure) -> serde_json::Value {
     })
 }
 
+/// A quiet-time exposure for people, with `decimals` digits: "Q s over N
+/// onsets (W s per onset)", or "Q s, no onset". The human summaries of
+/// `saltation simulate` and `saltation bursts` print it.
+pub(crate) fn exposure_text(q: &QuietExposure, decimals: usize) -> String {
+    match q.mean_wait() {
+        Some(w) => format!(
+            "{:.decimals$} s over {} onsets ({w:.decimals$} s per onset)",
+            q.quiet_seconds, q.onsets
+        ),
+        None => format!("{:.decimals$} s, no onset", q.quiet_seconds),
+    }
+}
+
 /// Serializes a [`QuietExposure`] as [`exposure_json`] writes it.
 pub(crate) fn serialize_exposure<S: serde::Serializer>(
     q: &QuietExposure,

@@ -473,14 +473,7 @@ fn summary(
         ("before the first burst", first),
         ("after the first burst", between),
     ] {
-        let per = q
-            .mean_wait()
-            .map_or("no onset".to_owned(), |w| format!("{w:.6} s per onset"));
-        writeln!(
-            out,
-            "  {what}: {:.6} s over {} onsets ({per})",
-            q.quiet_seconds, q.onsets
-        )?;
+        writeln!(out, "  {what}: {}", crate::output::exposure_text(&q, 6))?;
     }
     if let Some(f) = fits {
         writeln!(out, "size fit: {}", f["size"])?;

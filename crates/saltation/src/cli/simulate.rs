@@ -14,8 +14,6 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use saltation_bursts::QuietExposure;
-
 use super::CliError;
 use crate::run::{RunOptions, RunSummary, run_scene};
 use crate::scene::{SceneConfig, TurbulenceMode};
@@ -300,18 +298,11 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
             ),
         }
         .map_err(io)?;
-        let per_onset = |q: &QuietExposure| match q.mean_wait() {
-            Some(w) => format!(
-                "{:.3} s over {} ({w:.3} s per onset)",
-                q.quiet_seconds, q.onsets
-            ),
-            None => format!("{:.3} s, no onset", q.quiet_seconds),
-        };
         writeln!(
             out,
             "  split          before the first burst {}; after it {}",
-            per_onset(&s.first_onset),
-            per_onset(&s.between_bursts)
+            crate::output::exposure_text(&s.first_onset, 3),
+            crate::output::exposure_text(&s.between_bursts, 3)
         )
         .map_err(io)?;
         writeln!(
