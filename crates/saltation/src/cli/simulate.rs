@@ -284,19 +284,15 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
             Some(w) => writeln!(out, "mean waiting     {w:.3} s").map_err(io)?,
             None => writeln!(out, "mean waiting     - (fewer than two bursts)").map_err(io)?,
         }
-        match s.burst_onsets {
-            0 => writeln!(
-                out,
-                "quiet time       {:.3} s, no burst onset",
-                s.quiet_time
-            ),
-            n => writeln!(
-                out,
-                "quiet time       {:.3} s over {n} onsets ({:.3} s per onset)",
-                s.quiet_time,
-                s.quiet_time / n as f64
-            ),
-        }
+        let quiet = saltation_bursts::QuietExposure {
+            quiet_seconds: s.quiet_time,
+            onsets: s.burst_onsets,
+        };
+        writeln!(
+            out,
+            "quiet time       {}",
+            crate::output::exposure_text(&quiet, 3)
+        )
         .map_err(io)?;
         writeln!(
             out,
