@@ -1,5 +1,6 @@
 //! Time averages of a run with their statistical error: the mean of a
-//! stationary series with its standard error from block averages, a scene
+//! stationary series with its standard error from block averages (and the
+//! blocking scan that shows whether the blocks are long enough), a scene
 //! with stiffer contacts and every step-counted clock rescaled, and the
 //! saturated flux of a scene measured that way. Criterion N8
 //! (saltation_physics.md §3, §10) and the speed-against-error report use them.
@@ -45,6 +46,20 @@ impl BlockMean {
     pub fn relative_error(&self) -> f64 {
         self.standard_error / self.mean.abs()
     }
+
+    /// The statistical uncertainty of [`BlockMean::standard_error`] itself,
+    /// SE / √(2 (blocks − 1)): the scatter of a standard deviation estimated
+    /// from `blocks` independent Gaussian block means. Twenty blocks give
+    /// the error to about ±16 %, four to about ±41 %.
+    ///
+    /// ```
+    /// let m = saltation::saturation::block_mean(&[0.0, 2.0, 2.0, 4.0, 1.0, 3.0], 2).unwrap();
+    /// assert_eq!(m.blocks, 3);
+    /// assert!((m.standard_error_uncertainty() - m.standard_error / 2.0).abs() < 1e-15);
+    /// ```
+    pub fn standard_error_uncertainty(&self) -> f64 {
+        self.standard_error / (2.0 * (self.blocks as f64 - 1.0)).sqrt()
+    }
 }
 
 /// [`BlockMean`] of `values` in blocks of `block_len` samples; `None` when
@@ -74,6 +89,43 @@ pub fn block_mean(values: &[f64], block_len: usize) -> Option<BlockMean> {
         blocks,
         block_len,
     })
+}
+
+/// The blocking analysis of Flyvbjerg & Petersen (J. Chem. Phys. 91, 461,
+/// 1989): [`block_mean`] of `values` for blocks of 1, 2, 4, 8, … samples,
+/// as long as there are at least `min_blocks` of them (at least 2).
+///
+/// For a stationary series the standard error grows with the block length
+/// until the blocks are longer than the correlation time and then stays on
+/// a plateau, the standard error of the mean; a series whose fluctuations
+/// cancel over long times (anti-correlated at long lags) shows a maximum and
+/// then a decline, and there the short blocks overestimate the error of the
+/// mean. Read the longest blocks with their own uncertainty,
+/// [`BlockMean::standard_error_uncertainty`]: with few blocks it is large.
+/// Each level drops its own remainder, so the means of the levels may
+/// differ in the last samples. Empty when no level has `min_blocks` blocks
+/// or a value is not finite.
+///
+/// ```
+/// use saltation::saturation::blocking_scan;
+/// // Alternating 1, 3: single samples scatter, pairs do not.
+/// let v: Vec<f64> = (0..64).map(|i| if i % 2 == 0 { 1.0 } else { 3.0 }).collect();
+/// let scan = blocking_scan(&v, 4);
+/// assert_eq!(scan.iter().map(|m| m.block_len).collect::<Vec<_>>(), [1, 2, 4, 8, 16]);
+/// assert!(scan[0].standard_error > 0.1 && scan[1].standard_error < 1e-12);
+/// ```
+pub fn blocking_scan(values: &[f64], min_blocks: usize) -> Vec<BlockMean> {
+    let min_blocks = min_blocks.max(2);
+    let mut scan = Vec::new();
+    let mut len = 1usize;
+    while values.len() / len >= min_blocks {
+        match block_mean(values, len) {
+            Some(m) => scan.push(m),
+            None => return Vec::new(),
+        }
+        len *= 2;
+    }
+    scan
 }
 
 /// `scene` with the contact stiffness kn multiplied by `factor` and the time
@@ -253,6 +305,46 @@ mod tests {
         assert_eq!((m.blocks, m.block_len), (2, 2));
         assert!((m.mean - 2.0).abs() < 1e-15);
         assert!((m.standard_error - 1.0).abs() < 1e-15);
+    }
+
+    /// An AR(1) series x_k = φ x_{k−1} + ξ_k with unit noise has the
+    /// long-time variance of its mean σ²/(1 − φ)² per sample, so the
+    /// plateau of the scan must sit at √(1/((1 − φ)² n)) for n samples,
+    /// while single samples (the naive error) give √(1/((1 − φ²) n)).
+    #[test]
+    fn blocking_scan_of_an_ar1_series_reaches_the_plateau_of_its_correlation_time() {
+        use rand::{RngExt, SeedableRng};
+        let phi = 0.9;
+        let n = 1 << 18;
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let mut x = 0.0;
+        let v: Vec<f64> = (0..n)
+            .map(|_| {
+                // Uniform noise of unit variance: ±√3.
+                x = phi * x + (rng.random::<f64>() - 0.5) * 12f64.sqrt();
+                x
+            })
+            .collect();
+        let scan = blocking_scan(&v, 32);
+        let naive = (1.0 / ((1.0 - phi * phi) * n as f64)).sqrt();
+        let plateau = (1.0 / ((1.0 - phi).powi(2) * n as f64)).sqrt();
+        assert!((scan[0].standard_error / naive - 1.0).abs() < 0.02);
+        // Blocks of 1 024 samples (≈ 100 correlation times), 256 blocks: ±4.4 %.
+        let long = scan.iter().find(|m| m.block_len == 1024).unwrap();
+        assert!(
+            (long.standard_error / plateau - 1.0).abs()
+                < 3.0 * long.standard_error_uncertainty() / plateau,
+            "{} against {plateau}",
+            long.standard_error
+        );
+        assert_eq!(scan.last().unwrap().blocks, 32);
+    }
+
+    #[test]
+    fn blocking_scan_is_empty_for_short_or_non_finite_series() {
+        assert!(blocking_scan(&[1.0, 2.0, 3.0], 4).is_empty());
+        assert!(blocking_scan(&[1.0, f64::NAN, 3.0, 4.0], 2).is_empty());
+        assert_eq!(blocking_scan(&[1.0, 2.0, 3.0, 4.0], 0).len(), 2);
     }
 
     #[test]
