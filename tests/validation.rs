@@ -324,13 +324,15 @@ fn p2_mean_waiting_time_decreases_with_dissipation_in_the_paper_box() {
 /// stiffness doubles (kn = 500 → 1000 N/m, dt = 1e-6 → 7.07e-7 s, the wind
 /// window and tracer clocks kept in seconds), same bed and seed, as far as a
 /// CI-sized run can tell. The flux is averaged over 5 s after a 0.3 s
-/// transient; its standard error comes from block means of 200 ms (the
-/// flux of this box swings by ±30 % over 0.5–1 s, so 5 s give a standard
-/// error of the change of ≈ 5 %). The test fails when the change exceeds
+/// transient; its standard error comes from ten block means of 500 ms (the
+/// flux of this box swings by ±30 % over 0.5–1 s and its error grows up to
+/// blocks of 0.5–2 s: 200 ms blocks gave 3.7 % per 5 s mean where 24 such
+/// means scatter by 5.5 %, 500 ms blocks 4.4 %, docs/validation.md; so 5 s
+/// give a standard error of the change of ≈ 6–8 %). The test fails when the change exceeds
 /// 10 % by more than two standard errors, i.e. when these runs show the flux
 /// to depend on kn beyond the tolerance; asserting |change| < 10 % itself
 /// would fail on a true change of 2 % about one time in four. It catches a
-/// sensitivity of ≳ 25 %, not one just over 10 %: the speed-vs-error report
+/// sensitivity of ≳ 25–30 %, not one just over 10 %: the speed-vs-error report
 /// measures the criterion itself, over 20 s per kn (docs/validation.md).
 #[test]
 #[ignore = "slow validation; run in release with --ignored"]
@@ -340,7 +342,7 @@ fn n8_saturated_flux_change_when_kn_doubles_is_not_beyond_ten_percent_by_two_sta
     let seed = 1;
     let (bed, _) = settled_bed(&scene, seed, &bed_cache()).unwrap();
     let stiff = stiffer(&scene, 2.0);
-    let (transient, duration, block) = (0.3, 5.0, 0.2);
+    let (transient, duration, block) = (0.3, 5.0, 0.5);
     let (soft, hard) = rayon::join(
         || saturated_flux(&scene, &bed, seed, transient, duration, block).unwrap(),
         || saturated_flux(&stiff, &bed, seed, transient, duration, block).unwrap(),

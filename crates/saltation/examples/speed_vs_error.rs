@@ -767,12 +767,21 @@ struct FluxRow {
 fn kn_flux_table(c: &Ctx) -> Res<String> {
     use saltation::saturation::{n8_scene, saturated_flux, stiffer};
     let scene = n8_scene();
-    let (transient, duration, block) = if c.quick {
+    let (transient, duration, block): (f64, f64, f64) = if c.quick {
         (0.05, 0.1, 0.025)
     } else {
         (0.3, 5.0, 0.2)
     };
     let duration = c.flux_duration.unwrap_or(duration);
+    // Blocks of a twentieth of the run, at least 200 ms: the blocking scan of
+    // this box's 20 s flux series (the `flux_errors` example) grows up to
+    // blocks of 0.5–2 s; 1 s blocks gave 1.1–1.6× the error of 200 ms ones
+    // over six seeds, whose means scatter by 2.0 % (docs/validation.md).
+    let block = if c.quick {
+        block
+    } else {
+        block.max(duration / 20.0)
+    };
     if !(duration.is_finite() && duration >= 2.0 * block) {
         return Err(
             format!("--flux-duration {duration}: needs at least two blocks of {block} s").into(),
@@ -783,9 +792,12 @@ fn kn_flux_table(c: &Ctx) -> Res<String> {
     } else {
         &[250.0, 500.0, 1000.0, 2000.0]
     };
-    let floor_seeds: &[u64] = if c.quick { &[] } else { &[2, 3] };
+    let floor_seeds: &[u64] = if c.quick { &[] } else { &[2, 3, 4, 5, 6] };
     let mut jobs: Vec<(f64, u64)> = kns.iter().map(|&k| (k, 1)).collect();
     jobs.extend(floor_seeds.iter().map(|&s| (KN, s)));
+    // Criterion N8 (kn = KN → 2 KN) over the same seeds: independent runs, so
+    // the scatter of the seed means gives the error of their mean difference.
+    jobs.extend(floor_seeds.iter().map(|&s| (2.0 * KN, s)));
     let mut beds = Vec::new();
     for &seed in std::iter::once(&1).chain(floor_seeds) {
         beds.push((
@@ -848,7 +860,7 @@ fn kn_flux_table(c: &Ctx) -> Res<String> {
     let mut md = String::new();
     writeln!(
         md,
-        "### Saturated flux of a small box (criterion N8)\n\nThe coupled simulator in the box of the N8 test (`tests/validation.rs`): 10 × 150 × 5 D, 3 bed layers (≈ 160 grains), θ/θc = 12 (u* = {:.3} m/s, well above the threshold so that the flux is steady and large), ⟨ε⟩ = 0 (turbulence off: deterministic runs), sleeping on; kn scaled with `saltation::saturation::stiffer` (dt ∝ 1/√kn, the wind window and tracer clocks kept in seconds), the same bed, settled in still air at kn = 500 N/m (`saltation::saturation::n8_scene`, the test's scene: no conditioning, transport started by feeding 0.02 kg m⁻¹ s⁻¹ for 50 ms), and seed for every kn. q is the mean of the 1 ms flux samples over {duration} s after a {transient} s transient, its standard error from block means of {:.0} ms. Error: |q − q(kn = {:.0})| / q(kn = {:.0}), the stiffest contact as the reference (saltation_physics.md §3 asks for kn = 2000 N/m with dt = 5e-7 s). Cost: awake particle-steps (deterministic) relative to the default; the wall times are of runs two at a time on two threads.\n",
+        "### Saturated flux of a small box (criterion N8)\n\nThe coupled simulator in the box of the N8 test (`tests/validation.rs`): 10 × 150 × 5 D, 3 bed layers (≈ 160 grains), θ/θc = 12 (u* = {:.3} m/s, well above the threshold so that the flux is steady and large), ⟨ε⟩ = 0 (turbulence off: deterministic runs), sleeping on; kn scaled with `saltation::saturation::stiffer` (dt ∝ 1/√kn, the wind window and tracer clocks kept in seconds), the same bed, settled in still air at kn = 500 N/m (`saltation::saturation::n8_scene`, the test's scene: no conditioning, transport started by feeding 0.02 kg m⁻¹ s⁻¹ for 50 ms), and seed for every kn. q is the mean of the 1 ms flux samples over {duration} s after a {transient} s transient, its standard error from block means of {:.0} ms (at least a twentieth of the run: shorter blocks underestimate it in this box, docs/validation.md, `### The error of a 20 s mean in the N8 box`). Error: |q − q(kn = {:.0})| / q(kn = {:.0}), the stiffest contact as the reference (saltation_physics.md §3 asks for kn = 2000 N/m with dt = 5e-7 s). Cost: awake particle-steps (deterministic) relative to the default; the wall times are of runs two at a time on two threads.\n",
         scene.shear_velocity(12.0),
         1e3 * block,
         reference.kn,
@@ -954,29 +966,74 @@ fn kn_flux_table(c: &Ctx) -> Res<String> {
         })
     };
     // Criterion N8 itself: the default against its double.
-    let n8 = find(2.0 * KN)
-        .map(|r| {
+    let verdict = |d: f64, margin: f64| match (
+        d.abs() < 0.10,
+        d.abs() + margin < 0.10,
+        d.abs() - margin > 0.10,
+    ) {
+        (true, true, _) => "inside the 10 % tolerance by more than two standard errors",
+        (true, false, _) => {
+            "inside the 10 % tolerance, but not by two standard errors: these runs cannot exclude a change of 10 %"
+        }
+        (false, _, true) => "outside the 10 % tolerance by more than two standard errors",
+        (false, _, false) => "outside the 10 % tolerance, but within two standard errors of it",
+    };
+    let seed_means = |k: f64| -> Vec<f64> {
+        rows.iter()
+            .filter(|r| (r.kn - k).abs() < 1e-9)
+            .map(|r| r.q.mean)
+            .collect()
+    };
+    let mean_var = |v: &[f64]| {
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        (
+            m,
+            v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0),
+        )
+    };
+    let (lo, hi) = (seed_means(KN), seed_means(2.0 * KN));
+    let n8 = if lo.len() > 1 && hi.len() > 1 {
+        let ((m1, v1), (m2, v2)) = (mean_var(&lo), mean_var(&hi));
+        let m = 0.5 * (m1 + m2);
+        let d = (m2 - m1) / m;
+        let se = (v1 / lo.len() as f64 + v2 / hi.len() as f64).sqrt() / m;
+        let single = find(2.0 * KN).map_or(String::new(), |r| {
             let m = 0.5 * (r.q.mean + base.q.mean);
-            let d = (r.q.mean - base.q.mean) / m;
-            let se = r.q.standard_error.hypot(base.q.standard_error) / m;
             format!(
-                "Criterion N8 on these runs (kn = {KN:.0} → {:.0}): the flux changes by {:+.1} % ± {:.1} % (block standard error; seed floor of a difference {}), {}.",
-                2.0 * KN,
-                100.0 * d,
-                100.0 * se,
-                pct(if floor > 0.0 { floor } else { f64::NAN }),
-                {
-                    let margin = 2.0 * se.max(floor);
-                    match (d.abs() < 0.10, d.abs() + margin < 0.10, d.abs() - margin > 0.10) {
-                        (true, true, _) => "inside the 10 % tolerance by more than two standard errors",
-                        (true, false, _) => "inside the 10 % tolerance, but not by two standard errors: these runs cannot exclude a change of 10 %",
-                        (false, _, true) => "outside the 10 % tolerance by more than two standard errors",
-                        (false, _, false) => "outside the 10 % tolerance, but within two standard errors of it",
-                    }
-                }
+                " (seed 1 alone: {:+.1} % ± {:.1} %, block standard error)",
+                100.0 * (r.q.mean - base.q.mean) / m,
+                100.0 * r.q.standard_error.hypot(base.q.standard_error) / m
             )
-        })
-        .unwrap_or_default();
+        });
+        format!(
+            "Criterion N8 on these runs (kn = {KN:.0} → {:.0}, the means of the {} and {} seeds' runs): the flux changes by {:+.1} % ± {:.1} % (standard error from the scatter of the seed means, {} and {} of the mean at the two kn: independent runs, so no floor is added){single}, {}.",
+            2.0 * KN,
+            lo.len(),
+            hi.len(),
+            100.0 * d,
+            100.0 * se,
+            pct(v1.sqrt() / m1),
+            pct(v2.sqrt() / m2),
+            verdict(d, 2.0 * se)
+        )
+    } else {
+        find(2.0 * KN)
+            .map(|r| {
+                let m = 0.5 * (r.q.mean + base.q.mean);
+                let d = (r.q.mean - base.q.mean) / m;
+                let se = r.q.standard_error.hypot(base.q.standard_error) / m;
+                format!(
+                    "Criterion N8 on these runs (kn = {KN:.0} → {:.0}): the flux changes by {:+.1} % ± {:.1} % (block standard error; seed floor of a difference {}), {}.",
+                    2.0 * KN,
+                    100.0 * d,
+                    100.0 * se,
+                    pct(if floor > 0.0 { floor } else { f64::NAN }),
+                    verdict(d, 2.0 * se.max(floor))
+                )
+            })
+            .unwrap_or_default()
+    };
     let why = if any_resolved {
         format!(
             "some differences above are resolved, so the flux of this box does depend on kn at that level; the default is kept for fidelity to the paper, and a flux study that needs better should check its result at kn = 2000 N/m ({:.2}× the cost)",
@@ -995,11 +1052,12 @@ fn kn_flux_table(c: &Ctx) -> Res<String> {
     };
     writeln!(
         md,
-        "Flux differences from kn = {:.0} (± one block standard error of the difference): {}. Floors: the block standard error of one run's mean is {} (median over the runs); the spread of the seed means at kn = {KN:.0} (standard deviation over the mean, {} seeds) is {}, so two runs differ by about {} from the seeds alone. A difference is called resolved only beyond twice the larger of its block standard error and that seed floor. {n8} **Why the default is kn = 500 N/m** (D5, the paper's value): {why}.",
+        "Flux differences from kn = {:.0} (± one block standard error of the difference): {}. Floors: the block standard error of one run's mean is {} (median over the runs); the spread of the seed means at kn = {KN:.0} (standard deviation over the mean, {} seeds, itself uncertain by ± {:.0} % of its value) is {}, so two runs differ by about {} from the seeds alone. A difference is called resolved only beyond twice the larger of its block standard error and that seed floor. {n8} **Why the default is kn = 500 N/m** (D5, the paper's value): {why}.",
         reference.kn,
         diffs.join("; "),
         pct(se_run),
         at_default.len(),
+        100.0 / (2.0 * (at_default.len() as f64 - 1.0)).sqrt(),
         pct(spread),
         pct(if floor > 0.0 { floor } else { f64::NAN })
     )?;
