@@ -328,12 +328,13 @@ fn p2_mean_waiting_time_decreases_with_dissipation_in_the_paper_box() {
 /// flux of this box swings by ±30 % over 0.5–1 s and its error grows up to
 /// blocks of 0.5–2 s: 200 ms blocks gave 3.7 % per 5 s mean where 24 such
 /// means scatter by 5.5 %, 500 ms blocks 4.4 %, docs/validation.md; so 5 s
-/// give a standard error of the change of ≈ 6–8 %). The test fails when the change exceeds
-/// 10 % by more than two standard errors, i.e. when these runs show the flux
-/// to depend on kn beyond the tolerance; asserting |change| < 10 % itself
-/// would fail on a true change of 2 % about one time in four. It catches a
-/// sensitivity of ≳ 25–30 %, not one just over 10 %: the speed-vs-error report
-/// measures the criterion itself, over 20 s per kn (docs/validation.md).
+/// give a standard error of the change of ≈ 6–8 %). The test fails when the
+/// change exceeds 10 % by more than two standard errors, i.e. when these
+/// runs show the flux to depend on kn beyond the tolerance; asserting
+/// |change| < 10 % itself would fail on a true change of 2 % about one time
+/// in four. It catches a sensitivity of ≳ 25–30 %, not one just over 10 %:
+/// the speed-vs-error report measures the criterion itself, over six seeds
+/// of 20 s at each kn (docs/validation.md).
 #[test]
 #[ignore = "slow validation; run in release with --ignored"]
 fn n8_saturated_flux_change_when_kn_doubles_is_not_beyond_ten_percent_by_two_standard_errors() {

@@ -16,8 +16,9 @@
 //! * [`sim::Simulation`]: the coupled step (decisions.md D8, in one place);
 //! * [`bed`]: settled beds, cached per scene and seed;
 //! * [`run`]: the run driver (progress, Ctrl-C, bursts, outputs);
-//! * [`saturation`]: block-averaged means with their standard error, the
-//!   saturated flux of a scene, and a scene with stiffer contacts (N8).
+//! * [`saturation`]: block-averaged means with their standard error and the
+//!   blocking scan that checks the blocks' length, the saturated flux of a
+//!   scene, and a scene with stiffer contacts (N8).
 
 pub use saltation_bursts as bursts;
 pub use saltation_dem as dem;
