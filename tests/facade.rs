@@ -404,6 +404,7 @@ fn a_run_records_the_splash_statistics_and_both_bed_heights() {
         "impacts",
         "ejecta_per_impact",
         "rebound_ratio",
+        "rebound_ratio_median",
         "lineage_bed_height_difference_d",
     ] {
         assert!(json.get(key).is_some(), "missing {key}");

@@ -761,10 +761,27 @@ impl SplashObserver {
             (n > 0).then(|| s / n as f64)
         };
         let ejecta: u64 = done.iter().map(|i| u64::from(i.ejecta)).sum();
-        let rebounds: Vec<f64> = done
+        // (impact speed, rebound speed) of the impacts with a rebound. The
+        // ratio is taken of the mean speeds: a mean of per-impact ratios is
+        // unbounded, and one grain seen crossing h0 + D at micrometres per
+        // second made it 16 over a 30-minute record (seed 9, μr = 0.5).
+        let rebounds: Vec<(f64, f64)> = done
             .iter()
-            .filter_map(|i| i.rebound_speed.map(|r| r / i.speed))
+            .filter_map(|i| i.rebound_speed.map(|r| (i.speed, r)))
             .collect();
+        let (sum_in, sum_out) = rebounds
+            .iter()
+            .fold((0.0, 0.0), |(a, b), &(i, r)| (a + i, b + r));
+        let mut ratios: Vec<f64> = rebounds.iter().map(|&(i, r)| r / i).collect();
+        ratios.sort_by(f64::total_cmp);
+        let median = (!ratios.is_empty()).then(|| {
+            let n = ratios.len();
+            if n % 2 == 1 {
+                ratios[n / 2]
+            } else {
+                0.5 * (ratios[n / 2 - 1] + ratios[n / 2])
+            }
+        });
         SplashSummary {
             impacts: self.impacts.len() + self.open.len(),
             complete_impacts: done.len(),
@@ -779,7 +796,8 @@ impl SplashObserver {
                     / ejecta as f64
             }),
             rebound_fraction: (!done.is_empty()).then(|| rebounds.len() as f64 / done.len() as f64),
-            rebound_ratio_mean: mean(&mut rebounds.iter().copied()),
+            rebound_ratio_mean: (sum_in > 0.0).then(|| sum_out / sum_in),
+            rebound_ratio_median: median,
         }
     }
 }
@@ -804,8 +822,15 @@ pub struct SplashSummary {
     pub ejecta_speed_mean: Option<f64>,
     /// Fraction of the impacts whose impactor took off again within the window.
     pub rebound_fraction: Option<f64>,
-    /// Mean rebound speed / impact speed over the impacts with a rebound.
+    /// Mean rebound speed over mean impact speed, over the impacts with a
+    /// rebound (a ratio of means, weighted by impact speed like the
+    /// restitution of the saltation hops; until 2026-12-24 it was the mean of
+    /// the per-impact ratios, which a landing at a micrometre per second can
+    /// make arbitrarily large).
     pub rebound_ratio_mean: Option<f64>,
+    /// Median of the per-impact ratios rebound speed / impact speed over the
+    /// impacts with a rebound.
+    pub rebound_ratio_median: Option<f64>,
 }
 
 /// The two bed heights of saltation_physics.md §6.3, compared at each
@@ -1242,6 +1267,34 @@ mod tests {
         assert_eq!(sum.ejecta, 2, "each ejectum once");
         assert_relative_eq!(sum.rebound_fraction.unwrap(), 0.5);
         assert_relative_eq!(sum.rebound_ratio_mean.unwrap(), 1.2 / 5.0_f64.sqrt());
+        assert_relative_eq!(sum.rebound_ratio_median.unwrap(), 1.2 / 5.0_f64.sqrt());
+    }
+
+    /// Regression: a 30-minute record's summary gave a rebound ratio of 16.3
+    /// (median 0.53) because one impact at 1.4 µm/s rebounded at 3.4 cm/s.
+    #[test]
+    fn a_landing_at_a_micrometre_per_second_does_not_dominate_the_rebound_ratio() {
+        let impact = |speed: f64, rebound: f64| Impact {
+            particle: 0,
+            time: 0.0,
+            x: 0.0,
+            z: 0.0,
+            speed,
+            angle: 10.0,
+            ejecta: 0,
+            ejecta_mean_speed: None,
+            rebound_speed: Some(rebound),
+            complete: true,
+        };
+        let mut s = SplashObserver::new(SplashConfig::default());
+        s.impacts = vec![impact(1.0, 0.6), impact(0.5, 0.3), impact(1.4e-6, 0.034)];
+        let sum = s.summary();
+        assert_relative_eq!(
+            sum.rebound_ratio_mean.unwrap(),
+            (0.6 + 0.3 + 0.034) / (1.5 + 1.4e-6)
+        );
+        assert!(sum.rebound_ratio_mean.unwrap() < 0.7);
+        assert_relative_eq!(sum.rebound_ratio_median.unwrap(), 0.6);
     }
 
     #[test]

@@ -4,8 +4,9 @@
 //! With `--json` it prints one JSON object with the keys `duration`,
 //! `mean_flux`, `airborne_mean`, `bursts`, `mean_waiting_time`, `wall_s`,
 //! `particle_steps` and `threads` (a fixed contract; more keys follow, e.g.
-//! `impacts`, `ejecta_per_impact`, `rebound_ratio` from the splash
-//! statistics and `lineage_bed_height_difference_d`).
+//! `impacts`, `ejecta_per_impact`, `rebound_ratio` (mean rebound speed over
+//! mean impact speed) and `rebound_ratio_median` from the splash statistics
+//! and `lineage_bed_height_difference_d`).
 //! With `--out DIR` it writes the time series, profiles, hops, camera
 //! activity, bursts, metadata, plots and snapshots there.
 
@@ -205,6 +206,7 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
         "impact_speed_mean": s.splash.impact_speed_mean,
         "impact_angle_mean": s.splash.impact_angle_mean,
         "rebound_ratio": s.splash.rebound_ratio_mean,
+        "rebound_ratio_median": s.splash.rebound_ratio_median,
         "lineage_bed_height_difference_d": s.lineage_bed_height_difference_d,
     })
 }
