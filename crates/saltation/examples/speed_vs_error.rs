@@ -844,15 +844,24 @@ fn kn_flux_table(c: &Ctx) -> Res<String> {
         .ok_or("no default run")?;
     // Seed spread at the default kn: standard deviation of the seed means
     // over their mean, and the standard error of one run (block means).
-    let at_default: Vec<f64> = rows
-        .iter()
-        .filter(|r| (r.kn - KN).abs() < 1e-9)
-        .map(|r| r.q.mean)
-        .collect();
+    let seed_means = |k: f64| -> Vec<f64> {
+        rows.iter()
+            .filter(|r| (r.kn - k).abs() < 1e-9)
+            .map(|r| r.q.mean)
+            .collect()
+    };
+    let at_default = seed_means(KN);
+    // Mean and sample variance of the seed means.
+    let mean_var = |v: &[f64]| {
+        let n = v.len() as f64;
+        let m = v.iter().sum::<f64>() / n;
+        (
+            m,
+            v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0),
+        )
+    };
     let spread = if at_default.len() > 1 {
-        let m = at_default.iter().sum::<f64>() / at_default.len() as f64;
-        let v =
-            at_default.iter().map(|q| (q - m).powi(2)).sum::<f64>() / (at_default.len() - 1) as f64;
+        let (m, v) = mean_var(&at_default);
         v.sqrt() / m
     } else {
         f64::NAN
@@ -978,23 +987,9 @@ fn kn_flux_table(c: &Ctx) -> Res<String> {
         (false, _, true) => "outside the 10 % tolerance by more than two standard errors",
         (false, _, false) => "outside the 10 % tolerance, but within two standard errors of it",
     };
-    let seed_means = |k: f64| -> Vec<f64> {
-        rows.iter()
-            .filter(|r| (r.kn - k).abs() < 1e-9)
-            .map(|r| r.q.mean)
-            .collect()
-    };
-    let mean_var = |v: &[f64]| {
-        let n = v.len() as f64;
-        let m = v.iter().sum::<f64>() / n;
-        (
-            m,
-            v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0),
-        )
-    };
-    let (lo, hi) = (seed_means(KN), seed_means(2.0 * KN));
+    let (lo, hi) = (&at_default, seed_means(2.0 * KN));
     let n8 = if lo.len() > 1 && hi.len() > 1 {
-        let ((m1, v1), (m2, v2)) = (mean_var(&lo), mean_var(&hi));
+        let ((m1, v1), (m2, v2)) = (mean_var(lo), mean_var(&hi));
         let m = 0.5 * (m1 + m2);
         let d = (m2 - m1) / m;
         let se = (v1 / lo.len() as f64 + v2 / hi.len() as f64).sqrt() / m;
