@@ -326,8 +326,8 @@ fn p2_mean_waiting_time_decreases_with_dissipation_in_the_paper_box() {
 /// CI-sized run can tell. The flux is averaged over 5 s after a 0.3 s
 /// transient; its standard error comes from ten block means of 500 ms (the
 /// flux of this box swings by ±30 % over 0.5–1 s and its error grows up to
-/// blocks of 0.5–2 s: 200 ms blocks gave 3.7 % per 5 s mean where 24 such
-/// means scatter by 5.5 %, 500 ms blocks 4.4 %, docs/validation.md; so 5 s
+/// blocks of 0.5–2 s: 200 ms blocks gave 3.8 % per 5 s mean where 24 such
+/// means scatter by 5.5 %, 500 ms blocks 4.5 %, docs/validation.md; so 5 s
 /// give a standard error of the change of ≈ 6–8 %). The test fails when the
 /// change exceeds 10 % by more than two standard errors, i.e. when these
 /// runs show the flux to depend on kn beyond the tolerance; asserting

@@ -12,14 +12,14 @@
 //! ```text
 //! cargo run --release -p saltation --example flux_errors -- out_s1/series.csv out_s2/series.csv --from 0.3
 //! cargo run --release -p saltation --example flux_errors -- series.csv --column airborne --min-blocks 16
-//! cargo run --release -p saltation --example flux_errors -- out_s*/series.csv --from 0.3 --windows 5
+//! cargo run --release -p saltation --example flux_errors -- out_s*/series.csv --from 0.3 --windows 5 --block 0.5
 //! ```
 #![allow(clippy::print_stdout)]
 
 use std::path::PathBuf;
 
 use clap::Parser;
-use saltation::saturation::{BlockMean, blocking_scan};
+use saltation::saturation::{BlockMean, block_mean, blocking_scan};
 
 #[derive(Debug, Parser)]
 #[command(about = "Blocking scan of the standard error of a CSV column's mean")]
@@ -44,6 +44,10 @@ struct Args {
     /// run: one line each, and the scatter of the window means at the end.
     #[arg(long)]
     windows: Option<f64>,
+    /// Also give the error from blocks of this many seconds (rounded to
+    /// whole samples; at least two blocks), per run and as a median.
+    #[arg(long)]
+    block: Option<f64>,
 }
 
 /// One run's (or window's) scan: its mean, the level with the largest
@@ -52,9 +56,18 @@ struct Scanned {
     mean: f64,
     peak: BlockMean,
     last: BlockMean,
+    /// The error from the `--block` length, if asked for.
+    at_block: Option<BlockMean>,
 }
 
-fn scan(label: &str, values: &[f64], dt: f64, min_blocks: usize, table: bool) -> Res<Scanned> {
+fn scan(
+    label: &str,
+    values: &[f64],
+    dt: f64,
+    min_blocks: usize,
+    block_len: Option<usize>,
+    table: bool,
+) -> Res<Scanned> {
     let scan = blocking_scan(values, min_blocks);
     let Some(&last) = scan.last() else {
         return Err(format!(
@@ -98,7 +111,31 @@ fn scan(label: &str, values: &[f64], dt: f64, min_blocks: usize, table: bool) ->
         own(&last),
         if table { "\n" } else { "" }
     );
-    Ok(Scanned { mean, peak, last })
+    let at_block = match block_len {
+        None => None,
+        Some(len) => {
+            let m = block_mean(values, len).ok_or_else(|| {
+                format!(
+                    "{label}: {} samples do not make two blocks of {len}",
+                    values.len()
+                )
+            })?;
+            println!(
+                "{label}: blocks of {:.4} s ({}): {:.2} % ± {:.2} %",
+                len as f64 * dt,
+                m.blocks,
+                100.0 * m.relative_error(),
+                own(&m)
+            );
+            Some(m)
+        }
+    };
+    Ok(Scanned {
+        mean,
+        peak,
+        last,
+        at_block,
+    })
 }
 
 type Res<T> = Result<T, Box<dyn std::error::Error>>;
@@ -156,12 +193,16 @@ fn main() -> Res<()> {
     if let Some(w) = a.windows.filter(|w| !(w.is_finite() && *w > 0.0)) {
         return Err(format!("--windows {w}: must be a positive number of seconds").into());
     }
+    if let Some(b) = a.block.filter(|b| !(b.is_finite() && *b > 0.0)) {
+        return Err(format!("--block {b}: must be a positive number of seconds").into());
+    }
     let mut runs: Vec<Scanned> = Vec::new();
     for file in &a.files {
         let (values, dt) = read(file, &a.column, &a.time_column, a.from)?;
+        let block_len = a.block.map(|b| ((b / dt).round() as usize).max(1));
         let name = format!("{} ({})", file.display(), a.column);
         match a.windows {
-            None => runs.push(scan(&name, &values, dt, a.min_blocks, true)?),
+            None => runs.push(scan(&name, &values, dt, a.min_blocks, block_len, true)?),
             Some(w) => {
                 let len = ((w / dt).round() as usize).max(1);
                 if values.len() < len {
@@ -175,7 +216,7 @@ fn main() -> Res<()> {
                 for (k, chunk) in values.chunks_exact(len).enumerate() {
                     let t0 = a.from + k as f64 * len as f64 * dt;
                     let label = format!("{name} {t0:.3}–{:.3} s", t0 + len as f64 * dt);
-                    runs.push(scan(&label, chunk, dt, a.min_blocks, false)?);
+                    runs.push(scan(&label, chunk, dt, a.min_blocks, block_len, false)?);
                 }
             }
         }
@@ -204,6 +245,12 @@ fn main() -> Res<()> {
             100.0 * median(&|r: &Scanned| r.peak.relative_error()),
             100.0 * median(&|r: &Scanned| r.last.relative_error())
         );
+        if let Some(b) = a.block {
+            println!(
+                "median error from blocks of {b} s: {:.3} %",
+                100.0 * median(&|r: &Scanned| r.at_block.map_or(f64::NAN, |m| m.relative_error()))
+            );
+        }
     }
     Ok(())
 }
