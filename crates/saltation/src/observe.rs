@@ -359,6 +359,7 @@ struct HopState {
     seen: bool,
     flying: bool,
     last_x: f64,
+    last_y: f64,
     travelled: f64,
     start: f64,
     max_y: f64,
@@ -370,6 +371,14 @@ struct HopState {
 /// h0 + D, impact = the next downward crossing. Streamwise lengths are
 /// unwrapped with the minimal image between samples, so the sampling interval
 /// must keep |vx| Δt below Lx/2 (10 DEM steps is ample).
+///
+/// A lift-off is a crossing by the grain's own motion: it was at or below
+/// the *current* level h0 + D at the previous sample, is above it now, and
+/// moves up. A grain at rest that finds itself above the level because h0
+/// moved down under it does not lift off (until 2026-12-24 it did, whenever
+/// its µm/s jitter pointed up: hops of 1e-10 m at 1e-6 m/s in 30-min
+/// records). An impact is any fall below the current level, h0 rising past
+/// a grain at rest included: a grain in flight always lands.
 #[derive(Debug, Clone, Default)]
 pub struct HopObserver {
     state: Vec<HopState>,
@@ -430,12 +439,15 @@ impl HopObserver {
             *st = HopState {
                 seen: true,
                 last_x: p.x,
+                last_y: p.y,
                 ..HopState::default()
             };
             return;
         }
         let dx = minimal_image(p.x - st.last_x, lx);
         st.last_x = p.x;
+        let was_below = st.last_y <= level;
+        st.last_y = p.y;
         let above = p.y > level;
         if st.flying {
             st.travelled += dx;
@@ -461,7 +473,7 @@ impl HopObserver {
                     impact_angle: angle_deg(v),
                 });
             }
-        } else if above && v.y > 0.0 {
+        } else if above && was_below && v.y > 0.0 {
             st.flying = true;
             st.travelled = 0.0;
             st.start = s.time;
@@ -509,7 +521,8 @@ impl Observer for HopObserver {
 /// What a grain did when it crossed the hop level h0 + D.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CrossingKind {
-    /// Upward crossing with an upward velocity: the start of a hop.
+    /// Upward crossing of the current level by the grain's own motion, with
+    /// an upward velocity: the start of a hop.
     LiftOff,
     /// The next downward crossing of a grain in flight: the end of its hop.
     Impact,
@@ -1087,6 +1100,37 @@ mod tests {
             (1.0_f64 / 3.0).atan().to_degrees(),
             epsilon = 1e-9
         );
+    }
+
+    #[test]
+    fn a_grain_at_rest_does_not_lift_off_when_the_bed_height_drops_under_it() {
+        // Seed 9's 30-min record (μr = 0.5) held hops of 1e-10 m at 1e-6 m/s:
+        // grains resting a hair below h0 + D, found above it when h0 moved
+        // down, "lifted off" whenever their jitter pointed up. Here grain 0
+        // rests at y = 1.099 with a jitter of +1e-6 m/s while h0 drops from
+        // 1.0 to 0.998 and back; grain 1 rises through the level by itself.
+        let mut h = HopObserver::new();
+        let r = [0.05; 2];
+        let m = [1.0; 2];
+        for k in 0..8 {
+            let p = [
+                DVec3::new(0.2, 1.099, 0.0),
+                DVec3::new(0.6, if (2..5).contains(&k) { 1.3 } else { 1.0 }, 0.0),
+            ];
+            let v = [DVec3::new(0.0, 1e-6, 0.0), DVec3::new(0.5, 1.0, 0.0)];
+            let mut sn = snap(k as f64 * 0.01, &p, &v, &r, &m);
+            sn.bed_height = if (3..6).contains(&k) { 0.998 } else { 1.0 };
+            h.observe(&sn);
+            assert!(
+                h.crossings().iter().all(|c| c.particle == 1),
+                "sample {k}: {:?}",
+                h.crossings()
+            );
+        }
+        assert_eq!(h.hops.len(), 1, "{:?}", h.hops);
+        assert_eq!(h.hops[0].particle, 1);
+        assert_relative_eq!(h.hops[0].lift_off_time, 0.02);
+        assert_relative_eq!(h.hops[0].duration, 0.03, epsilon = 1e-12);
     }
 
     #[test]
