@@ -1,21 +1,15 @@
 #!/usr/bin/env python3
-"""Does the burst rate of a record change over the record? A Laplace trend test
-of the onsets after each record's first burst, on the quiet-time clock.
+"""Does the burst rate of a record change over the record? Laplace's trend
+test of the onsets after each record's first burst, on the quiet-time clock,
+beside the drift of the bed height over each record.
 
-Each record (a run's `camera.csv`) is detected by `saltation bursts` with the
-rule of docs/validation.md (`--time-column --threshold 0 --gap 0.25
---from-rest`). After the end of the first burst, the quiet time accumulated up
-to each later onset is divided by the record's whole quiet time after its first
-burst (the censored quiet at the end included). If onsets come at a rate that
-is constant in quiet time (a Poisson process on that clock), these fractions
-are independent and uniform on [0, 1] given their number n, and
-
-    Z = (sum of the fractions - n/2) / sqrt(n/12)
-
-is close to standard normal (Laplace's test; exact for the sum's mean and
-variance, normal from n of about 5). Z < 0: the onsets come early, the rate
-falls over the record; Z > 0: it rises. Records are pooled by pooling their
-fractions.
+The test is `saltation bursts`' `onset_trend` (saltation_bursts::trend: the
+onsets after each record's first burst, as fractions of that record's quiet
+time after it, uniform under a constant rate; Z = (sum - n/2) / sqrt(n/12),
+Z < 0 when the rate falls; exact Irwin-Hall p-value up to n = 20). Each
+record (a run's `camera.csv`) is detected with the rule of docs/validation.md
+(`--time-column --threshold 0 --gap 0.25 --from-rest`), and records are
+pooled by pooling their fractions.
 
 Beside each camera.csv the run's series.csv, if there, gives the bed height h0
 (solid-fraction rule) averaged over the record's first and last tenth, in grain
@@ -27,7 +21,6 @@ over the record shows it there.
 """
 import csv
 import json
-import math
 import os
 import subprocess
 import sys
@@ -54,48 +47,37 @@ def bed_height_drift(camera):
     return sum(first) / len(first) / diameter, sum(last) / len(last) / diameter
 
 
-def fractions(binary, camera):
+def trend(binary, cameras):
+    """The pooled test and each record's, from one `saltation bursts` call."""
     out = subprocess.run(
-        [binary, "bursts", camera, "--time-column", "--threshold", "0", "--gap", "0.25",
+        [binary, "bursts", *cameras, "--time-column", "--threshold", "0", "--gap", "0.25",
          "--from-rest", "--json"],
         capture_output=True, text=True, check=True).stdout
     d = json.loads(out)
-    bursts = d["bursts"]
-    quiet_after = d["between_bursts"]["quiet_time"]
-    q, u = 0.0, []
-    for prev, nxt in zip(bursts, bursts[1:]):
-        q += nxt["start"] - prev["end"]
-        u.append(q / quiet_after)
-    return u, quiet_after
+    if len(cameras) == 1:
+        return d["onset_trend"], [d["onset_trend"]]
+    return d["onset_trend"], [r["onset_trend"] for r in d["records"]]
 
 
-def laplace(u):
-    n = len(u)
-    z = (sum(u) - n / 2) / math.sqrt(n / 12)
-    return z, math.erfc(abs(z) / math.sqrt(2))
+def describe(t):
+    if "error" in t:
+        return t["error"]
+    return (f"{t['onsets']} onsets after the first burst, {t['early']} in the first half of the "
+            f"quiet time after it; fractions {' '.join(f'{x:.2f}' for x in t['fractions'])}; "
+            f"Z = {t['z']:+.2f}, two-sided p = {t['p_value']:.2g}")
 
 
 def main():
     if len(sys.argv) < 3:
         sys.exit(__doc__)
     binary, cameras = sys.argv[1], sys.argv[2:]
-    pooled = []
-    for camera in cameras:
-        u, quiet = fractions(binary, camera)
-        if not u:
-            print(f"{camera}: no onset after the first burst ({quiet:.0f} s of quiet after it)")
-            continue
-        z, p = laplace(u)
+    pooled, per_record = trend(binary, cameras)
+    for camera, t in zip(cameras, per_record):
         drift = bed_height_drift(camera)
         h0 = "" if drift is None else f"; h0 {drift[0]:.3f} D in the first tenth, {drift[1]:.3f} D in the last"
-        print(f"{camera}: {len(u)} onsets after the first burst in {quiet:.0f} s of quiet; "
-              f"fractions {' '.join(f'{x:.2f}' for x in u)}; Z = {z:+.2f} (p = {p:.2g}){h0}")
-        pooled += u
-    if pooled:
-        z, p = laplace(pooled)
-        early = sum(1 for x in pooled if x < 0.5)
-        print(f"pooled: {len(pooled)} onsets, {early} in the first half of their record's quiet "
-              f"time; Z = {z:+.2f}, two-sided p = {p:.2g}")
+        print(f"{camera}: {describe(t)}{h0}")
+    if len(cameras) > 1:
+        print(f"pooled: {describe(pooled)}")
 
 
 if __name__ == "__main__":

@@ -266,6 +266,56 @@ impl Detection {
         };
         [first, between]
     }
+    /// The onsets after each segment's first burst, as fractions of that
+    /// segment's quiet time after its first burst: the input of
+    /// [`LaplaceTrend::of`](crate::trend::LaplaceTrend::of), which asks
+    /// whether the burst rate changes over the record (see [`crate::trend`]).
+    ///
+    /// For each segment with at least two bursts, the quiet time is counted
+    /// from the end of its first burst (bursts dropped by `min_duration` or
+    /// `min_size` count as quiet); the fraction of onset k is the quiet time
+    /// up to it over the segment's whole quiet time after its first burst,
+    /// the censored stretch after the last burst included. When the segment
+    /// ends inside its last burst (no quiet after it), the quiet clock stopped
+    /// at that burst's onset: it is left out and the others are measured
+    /// against it. Fractions come in segment and time order.
+    ///
+    /// ```
+    /// use saltation_bursts::{Activity, Config, Rational, detect_series};
+    /// let dt = Rational::integer(1);
+    /// // a burst, 2 s quiet, a burst, 6 s quiet, a burst, 2 s quiet
+    /// let x = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0];
+    /// let d = detect_series(&Config::new(dt, Activity::level(0.5)), &x).unwrap();
+    /// assert_eq!(d.onset_fractions(), vec![0.2, 0.8]);
+    /// ```
+    pub fn onset_fractions(&self) -> Vec<f64> {
+        let mut out = Vec::new();
+        let mut next = self.bursts.iter().peekable();
+        let mut quiet = Vec::new();
+        for seg in &self.segments {
+            while next.next_if(|b| b.segment < seg.segment).is_some() {}
+            let Some(first) = next.next_if(|b| b.segment == seg.segment) else {
+                continue;
+            };
+            let (mut q, mut end) = (0i64, first.end);
+            quiet.clear();
+            while let Some(b) = next.next_if(|b| b.segment == seg.segment) {
+                q = q.saturating_add(b.start.saturating_sub(end).max(0));
+                quiet.push(q);
+                end = b.end;
+            }
+            let tail = seg.end.saturating_sub(end).max(0);
+            let total = if tail > 0 {
+                q.saturating_add(tail)
+            } else {
+                quiet.pop().unwrap_or(0)
+            };
+            if total > 0 {
+                out.extend(quiet.iter().map(|&k| k as f64 / total as f64));
+            }
+        }
+        out
+    }
     fn waits(&self, f: impl Fn(&Wait) -> i64) -> Vec<f64> {
         self.bursts
             .iter()

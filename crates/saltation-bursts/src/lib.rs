@@ -16,7 +16,8 @@
 //! [`GapConvention`], optional lockout, minimum duration and size). Batch
 //! [`detect`] is that same detector run over the whole input, so batch and
 //! streaming cannot disagree. The video front end is in [`video`], ⟨S⟩(T)
-//! and shape collapse in [`crackling`].
+//! and shape collapse in [`crackling`], a test of whether the burst rate
+//! changes over a record in [`trend`].
 //!
 //! # Time
 //! Every time is an integer number of ticks of [`Config::time_base`]
@@ -56,6 +57,7 @@ pub mod crackling;
 mod detector;
 mod error;
 mod time;
+pub mod trend;
 pub mod video;
 
 pub use config::{

@@ -39,6 +39,7 @@ fn stdin_values_with_level_threshold_give_bursts_and_quiet_times_in_json() {
             "between_bursts",
             "bursts",
             "first_onset",
+            "onset_trend",
             "onsets",
             "quiet_time",
             "quiet_time_per_onset",
@@ -300,6 +301,63 @@ fn inter_onset_gap_convention_separates_one_sample_earlier() {
     ));
     assert_eq!(o["bursts"].as_array().unwrap().len(), 2);
     assert_eq!(o["waiting_times"], serde_json::json!([2.0]));
+}
+
+#[test]
+fn onset_trend_pools_the_records_fractions_and_reports_each_record() {
+    let dir = std::env::temp_dir().join(format!("saltation-trend-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // c: a burst, 1 s, a burst, 1 s, a burst, 8 s: onsets at 1 and 2 of 10 s
+    // of quiet after the first burst. d: a burst, 8 s, a burst, 2 s: 8 of 10.
+    let c = dir.join("c.csv");
+    let d = dir.join("d.csv");
+    let mut xc = vec![2.0, 0.0, 2.0, 0.0, 2.0];
+    xc.extend([0.0; 8]);
+    let mut xd = vec![2.0];
+    xd.extend([0.0; 8]);
+    xd.extend([2.0, 0.0, 0.0]);
+    std::fs::write(&c, lines(&xc)).unwrap();
+    std::fs::write(&d, lines(&xd)).unwrap();
+    let (c, d) = (c.to_str().unwrap(), d.to_str().unwrap());
+    let v = json(&run(&["--threshold", "1", "--json", c, d], ""));
+    let t = &v["onset_trend"];
+    let fractions: Vec<f64> = t["fractions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    assert_eq!(fractions.len(), 3);
+    for (got, want) in fractions.iter().zip([0.1, 0.2, 0.8]) {
+        assert!((got - want).abs() < 1e-12, "{t}");
+    }
+    assert_eq!(
+        (t["onsets"].as_u64(), t["early"].as_u64()),
+        (Some(3), Some(2))
+    );
+    // n = 3, Σu = 1.1: Z = (1.1 − 1.5) / √(1/4) = −0.8; the exact two-sided
+    // p is 2 P(S ≤ 1.1) = 2 (1.1³ − 3 · 0.1³) / 6 = 0.442667.
+    assert!((t["z"].as_f64().unwrap() + 0.8).abs() < 1e-12, "{t}");
+    assert!(
+        (t["p_value"].as_f64().unwrap() - 1.328 / 3.0).abs() < 1e-12,
+        "{t}"
+    );
+    let records = v["records"].as_array().unwrap();
+    assert_eq!(records[0]["onset_trend"]["onsets"], 2);
+    assert_eq!(records[1]["onset_trend"]["onsets"], 1);
+    // A record with no onset after its first burst has nothing to test:
+    // the key says why, and the bursts are reported all the same.
+    let lone = json(&run(&["--threshold", "1", "--json", "-"], "0\n2\n0\n"));
+    assert!(lone["onset_trend"]["error"].is_string(), "{lone}");
+    assert_eq!(lone["bursts"].as_array().unwrap().len(), 1);
+    // The human summary states the test and its reading.
+    let out = run(&["--threshold", "1", c, d], "");
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("onset trend") && text.contains("Z = -0.80") && text.contains("no trend"),
+        "{text}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

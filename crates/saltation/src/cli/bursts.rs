@@ -9,7 +9,7 @@ use std::io::{BufRead, Write};
 
 use saltation_bursts::{
     Activity, Config, Detection, GapConvention, Merge, MissingPolicy, QuietExposure, Rational,
-    Segment, detect,
+    Segment, detect, trend::LaplaceTrend,
 };
 use serde_json::json;
 
@@ -78,7 +78,8 @@ pub struct BurstsArgs {
     /// each detected on its own with the same rule, then pooled: the bursts
     /// and waiting times of all records (a wait never spans two records),
     /// the quiet time and the onsets summed, the fits over the pooled
-    /// samples. With `--json`, a `records` array gives each record's counts.
+    /// samples. With `--json`, a `records` array gives each record's counts
+    /// and its own `onset_trend`.
     #[arg(value_name = "MORE")]
     pub more: Vec<String>,
 }
@@ -96,6 +97,9 @@ struct Record {
     quiet: QuietExposure,
     /// It split: before each segment's first burst, and after it.
     split: [QuietExposure; 2],
+    /// The onsets after the first burst on the quiet-time clock (the trend
+    /// test's input).
+    fractions: Vec<f64>,
 }
 
 /// Reads and detects one record (errors name the file).
@@ -114,12 +118,14 @@ fn record(args: &BurstsArgs, file: &str) -> Result<Record, CliError> {
     .map_err(|e| CliError::Input(format!("{file}: {e}")))?;
     let quiet = detection.quiet_exposure(cfg.time_base);
     let split = detection.quiet_exposure_split(cfg.time_base);
+    let fractions = detection.onset_fractions();
     Ok(Record {
         file: file.to_owned(),
         samples: table.values.len(),
         detection,
         quiet,
         split,
+        fractions,
     })
 }
 
@@ -149,6 +155,7 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
         .collect::<Result<Vec<_>, _>>()?;
     let sizes = pooled(&records, Detection::sizes);
     let waits = pooled(&records, Detection::quiet_times);
+    let fractions: Vec<f64> = records.iter().flat_map(|r| r.fractions.clone()).collect();
     let mut quiet = QuietExposure::default();
     let mut split = [QuietExposure::default(); 2];
     for r in &records {
@@ -202,6 +209,7 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
             // record's first burst) and the wait between bursts (after it).
             "first_onset": exposure(&split[0]),
             "between_bursts": exposure(&split[1]),
+            "onset_trend": trend_json(&fractions),
         });
         if several {
             v["records"] = records
@@ -214,6 +222,7 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
                         "waiting_times": r.detection.quiet_times().len(),
                         "quiet_time": r.quiet.quiet_seconds,
                         "onsets": r.quiet.onsets,
+                        "onset_trend": trend_json(&r.fractions),
                     })
                 })
                 .collect();
@@ -228,6 +237,7 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
             waits: &waits,
             quiet,
             split,
+            fractions: &fractions,
         };
         summary(&records, &pooled, fits.as_ref(), out).map_err(io)?;
     }
@@ -416,6 +426,48 @@ struct Pooled<'a> {
     waits: &'a [f64],
     quiet: QuietExposure,
     split: [QuietExposure; 2],
+    fractions: &'a [f64],
+}
+
+/// Laplace's trend test of the onsets after each record's first burst, on
+/// the quiet-time clock: `{"onsets", "early", "z", "p_value", "fractions"}`,
+/// or `{"error": why}` when no onset follows a first burst.
+fn trend_json(fractions: &[f64]) -> serde_json::Value {
+    match LaplaceTrend::of(fractions) {
+        Ok(t) => json!({
+            "onsets": t.onsets,
+            "early": t.early,
+            "z": t.z,
+            "p_value": t.p_value,
+            "fractions": fractions,
+        }),
+        Err(why) => json!({ "error": why.to_string() }),
+    }
+}
+
+/// The trend test in words, for the human summary.
+fn trend_text(fractions: &[f64]) -> String {
+    match LaplaceTrend::of(fractions) {
+        Ok(t) => {
+            let reading = match (t.p_value < 0.05, t.z < 0.0) {
+                (false, _) => "no trend resolved",
+                (true, true) => "the rate falls over the record",
+                (true, false) => "the rate rises over the record",
+            };
+            format!(
+                "{} onsets, {} in the first half; Z = {:+.2}, two-sided p = {}: {reading}",
+                t.onsets,
+                t.early,
+                t.z,
+                if t.p_value >= 0.01 {
+                    format!("{:.2}", t.p_value)
+                } else {
+                    format!("{:.1e}", t.p_value)
+                }
+            )
+        }
+        Err(_) => "no onset after a first burst to test".to_owned(),
+    }
 }
 
 fn summary(
@@ -475,6 +527,11 @@ fn summary(
     ] {
         writeln!(out, "  {what}: {}", crate::output::exposure_text(&q, 6))?;
     }
+    writeln!(
+        out,
+        "onset trend (Laplace, quiet-time clock, after the first burst): {}",
+        trend_text(p.fractions)
+    )?;
     if let Some(f) = fits {
         writeln!(out, "size fit: {}", f["size"])?;
         writeln!(out, "waiting-time fit: {}", f["waiting"])?;

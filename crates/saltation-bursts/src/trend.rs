@@ -1,0 +1,237 @@
+//! Does the burst rate change over a record? Laplace's trend test of the
+//! burst onsets on the quiet-time clock.
+//!
+//! Burst statistics pooled over a record assume the record is stationary. A
+//! bed that settles, a wind that drifts, a sensor that ages: all make the
+//! rate of onsets change over the record, and then waiting times pooled
+//! over it mix two regimes and depend on the record length. This module
+//! tests for that.
+//!
+//! **The clock.** Bursts can only start while the record is quiet, so the
+//! test runs on the quiet time accumulated after each segment's first burst
+//! (busy time removed). If onsets come at a constant rate on that clock (a
+//! Poisson process), then given their number n the fractions
+//! `u_k` = (quiet time up to onset k) / (the segment's whole quiet time after
+//! its first burst) are independent and uniform on [0, 1]
+//! ([`Detection::onset_fractions`](crate::Detection::onset_fractions)). A
+//! segment that ends inside a burst stopped its quiet clock at that burst's
+//! onset: the onset is left out and the others are measured against it
+//! (a record truncated at an event).
+//!
+//! **The test** ([`LaplaceTrend::of`]). The sum of the fractions has mean
+//! n/2 and variance n/12, and `Z = (Σ u − n/2) / √(n/12)` is close to
+//! standard normal from n ≈ 5 (Laplace's test; Cox & Lewis 1966, §3.3).
+//! Z < 0: the onsets come early, the rate falls over the record; Z > 0: it
+//! rises. The two-sided p-value is exact (the Irwin–Hall distribution of
+//! the sum) for n ≤ 20 and normal above. Segments and records are pooled by
+//! pooling their fractions. The test is for a monotone trend; it is blind to
+//! a rate that rises and falls back within a record.
+//!
+//! ```
+//! use saltation_bursts::trend::LaplaceTrend;
+//! use saltation_bursts::{detect_series, Activity, Config, Rational};
+//! // Bursts (value 1) every 3 samples for the first 30, then one at 80:
+//! // the onsets come early in the record's quiet time.
+//! let mut x = vec![0.0; 100];
+//! for k in (0..30).step_by(3).chain([80]) {
+//!     x[k] = 1.0;
+//! }
+//! let dt = Rational::integer(1);
+//! let d = detect_series(&Config::new(dt, Activity::level(0.5)), &x).unwrap();
+//! let u = d.onset_fractions();
+//! assert_eq!(u.len(), 10); // the onsets after the first burst
+//! let t = LaplaceTrend::of(&u).unwrap();
+//! assert!(t.z < -2.0 && t.p_value < 0.05);
+//! ```
+
+use crate::BurstError;
+
+/// Laplace's trend test of a set of onset fractions (see the
+/// [module](self) documentation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LaplaceTrend {
+    /// Onsets tested (fractions).
+    pub onsets: usize,
+    /// Of them, those in the first half of their record's quiet time (u < ½).
+    pub early: usize,
+    /// Σ u.
+    pub fraction_sum: f64,
+    /// (Σ u − n/2) / √(n/12): negative when the rate falls.
+    pub z: f64,
+    /// Two-sided p-value of |Σ u − n/2| under a constant rate: exact
+    /// (Irwin–Hall) for n ≤ [`LaplaceTrend::EXACT_UP_TO`], normal above.
+    pub p_value: f64,
+}
+
+impl LaplaceTrend {
+    /// Largest n for which the p-value is the exact Irwin–Hall tail (its
+    /// alternating sum loses about 10 of 16 digits at n = 20).
+    pub const EXACT_UP_TO: usize = 20;
+
+    /// The test of `fractions`, each in [0, 1]. An empty slice or a value
+    /// outside [0, 1] (NaN included) is [`BurstError::OutOfRange`].
+    ///
+    /// ```
+    /// use saltation_bursts::trend::LaplaceTrend;
+    /// let t = LaplaceTrend::of(&[0.5]).unwrap();
+    /// assert_eq!((t.onsets, t.early, t.z), (1, 0, 0.0));
+    /// assert!((t.p_value - 1.0).abs() < 1e-12);
+    /// assert!(LaplaceTrend::of(&[]).is_err());
+    /// assert!(LaplaceTrend::of(&[1.5]).is_err());
+    /// ```
+    pub fn of(fractions: &[f64]) -> Result<LaplaceTrend, BurstError> {
+        if fractions.is_empty() {
+            return Err(BurstError::OutOfRange {
+                what: "onset fractions",
+                why: "no onset to test".to_owned(),
+            });
+        }
+        if let Some(u) = fractions.iter().find(|u| !(0.0..=1.0).contains(*u)) {
+            return Err(BurstError::OutOfRange {
+                what: "onset fractions",
+                why: format!("{u} is not in [0, 1]"),
+            });
+        }
+        let n = fractions.len();
+        let sum: f64 = fractions.iter().sum();
+        let half = n as f64 / 2.0;
+        let z = (sum - half) / (n as f64 / 12.0).sqrt();
+        let p_value = if n <= Self::EXACT_UP_TO {
+            // P(|S − n/2| ≥ |s − n/2|) = 2 P(S ≤ n/2 − |s − n/2|), by symmetry.
+            (2.0 * irwin_hall_cdf(n, half - (sum - half).abs())).min(1.0)
+        } else {
+            erfc(z.abs() / std::f64::consts::SQRT_2)
+        };
+        Ok(LaplaceTrend {
+            onsets: n,
+            early: fractions.iter().filter(|&&u| u < 0.5).count(),
+            fraction_sum: sum,
+            z,
+            p_value,
+        })
+    }
+}
+
+/// P(U_1 + … + U_n ≤ x) for n independent uniforms on [0, 1]:
+/// (1/n!) Σ_{k ≤ x} (−1)^k C(n, k) (x − k)^n.
+fn irwin_hall_cdf(n: usize, x: f64) -> f64 {
+    if x <= 0.0 {
+        return 0.0;
+    }
+    if x >= n as f64 {
+        return 1.0;
+    }
+    let mut total = 0.0;
+    let mut binom = 1.0; // C(n, k)
+    let mut k = 0usize;
+    while (k as f64) < x && k <= n {
+        let term = binom * (x - k as f64).powi(n as i32);
+        total += if k.is_multiple_of(2) { term } else { -term };
+        binom = binom * (n - k) as f64 / (k + 1) as f64;
+        k += 1;
+    }
+    let factorial: f64 = (1..=n).map(|i| i as f64).product();
+    (total / factorial).clamp(0.0, 1.0)
+}
+
+/// The complementary error function (Numerical Recipes' Chebyshev fit,
+/// fractional error below 1.2e-7: ample for a p-value).
+fn erfc(x: f64) -> f64 {
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let poly = -z * z - 1.265_512_23
+        + t * (1.000_023_68
+            + t * (0.374_091_96
+                + t * (0.096_784_18
+                    + t * (-0.186_288_06
+                        + t * (0.278_868_07
+                            + t * (-1.135_203_98
+                                + t * (1.488_515_87 + t * (-0.822_152_23 + t * 0.170_872_77))))))));
+    let r = t * poly.exp();
+    if x >= 0.0 { r } else { 2.0 - r }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn irwin_hall_cdf_matches_its_closed_forms() {
+        // n = 1: x; n = 2: x²/2 below 1; n = 3 at its centre: 1/2.
+        assert_relative_eq!(irwin_hall_cdf(1, 0.3), 0.3, epsilon = 1e-15);
+        assert_relative_eq!(irwin_hall_cdf(2, 0.6), 0.18, epsilon = 1e-15);
+        assert_relative_eq!(irwin_hall_cdf(2, 1.5), 1.0 - 0.125, epsilon = 1e-15);
+        assert_relative_eq!(irwin_hall_cdf(3, 1.5), 0.5, epsilon = 1e-14);
+        // n = 20 at its centre, where the alternating sum cancels most.
+        assert_relative_eq!(irwin_hall_cdf(20, 10.0), 0.5, epsilon = 1e-8);
+    }
+
+    #[test]
+    fn the_exact_and_normal_p_values_match_references_computed_apart() {
+        // References: the Irwin–Hall tail in exact rational arithmetic
+        // (Python fractions) and math.erfc, at n = 20, Σu = 10 − z √(20/12).
+        // The normal tail is 0.6–6 % off the exact one there: why n ≤ 20 is
+        // exact.
+        for (z, exact, normal) in [
+            (0.5, 0.619_512_540_881_694_4, 0.617_075_077_451_973_8),
+            (2.0, 0.044_942_792_405_299_07, 0.045_500_263_896_358_44),
+            (2.5, 0.011_681_591_071_993_36, 0.012_419_330_651_552_278),
+        ] {
+            let s = 10.0 - z * (20.0_f64 / 12.0).sqrt();
+            assert_relative_eq!(2.0 * irwin_hall_cdf(20, s), exact, max_relative = 1e-8);
+            assert_relative_eq!(
+                erfc(z / std::f64::consts::SQRT_2),
+                normal,
+                max_relative = 2e-7
+            );
+        }
+    }
+
+    #[test]
+    fn uniform_fractions_give_p_values_that_are_uniform() {
+        // Under the null the test rejects at 5 % about 5 % of the time, on
+        // both the exact (n = 8) and the normal (n = 40) branch.
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        for n in [8usize, 40] {
+            let trials = 4000;
+            let rejected = (0..trials)
+                .filter(|_| {
+                    let u: Vec<f64> = (0..n).map(|_| rng.random::<f64>()).collect();
+                    LaplaceTrend::of(&u).unwrap().p_value < 0.05
+                })
+                .count();
+            let rate = rejected as f64 / trials as f64;
+            // binomial standard error at 5 %: 0.34 %; allow 4 of them
+            assert!((rate - 0.05).abs() < 0.014, "n = {n}: rate {rate}");
+        }
+    }
+
+    #[test]
+    fn a_falling_rate_is_detected_and_its_sign_is_negative() {
+        // Onsets thinned as exp(-3 u): far more early than late.
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+        let mut u = Vec::new();
+        while u.len() < 30 {
+            let x: f64 = rng.random();
+            if rng.random::<f64>() < (-3.0 * x).exp() {
+                u.push(x);
+            }
+        }
+        let t = LaplaceTrend::of(&u).unwrap();
+        assert!(t.z < -3.0, "{t:?}");
+        assert!(t.p_value < 0.01, "{t:?}");
+        assert!(t.early > 20, "{t:?}");
+        let rising: Vec<f64> = u.iter().map(|x| 1.0 - x).collect();
+        assert_relative_eq!(LaplaceTrend::of(&rising).unwrap().z, -t.z, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn a_nan_fraction_is_an_error_not_a_p_value() {
+        assert!(matches!(
+            LaplaceTrend::of(&[0.2, f64::NAN]),
+            Err(BurstError::OutOfRange { .. })
+        ));
+    }
+}
