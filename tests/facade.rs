@@ -107,6 +107,9 @@ fn simulate_json_has_the_contract_keys() {
         })
         .sum();
     assert_eq!(Some(onsets), v["burst_onsets"].as_u64());
+    // The trend test: a 2 ms record has no onset after a first burst, and
+    // the key says so (as `saltation bursts` does).
+    assert!(v["onset_trend"]["error"].is_string(), "{text}");
 }
 
 #[test]

@@ -450,6 +450,49 @@ pub fn exposure_json(q: &QuietExposure) -> serde_json::Value {
     })
 }
 
+/// Laplace's trend test (`saltation_bursts::trend`) of the onsets after each
+/// record's first burst, on the quiet-time clock, as the `onset_trend` key of
+/// `saltation bursts` and `saltation simulate` writes it: `{"onsets",
+/// "early", "z", "p_value", "fractions"}`, or `{"error": why}` when no onset
+/// follows a first burst.
+pub fn trend_json(fractions: &[f64]) -> serde_json::Value {
+    match saltation_bursts::trend::LaplaceTrend::of(fractions) {
+        Ok(t) => serde_json::json!({
+            "onsets": t.onsets,
+            "early": t.early,
+            "z": t.z,
+            "p_value": t.p_value,
+            "fractions": fractions,
+        }),
+        Err(why) => serde_json::json!({ "error": why.to_string() }),
+    }
+}
+
+/// The trend test in words, for the human summary.
+pub(crate) fn trend_text(fractions: &[f64]) -> String {
+    match saltation_bursts::trend::LaplaceTrend::of(fractions) {
+        Ok(t) => {
+            let reading = match (t.p_value < 0.05, t.z < 0.0) {
+                (false, _) => "no trend resolved",
+                (true, true) => "the rate falls over the record",
+                (true, false) => "the rate rises over the record",
+            };
+            format!(
+                "{} onsets, {} in the first half; Z = {:+.2}, two-sided p = {}: {reading}",
+                t.onsets,
+                t.early,
+                t.z,
+                if t.p_value >= 0.01 {
+                    format!("{:.2}", t.p_value)
+                } else {
+                    format!("{:.1e}", t.p_value)
+                }
+            )
+        }
+        Err(_) => "no onset after a first burst to test".to_owned(),
+    }
+}
+
 /// A quiet-time exposure for people, with `decimals` digits: "Q s over N
 /// onsets (W s per onset)", or "Q s, no onset". The human summaries of
 /// `saltation simulate` and `saltation bursts` print it.

@@ -132,6 +132,11 @@ pub struct BurstStats {
     /// than the wait for a first onset).
     #[serde(serialize_with = "output::serialize_exposure")]
     pub between_bursts: QuietExposure,
+    /// The onsets after the record's first burst as fractions of the quiet
+    /// time after it (`saltation_bursts::Detection::onset_fractions`): the
+    /// input of the trend test `saltation_bursts::trend::LaplaceTrend`, which
+    /// asks whether the burst rate changes over the record.
+    pub onset_fractions: Vec<f64>,
 }
 
 impl BurstStats {
@@ -176,6 +181,7 @@ pub fn detect_bursts(
         onsets: quiet.onsets,
         first_onset,
         between_bursts,
+        onset_fractions: d.onset_fractions(),
     })
 }
 
@@ -205,6 +211,9 @@ pub struct RunSummary {
     /// ...and after it (the wait between bursts); see [`BurstStats::first_onset`].
     #[serde(serialize_with = "output::serialize_exposure")]
     pub between_bursts: QuietExposure,
+    /// The onsets after the first burst on the quiet-time clock, for the
+    /// trend test; see [`BurstStats::onset_fractions`].
+    pub onset_fractions: Vec<f64>,
     /// Wall time of the stepping loop (s).
     pub wall_s: f64,
     /// Σ over steps of the number of awake particles integrated.
@@ -366,6 +375,7 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
         burst_onsets: bursts.onsets,
         first_onset: bursts.first_onset,
         between_bursts: bursts.between_bursts,
+        onset_fractions: bursts.onset_fractions.clone(),
         wall_s,
         particle_steps: sim.particle_steps(),
         threads: rayon::current_num_threads(),
@@ -611,6 +621,9 @@ mod tests {
             b.quiet_time,
             max_relative = 1e-12
         );
+        // The second onset came 6 frames into the 8 of quiet after the first.
+        assert_eq!(b.onset_fractions.len(), 1);
+        approx::assert_relative_eq!(b.onset_fractions[0], 0.75, max_relative = 1e-12);
         // Without a burst the whole record waits for a first onset.
         let b = detect_bursts(&[0.0; 5], 0.01, 0.0, 0.02, true).unwrap();
         approx::assert_relative_eq!(b.first_onset.quiet_seconds, 0.05, max_relative = 1e-12);

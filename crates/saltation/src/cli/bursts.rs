@@ -9,7 +9,7 @@ use std::io::{BufRead, Write};
 
 use saltation_bursts::{
     Activity, Config, Detection, GapConvention, Merge, MissingPolicy, QuietExposure, Rational,
-    Segment, detect, trend::LaplaceTrend,
+    Segment, detect,
 };
 use serde_json::json;
 
@@ -209,7 +209,7 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
             // record's first burst) and the wait between bursts (after it).
             "first_onset": exposure(&split[0]),
             "between_bursts": exposure(&split[1]),
-            "onset_trend": trend_json(&fractions),
+            "onset_trend": crate::output::trend_json(&fractions),
         });
         if several {
             v["records"] = records
@@ -222,7 +222,7 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
                         "waiting_times": r.detection.quiet_times().len(),
                         "quiet_time": r.quiet.quiet_seconds,
                         "onsets": r.quiet.onsets,
-                        "onset_trend": trend_json(&r.fractions),
+                        "onset_trend": crate::output::trend_json(&r.fractions),
                     })
                 })
                 .collect();
@@ -429,47 +429,6 @@ struct Pooled<'a> {
     fractions: &'a [f64],
 }
 
-/// Laplace's trend test of the onsets after each record's first burst, on
-/// the quiet-time clock: `{"onsets", "early", "z", "p_value", "fractions"}`,
-/// or `{"error": why}` when no onset follows a first burst.
-fn trend_json(fractions: &[f64]) -> serde_json::Value {
-    match LaplaceTrend::of(fractions) {
-        Ok(t) => json!({
-            "onsets": t.onsets,
-            "early": t.early,
-            "z": t.z,
-            "p_value": t.p_value,
-            "fractions": fractions,
-        }),
-        Err(why) => json!({ "error": why.to_string() }),
-    }
-}
-
-/// The trend test in words, for the human summary.
-fn trend_text(fractions: &[f64]) -> String {
-    match LaplaceTrend::of(fractions) {
-        Ok(t) => {
-            let reading = match (t.p_value < 0.05, t.z < 0.0) {
-                (false, _) => "no trend resolved",
-                (true, true) => "the rate falls over the record",
-                (true, false) => "the rate rises over the record",
-            };
-            format!(
-                "{} onsets, {} in the first half; Z = {:+.2}, two-sided p = {}: {reading}",
-                t.onsets,
-                t.early,
-                t.z,
-                if t.p_value >= 0.01 {
-                    format!("{:.2}", t.p_value)
-                } else {
-                    format!("{:.1e}", t.p_value)
-                }
-            )
-        }
-        Err(_) => "no onset after a first burst to test".to_owned(),
-    }
-}
-
 fn summary(
     records: &[Record],
     p: &Pooled<'_>,
@@ -530,7 +489,7 @@ fn summary(
     writeln!(
         out,
         "onset trend (Laplace, quiet-time clock, after the first burst): {}",
-        trend_text(p.fractions)
+        crate::output::trend_text(p.fractions)
     )?;
     if let Some(f) = fits {
         writeln!(out, "size fit: {}", f["size"])?;

@@ -191,6 +191,7 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
         "burst_onsets": s.burst_onsets,
         "first_onset": crate::output::exposure_json(&s.first_onset),
         "between_bursts": crate::output::exposure_json(&s.between_bursts),
+        "onset_trend": crate::output::trend_json(&s.onset_fractions),
         "wall_s": s.wall_s,
         "particle_steps": s.particle_steps,
         "threads": s.threads,
@@ -301,6 +302,12 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
             "  split          before the first burst {}; after it {}",
             crate::output::exposure_text(&s.first_onset, 3),
             crate::output::exposure_text(&s.between_bursts, 3)
+        )
+        .map_err(io)?;
+        writeln!(
+            out,
+            "onset trend      {}",
+            crate::output::trend_text(&s.onset_fractions)
         )
         .map_err(io)?;
         writeln!(
