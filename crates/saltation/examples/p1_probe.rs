@@ -2,7 +2,7 @@
 //! P1 in the paper box (docs/validation.md, `### P1 in the paper box`).
 //!
 //! `cargo run --release -p saltation --example p1_probe -- [--seed N] [--cache DIR]
-//!  [--duration S] [--config JSON] [--top K]`
+//!  [--duration S] [--config JSON] [--top K] [--vtk FILE ...]`
 //!
 //! `--config` patches the paper scene with JSON fields of `SceneConfig`, e.g.
 //! `'{"dissipation": 0.0, "shields_ratio": 0.95}'`.
@@ -23,6 +23,12 @@
 //! and prints the K grains with the largest f_w / f*. Then it runs and reports
 //! the first grains that move by more than 0.5 D and the first that rise above
 //! h0 + 2 D, with their t = 0 classification, and the time each happened.
+//!
+//! With `--vtk FILE ...` (snapshots a run wrote with `--snapshot-interval`)
+//! it classifies each snapshot's grains the same way instead (h0 from the
+//! snapshot's positions by the run's rule, the same mean wind) and prints
+//! one summary line per file: how the exposed surface of a bed changes over
+//! a record.
 #![allow(clippy::print_stdout)]
 
 use glam::DVec3;
@@ -222,6 +228,76 @@ struct Args {
     /// How many grains to list.
     #[arg(long, default_value_t = 12)]
     top: usize,
+    /// Classify these VTK snapshots (of a run of the same scene) instead.
+    #[arg(long, num_args = 1..)]
+    vtk: Vec<std::path::PathBuf>,
+}
+
+/// Positions and radii of a snapshot written by `saltation`'s `write_vtk`
+/// (legacy ASCII poly data: POINTS, then the `radius` scalars).
+fn read_vtk(path: &std::path::Path) -> Result<(Vec<DVec3>, Vec<f64>), Box<dyn std::error::Error>> {
+    let text = std::fs::read_to_string(path)?;
+    let mut lines = text.lines();
+    let bad = |what: &str| format!("{}: {what}", path.display());
+    let n: usize = lines
+        .by_ref()
+        .find_map(|l| l.strip_prefix("POINTS "))
+        .and_then(|l| l.split_whitespace().next())
+        .ok_or_else(|| bad("no POINTS line"))?
+        .parse()?;
+    let mut position = Vec::with_capacity(n);
+    for _ in 0..n {
+        let l = lines.next().ok_or_else(|| bad("too few points"))?;
+        let v: Vec<f64> = l
+            .split_whitespace()
+            .map(str::parse)
+            .collect::<Result<_, _>>()?;
+        if v.len() != 3 {
+            return Err(bad("a point without three coordinates").into());
+        }
+        position.push(DVec3::new(v[0], v[1], v[2]));
+    }
+    lines
+        .by_ref()
+        .find(|l| l.starts_with("SCALARS radius"))
+        .ok_or_else(|| bad("no radius scalars"))?;
+    lines.next(); // LOOKUP_TABLE
+    let radius = (0..n)
+        .map(|_| -> Result<f64, Box<dyn std::error::Error>> {
+            Ok(lines
+                .next()
+                .ok_or_else(|| bad("too few radii"))?
+                .trim()
+                .parse()?)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((position, radius))
+}
+
+/// The one-line summary of a classification (the probe's first line).
+fn exposure_summary(exposure: &[Exposure], scene: &SceneConfig) -> String {
+    let above_h0 = exposure.iter().filter(|e| e.height_d > 0.0).count();
+    // The wind acts only on centres above h0 (D6), and is zero up to h0 + y0.
+    let above_y0 = exposure
+        .iter()
+        .filter(|e| e.height_d > scene.roughness_d)
+        .count();
+    let no_pivot = exposure.iter().filter(|e| e.pivot.is_none()).count();
+    let movable = exposure.iter().filter(|e| e.mobility() > 1.0).count();
+    let movable_half = exposure.iter().filter(|e| e.mobility() > 0.5).count();
+    let mut heights: Vec<f64> = exposure
+        .iter()
+        .filter(|e| e.height_d > 0.0)
+        .map(|e| e.height_d)
+        .collect();
+    heights.sort_by(f64::total_cmp);
+    let median = heights
+        .get(heights.len() / 2)
+        .map_or("-".to_owned(), |h| format!("{h:.3} D"));
+    format!(
+        "{} grains within 1 D below h0 or above, {above_h0} above h0 ({above_y0} above h0 + y0, where the wind is not zero; median height of those above h0 {median}), {no_pivot} with no frictionless pocket, {movable} with f_w > f* ({movable_half} with f_w > f*/2)",
+        exposure.len()
+    )
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -231,11 +307,33 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         config,
         cache,
         top,
+        vtk,
     } = clap::Parser::parse();
     let cache = cache.unwrap_or_else(|| std::env::temp_dir().join("saltation-beds"));
     let mut scene = SceneConfig::paper();
     if let Some(c) = config {
         scene = scene.patched(&c)?;
+    }
+    if !vtk.is_empty() {
+        for path in &vtk {
+            let (position, radius) = read_vtk(path)?;
+            let bed = saltation::bed::Bed {
+                position,
+                radius,
+                status: None,
+                settled: true,
+                settling_time: 0.0,
+                state: None,
+            };
+            let sim = Simulation::new(scene.clone(), &bed, seed)?;
+            println!(
+                "{}: h0 = {:.3} D, {}",
+                path.display(),
+                sim.bed_height() / scene.diameter,
+                exposure_summary(&classify(&sim, &scene), &scene)
+            );
+        }
+        return Ok(());
     }
     let bed = match scene.bed_conditioning {
         Some(c) => {
@@ -265,19 +363,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let exposure = classify(&sim, &scene);
     let mut by_mobility = exposure.clone();
     by_mobility.sort_by(|a, b| b.mobility().total_cmp(&a.mobility()));
-    let above_h0 = exposure.iter().filter(|e| e.height_d > 0.0).count();
-    // The wind acts only on centres above h0 (D6), and is zero up to h0 + y0.
-    let above_y0 = exposure
-        .iter()
-        .filter(|e| e.height_d > scene.roughness_d)
-        .count();
-    let no_pivot = exposure.iter().filter(|e| e.pivot.is_none()).count();
-    let movable = exposure.iter().filter(|e| e.mobility() > 1.0).count();
-    let movable_half = exposure.iter().filter(|e| e.mobility() > 0.5).count();
     println!(
-        "seed {seed}: h0 = {:.3} D, {} grains within 1 D below h0 or above, {above_h0} above h0 ({above_y0} above h0 + y0, where the wind is not zero), {no_pivot} with no frictionless pocket, {movable} with f_w > f* ({movable_half} with f_w > f*/2)",
+        "seed {seed}: h0 = {:.3} D, {}",
         h0 / d,
-        exposure.len()
+        exposure_summary(&exposure, &scene)
     );
     println!("most mobile by f_w/f* (mean wind at t = 0):");
     for e in by_mobility.iter().take(top) {
