@@ -2,26 +2,30 @@
 //! measured on, at the edges of a record and across segments.
 
 use saltation_bursts::trend::LaplaceTrend;
-use saltation_bursts::{Activity, Config, Merge, MissingPolicy, Rational, detect_series};
+use saltation_bursts::{
+    Activity, Config, Detection, Merge, MissingPolicy, Rational, detect_series,
+};
 
 fn cfg() -> Config {
     Config::new(Rational::integer(1), Activity::level(0.5))
 }
 
-fn close(a: &[f64], b: &[f64]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12)
+/// Detects `x` with `c` and checks its onset fractions against `want`.
+fn assert_fractions(c: &Config, x: &[f64], want: &[f64]) -> Detection {
+    let d = detect_series(c, x).unwrap();
+    let got = d.onset_fractions();
+    assert!(
+        got.len() == want.len() && got.iter().zip(want).all(|(a, b)| (a - b).abs() < 1e-12),
+        "{got:?}, want {want:?}"
+    );
+    d
 }
 
 #[test]
 fn the_quiet_before_the_first_burst_is_not_on_the_clock() {
     // 5 s quiet, a burst, 1 s, a burst, 3 s quiet: one onset at 1 of 4 s.
     let x = [0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0];
-    let d = detect_series(&cfg(), &x).unwrap();
-    assert!(
-        close(&d.onset_fractions(), &[0.25]),
-        "{:?}",
-        d.onset_fractions()
-    );
+    assert_fractions(&cfg(), &x, &[0.25]);
 }
 
 #[test]
@@ -31,12 +35,7 @@ fn busy_time_is_taken_off_the_clock() {
     let x = [
         1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0,
     ];
-    let d = detect_series(&cfg(), &x).unwrap();
-    assert!(
-        close(&d.onset_fractions(), &[0.25, 0.5]),
-        "{:?}",
-        d.onset_fractions()
-    );
+    assert_fractions(&cfg(), &x, &[0.25, 0.5]);
 }
 
 #[test]
@@ -44,12 +43,7 @@ fn a_record_that_ends_inside_a_burst_stops_its_clock_at_that_onset() {
     // burst, 1 s, burst, 3 s, a burst still active at the end: the clock
     // stopped at 4 s; the last onset is left out, the other is at 1/4.
     let x = [1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 1.0];
-    let d = detect_series(&cfg(), &x).unwrap();
-    assert!(
-        close(&d.onset_fractions(), &[0.25]),
-        "{:?}",
-        d.onset_fractions()
-    );
+    assert_fractions(&cfg(), &x, &[0.25]);
 }
 
 #[test]
@@ -58,13 +52,8 @@ fn merged_gaps_are_busy_time_not_quiet_time() {
     c.merge = Merge::quiet_longer_than(Rational::integer(1));
     // burst, 2 s, [active, 1 s gap (merged), active], 2 s: one onset at 2/4
     let x = [1.0, 0.0, 0.0, 1.0, 0.0, 1.0, 0.0, 0.0];
-    let d = detect_series(&c, &x).unwrap();
+    let d = assert_fractions(&c, &x, &[0.5]);
     assert_eq!(d.bursts.len(), 2);
-    assert!(
-        close(&d.onset_fractions(), &[0.5]),
-        "{:?}",
-        d.onset_fractions()
-    );
 }
 
 #[test]
@@ -74,31 +63,12 @@ fn each_segment_has_its_own_clock_and_a_lone_burst_adds_nothing() {
     // segment 0: burst, 1 s, burst, 1 s -> 0.5; segment 1: one burst only,
     // nothing; segment 2: burst, 3 s, burst, 1 s, a burst active at the end:
     // the clock stops at 4 s, the onset at 3 s gives 0.75.
+    let nan = f64::NAN;
     let x = [
-        1.0,
-        0.0,
-        1.0,
-        0.0,
-        f64::NAN,
-        0.0,
-        1.0,
-        0.0,
-        f64::NAN,
-        1.0,
-        0.0,
-        0.0,
-        0.0,
-        1.0,
-        0.0,
-        1.0,
+        1.0, 0.0, 1.0, 0.0, nan, 0.0, 1.0, 0.0, nan, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 1.0,
     ];
-    let d = detect_series(&c, &x).unwrap();
+    let d = assert_fractions(&c, &x, &[0.5, 0.75]);
     assert_eq!(d.segments.len(), 3);
-    assert!(
-        close(&d.onset_fractions(), &[0.5, 0.75]),
-        "{:?}",
-        d.onset_fractions()
-    );
 }
 
 #[test]

@@ -23,6 +23,18 @@ fn lines(xs: &[f64]) -> String {
     xs.iter().map(|x| format!("{x}\n")).collect()
 }
 
+/// Writes two records as one-value-per-line files in a fresh folder named
+/// after `tag`: (the folder, the first file, the second file).
+fn two_records(tag: &str, a: &[f64], b: &[f64]) -> (std::path::PathBuf, String, String) {
+    let dir = std::env::temp_dir().join(format!("saltation-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (pa, pb) = (dir.join("a.csv"), dir.join("b.csv"));
+    std::fs::write(&pa, lines(a)).unwrap();
+    std::fs::write(&pb, lines(b)).unwrap();
+    let name = |p: std::path::PathBuf| p.to_str().unwrap().to_owned();
+    (dir, name(pa), name(pb))
+}
+
 #[test]
 fn stdin_values_with_level_threshold_give_bursts_and_quiet_times_in_json() {
     let x = [0.0, 2.0, 3.0, 0.0, 0.0, 5.0, 0.0];
@@ -305,20 +317,15 @@ fn inter_onset_gap_convention_separates_one_sample_earlier() {
 
 #[test]
 fn onset_trend_pools_the_records_fractions_and_reports_each_record() {
-    let dir = std::env::temp_dir().join(format!("saltation-trend-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
     // c: a burst, 1 s, a burst, 1 s, a burst, 8 s: onsets at 1 and 2 of 10 s
     // of quiet after the first burst. d: a burst, 8 s, a burst, 2 s: 8 of 10.
-    let c = dir.join("c.csv");
-    let d = dir.join("d.csv");
     let mut xc = vec![2.0, 0.0, 2.0, 0.0, 2.0];
     xc.extend([0.0; 8]);
     let mut xd = vec![2.0];
     xd.extend([0.0; 8]);
     xd.extend([2.0, 0.0, 0.0]);
-    std::fs::write(&c, lines(&xc)).unwrap();
-    std::fs::write(&d, lines(&xd)).unwrap();
-    let (c, d) = (c.to_str().unwrap(), d.to_str().unwrap());
+    let (dir, c, d) = two_records("trend", &xc, &xd);
+    let (c, d) = (c.as_str(), d.as_str());
     let v = json(&run(&["--threshold", "1", "--json", c, d], ""));
     let t = &v["onset_trend"];
     let fractions: Vec<f64> = t["fractions"]
@@ -362,15 +369,10 @@ fn onset_trend_pools_the_records_fractions_and_reports_each_record() {
 
 #[test]
 fn several_files_are_pooled_records_with_no_wait_across_them() {
-    let dir = std::env::temp_dir().join(format!("saltation-pool-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
     // Record a: quiet 1 s, a burst of 1 s, quiet 2 s, a burst of 1 s (open).
     // Record b: a burst of 1 s, quiet 3 s.
-    let a = dir.join("a.csv");
-    let b = dir.join("b.csv");
-    std::fs::write(&a, lines(&[0.0, 5.0, 0.0, 0.0, 7.0])).unwrap();
-    std::fs::write(&b, lines(&[3.0, 0.0, 0.0, 0.0])).unwrap();
-    let (a, b) = (a.to_str().unwrap(), b.to_str().unwrap());
+    let (dir, a, b) = two_records("pool", &[0.0, 5.0, 0.0, 0.0, 7.0], &[3.0, 0.0, 0.0, 0.0]);
+    let (a, b) = (a.as_str(), b.as_str());
     fn args<'a>(files: &[&'a str]) -> Vec<&'a str> {
         let mut v = vec!["--threshold", "1", "--from-rest", "--json"];
         v.extend(files);
