@@ -278,7 +278,10 @@ impl Detection {
     /// the censored stretch after the last burst included. When the segment
     /// ends inside its last burst (no quiet after it), the quiet clock stopped
     /// at that burst's onset: it is left out and the others are measured
-    /// against it. Fractions come in segment and time order.
+    /// against it. Fractions come in segment and time order. Under
+    /// [`CensoredPolicy::Drop`] the dropped bursts' time would count as quiet
+    /// (and a dropped first burst would move the clock's start): use the
+    /// default `Flag` policy for this test.
     ///
     /// ```
     /// use saltation_bursts::{Activity, Config, Rational, detect_series};
