@@ -27,6 +27,18 @@
 //! pooling their fractions. The test is for a monotone trend; it is blind to
 //! a rate that rises and falls back within a record.
 //!
+//! **Its null is a Poisson process.** Onsets that cluster (bursts of
+//! bursts, heavy-tailed waits, the usual case near a threshold) leave long
+//! silences at any point of a record, and a record that happens to end in
+//! one gives a large negative Z without any trend: the sum of the fractions
+//! then spreads more than n/12 and the p-value is too small. A rejection
+//! means "not a constant-rate Poisson process", a trend being one way. A
+//! longer record, or the same test on separate parts of one, tells them
+//! apart (in docs/validation.md a 30-min record's Z = −2.9 became +0.06
+//! over 52 min); the Lewis–Robinson form (Z divided by the coefficient of
+//! variation of the waits), robust to renewal clustering, is not
+//! implemented here.
+//!
 //! ```
 //! use saltation_bursts::trend::LaplaceTrend;
 //! use saltation_bursts::{detect_series, Activity, Config, Rational};

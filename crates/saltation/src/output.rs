@@ -474,8 +474,12 @@ pub(crate) fn trend_text(fractions: &[f64]) -> String {
         Ok(t) => {
             let reading = match (t.p_value < 0.05, t.z < 0.0) {
                 (false, _) => "no trend resolved",
-                (true, true) => "the rate falls over the record",
-                (true, false) => "the rate rises over the record",
+                (true, true) => {
+                    "onsets come early: a rate that falls, or onsets that cluster (the null is Poisson)"
+                }
+                (true, false) => {
+                    "onsets come late: a rate that rises, or onsets that cluster (the null is Poisson)"
+                }
             };
             format!(
                 "{} onsets, {} in the first half; Z = {:+.2}, two-sided p = {}: {reading}",
