@@ -372,13 +372,15 @@ struct HopState {
 /// unwrapped with the minimal image between samples, so the sampling interval
 /// must keep |vx| Δt below Lx/2 (10 DEM steps is ample).
 ///
-/// A lift-off is a crossing by the grain's own motion: it was at or below
-/// the *current* level h0 + D at the previous sample, is above it now, and
-/// moves up. A grain at rest that finds itself above the level because h0
-/// moved down under it does not lift off (until 2026-12-24 it did, whenever
-/// its µm/s jitter pointed up: hops of 1e-10 m at 1e-6 m/s in 30-min
-/// records). An impact is any fall below the current level, h0 rising past
-/// a grain at rest included: a grain in flight always lands.
+/// A lift-off is a grain above the level h0 + D that moves up, and either
+/// crossed the *current* level by its own motion (it was at or below it at
+/// the previous sample) or moves at [`HopObserver::REST_SPEED`] or faster (a
+/// grain resting or rolling on top of the surface above the level, launched).
+/// A grain at rest that finds itself above the level because h0 moved down
+/// under it does not lift off (until 2026-12-24 it did, whenever its µm/s
+/// jitter pointed up: hops of 1e-10 m at 1e-6 m/s in 30-min records). An
+/// impact is any fall below the current level, h0 rising past a grain at
+/// rest included: a grain in flight always lands.
 #[derive(Debug, Clone, Default)]
 pub struct HopObserver {
     state: Vec<HopState>,
@@ -391,6 +393,13 @@ pub struct HopObserver {
 }
 
 impl HopObserver {
+    /// Speed (m/s) below which a grain above the hop level that did not
+    /// cross it is at rest, not lifting off: the wake speed of the scene's
+    /// sleeping, 1 mm/s. The pseudo-lift-offs it rejects moved at 1e-7 to
+    /// 2e-5 m/s; the launches from above the level it keeps, at 1 mm/s to
+    /// 0.15 m/s (docs/validation.md, P11).
+    pub const REST_SPEED: f64 = 1e-3;
+
     /// An observer with no hops yet.
     pub fn new() -> Self {
         Self::default()
@@ -473,7 +482,7 @@ impl HopObserver {
                     impact_angle: angle_deg(v),
                 });
             }
-        } else if above && was_below && v.y > 0.0 {
+        } else if above && v.y > 0.0 && (was_below || v.length() >= Self::REST_SPEED) {
             st.flying = true;
             st.travelled = 0.0;
             st.start = s.time;
@@ -1131,6 +1140,29 @@ mod tests {
         assert_eq!(h.hops[0].particle, 1);
         assert_relative_eq!(h.hops[0].lift_off_time, 0.02);
         assert_relative_eq!(h.hops[0].duration, 0.03, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn a_grain_on_top_of_the_surface_above_the_level_lifts_off_when_launched() {
+        // Seen first at rest above the level (y = 1.15 > h0 + D = 1.1): its
+        // jitter is no lift-off, a launch at 0.1 m/s (≥ REST_SPEED) is, and
+        // the hop ends when it falls below the level.
+        let mut h = HopObserver::new();
+        let (r, m) = ([0.05], [1.0]);
+        for k in 0..8 {
+            let (y, vy) = match k {
+                0..3 => (1.15, 1e-6),
+                3 => (1.16, 0.1),
+                4 => (1.3, 0.05),
+                _ => (1.05, -0.2),
+            };
+            let p = [DVec3::new(0.5, y, 0.5)];
+            let v = [DVec3::new(0.0, vy, 0.0)];
+            h.observe(&snap(k as f64 * 0.01, &p, &v, &r, &m));
+        }
+        assert_eq!(h.hops.len(), 1, "{:?}", h.hops);
+        assert_relative_eq!(h.hops[0].lift_off_time, 0.03);
+        assert_relative_eq!(h.hops[0].lift_off_speed, 0.1);
     }
 
     #[test]
