@@ -374,15 +374,17 @@ struct HopState {
 ///
 /// A lift-off is a grain above the level h0 + D that moves up, and either
 /// crossed the *current* level by its own motion (it was at or below it at
-/// the previous sample) or moves at [`HopObserver::REST_SPEED`] or faster (a
-/// grain resting or rolling on top of the surface above the level, launched).
+/// the previous sample) or moves at its rest speed or faster (a grain
+/// resting or rolling on top of the surface above the level, launched;
+/// [`HopObserver::DEFAULT_REST_SPEED`], the scene's `wake_speed` in a run).
 /// A grain at rest that finds itself above the level because h0 moved down
 /// under it does not lift off (until 2026-12-24 it did, whenever its µm/s
 /// jitter pointed up: hops of 1e-10 m at 1e-6 m/s in 30-min records). An
 /// impact is any fall below the current level, h0 rising past a grain at
 /// rest included: a grain in flight always lands.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct HopObserver {
+    rest_speed: f64,
     state: Vec<HopState>,
     seen_upto: usize,
     flying: Vec<u32>,
@@ -392,17 +394,38 @@ pub struct HopObserver {
     pub hops: Vec<Hop>,
 }
 
+impl Default for HopObserver {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl HopObserver {
     /// Speed (m/s) below which a grain above the hop level that did not
-    /// cross it is at rest, not lifting off: the wake speed of the scene's
-    /// sleeping, 1 mm/s. The pseudo-lift-offs it rejects moved at 1e-7 to
-    /// 2e-5 m/s; the launches from above the level it keeps, at 1 mm/s to
-    /// 0.15 m/s (docs/validation.md, P11).
-    pub const REST_SPEED: f64 = 1e-3;
+    /// cross it is at rest, not lifting off, unless set otherwise: the
+    /// scene's default wake speed, 1 mm/s. The pseudo-lift-offs it rejects
+    /// moved at 1e-7 to 2e-5 m/s; the launches from above the level it
+    /// keeps, at 1 mm/s to 0.15 m/s (docs/validation.md, P11).
+    pub const DEFAULT_REST_SPEED: f64 = 1e-3;
 
     /// An observer with no hops yet.
     pub fn new() -> Self {
-        Self::default()
+        Self::with_rest_speed(Self::DEFAULT_REST_SPEED)
+    }
+
+    /// The same with another rest speed (m/s): a run uses its scene's
+    /// `wake_speed`, the speed below which the engine itself calls a grain
+    /// at rest.
+    pub fn with_rest_speed(rest_speed: f64) -> Self {
+        HopObserver {
+            rest_speed,
+            state: Vec::new(),
+            seen_upto: 0,
+            flying: Vec::new(),
+            visit: Vec::new(),
+            crossings: Vec::new(),
+            hops: Vec::new(),
+        }
     }
 
     /// The same as [`observe`](Observer::observe) when `moved` (strictly
@@ -482,7 +505,7 @@ impl HopObserver {
                     impact_angle: angle_deg(v),
                 });
             }
-        } else if above && v.y > 0.0 && (was_below || v.length() >= Self::REST_SPEED) {
+        } else if above && v.y > 0.0 && (was_below || v.length() >= self.rest_speed) {
             st.flying = true;
             st.travelled = 0.0;
             st.start = s.time;
@@ -530,8 +553,9 @@ impl Observer for HopObserver {
 /// What a grain did when it crossed the hop level h0 + D.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CrossingKind {
-    /// Upward crossing of the current level by the grain's own motion, with
-    /// an upward velocity: the start of a hop.
+    /// The start of a hop: a grain above the current level moving up that
+    /// crossed it by its own motion or, above it already, moves at least at
+    /// the rest speed (see [`HopObserver`]).
     LiftOff,
     /// The next downward crossing of a grain in flight: the end of its hop.
     Impact,
@@ -1145,7 +1169,7 @@ mod tests {
     #[test]
     fn a_grain_on_top_of_the_surface_above_the_level_lifts_off_when_launched() {
         // Seen first at rest above the level (y = 1.15 > h0 + D = 1.1): its
-        // jitter is no lift-off, a launch at 0.1 m/s (≥ REST_SPEED) is, and
+        // jitter is no lift-off, a launch at 0.1 m/s (≥ the rest speed) is, and
         // the hop ends when it falls below the level.
         let mut h = HopObserver::new();
         let (r, m) = ([0.05], [1.0]);

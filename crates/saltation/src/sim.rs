@@ -268,7 +268,7 @@ impl Simulation {
         let observers = Observers {
             series: TransportSeries::new(scene.airborne_height_d),
             profiles: HeightProfiles::new(cell, (ly / cell).ceil() as usize),
-            hops: HopObserver::new(),
+            hops: HopObserver::with_rest_speed(scene.wake_speed),
             camera: VirtualCamera::new(0.5 * lx, scene.camera_window_d, scene.camera_frame),
             splash: SplashObserver::new(crate::observe::SplashConfig {
                 window: scene.splash_window,

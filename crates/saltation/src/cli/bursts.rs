@@ -97,9 +97,6 @@ struct Record {
     quiet: QuietExposure,
     /// It split: before each segment's first burst, and after it.
     split: [QuietExposure; 2],
-    /// The onsets after the first burst on the quiet-time clock (the trend
-    /// test's input).
-    fractions: Vec<f64>,
 }
 
 /// Reads and detects one record (errors name the file).
@@ -118,14 +115,12 @@ fn record(args: &BurstsArgs, file: &str) -> Result<Record, CliError> {
     .map_err(|e| CliError::Input(format!("{file}: {e}")))?;
     let quiet = detection.quiet_exposure(cfg.time_base);
     let split = detection.quiet_exposure_split(cfg.time_base);
-    let fractions = detection.onset_fractions();
     Ok(Record {
         file: file.to_owned(),
         samples: table.values.len(),
         detection,
         quiet,
         split,
-        fractions,
     })
 }
 
@@ -155,7 +150,7 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
         .collect::<Result<Vec<_>, _>>()?;
     let sizes = pooled(&records, Detection::sizes);
     let waits = pooled(&records, Detection::quiet_times);
-    let fractions: Vec<f64> = records.iter().flat_map(|r| r.fractions.clone()).collect();
+    let fractions = pooled(&records, Detection::onset_fractions);
     let mut quiet = QuietExposure::default();
     let mut split = [QuietExposure::default(); 2];
     for r in &records {
@@ -222,7 +217,7 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
                         "waiting_times": r.detection.quiet_times().len(),
                         "quiet_time": r.quiet.quiet_seconds,
                         "onsets": r.quiet.onsets,
-                        "onset_trend": crate::output::trend_json(&r.fractions),
+                        "onset_trend": crate::output::trend_json(&r.detection.onset_fractions()),
                     })
                 })
                 .collect();
