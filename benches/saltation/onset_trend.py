@@ -64,7 +64,15 @@ def describe(t):
         return t["error"]
     return (f"{t['onsets']} onsets after the first burst, {t['early']} in the first half of the "
             f"quiet time after it; fractions {' '.join(f'{x:.2f}' for x in t['fractions'])}; "
-            f"Z = {t['z']:+.2f}, two-sided p = {t['p_value']:.2g}")
+            f"Z = {t['z']:+.2f}, two-sided p = {t['p_value']:.2g}{lewis_robinson(t)}")
+
+
+def lewis_robinson(t):
+    lr = t.get("lewis_robinson", {})
+    if "cv" not in lr:
+        return ""
+    return (f"; Lewis-Robinson (CV of the {lr['waits']} waits {lr['cv']:.2f}): "
+            f"Z = {lr['z']:+.2f}, p = {lr['p_value']:.2g}")
 
 
 def main():

@@ -35,9 +35,35 @@
 //! means "not a constant-rate Poisson process", a trend being one way. A
 //! longer record, or the same test on separate parts of one, tells them
 //! apart (in docs/validation.md a 30-min record's Z = −2.9 became +0.06
-//! over 52 min); the Lewis–Robinson form (Z divided by the coefficient of
-//! variation of the waits), robust to renewal clustering, is not
-//! implemented here.
+//! over 52 min).
+//!
+//! **The Lewis–Robinson form** ([`LaplaceTrend::lewis_robinson`]) widens
+//! the null to any renewal process: independent waits of any one
+//! distribution, clustered or regular. Under it the variance of the sum of
+//! the fractions is about n·CV²/12, CV the coefficient of variation of the
+//! waits, so `Z_LR = Z / CV` (Lewis & Robinson 1974; Kvaløy & Lindqvist
+//! 1998). CV is estimated from the waits between onsets on the same clock,
+//! which are [`Detection::quiet_times`](crate::Detection::quiet_times). For
+//! Poisson onsets CV ≈ 1 and the two agree; for clustered ones (CV > 1)
+//! the Lewis–Robinson Z is the smaller. Its p-value is only asymptotic,
+//! and it converges slowly when waits are heavy-tailed: for
+//! hyperexponential waits of CV 2, a nominal 5 % test rejects a record
+//! without trend about 6 % of the time at n ≈ 100 onsets but 13–18 % at
+//! n = 10–20, where Laplace's rejects 20–30 % (this module's tests measure
+//! the n ≈ 100 case). Records pooled with different rates inflate the
+//! pooled CV, which makes the test conservative: test such records apart.
+//! The CV sees only completed waits: a record that ends in its longest
+//! silence keeps that silence out of the CV, and then the Lewis–Robinson
+//! form rejects much as Laplace's does (docs/validation.md: a 30-min
+//! record's 4 waits gave CV 0.83 and p = 5e-4 before its 25-min silence
+//! ended; over 52 min CV = 1.94 and p = 0.98).
+//!
+//! References: D. R. Cox & P. A. W. Lewis, *The Statistical Analysis of
+//! Series of Events* (1966), §3.3; P. A. W. Lewis & D. W. Robinson,
+//! "Testing for a monotone trend in a modulated renewal process", in
+//! *Reliability and Biometry* (SIAM, 1974), 163–182; J. T. Kvaløy &
+//! B. H. Lindqvist, "TTT-based tests for trend in repairable systems
+//! data", *Reliab. Eng. Syst. Saf.* 60 (1998) 13–28.
 //!
 //! ```
 //! use saltation_bursts::trend::LaplaceTrend;
@@ -54,6 +80,11 @@
 //! assert_eq!(u.len(), 10); // the onsets after the first burst
 //! let t = LaplaceTrend::of(&u).unwrap();
 //! assert!(t.z < -2.0 && t.p_value < 0.05);
+//! // The waits between onsets (nine of 2 s, then 52 s) spread, CV ≈ 2.3:
+//! // as a renewal process without trend these onsets are not unusual.
+//! let lr = t.lewis_robinson(&d.quiet_times()).unwrap();
+//! assert_eq!(lr.waits, 10);
+//! assert!(lr.cv > 2.2 && lr.z > -2.0 && lr.p_value > 0.1);
 //! ```
 
 use crate::BurstError;
@@ -120,6 +151,76 @@ impl LaplaceTrend {
             fraction_sum: sum,
             z,
             p_value,
+        })
+    }
+}
+
+/// The Lewis–Robinson form of the trend test: Laplace's Z divided by the
+/// coefficient of variation of the waits between onsets (see the
+/// [module](self) documentation), from [`LaplaceTrend::lewis_robinson`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LewisRobinson {
+    /// Waits the coefficient of variation was estimated from.
+    pub waits: usize,
+    /// Their coefficient of variation: sample standard deviation (n − 1)
+    /// over mean. 1 for Poisson onsets, above 1 when they cluster.
+    pub cv: f64,
+    /// Laplace's Z over `cv`.
+    pub z: f64,
+    /// Two-sided normal p-value of `z` (asymptotic; liberal for few onsets
+    /// with heavy-tailed waits, see the module documentation).
+    pub p_value: f64,
+}
+
+impl LaplaceTrend {
+    /// The Lewis–Robinson form of this test, whose null is any renewal
+    /// process: `waits` are the times between consecutive onsets on the
+    /// clock of the fractions, in any unit (for a [`Detection`](crate::Detection)
+    /// they are its [`quiet_times`](crate::Detection::quiet_times)). Fewer
+    /// than two waits, a wait that is negative or not finite, or waits that
+    /// do not vary (a zero coefficient of variation) are
+    /// [`BurstError::OutOfRange`].
+    ///
+    /// ```
+    /// use saltation_bursts::trend::LaplaceTrend;
+    /// let t = LaplaceTrend::of(&[0.1, 0.2, 0.3]).unwrap();
+    /// // waits 1 and 3: mean 2, standard deviation √2
+    /// let lr = t.lewis_robinson(&[1.0, 3.0]).unwrap();
+    /// assert!((lr.cv - 2.0_f64.sqrt() / 2.0).abs() < 1e-12);
+    /// assert!((lr.z - t.z / lr.cv).abs() < 1e-12);
+    /// assert!(t.lewis_robinson(&[2.0]).is_err()); // one wait
+    /// assert!(t.lewis_robinson(&[2.0, 2.0]).is_err()); // CV = 0
+    /// assert!(t.lewis_robinson(&[2.0, -1.0]).is_err());
+    /// ```
+    pub fn lewis_robinson(&self, waits: &[f64]) -> Result<LewisRobinson, BurstError> {
+        let bad = |why: String| BurstError::OutOfRange {
+            what: "waits between onsets",
+            why,
+        };
+        if waits.len() < 2 {
+            return Err(bad(format!(
+                "{} wait(s): two are needed for a coefficient of variation",
+                waits.len()
+            )));
+        }
+        if let Some(w) = waits.iter().find(|w| !(w.is_finite() && **w >= 0.0)) {
+            return Err(bad(format!("{w} is not a finite non-negative time")));
+        }
+        let n = waits.len() as f64;
+        let mean = waits.iter().sum::<f64>() / n;
+        let var = waits.iter().map(|w| (w - mean).powi(2)).sum::<f64>() / (n - 1.0);
+        let cv = var.sqrt() / mean;
+        if !(cv.is_finite() && cv > 0.0) {
+            return Err(bad(
+                "the waits do not vary: their coefficient of variation is zero".to_owned(),
+            ));
+        }
+        let z = self.z / cv;
+        Ok(LewisRobinson {
+            waits: waits.len(),
+            cv,
+            z,
+            p_value: erfc(z.abs() / std::f64::consts::SQRT_2),
         })
     }
 }
@@ -239,11 +340,127 @@ mod tests {
         assert_relative_eq!(LaplaceTrend::of(&rising).unwrap().z, -t.z, epsilon = 1e-12);
     }
 
+    /// Onset fractions and waits of one record of an ordinary renewal
+    /// process (an onset at 0, waits drawn by `wait`) watched for `horizon`.
+    fn renewal_record(
+        rng: &mut rand_pcg::Pcg64,
+        horizon: f64,
+        mut wait: impl FnMut(&mut rand_pcg::Pcg64) -> f64,
+    ) -> (Vec<f64>, Vec<f64>) {
+        let (mut t, mut u, mut w) = (0.0, Vec::new(), Vec::new());
+        loop {
+            let x = wait(rng);
+            t += x;
+            if t > horizon {
+                return (u, w);
+            }
+            u.push(t / horizon);
+            w.push(x);
+        }
+    }
+
+    /// Rejection rates at 5 % of Laplace's test and of its Lewis–Robinson
+    /// form over `trials` records without trend.
+    fn rejection_rates(
+        seed: u64,
+        trials: usize,
+        horizon: f64,
+        mut wait: impl FnMut(&mut rand_pcg::Pcg64) -> f64,
+    ) -> (f64, f64) {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        let (mut laplace, mut lr, mut tested) = (0, 0, 0);
+        while tested < trials {
+            let (u, w) = renewal_record(&mut rng, horizon, &mut wait);
+            let Ok(t) = LaplaceTrend::of(&u) else {
+                continue;
+            };
+            let Ok(l) = t.lewis_robinson(&w) else {
+                continue;
+            };
+            tested += 1;
+            laplace += usize::from(t.p_value < 0.05);
+            lr += usize::from(l.p_value < 0.05);
+        }
+        (laplace as f64 / trials as f64, lr as f64 / trials as f64)
+    }
+
+    #[test]
+    fn clustered_onsets_without_trend_fool_laplace_but_not_lewis_robinson() {
+        // Hyperexponential waits of mean 1 and CV 2 (balanced means: rate
+        // 2p with probability p, 2(1 − p) otherwise), ≈ 100 onsets a record.
+        let c2: f64 = 4.0;
+        let p = 0.5 * (1.0 + ((c2 - 1.0) / (c2 + 1.0)).sqrt());
+        let hyper = |rng: &mut rand_pcg::Pcg64| {
+            let rate = if rng.random::<f64>() < p {
+                2.0 * p
+            } else {
+                2.0 * (1.0 - p)
+            };
+            -(1.0 - rng.random::<f64>()).ln() / rate
+        };
+        let (laplace, lr) = rejection_rates(11, 2000, 100.0, hyper);
+        // measured 0.32 and 0.06 (binomial standard error ≈ 0.5 %)
+        assert!(laplace > 0.22, "Laplace rejects {laplace}");
+        assert!(lr < 0.085, "Lewis–Robinson rejects {lr}");
+    }
+
+    #[test]
+    fn for_poisson_onsets_lewis_robinson_keeps_its_level() {
+        let exp = |rng: &mut rand_pcg::Pcg64| -(1.0 - rng.random::<f64>()).ln();
+        let (laplace, lr) = rejection_rates(5, 4000, 40.0, exp);
+        assert!((laplace - 0.05).abs() < 0.014, "Laplace rejects {laplace}");
+        assert!((lr - 0.05).abs() < 0.014, "Lewis–Robinson rejects {lr}");
+    }
+
+    #[test]
+    fn a_falling_rate_of_clustered_onsets_is_still_found_by_lewis_robinson() {
+        // Hyperexponential waits (CV 2) whose rate falls fivefold across the
+        // record: waits stretched by exp(ln 5 · t / horizon).
+        let c2: f64 = 4.0;
+        let p = 0.5 * (1.0 + ((c2 - 1.0) / (c2 + 1.0)).sqrt());
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(2);
+        let horizon = 400.0;
+        let mut found = 0;
+        for _ in 0..200 {
+            let (mut t, mut u, mut w) = (0.0, Vec::new(), Vec::new());
+            loop {
+                let rate = if rng.random::<f64>() < p {
+                    2.0 * p
+                } else {
+                    2.0 * (1.0 - p)
+                };
+                let x =
+                    -(1.0 - rng.random::<f64>()).ln() / rate * (5.0_f64.ln() * t / horizon).exp();
+                t += x;
+                if t > horizon {
+                    break;
+                }
+                u.push(t / horizon);
+                w.push(x);
+            }
+            let l = LaplaceTrend::of(&u).unwrap().lewis_robinson(&w).unwrap();
+            found += usize::from(l.p_value < 0.05 && l.z < 0.0);
+        }
+        assert!(found > 150, "found in {found} of 200"); // measured 182
+    }
+
     #[test]
     fn a_nan_fraction_is_an_error_not_a_p_value() {
         assert!(matches!(
             LaplaceTrend::of(&[0.2, f64::NAN]),
             Err(BurstError::OutOfRange { .. })
         ));
+    }
+
+    #[test]
+    fn a_nan_or_infinite_wait_is_an_error_not_a_p_value() {
+        let t = LaplaceTrend::of(&[0.2, 0.6]).unwrap();
+        for bad in [f64::NAN, f64::INFINITY] {
+            assert!(matches!(
+                t.lewis_robinson(&[1.0, bad]),
+                Err(BurstError::OutOfRange { .. })
+            ));
+        }
+        assert!(t.lewis_robinson(&[0.0, 0.0]).is_err());
     }
 }

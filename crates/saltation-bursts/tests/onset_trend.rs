@@ -77,3 +77,18 @@ fn a_record_without_a_second_burst_has_nothing_to_test() {
     assert!(d.onset_fractions().is_empty());
     assert!(LaplaceTrend::of(&d.onset_fractions()).is_err());
 }
+
+#[test]
+fn the_quiet_times_are_the_waits_of_the_onset_clock_even_across_a_dropped_burst() {
+    // The Lewis–Robinson form takes its waits from `quiet_times`: they must
+    // be the steps of the clock the fractions are on. A 3 s burst, 1 s, a
+    // 1 s burst dropped by min_duration (quiet), 2 s, a 3 s burst, 2 s: the
+    // one onset is at 4 of 6 quiet seconds, and its wait is 4 s.
+    let mut c = cfg();
+    c.min_duration = Some(Rational::integer(2));
+    let x = [1.0, 1.0, 1.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0];
+    let d = assert_fractions(&c, &x, &[4.0 / 6.0]);
+    assert_eq!(d.quiet_times(), vec![4.0]);
+    let t = LaplaceTrend::of(&d.onset_fractions()).unwrap();
+    assert!(t.lewis_robinson(&d.quiet_times()).is_err()); // one wait: no CV
+}

@@ -453,9 +453,22 @@ pub fn exposure_json(q: &QuietExposure) -> serde_json::Value {
 /// Laplace's trend test (`saltation_bursts::trend`) of the onsets after each
 /// record's first burst, on the quiet-time clock, as the `onset_trend` key of
 /// `saltation bursts` and `saltation simulate` writes it: `{"onsets",
-/// "early", "z", "p_value", "fractions"}`, or `{"error": why}` when no onset
-/// follows a first burst.
-pub fn trend_json(fractions: &[f64]) -> serde_json::Value {
+/// "early", "z", "p_value", "fractions", "lewis_robinson"}`, or `{"error":
+/// why}` when no onset follows a first burst. `waits` are the quiet times
+/// between consecutive bursts (`Detection::quiet_times`), the waits of that
+/// clock; `"lewis_robinson"` is the test's form whose null is any renewal
+/// process, `{"waits", "cv", "z", "p_value"}`, or `{"error": why}` with
+/// fewer than two waits.
+///
+/// ```
+/// // onsets at 1 and 3 of 4 quiet seconds; waits 1 and 2
+/// let v = saltation::output::trend_json(&[0.25, 0.75], &[1.0, 2.0]);
+/// assert_eq!(v["onsets"], 2);
+/// assert_eq!(v["lewis_robinson"]["waits"], 2);
+/// assert!(v["lewis_robinson"]["cv"].as_f64().unwrap() > 0.4);
+/// assert!(saltation::output::trend_json(&[], &[])["error"].is_string());
+/// ```
+pub fn trend_json(fractions: &[f64], waits: &[f64]) -> serde_json::Value {
     match saltation_bursts::trend::LaplaceTrend::of(fractions) {
         Ok(t) => serde_json::json!({
             "onsets": t.onsets,
@@ -463,38 +476,67 @@ pub fn trend_json(fractions: &[f64]) -> serde_json::Value {
             "z": t.z,
             "p_value": t.p_value,
             "fractions": fractions,
+            "lewis_robinson": match t.lewis_robinson(waits) {
+                Ok(l) => serde_json::json!({
+                    "waits": l.waits,
+                    "cv": l.cv,
+                    "z": l.z,
+                    "p_value": l.p_value,
+                }),
+                Err(why) => serde_json::json!({ "error": why.to_string() }),
+            },
         }),
         Err(why) => serde_json::json!({ "error": why.to_string() }),
     }
 }
 
-/// The trend test in words, for the human summary.
-pub(crate) fn trend_text(fractions: &[f64]) -> String {
-    match saltation_bursts::trend::LaplaceTrend::of(fractions) {
-        Ok(t) => {
-            let reading = match (t.p_value < 0.05, t.z < 0.0) {
-                (false, _) => "no trend resolved",
-                (true, true) => {
-                    "onsets come early: a rate that falls, or onsets that cluster (the null is Poisson)"
-                }
-                (true, false) => {
-                    "onsets come late: a rate that rises, or onsets that cluster (the null is Poisson)"
-                }
-            };
-            format!(
-                "{} onsets, {} in the first half; Z = {:+.2}, two-sided p = {}: {reading}",
-                t.onsets,
-                t.early,
-                t.z,
-                if t.p_value >= 0.01 {
-                    format!("{:.2}", t.p_value)
-                } else {
-                    format!("{:.1e}", t.p_value)
-                }
-            )
-        }
-        Err(_) => "no onset after a first burst to test".to_owned(),
+/// A p-value for people: two decimals, or two digits of mantissa below 0.01.
+fn p_text(p: f64) -> String {
+    if p >= 0.01 {
+        format!("{p:.2}")
+    } else {
+        format!("{p:.1e}")
     }
+}
+
+/// The trend test in words, for the human summary (`waits` as in
+/// [`trend_json`]).
+pub(crate) fn trend_text(fractions: &[f64], waits: &[f64]) -> String {
+    let Ok(t) = saltation_bursts::trend::LaplaceTrend::of(fractions) else {
+        return "no onset after a first burst to test".to_owned();
+    };
+    let lr = t.lewis_robinson(waits).ok();
+    let when = if t.z < 0.0 { "early" } else { "late" };
+    let rate = if t.z < 0.0 { "falls" } else { "rises" };
+    let reading = match (t.p_value < 0.05, lr.map(|l| l.p_value < 0.05)) {
+        (false, _) => "no trend resolved".to_owned(),
+        (true, Some(false)) => format!(
+            "onsets come {when}, but no more than waits of this spread give by chance: \
+             clustering, no trend resolved"
+        ),
+        (true, Some(true)) => format!(
+            "onsets come {when}: a rate that {rate}, even for the spread of the completed waits \
+             (Lewis–Robinson)"
+        ),
+        (true, None) => format!(
+            "onsets come {when}: a rate that {rate}, or onsets that cluster (the null is Poisson)"
+        ),
+    };
+    let lr_text = lr.map_or(String::new(), |l| {
+        format!(
+            "; waits' CV {:.2}, Lewis–Robinson Z = {:+.2}, p = {}",
+            l.cv,
+            l.z,
+            p_text(l.p_value)
+        )
+    });
+    format!(
+        "{} onsets, {} in the first half; Z = {:+.2}, two-sided p = {}{lr_text}: {reading}",
+        t.onsets,
+        t.early,
+        t.z,
+        p_text(t.p_value)
+    )
 }
 
 /// A quiet-time exposure for people, with `decimals` digits: "Q s over N

@@ -214,6 +214,10 @@ pub struct RunSummary {
     /// The onsets after the first burst on the quiet-time clock, for the
     /// trend test; see [`BurstStats::onset_fractions`].
     pub onset_fractions: Vec<f64>,
+    /// The quiet times between consecutive bursts (s), whose mean is
+    /// `mean_waiting_time`: the waits of that clock, for the trend test's
+    /// Lewis–Robinson form (`saltation_bursts::trend::LaplaceTrend::lewis_robinson`).
+    pub waiting_times: Vec<f64>,
     /// Wall time of the stepping loop (s).
     pub wall_s: f64,
     /// Σ over steps of the number of awake particles integrated.
@@ -376,6 +380,7 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
         first_onset: bursts.first_onset,
         between_bursts: bursts.between_bursts,
         onset_fractions: bursts.onset_fractions.clone(),
+        waiting_times: bursts.waiting_times.clone(),
         wall_s,
         particle_steps: sim.particle_steps(),
         threads: rayon::current_num_threads(),

@@ -349,9 +349,18 @@ fn onset_trend_pools_the_records_fractions_and_reports_each_record() {
         (t["p_value"].as_f64().unwrap() - 1.328 / 3.0).abs() < 1e-12,
         "{t}"
     );
+    // Lewis–Robinson: the waits 1, 1 (c) and 8 (d), mean 10/3, sample
+    // variance (2 · (7/3)² + (14/3)²) / 2 = 49/3; CV = √(49/3) / (10/3).
+    let lr = &t["lewis_robinson"];
+    assert_eq!(lr["waits"], 3, "{t}");
+    let cv = (49.0_f64 / 3.0).sqrt() / (10.0 / 3.0);
+    assert!((lr["cv"].as_f64().unwrap() - cv).abs() < 1e-12, "{t}");
+    assert!((lr["z"].as_f64().unwrap() + 0.8 / cv).abs() < 1e-12, "{t}");
     let records = v["records"].as_array().unwrap();
     assert_eq!(records[0]["onset_trend"]["onsets"], 2);
     assert_eq!(records[1]["onset_trend"]["onsets"], 1);
+    // d has one wait: no coefficient of variation, and the key says why.
+    assert!(records[1]["onset_trend"]["lewis_robinson"]["error"].is_string());
     // A record with no onset after its first burst has nothing to test:
     // the key says why, and the bursts are reported all the same.
     let lone = json(&run(&["--threshold", "1", "--json", "-"], "0\n2\n0\n"));
@@ -361,7 +370,10 @@ fn onset_trend_pools_the_records_fractions_and_reports_each_record() {
     let out = run(&["--threshold", "1", c, d], "");
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(
-        text.contains("onset trend") && text.contains("Z = -0.80") && text.contains("no trend"),
+        text.contains("onset trend")
+            && text.contains("Z = -0.80")
+            && text.contains("Lewis–Robinson Z = -0.66")
+            && text.contains("no trend"),
         "{text}"
     );
     std::fs::remove_dir_all(&dir).unwrap();

@@ -204,7 +204,7 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
             // record's first burst) and the wait between bursts (after it).
             "first_onset": exposure(&split[0]),
             "between_bursts": exposure(&split[1]),
-            "onset_trend": crate::output::trend_json(&fractions),
+            "onset_trend": crate::output::trend_json(&fractions, &waits),
         });
         if several {
             v["records"] = records
@@ -217,7 +217,10 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
                         "waiting_times": r.detection.quiet_times().len(),
                         "quiet_time": r.quiet.quiet_seconds,
                         "onsets": r.quiet.onsets,
-                        "onset_trend": crate::output::trend_json(&r.detection.onset_fractions()),
+                        "onset_trend": crate::output::trend_json(
+                            &r.detection.onset_fractions(),
+                            &r.detection.quiet_times(),
+                        ),
                     })
                 })
                 .collect();
@@ -484,7 +487,7 @@ fn summary(
     writeln!(
         out,
         "onset trend (Laplace, quiet-time clock, after the first burst): {}",
-        crate::output::trend_text(p.fractions)
+        crate::output::trend_text(p.fractions, p.waits)
     )?;
     if let Some(f) = fits {
         writeln!(out, "size fit: {}", f["size"])?;

@@ -191,7 +191,7 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
         "burst_onsets": s.burst_onsets,
         "first_onset": crate::output::exposure_json(&s.first_onset),
         "between_bursts": crate::output::exposure_json(&s.between_bursts),
-        "onset_trend": crate::output::trend_json(&s.onset_fractions),
+        "onset_trend": crate::output::trend_json(&s.onset_fractions, &s.waiting_times),
         "wall_s": s.wall_s,
         "particle_steps": s.particle_steps,
         "threads": s.threads,
@@ -307,7 +307,7 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
         writeln!(
             out,
             "onset trend      {}",
-            crate::output::trend_text(&s.onset_fractions)
+            crate::output::trend_text(&s.onset_fractions, &s.waiting_times)
         )
         .map_err(io)?;
         writeln!(
