@@ -110,6 +110,8 @@ fn simulate_json_has_the_contract_keys() {
     // The trend test: a 2 ms record has no onset after a first burst, and
     // the key says so (as `saltation bursts` does).
     assert!(v["onset_trend"]["error"].is_string(), "{text}");
+    // Nor does it hold a wait, completed or censored.
+    assert!(v["waiting_survival"]["error"].is_string(), "{text}");
 }
 
 #[test]

@@ -168,6 +168,35 @@ impl Detection {
             .filter_map(Burst::quiet_before_seconds)
             .collect()
     }
+    /// The censored waits (seconds): for each segment whose last burst ended
+    /// inside it, the quiet time from that end to the segment's end. That
+    /// wait was still running when the record stopped, so it is known only
+    /// to last at least this long: the input beside [`Detection::quiet_times`]
+    /// of the survival estimate [`Survival::kaplan_meier`](crate::survival::Survival::kaplan_meier).
+    /// A segment that ends inside a burst, or holds none, adds nothing; the
+    /// quiet before a segment's first burst is a different wait (for a first
+    /// onset, or left-truncated) and is not here. Under
+    /// [`CensoredPolicy::Drop`] a dropped last burst would be counted as
+    /// quiet: use the default `Flag` policy.
+    ///
+    /// ```
+    /// use saltation_bursts::{Activity, Config, Rational, detect_series};
+    /// let dt = Rational::integer(1);
+    /// // a burst, 2 s, a burst, then 5 s of quiet to the end
+    /// let x = [1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    /// let d = detect_series(&Config::new(dt, Activity::level(0.5)), &x).unwrap();
+    /// assert_eq!((d.quiet_times(), d.censored_quiet_times()), (vec![2.0], vec![5.0]));
+    /// ```
+    pub fn censored_quiet_times(&self) -> Vec<f64> {
+        self.segments
+            .iter()
+            .filter_map(|seg| {
+                let last = self.bursts.iter().rfind(|b| b.segment == seg.segment)?;
+                let tail = seg.end.saturating_sub(last.end);
+                (!last.right_censored && tail > 0).then(|| last.time_base.seconds(tail))
+            })
+            .collect()
+    }
     /// Inter-onset times (seconds) whose neighbours are both uncensored.
     pub fn inter_onset_times(&self) -> Vec<f64> {
         self.waits(|w| w.inter_onset)

@@ -17,7 +17,8 @@
 //! [`detect`] is that same detector run over the whole input, so batch and
 //! streaming cannot disagree. The video front end is in [`video`], ⟨S⟩(T)
 //! and shape collapse in [`crackling`], a test of whether the burst rate
-//! changes over a record in [`trend`].
+//! changes over a record in [`trend`], the waiting-time distribution with
+//! the silences at the records' ends (censored waits) in [`survival`].
 //!
 //! # Time
 //! Every time is an integer number of ticks of [`Config::time_base`]
@@ -56,6 +57,7 @@ mod config;
 pub mod crackling;
 mod detector;
 mod error;
+pub mod survival;
 mod time;
 pub mod trend;
 pub mod video;

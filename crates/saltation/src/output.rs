@@ -23,6 +23,7 @@ use glam::DVec3;
 use plotters::prelude::*;
 
 use saltation_bursts::QuietExposure;
+use saltation_bursts::survival::Survival;
 
 use crate::observe::{Hop, Impact, ProfileRow};
 
@@ -340,16 +341,71 @@ pub fn plot_ccdf_svg(
     sample: &[f64],
     fit: Option<CcdfFit>,
 ) -> Result<(), OutputError> {
+    plot_ccdf_and_survival_svg(path, title, x_label, sample, fit, None)
+}
+
+/// A log-axis tick value with at most three significant digits (a log
+/// axis's ticks are products like 0.30000000000000004).
+fn tick_label(v: f64) -> String {
+    if !(v.is_finite() && v > 0.0) {
+        return format!("{v}");
+    }
+    let decimals = (2 - v.log10().floor() as i32).max(0) as usize;
+    let text = format!("{v:.decimals$}");
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.').to_owned()
+    } else {
+        text
+    }
+}
+
+/// [`plot_ccdf_svg`], and where `survival` is given its Kaplan–Meier curve
+/// in the same P(X ≥ x) convention (S just before each completed value),
+/// as green steps labelled with its number of censored values.
+fn plot_ccdf_and_survival_svg(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    sample: &[f64],
+    fit: Option<CcdfFit>,
+    survival: Option<&Survival>,
+) -> Result<(), OutputError> {
     let perr = plot_err(path);
     let points = ccdf(sample);
+    // The Kaplan–Meier steps: level S(t_{j−1}) up to t_j, then down to
+    // S(t_j) (which is P(W ≥ t) just before each step, as the dots are),
+    // flat past the last completed wait to the longest censored one; only
+    // the positive points a log–log chart can draw.
+    let km: Vec<(f64, f64)> = survival.map_or(Vec::new(), |s| {
+        let mut steps = Vec::with_capacity(2 * s.time.len() + 1);
+        let mut level = 1.0;
+        for (&t, &v) in s.time.iter().zip(&s.survival) {
+            steps.extend([(t, level), (t, v)]);
+            level = v;
+        }
+        if let Some(&last) = s.time.last() {
+            let end = s.longest_censored.max(last);
+            steps.push((end, level));
+        }
+        steps.retain(|p| p.0 > 0.0 && p.1 > 0.0);
+        steps
+    });
     let root = SVGBackend::new(path, (600, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| perr(e.to_string()))?;
     let (xlo, xhi) = match (points.first(), points.last()) {
-        (Some(a), Some(b)) if b.0 > a.0 => (a.0 * 0.8, b.0 * 1.25),
+        (Some(a), Some(b)) if b.0 > a.0 => {
+            (a.0 * 0.8, km.last().map_or(b.0, |k| k.0.max(b.0)) * 1.25)
+        }
         (Some(a), _) => (a.0 * 0.5, a.0 * 2.0),
         _ => (1.0, 10.0),
     };
-    let ylo = points.last().map_or(0.1, |p| p.1 * 0.5);
+    let ylo = points
+        .iter()
+        .chain(&km)
+        .map(|p| p.1)
+        .filter(|&p| p > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let ylo = if ylo.is_finite() { ylo * 0.5 } else { 0.1 };
     let mut chart = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 20))
         .margin(10)
@@ -361,6 +417,8 @@ pub fn plot_ccdf_svg(
         .configure_mesh()
         .x_desc(x_label)
         .y_desc("P(X ≥ x)")
+        .x_label_formatter(&|v| tick_label(*v))
+        .y_label_formatter(&|v| tick_label(*v))
         .draw()
         .map_err(|e| perr(e.to_string()))?;
     chart
@@ -370,7 +428,17 @@ pub fn plot_ccdf_svg(
                 .map(|&(x, p)| Circle::new((x, p), 3, BLUE.filled())),
         )
         .map_err(|e| perr(e.to_string()))?;
+    let mut legend = false;
+    if let Some(s) = survival.filter(|_| !km.is_empty()) {
+        chart
+            .draw_series(LineSeries::new(km.iter().copied(), GREEN.stroke_width(2)))
+            .map_err(|e| perr(e.to_string()))?
+            .label(format!("Kaplan–Meier ({} censored)", s.censored))
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], GREEN));
+        legend = true;
+    }
     if let Some(f) = fit {
+        legend = true;
         let anchor = points
             .iter()
             .find(|p| p.0 >= f.xmin)
@@ -386,8 +454,11 @@ pub fn plot_ccdf_svg(
             .map_err(|e| perr(e.to_string()))?
             .label(format!("α = {:.2}, xmin = {:.3}", f.alpha, f.xmin))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+    }
+    if legend {
         chart
             .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE)
             .border_style(BLACK)
             .draw()
@@ -399,20 +470,27 @@ pub fn plot_ccdf_svg(
 /// The CCDFs of burst sizes and waiting times as `burst_sizes.svg` and
 /// `waiting_times.svg` in `dir`, each with its power-law fit where one can
 /// be made ([`fit_power_law`](crate::fitting::fit_power_law): 10 values or
-/// more); `size_label` names the size's unit.
+/// more); `size_label` names the size's unit. Where `censored_waits` (the
+/// silences after each record's last burst,
+/// `saltation_bursts::Detection::censored_quiet_times`) is not empty, the
+/// waiting-time plot also draws the Kaplan–Meier curve of the completed
+/// and censored waits together ([`waiting_survival_json`]).
 ///
 /// ```
 /// let dir = std::env::temp_dir().join("saltation-doc-ccdfs");
 /// std::fs::create_dir_all(&dir).unwrap();
 /// let sizes: Vec<f64> = (1..=40).map(|k| 40.0 / k as f64).collect();
-/// saltation::output::plot_burst_ccdfs(&dir, "size", &sizes, &[1.0, 2.0]).unwrap();
+/// saltation::output::plot_burst_ccdfs(&dir, "size", &sizes, &[1.0, 2.0], &[5.0]).unwrap();
 /// assert!(std::fs::read_to_string(dir.join("burst_sizes.svg")).unwrap().contains("α ="));
+/// let waits = std::fs::read_to_string(dir.join("waiting_times.svg")).unwrap();
+/// assert!(waits.contains("Kaplan–Meier (1 censored)"));
 /// ```
 pub fn plot_burst_ccdfs(
     dir: &Path,
     size_label: &str,
     sizes: &[f64],
     waiting_times: &[f64],
+    censored_waits: &[f64],
 ) -> Result<(), OutputError> {
     let fit = crate::fitting::fit_power_law;
     plot_ccdf_svg(
@@ -422,12 +500,72 @@ pub fn plot_burst_ccdfs(
         sizes,
         fit(sizes),
     )?;
-    plot_ccdf_svg(
+    let survival = (!censored_waits.is_empty())
+        .then(|| Survival::kaplan_meier(waiting_times, censored_waits).ok())
+        .flatten();
+    plot_ccdf_and_survival_svg(
         &dir.join("waiting_times.svg"),
         "waiting times",
         "waiting time (s)",
         waiting_times,
         fit(waiting_times),
+        survival.as_ref(),
+    )
+}
+
+/// The Kaplan–Meier estimate of the waiting-time distribution
+/// (`saltation_bursts::survival`) from the completed waits and the censored
+/// ones (the silences after each record's last burst), as the
+/// `waiting_survival` key of `saltation bursts` and `saltation simulate`
+/// writes it: `{"completed", "censored", "median", "time", "survival",
+/// "std_error", "at_risk"}` (`survival[j]` = P(wait > `time[j]`), Greenwood
+/// standard errors; `median` `null` when S never reaches ½), or `{"error":
+/// why}` without any wait.
+///
+/// ```
+/// let v = saltation::output::waiting_survival_json(&[1.0, 2.0, 4.0], &[3.0]);
+/// assert_eq!((v["completed"].as_u64(), v["censored"].as_u64()), (Some(3), Some(1)));
+/// assert_eq!(v["median"], 2.0);
+/// assert_eq!(v["survival"][0], 0.75);
+/// assert!(saltation::output::waiting_survival_json(&[], &[])["error"].is_string());
+/// ```
+pub fn waiting_survival_json(completed: &[f64], censored: &[f64]) -> serde_json::Value {
+    match Survival::kaplan_meier(completed, censored) {
+        Ok(s) => serde_json::json!({
+            "completed": s.completed,
+            "censored": s.censored,
+            "median": s.median(),
+            "time": s.time,
+            "survival": s.survival,
+            "std_error": s.std_error,
+            "at_risk": s.at_risk,
+        }),
+        Err(why) => serde_json::json!({ "error": why.to_string() }),
+    }
+}
+
+/// The waits for people: how many completed and censored, the longest
+/// censored, and the Kaplan–Meier median against the completed waits' own.
+pub(crate) fn waits_text(completed: &[f64], censored: &[f64]) -> String {
+    let Ok(s) = Survival::kaplan_meier(completed, censored) else {
+        return "no wait".to_owned();
+    };
+    let median = |m: Option<f64>| m.map_or("not reached".to_owned(), |m| format!("{m:.3} s"));
+    let plain = Survival::kaplan_meier(completed, &[])
+        .ok()
+        .and_then(|p| p.median());
+    format!(
+        "{} completed, {} censored (the silences after each record's last burst{}); \
+         median {} with them (Kaplan–Meier), {} of the completed ones alone",
+        s.completed,
+        s.censored,
+        if s.censored > 0 {
+            format!(", up to {:.3} s", s.longest_censored)
+        } else {
+            String::new()
+        },
+        median(s.median()),
+        median(plain)
     )
 }
 

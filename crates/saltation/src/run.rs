@@ -137,6 +137,12 @@ pub struct BurstStats {
     /// input of the trend test `saltation_bursts::trend::LaplaceTrend`, which
     /// asks whether the burst rate changes over the record.
     pub onset_fractions: Vec<f64>,
+    /// The silence after the record's last burst (s), when the record ended
+    /// quiet: a wait still running at the end, known only to exceed this
+    /// (`saltation_bursts::Detection::censored_quiet_times`; empty or one
+    /// value). With `waiting_times` it gives the Kaplan–Meier estimate of
+    /// the waiting-time distribution (`saltation_bursts::survival`).
+    pub censored_waiting_times: Vec<f64>,
 }
 
 impl BurstStats {
@@ -182,6 +188,7 @@ pub fn detect_bursts(
         first_onset,
         between_bursts,
         onset_fractions: d.onset_fractions(),
+        censored_waiting_times: d.censored_quiet_times(),
     })
 }
 
@@ -218,6 +225,9 @@ pub struct RunSummary {
     /// `mean_waiting_time`: the waits of that clock, for the trend test's
     /// Lewis–Robinson form (`saltation_bursts::trend::LaplaceTrend::lewis_robinson`).
     pub waiting_times: Vec<f64>,
+    /// The silence after the record's last burst, a censored wait; see
+    /// [`BurstStats::censored_waiting_times`].
+    pub censored_waiting_times: Vec<f64>,
     /// Wall time of the stepping loop (s).
     pub wall_s: f64,
     /// Σ over steps of the number of awake particles integrated.
@@ -381,6 +391,7 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
         between_bursts: bursts.between_bursts,
         onset_fractions: bursts.onset_fractions.clone(),
         waiting_times: bursts.waiting_times.clone(),
+        censored_waiting_times: bursts.censored_waiting_times.clone(),
         wall_s,
         particle_steps: sim.particle_steps(),
         threads: rayon::current_num_threads(),
@@ -503,6 +514,7 @@ fn write_metadata(
             "between_bursts": output::exposure_json(&r.bursts.between_bursts),
             "sizes": r.bursts.sizes,
             "waiting_times": r.bursts.waiting_times,
+            "censored_waiting_times": r.bursts.censored_waiting_times,
         })),
         "files": {
             "series": "series.csv",
@@ -601,6 +613,7 @@ fn write_outputs(
         "size (crossings)",
         &r.bursts.sizes,
         &r.bursts.waiting_times,
+        &r.bursts.censored_waiting_times,
     )?;
     write_metadata(dir, scene, options, Some(r))
 }

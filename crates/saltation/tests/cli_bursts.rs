@@ -50,11 +50,13 @@ fn stdin_values_with_level_threshold_give_bursts_and_quiet_times_in_json() {
         [
             "between_bursts",
             "bursts",
+            "censored_waiting_times",
             "first_onset",
             "onset_trend",
             "onsets",
             "quiet_time",
             "quiet_time_per_onset",
+            "waiting_survival",
             "waiting_times"
         ]
     );
@@ -67,6 +69,16 @@ fn stdin_values_with_level_threshold_give_bursts_and_quiet_times_in_json() {
     assert_eq!(b[0]["peak"], 3.0);
     assert_eq!(b[0]["censored"], false);
     assert_eq!(v["waiting_times"], serde_json::json!([1.0]));
+    // The 0.5 s after the last burst is a wait still running at the end: a
+    // censored wait. Kaplan–Meier: at 1 s both are at risk, one ends.
+    assert_eq!(v["censored_waiting_times"], serde_json::json!([0.5]));
+    let km = &v["waiting_survival"];
+    assert_eq!(
+        (km["completed"].as_u64(), km["censored"].as_u64()),
+        (Some(1), Some(1))
+    );
+    assert_eq!(km["time"], serde_json::json!([1.0]));
+    assert_eq!(km["at_risk"], serde_json::json!([1]));
     // quiet: 0.5 s before, 1.0 s between, 0.5 s after the bursts
     assert_eq!(v["quiet_time"], 2.0);
     assert_eq!(v["onsets"], 2);

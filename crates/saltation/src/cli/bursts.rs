@@ -150,6 +150,7 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
         .collect::<Result<Vec<_>, _>>()?;
     let sizes = pooled(&records, Detection::sizes);
     let waits = pooled(&records, Detection::quiet_times);
+    let censored_waits = pooled(&records, Detection::censored_quiet_times);
     let fractions = pooled(&records, Detection::onset_fractions);
     let mut quiet = QuietExposure::default();
     let mut split = [QuietExposure::default(); 2];
@@ -172,7 +173,7 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
             path: dir.display().to_string(),
             source,
         })?;
-        crate::output::plot_burst_ccdfs(dir, "size", &sizes, &waits)
+        crate::output::plot_burst_ccdfs(dir, "size", &sizes, &waits, &censored_waits)
             .map_err(|e| CliError::Library(Box::new(e)))?;
     }
     let io = |source| CliError::Io {
@@ -205,6 +206,10 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
             "first_onset": exposure(&split[0]),
             "between_bursts": exposure(&split[1]),
             "onset_trend": crate::output::trend_json(&fractions, &waits),
+            // The silences after each record's last burst (waits still
+            // running at the end) and the waiting-time distribution with them.
+            "censored_waiting_times": censored_waits,
+            "waiting_survival": crate::output::waiting_survival_json(&waits, &censored_waits),
         });
         if several {
             v["records"] = records
@@ -215,6 +220,7 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
                         "samples": r.samples,
                         "bursts": r.detection.bursts.len(),
                         "waiting_times": r.detection.quiet_times().len(),
+                        "censored_waiting_times": r.detection.censored_quiet_times(),
                         "quiet_time": r.quiet.quiet_seconds,
                         "onsets": r.quiet.onsets,
                         "onset_trend": crate::output::trend_json(
@@ -233,6 +239,7 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
         let pooled = Pooled {
             sizes: &sizes,
             waits: &waits,
+            censored_waits: &censored_waits,
             quiet,
             split,
             fractions: &fractions,
@@ -422,6 +429,7 @@ fn fit_or_why(sample: &[f64]) -> serde_json::Value {
 struct Pooled<'a> {
     sizes: &'a [f64],
     waits: &'a [f64],
+    censored_waits: &'a [f64],
     quiet: QuietExposure,
     split: [QuietExposure; 2],
     fractions: &'a [f64],
@@ -466,6 +474,11 @@ fn summary(
         stats(&pooled(records, Detection::durations))
     )?;
     writeln!(out, "waiting (quiet) times (s): {}", stats(p.waits))?;
+    writeln!(
+        out,
+        "  with the censored: {}",
+        crate::output::waits_text(p.waits, p.censored_waits)
+    )?;
     match quiet.mean_wait() {
         Some(w) => writeln!(
             out,

@@ -192,6 +192,10 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
         "first_onset": crate::output::exposure_json(&s.first_onset),
         "between_bursts": crate::output::exposure_json(&s.between_bursts),
         "onset_trend": crate::output::trend_json(&s.onset_fractions, &s.waiting_times),
+        "waiting_survival": crate::output::waiting_survival_json(
+            &s.waiting_times,
+            &s.censored_waiting_times
+        ),
         "wall_s": s.wall_s,
         "particle_steps": s.particle_steps,
         "threads": s.threads,
@@ -308,6 +312,12 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
             out,
             "onset trend      {}",
             crate::output::trend_text(&s.onset_fractions, &s.waiting_times)
+        )
+        .map_err(io)?;
+        writeln!(
+            out,
+            "waits            {}",
+            crate::output::waits_text(&s.waiting_times, &s.censored_waiting_times)
         )
         .map_err(io)?;
         writeln!(

@@ -14,11 +14,16 @@ pub fn run_saltation(subcommand: &str, args: &[&str], stdin: &str) -> Output {
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn saltation");
-    child
+    let written = child
         .stdin
         .take()
         .expect("piped stdin")
-        .write_all(stdin.as_bytes())
-        .expect("write stdin");
+        .write_all(stdin.as_bytes());
+    // A command given files may exit before it would read standard input:
+    // the write then fails with a broken pipe, which is not the test's
+    // business (it made this helper fail now and then).
+    if let Err(e) = written {
+        assert_eq!(e.kind(), std::io::ErrorKind::BrokenPipe, "write stdin: {e}");
+    }
     child.wait_with_output().expect("wait for saltation")
 }
