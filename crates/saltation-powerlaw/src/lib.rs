@@ -35,6 +35,9 @@
 //!   documented data-scaled [`Bounds`] ([`compare_with`], [`CompareOptions`];
 //!   [`Comparison::at_bound`] flags a degenerate fit), and
 //!   [`Comparison::sample`] to draw from the fitted alternative.
+//! * [`censored::fit_censored`]: the continuous law above a given xmin fitted
+//!   to values seen whole and right-censored ones (waits still running at a
+//!   record's end), closed form.
 //! * [`plot`]: data for log-binned densities, CCDFs and fitted lines.
 //!
 //! # Exponent conventions
@@ -56,6 +59,7 @@
 //! ([`FitOptions::with_xmax`]): without it the law cannot be normalised.
 
 mod bootstrap;
+pub mod censored;
 mod compare;
 mod error;
 mod fit;

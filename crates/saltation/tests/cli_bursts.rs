@@ -276,12 +276,23 @@ fn fit_flag_adds_size_and_waiting_fits_or_reports_why_not() {
     let out = run(&["--threshold", "0.5", "--fit", "--json", "-"], &lines(&x));
     assert!(out.status.success());
     let v = json(&out);
-    for key in ["size", "waiting"] {
+    for key in ["size", "waiting", "waiting_censored"] {
         let fit = &v["fits"][key];
         assert!(
             fit["alpha"].is_number() || fit["error"].is_string(),
             "{key}: {fit}"
         );
+    }
+    // The series ends in a quiet stretch: its one censored wait, refitted
+    // with the completed ones above the same xmin when the plain fit worked.
+    assert_eq!(
+        v["censored_waiting_times"].as_array().map(Vec::len),
+        Some(1)
+    );
+    let (plain, censored) = (&v["fits"]["waiting"], &v["fits"]["waiting_censored"]);
+    if plain["alpha"].is_number() {
+        assert_eq!(plain["xmin"], censored["xmin"]);
+        assert_eq!(plain["ntail"], censored["completed"]);
     }
 }
 

@@ -161,9 +161,12 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
     }
     let exposure = crate::output::exposure_json;
     let fits = if args.fit {
+        let waiting = fit_or_why(&waits);
+        let censored = censored_fit_or_why(&waits, &censored_waits, &waiting);
         Some(json!({
             "size": fit_or_why(&sizes),
-            "waiting": fit_or_why(&waits),
+            "waiting": waiting,
+            "waiting_censored": censored,
         }))
     } else {
         None
@@ -425,6 +428,31 @@ fn fit_or_why(sample: &[f64]) -> serde_json::Value {
     super::fit::fit_json(sample, false).unwrap_or_else(|why| json!({ "error": why.to_string() }))
 }
 
+/// The waiting-time power law refitted with the censored waits
+/// (`saltation_powerlaw::censored`) above the xmin of the fit of the
+/// completed ones: `{"xmin", "alpha", "sigma", "completed", "censored",
+/// "loglik"}`, or `{"error": why}` when that fit failed.
+fn censored_fit_or_why(
+    completed: &[f64],
+    censored: &[f64],
+    plain: &serde_json::Value,
+) -> serde_json::Value {
+    let Some(xmin) = plain["xmin"].as_f64() else {
+        return json!({ "error": "no fit of the completed waits to take xmin from" });
+    };
+    match saltation_powerlaw::censored::fit_censored(completed, censored, xmin) {
+        Ok(f) => json!({
+            "xmin": f.xmin,
+            "alpha": f.alpha,
+            "sigma": f.sigma,
+            "completed": f.completed,
+            "censored": f.censored,
+            "loglik": f.loglik,
+        }),
+        Err(why) => json!({ "error": why.to_string() }),
+    }
+}
+
 /// What `run` pooled over the records, for the human summary.
 struct Pooled<'a> {
     sizes: &'a [f64],
@@ -505,6 +533,11 @@ fn summary(
     if let Some(f) = fits {
         writeln!(out, "size fit: {}", f["size"])?;
         writeln!(out, "waiting-time fit: {}", f["waiting"])?;
+        writeln!(
+            out,
+            "waiting-time fit with the censored waits (same xmin): {}",
+            f["waiting_censored"]
+        )?;
     }
     if !bursts.is_empty() {
         let record = if several { "record " } else { "" };
