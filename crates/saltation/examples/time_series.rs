@@ -1,6 +1,8 @@
 //! Burst statistics of any time series in a CSV file: a sample is active
 //! when its value exceeds a threshold, bursts closer than the merge gap
-//! merge, and sizes and waiting times get power-law fits (CSN).
+//! merge, and sizes and waiting times get power-law fits (CSN); the silence
+//! after the last burst enters the waiting-time distribution as a censored
+//! wait (Kaplan–Meier), and the onsets are tested for a trend in their rate.
 //!
 //! ```text
 //! cargo run --release --example time_series -- camera.csv --column crossings --dt 0.0333333 --gap 0.25
@@ -11,6 +13,8 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Parser;
+use saltation::bursts::survival::Survival;
+use saltation::bursts::trend::LaplaceTrend;
 use saltation::fitting::fit_power_law;
 use saltation::run::detect_bursts;
 
@@ -78,6 +82,33 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             stats.waiting_times.len()
         )?,
         None => writeln!(out, "mean waiting     - (fewer than two bursts)")?,
+    }
+    if let Ok(km) = Survival::kaplan_meier(&stats.waiting_times, &stats.censored_waiting_times) {
+        writeln!(
+            out,
+            "censored waits   {} (the silence after the last burst, {:.4} s); Kaplan–Meier median {}",
+            km.censored,
+            km.longest_censored,
+            km.median()
+                .map_or("not reached".to_owned(), |m| format!("{m:.4} s"))
+        )?;
+    }
+    match LaplaceTrend::of(&stats.onset_fractions) {
+        Ok(t) => {
+            let lr = t.lewis_robinson(&stats.waiting_times).ok();
+            writeln!(
+                out,
+                "onset trend      Z = {:+.2} (p = {:.3}) over {} onsets{}",
+                t.z,
+                t.p_value,
+                t.onsets,
+                lr.map_or(String::new(), |l| format!(
+                    "; Lewis–Robinson Z = {:+.2} (p = {:.3}, waits' CV {:.2})",
+                    l.z, l.p_value, l.cv
+                ))
+            )?;
+        }
+        Err(_) => writeln!(out, "onset trend      - (no onset after the first burst)")?,
     }
     for (name, sample) in [
         ("sizes", &stats.sizes),
