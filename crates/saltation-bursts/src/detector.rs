@@ -172,7 +172,8 @@ impl Detection {
     /// inside it, the quiet time from that end to the segment's end. That
     /// wait was still running when the record stopped, so it is known only
     /// to last at least this long: the input beside [`Detection::quiet_times`]
-    /// of the survival estimate [`Survival::kaplan_meier`](crate::survival::Survival::kaplan_meier).
+    /// of a survival estimate of the waits (the Kaplan–Meier estimate of
+    /// `saltation-powerlaw`, `survival::Survival::kaplan_meier`).
     /// A segment that ends inside a burst, or holds none, adds nothing; the
     /// quiet before a segment's first burst is a different wait (for a first
     /// onset, or left-truncated) and is not here. Under

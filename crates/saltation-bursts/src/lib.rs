@@ -17,8 +17,10 @@
 //! [`detect`] is that same detector run over the whole input, so batch and
 //! streaming cannot disagree. The video front end is in [`video`], ⟨S⟩(T)
 //! and shape collapse in [`crackling`], a test of whether the burst rate
-//! changes over a record in [`trend`], the waiting-time distribution with
-//! the silences at the records' ends (censored waits) in [`survival`].
+//! changes over a record in [`trend`]; the silences at the records' ends
+//! (censored waits, [`Detection::censored_quiet_times`]) are the input,
+//! beside the completed waits, of a survival estimate of the waiting
+//! times (`saltation-powerlaw`'s Kaplan–Meier).
 //!
 //! # Time
 //! Every time is an integer number of ticks of [`Config::time_base`]
@@ -57,7 +59,6 @@ mod config;
 pub mod crackling;
 mod detector;
 mod error;
-pub mod survival;
 mod time;
 pub mod trend;
 pub mod video;

@@ -1,7 +1,7 @@
 //! The censored waits of a record: the silences after each segment's last
-//! burst, which the survival estimate takes beside the completed waits.
+//! burst, which a survival estimate takes beside the completed waits
+//! (`saltation-powerlaw`'s Kaplan–Meier; the facade's CLI tests check the pair).
 
-use saltation_bursts::survival::Survival;
 use saltation_bursts::{Activity, Config, Merge, MissingPolicy, Rational, detect_series};
 
 fn cfg() -> Config {
@@ -23,10 +23,6 @@ fn each_segment_gives_the_silence_after_its_last_burst_and_none_after_a_burst_cu
     assert_eq!(d.segments.len(), 3);
     assert_eq!(d.quiet_times(), vec![1.0, 2.0]);
     assert_eq!(d.censored_quiet_times(), vec![3.0]);
-    let s = Survival::kaplan_meier(&d.quiet_times(), &d.censored_quiet_times()).unwrap();
-    // at 1 s: 3 at risk, one ends; at 2 s: 2 at risk (2 and the censored 3)
-    assert_eq!(s.at_risk, vec![3, 2]);
-    assert!((s.at(2.5) - (2.0 / 3.0) * 0.5).abs() < 1e-12);
 }
 
 #[test]

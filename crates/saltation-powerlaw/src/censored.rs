@@ -14,10 +14,17 @@
 //! with standard error `(α̂ − 1)/√d` from the Fisher information: a
 //! censored value adds to the exposure, not to the count. A censored value
 //! below `xmin` says nothing about the tail and is left out (it may or may
-//! not have reached it). `xmin` is the caller's: choosing it by the
-//! Kolmogorov–Smirnov distance would need the distance to the Kaplan–Meier
-//! curve, which is not implemented; taking the xmin of [`fit`](crate::fit)
-//! on the values seen whole is the simple choice.
+//! not have reached it).
+//!
+//! The distance of the fit to the data is the Kolmogorov–Smirnov distance
+//! between its `S(x | x ≥ xmin)` and the Kaplan–Meier estimate
+//! ([`Survival`]) of the tail's values, completed and censored, taken on
+//! both sides of every step and at the longest censored value.
+//! [`fit_censored`] takes `xmin` from the caller; [`fit_censored_scan`]
+//! chooses it as CSN do (§3.3), the xmin of the smallest distance among the
+//! completed values that leave at least `min_tail` of them above. No
+//! goodness-of-fit p-value is computed for censored data here (the
+//! bootstrap would have to draw the censoring as well).
 //!
 //! ```
 //! use saltation_powerlaw::censored::fit_censored;
@@ -30,6 +37,7 @@
 //! ```
 
 use crate::FitError;
+use crate::survival::Survival;
 
 /// A continuous power law fitted above a given `xmin` to values seen whole
 /// and right-censored ones ([`fit_censored`]).
@@ -47,6 +55,9 @@ pub struct CensoredFit {
     pub censored: usize,
     /// The log-likelihood at α.
     pub loglik: f64,
+    /// The Kolmogorov–Smirnov distance between the fitted `S(x | x ≥
+    /// xmin)` and the Kaplan–Meier estimate of the tail.
+    pub ks: f64,
 }
 
 /// The maximum-likelihood power law above `xmin` of `completed` values and
@@ -114,7 +125,91 @@ pub fn fit_censored(
         completed: d,
         censored: c,
         loglik,
+        ks: ks_to_kaplan_meier(completed, censored, xmin, alpha)?,
     })
+}
+
+/// [`fit_censored`] with `xmin` chosen by the smallest Kolmogorov–Smirnov
+/// distance to the Kaplan–Meier estimate, among the distinct completed
+/// values that leave at least `min_tail` completed values at or above them
+/// (see the [module](self) documentation). Fewer completed values than
+/// `min_tail` (or `min_tail` = 0) is an error.
+///
+/// ```
+/// use saltation_powerlaw::censored::fit_censored_scan;
+/// // a power law of α = 2.5 above 1 (its quantiles) under a uniform body
+/// // below, and two censored values in the tail
+/// let mut seen: Vec<f64> = (0..400)
+///     .map(|i| (1.0 - (i as f64 + 0.5) / 400.0).powf(-1.0 / 1.5))
+///     .collect();
+/// seen.extend((1..100).map(|i| i as f64 / 100.0));
+/// let f = fit_censored_scan(&seen, &[30.0, 60.0], 10).unwrap();
+/// assert!((f.xmin - 1.0).abs() < 0.2 && (f.alpha - 2.5).abs() < 0.2, "{f:?}");
+/// ```
+pub fn fit_censored_scan(
+    completed: &[f64],
+    censored: &[f64],
+    min_tail: usize,
+) -> Result<CensoredFit, FitError> {
+    if min_tail == 0 {
+        return Err(FitError::InvalidOption(
+            "min_tail must be at least 1".to_owned(),
+        ));
+    }
+    let mut candidates: Vec<f64> = completed
+        .iter()
+        .copied()
+        .filter(|x| x.is_finite() && *x > 0.0)
+        .collect();
+    candidates.sort_by(f64::total_cmp);
+    if candidates.len() < min_tail {
+        return Err(FitError::TailTooSmall {
+            ntail: candidates.len(),
+            min_tail,
+        });
+    }
+    // The values seen whole at or above candidates[k] are those from k on.
+    candidates.truncate(candidates.len() - min_tail + 1);
+    candidates.dedup();
+    let mut best: Option<CensoredFit> = None;
+    for &xmin in &candidates {
+        let f = match fit_censored(completed, censored, xmin) {
+            Ok(f) => f,
+            Err(FitError::AllEqual { .. }) => continue,
+            Err(e) => return Err(e),
+        };
+        if best.is_none_or(|b| f.ks < b.ks) {
+            best = Some(f);
+        }
+    }
+    best.ok_or(FitError::AllEqual {
+        n: completed.len(),
+        value: candidates[0],
+    })
+}
+
+/// The Kolmogorov–Smirnov distance between `(x/xmin)^(1−α)` and the
+/// Kaplan–Meier estimate of the values at or above `xmin`.
+fn ks_to_kaplan_meier(
+    completed: &[f64],
+    censored: &[f64],
+    xmin: f64,
+    alpha: f64,
+) -> Result<f64, FitError> {
+    let above = |v: &[f64]| -> Vec<f64> { v.iter().copied().filter(|&x| x >= xmin).collect() };
+    let km = Survival::kaplan_meier(&above(completed), &above(censored))?;
+    let model = |x: f64| (x / xmin).powf(1.0 - alpha);
+    let mut d = 0.0_f64;
+    let mut before = 1.0;
+    for (&t, &after) in km.time.iter().zip(&km.survival) {
+        let m = model(t);
+        d = d.max((before - m).abs()).max((after - m).abs());
+        before = after;
+    }
+    if km.longest_censored > km.time.last().copied().unwrap_or(xmin) {
+        d = d.max((before - model(km.longest_censored)).abs());
+    }
+    Ok(d)
 }
 
 #[cfg(test)]
@@ -132,6 +227,14 @@ mod tests {
         assert!((c.alpha - plain.dist.alpha).abs() < 1e-12);
         assert!((c.sigma - plain.sigma).abs() < 1e-12);
         assert!((c.loglik - plain.loglik).abs() < 1e-9 * plain.loglik.abs());
+        // With nothing censored the Kaplan–Meier curve is the empirical
+        // CCDF, and the distance is the plain fit's two-sided KS distance.
+        assert!(
+            (c.ks - plain.ks).abs() < 1e-12,
+            "{} against {}",
+            c.ks,
+            plain.ks
+        );
     }
 
     #[test]
@@ -154,6 +257,34 @@ mod tests {
         assert!(with.censored > 1000, "{with:?}");
         assert!((with.alpha - 1.7).abs() < 3.0 * with.sigma, "{with:?}");
         assert!(without.alpha > 1.7 + 10.0 * without.sigma, "{without:?}");
+    }
+
+    #[test]
+    fn the_scan_finds_the_tail_and_its_distance_is_small_when_the_law_holds() {
+        // Power-law waits (α = 1.7) above 5 under a uniform body below it,
+        // censored by random spans as above.
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(8);
+        let (mut seen, mut cut) = (Vec::new(), Vec::new());
+        for _ in 0..4000 {
+            let x = if rng.random::<f64>() < 0.5 {
+                5.0 * rng.random::<f64>()
+            } else {
+                5.0 * (1.0 - rng.random::<f64>()).powf(-1.0 / 0.7)
+            };
+            let span = 5.0 + 500.0 * rng.random::<f64>();
+            if x > span {
+                cut.push(span);
+            } else {
+                seen.push(x);
+            }
+        }
+        let f = fit_censored_scan(&seen, &cut, 50).unwrap();
+        assert!((f.xmin - 5.0).abs() < 1.5, "{f:?}");
+        assert!((f.alpha - 1.7).abs() < 3.0 * f.sigma, "{f:?}");
+        assert!(f.ks < 0.03, "{f:?}");
+        // The same data fitted from the bottom of the body: far worse.
+        let low = fit_censored(&seen, &cut, 0.5).unwrap();
+        assert!(low.ks > 3.0 * f.ks, "{low:?}");
     }
 
     #[test]

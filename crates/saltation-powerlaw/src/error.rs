@@ -27,6 +27,14 @@ pub enum FitError {
         /// `"> 0"` or `">= 1"`.
         bound: &'static str,
     },
+    /// A time (a wait, completed or censored) is negative.
+    #[error("value {index} is {value}, but times must be >= 0")]
+    Negative {
+        /// Position in the sample.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
     /// A value of a sample fitted with the discrete law is not an integer.
     #[error("value {index} is {value}, not an integer, but the discrete law was asked for")]
     NotInteger {

@@ -38,6 +38,8 @@
 //! * [`censored::fit_censored`]: the continuous law above a given xmin fitted
 //!   to values seen whole and right-censored ones (waits still running at a
 //!   record's end), closed form.
+//! * [`survival::Survival`]: the Kaplan–Meier estimate of P(X > x) from
+//!   values seen whole and right-censored ones, with Greenwood errors.
 //! * [`plot`]: data for log-binned densities, CCDFs and fitted lines.
 //!
 //! # Exponent conventions
@@ -65,6 +67,7 @@ mod error;
 mod fit;
 pub mod plot;
 mod special;
+pub mod survival;
 
 pub use bootstrap::{Bootstrap, BootstrapOptions, bootstrap_p, stream};
 pub use compare::{Alternative, Bounds, CompareOptions, Comparison, compare, compare_with};

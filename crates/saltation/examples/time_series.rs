@@ -13,9 +13,9 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Parser;
-use saltation::bursts::survival::Survival;
 use saltation::bursts::trend::LaplaceTrend;
 use saltation::fitting::fit_power_law;
+use saltation::powerlaw::survival::Survival;
 use saltation::run::detect_bursts;
 
 #[derive(Debug, Parser)]

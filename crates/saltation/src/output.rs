@@ -23,7 +23,7 @@ use glam::DVec3;
 use plotters::prelude::*;
 
 use saltation_bursts::QuietExposure;
-use saltation_bursts::survival::Survival;
+use saltation_powerlaw::survival::Survival;
 
 use crate::observe::{Hop, Impact, ProfileRow};
 
@@ -514,7 +514,7 @@ pub fn plot_burst_ccdfs(
 }
 
 /// The Kaplan–Meier estimate of the waiting-time distribution
-/// (`saltation_bursts::survival`) from the completed waits and the censored
+/// (`saltation_powerlaw::survival`) from the completed waits and the censored
 /// ones (the silences after each record's last burst), as the
 /// `waiting_survival` key of `saltation bursts` and `saltation simulate`
 /// writes it: `{"completed", "censored", "median", "time", "survival",

@@ -141,7 +141,7 @@ pub struct BurstStats {
     /// quiet: a wait still running at the end, known only to exceed this
     /// (`saltation_bursts::Detection::censored_quiet_times`; empty or one
     /// value). With `waiting_times` it gives the Kaplan–Meier estimate of
-    /// the waiting-time distribution (`saltation_bursts::survival`).
+    /// the waiting-time distribution (`saltation_powerlaw::survival`).
     pub censored_waiting_times: Vec<f64>,
 }
 

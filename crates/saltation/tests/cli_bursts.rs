@@ -283,17 +283,22 @@ fn fit_flag_adds_size_and_waiting_fits_or_reports_why_not() {
             "{key}: {fit}"
         );
     }
-    // The series ends in a quiet stretch: its one censored wait, refitted
-    // with the completed ones above the same xmin when the plain fit worked.
+    // The series ends in a quiet stretch: its one censored wait. The fit
+    // with it has its own xmin (KS against Kaplan–Meier) and, under
+    // `at_plain_xmin`, the plain fit's.
     assert_eq!(
         v["censored_waiting_times"].as_array().map(Vec::len),
         Some(1)
     );
     let (plain, censored) = (&v["fits"]["waiting"], &v["fits"]["waiting_censored"]);
-    if plain["alpha"].is_number() {
-        assert_eq!(plain["xmin"], censored["xmin"]);
-        assert_eq!(plain["ntail"], censored["completed"]);
-    }
+    assert!(
+        plain["alpha"].is_number() && censored["ks"].is_number(),
+        "{}",
+        v["fits"]
+    );
+    let same = &censored["at_plain_xmin"];
+    assert_eq!(plain["xmin"], same["xmin"]);
+    assert_eq!(plain["ntail"], same["completed"]);
 }
 
 /// Regression: a sample too small to fit used to fail the whole command, so

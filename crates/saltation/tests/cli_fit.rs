@@ -133,3 +133,49 @@ fn bad_input_is_an_error_that_names_the_line() {
     let (code, _, _) = run(&["/nonexistent/file"], "");
     assert_eq!(code, 1);
 }
+
+#[test]
+fn censored_values_add_a_censored_fit_and_leave_the_plain_keys_alone() {
+    let dir =
+        std::env::temp_dir().join(format!("saltation-cli-fit-censored-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let censored = dir.join("censored.txt");
+    std::fs::write(&censored, "40\n90\n0.5\n").unwrap();
+    let c = censored.to_str().unwrap();
+    let (code, plain, err) = run(&["--json", "-"], &sample_text(500));
+    assert_eq!(code, 0, "{err}");
+    let (code, out, err) = run(&["--json", "--censored", c, "-"], &sample_text(500));
+    assert_eq!(code, 0, "{err}");
+    let (plain, v): (serde_json::Value, serde_json::Value) = (
+        serde_json::from_str(plain.trim()).unwrap(),
+        serde_json::from_str(out.trim()).unwrap(),
+    );
+    // The plain fit of the sample is unchanged; `censored` is new.
+    for key in ["alpha", "xmin", "ntail", "ks"] {
+        assert_eq!(v[key], plain[key], "{key}");
+    }
+    let f = &v["censored"];
+    // 40 and 90 are in the tail (xmin ≈ 1), 0.5 is below it.
+    assert_eq!(f["censored"], 2, "{f}");
+    let alpha = f["alpha"].as_f64().unwrap();
+    assert!(
+        alpha < plain["alpha"].as_f64().unwrap() && alpha > 2.0,
+        "{f}"
+    );
+    // With --xmin the censored fit keeps it.
+    let (code, out, err) = run(
+        &["--json", "--xmin", "2", "--censored", c, "-"],
+        &sample_text(500),
+    );
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    assert_eq!(v["censored"]["xmin"], 2.0);
+    // What is not implemented with censoring is refused by name, and a
+    // negative censored value is a bad input, not a fit.
+    let (code, _, err) = run(&["--censored", c, "--compare", "-"], &sample_text(500));
+    assert!(code != 0 && err.contains("--compare"), "{err}");
+    std::fs::write(&censored, "-3\n").unwrap();
+    let (code, _, err) = run(&["--censored", c, "-"], &sample_text(500));
+    assert!(code != 0 && err.contains("-3"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

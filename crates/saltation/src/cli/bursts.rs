@@ -428,29 +428,44 @@ fn fit_or_why(sample: &[f64]) -> serde_json::Value {
     super::fit::fit_json(sample, false).unwrap_or_else(|why| json!({ "error": why.to_string() }))
 }
 
-/// The waiting-time power law refitted with the censored waits
-/// (`saltation_powerlaw::censored`) above the xmin of the fit of the
-/// completed ones: `{"xmin", "alpha", "sigma", "completed", "censored",
-/// "loglik"}`, or `{"error": why}` when that fit failed.
+/// The waiting-time power law fitted with the censored waits
+/// (`saltation_powerlaw::censored`, xmin by the KS scan against the
+/// Kaplan–Meier curve, at least 10 completed waits in the tail): `{"xmin",
+/// "alpha", "sigma", "completed", "censored", "ks", "loglik",
+/// "at_plain_xmin"}`, the last the same fit above the xmin of the plain fit
+/// of the completed waits (the effect of the censored waits alone), or
+/// `{"error": why}`.
 fn censored_fit_or_why(
     completed: &[f64],
     censored: &[f64],
     plain: &serde_json::Value,
 ) -> serde_json::Value {
-    let Some(xmin) = plain["xmin"].as_f64() else {
-        return json!({ "error": "no fit of the completed waits to take xmin from" });
-    };
-    match saltation_powerlaw::censored::fit_censored(completed, censored, xmin) {
-        Ok(f) => json!({
+    use saltation_powerlaw::censored::{CensoredFit, fit_censored, fit_censored_scan};
+    let object = |f: &CensoredFit| {
+        json!({
             "xmin": f.xmin,
             "alpha": f.alpha,
             "sigma": f.sigma,
             "completed": f.completed,
             "censored": f.censored,
+            "ks": f.ks,
             "loglik": f.loglik,
-        }),
-        Err(why) => json!({ "error": why.to_string() }),
-    }
+        })
+    };
+    let min_tail = saltation_powerlaw::FitOptions::continuous().min_tail;
+    let mut v = match fit_censored_scan(completed, censored, min_tail) {
+        Ok(f) => object(&f),
+        Err(why) => return json!({ "error": why.to_string() }),
+    };
+    v["at_plain_xmin"] = match plain["xmin"]
+        .as_f64()
+        .map(|x| fit_censored(completed, censored, x))
+    {
+        Some(Ok(f)) => object(&f),
+        Some(Err(why)) => json!({ "error": why.to_string() }),
+        None => json!({ "error": "no fit of the completed waits to take xmin from" }),
+    };
+    v
 }
 
 /// What `run` pooled over the records, for the human summary.

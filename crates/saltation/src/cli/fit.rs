@@ -13,6 +13,14 @@
 //! [`saltation_powerlaw::Bounds`], a degenerate fit; `R` is Vuong's
 //! normalised ratio for the non-nested alternatives and the raw
 //! log-likelihood ratio for the nested cutoff, positive favours the power law).
+//!
+//! With `--censored FILE`, FILE holds right-censored values (waits still
+//! running when a record ended, known only to exceed what was seen): the
+//! JSON gains `censored`, the continuous law fitted to the sample and them
+//! together (`saltation_powerlaw::censored`: `alpha`, `xmin`, `sigma`,
+//! `completed`, `censored`, `ks` to the Kaplan–Meier curve, `loglik`; xmin
+//! by the KS scan unless `--xmin`). The other keys stay those of the sample
+//! alone.
 
 use std::io::{BufRead, Write};
 
@@ -45,6 +53,11 @@ pub struct FitArgs {
     /// power law with cutoff on the same tail (not with --xmax).
     #[arg(long)]
     pub compare: bool,
+    /// Right-censored values (one per line or a CSV, as FILE): also fit the
+    /// continuous law with them (not with --discrete, --xmax, --bootstrap
+    /// or --compare).
+    #[arg(long, value_name = "CENSORED")]
+    pub censored: Option<String>,
     /// Write one JSON object instead of the human-readable report.
     #[arg(long)]
     pub json: bool,
@@ -58,6 +71,7 @@ fn fit_error(e: FitError) -> CliError {
         FitError::EmptySample
         | FitError::NonFinite { .. }
         | FitError::NonPositive { .. }
+        | FitError::Negative { .. }
         | FitError::NotInteger { .. }
         | FitError::InvalidOption(_)
         | FitError::XmaxNotAboveXmin { .. } => CliError::Input(e.to_string()),
@@ -154,18 +168,54 @@ pub fn fit_json(sample: &[f64], discrete: bool) -> Result<Value, CliError> {
     Ok(Value::Object(fit_object(&f)))
 }
 
-/// Runs `saltation fit`.
-pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    let sample = if args.file == "-" {
+/// Reads the sample of `path` (`-`: standard input).
+fn read_path(path: &str) -> Result<Vec<f64>, CliError> {
+    if path == "-" {
         let stdin = std::io::stdin();
         let mut lock = stdin.lock();
-        read_sample(&mut lock, "-")?
+        read_sample(&mut lock, "-")
     } else {
-        let file = std::fs::File::open(&args.file).map_err(|source| CliError::Io {
-            path: args.file.clone(),
+        let file = std::fs::File::open(path).map_err(|source| CliError::Io {
+            path: path.to_owned(),
             source,
         })?;
-        read_sample(&mut std::io::BufReader::new(file), &args.file)?
+        read_sample(&mut std::io::BufReader::new(file), path)
+    }
+}
+
+/// The censored fit as JSON (see the module documentation).
+fn censored_object(f: &saltation_powerlaw::censored::CensoredFit) -> Value {
+    json!({
+        "alpha": f.alpha,
+        "xmin": f.xmin,
+        "sigma": f.sigma,
+        "completed": f.completed,
+        "censored": f.censored,
+        "ks": f.ks,
+        "loglik": f.loglik,
+    })
+}
+
+/// Runs `saltation fit`.
+pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    if args.censored.is_some()
+        && (args.discrete || args.xmax.is_some() || args.bootstrap.is_some() || args.compare)
+    {
+        return Err(CliError::Input(
+            "--censored fits the continuous law without --xmax; --discrete, --xmax, \
+             --bootstrap and --compare are not implemented with it"
+                .to_owned(),
+        ));
+    }
+    if args.censored.as_deref() == Some("-") && args.file == "-" {
+        return Err(CliError::Input(
+            "standard input (`-`) can be read only once".to_owned(),
+        ));
+    }
+    let sample = read_path(&args.file)?;
+    let censored = match &args.censored {
+        Some(path) => Some(read_path(path)?),
+        None => None,
     };
     let mut opts = if args.discrete {
         FitOptions::discrete()
@@ -214,6 +264,19 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         }
         obj.insert("compare".into(), Value::Object(cm));
     }
+    let censored_fit = match &censored {
+        Some(c) => Some(
+            match args.xmin {
+                Some(x) => saltation_powerlaw::censored::fit_censored(&sample, c, x),
+                None => saltation_powerlaw::censored::fit_censored_scan(&sample, c, opts.min_tail),
+            }
+            .map_err(fit_error)?,
+        ),
+        None => None,
+    };
+    if let Some(c) = &censored_fit {
+        obj.insert("censored".into(), censored_object(c));
+    }
     let io = |source| CliError::Io {
         path: "-".to_owned(),
         source,
@@ -253,6 +316,26 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
     writeln!(out, "  n      = {}, ntail = {}", f.n, f.ntail).map_err(io)?;
     writeln!(out, "  KS D   = {:.6}", f.ks).map_err(io)?;
     writeln!(out, "  loglik = {:.6}", f.loglik).map_err(io)?;
+    if let Some(c) = &censored_fit {
+        writeln!(
+            out,
+            "with the {} censored values ({} at or above xmin): alpha = {:.6} ± {:.6}, xmin = {}{}, \
+             {} seen whole in the tail, KS D to Kaplan–Meier = {:.6}",
+            censored.as_ref().map_or(0, Vec::len),
+            c.censored,
+            c.alpha,
+            c.sigma,
+            c.xmin,
+            if args.xmin.is_some() {
+                " (fixed)"
+            } else {
+                " (KS scan)"
+            },
+            c.completed,
+            c.ks
+        )
+        .map_err(io)?;
+    }
     if let Some(b) = boot {
         writeln!(
             out,

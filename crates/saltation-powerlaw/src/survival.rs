@@ -16,17 +16,18 @@
 //! ends says nothing about when its next burst would have come
 //! (non-informative censoring), true of a record stopped by the clock.
 //!
-//! For a [`Detection`](crate::Detection), the completed waits are its
-//! [`quiet_times`](crate::Detection::quiet_times) and the censored ones its
-//! [`censored_quiet_times`](crate::Detection::censored_quiet_times). The
-//! estimate stops at the longest completed wait: beyond it the data say
-//! only that S is at most its last value.
+//! For burst records (the `saltation-bursts` crate) the completed waits are
+//! a detection's `quiet_times` and the censored ones its
+//! `censored_quiet_times`. The estimate stops at the longest completed
+//! wait: beyond it the data say only that S is at most its last value.
+//! [`fit_censored`](crate::censored::fit_censored) fits a power law to the
+//! same data and measures its distance to this curve.
 //!
 //! Reference: E. L. Kaplan & P. Meier, "Nonparametric estimation from
 //! incomplete observations", *J. Am. Stat. Assoc.* 53 (1958) 457–481.
 //!
 //! ```
-//! use saltation_bursts::survival::Survival;
+//! use saltation_powerlaw::survival::Survival;
 //! // waits of 1, 2 and 4 s seen to their end, and a silence of 3 s at the
 //! // end of the record
 //! let s = Survival::kaplan_meier(&[1.0, 2.0, 4.0], &[3.0]).unwrap();
@@ -38,7 +39,7 @@
 //! assert_eq!(s.median(), Some(2.0));
 //! ```
 
-use crate::BurstError;
+use crate::FitError;
 
 /// A Kaplan–Meier survival curve of waiting times (see the
 /// [module](self) documentation): one step per distinct completed wait.
@@ -66,13 +67,14 @@ pub struct Survival {
 
 impl Survival {
     /// The estimate from `completed` waits, seen to their end, and
-    /// `censored` ones, known only to last at least as long. A wait that is
-    /// negative or not finite is [`BurstError::OutOfRange`]; so is having
-    /// no wait at all. Censored waits alone give an empty curve (S = 1 as
-    /// far as the data go).
+    /// `censored` ones, known only to last at least as long. No wait at all
+    /// is [`FitError::EmptySample`]; a wait that is not finite
+    /// [`FitError::NonFinite`], a negative one [`FitError::Negative`]
+    /// (indices count the completed waits first). Censored waits alone give
+    /// an empty curve (S = 1 as far as the data go).
     ///
     /// ```
-    /// use saltation_bursts::survival::Survival;
+    /// use saltation_powerlaw::survival::Survival;
     /// // no censoring: the empirical P(W > t)
     /// let s = Survival::kaplan_meier(&[3.0, 1.0, 1.0, 2.0], &[]).unwrap();
     /// assert_eq!((s.time.clone(), s.events.clone()), (vec![1.0, 2.0, 3.0], vec![2, 1, 1]));
@@ -80,22 +82,17 @@ impl Survival {
     /// assert!(Survival::kaplan_meier(&[], &[]).is_err());
     /// assert!(Survival::kaplan_meier(&[1.0, f64::NAN], &[]).is_err());
     /// ```
-    pub fn kaplan_meier(completed: &[f64], censored: &[f64]) -> Result<Survival, BurstError> {
+    pub fn kaplan_meier(completed: &[f64], censored: &[f64]) -> Result<Survival, FitError> {
         if completed.is_empty() && censored.is_empty() {
-            return Err(BurstError::OutOfRange {
-                what: "waiting times",
-                why: "no wait, completed or censored".to_owned(),
-            });
+            return Err(FitError::EmptySample);
         }
-        if let Some(w) = completed
-            .iter()
-            .chain(censored)
-            .find(|w| !(w.is_finite() && **w >= 0.0))
-        {
-            return Err(BurstError::OutOfRange {
-                what: "waiting times",
-                why: format!("{w} is not a finite non-negative time"),
-            });
+        for (index, &value) in completed.iter().chain(censored).enumerate() {
+            if !value.is_finite() {
+                return Err(FitError::NonFinite { index, value });
+            }
+            if value < 0.0 {
+                return Err(FitError::Negative { index, value });
+            }
         }
         // `+ 0.0` makes a −0 wait +0, so that ties are equal bits.
         let mut done: Vec<f64> = completed.iter().map(|w| w + 0.0).collect();
@@ -141,7 +138,7 @@ impl Survival {
     /// it keeps its last value (which then only bounds S from above).
     ///
     /// ```
-    /// use saltation_bursts::survival::Survival;
+    /// use saltation_powerlaw::survival::Survival;
     /// let s = Survival::kaplan_meier(&[1.0, 2.0], &[]).unwrap();
     /// assert_eq!((s.at(0.5), s.at(1.0), s.at(1.5), s.at(9.0)), (1.0, 0.5, 0.5, 0.0));
     /// ```
@@ -165,8 +162,14 @@ impl Survival {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use approx::assert_relative_eq;
     use rand::{RngExt, SeedableRng};
+
+    fn close(got: f64, want: f64) {
+        assert!(
+            (got - want).abs() <= 1e-12 * want.abs(),
+            "{got} against {want}"
+        );
+    }
 
     #[test]
     fn the_textbook_example_is_reproduced() {
@@ -177,14 +180,10 @@ mod tests {
         assert_eq!(s.at_risk, vec![8, 5, 4, 2]);
         let want = [0.875, 0.7, 0.525, 0.2625];
         for (got, want) in s.survival.iter().zip(want) {
-            assert_relative_eq!(*got, want, max_relative = 1e-12);
+            close(*got, want);
         }
         // Greenwood at the first step: S √(d / (n (n − d))) = 7/8 √(1/56).
-        assert_relative_eq!(
-            s.std_error[0],
-            0.875 * (1.0_f64 / 56.0).sqrt(),
-            max_relative = 1e-12
-        );
+        close(s.std_error[0], 0.875 * (1.0_f64 / 56.0).sqrt());
         assert_eq!(s.median(), Some(9.2));
         assert_eq!((s.completed, s.censored), (4, 4));
     }
@@ -200,7 +199,7 @@ mod tests {
     fn a_censored_wait_tied_with_a_completed_one_is_still_at_risk() {
         let s = Survival::kaplan_meier(&[2.0, 2.0, 4.0], &[2.0]).unwrap();
         assert_eq!((s.at_risk[0], s.events[0]), (4, 2));
-        assert_relative_eq!(s.survival[0], 0.5, max_relative = 1e-12);
+        close(s.survival[0], 0.5);
     }
 
     #[test]
