@@ -1,12 +1,13 @@
-//! The distribution of waiting times when the longest waits are cut off by
-//! the end of the record: the Kaplan–Meier survival estimate.
+//! The distribution of values some of which are right-censored (known only
+//! to exceed what was seen): the Kaplan–Meier survival estimate. The usual
+//! case is waiting times cut off by the end of a record.
 //!
 //! A record ends in a quiet stretch after its last burst. That stretch is a
 //! wait whose end was not seen: the next burst came, if at all, after the
 //! record stopped. Leaving it out (the usual CCDF of the completed waits)
 //! drops the longest waits of every record that ends in a long silence, and
 //! the CCDF comes out too short-tailed; counting it as a completed wait
-//! makes the tail too short the other way. The Kaplan–Meier estimate
+//! understates it, and the tail is too short again. The Kaplan–Meier estimate
 //! (Kaplan & Meier 1958) uses it for what it is, a wait known to exceed
 //! its observed length: at each completed wait t_j,
 //! `S(t_j) = S(t_{j−1}) · (1 − d_j / n_j)`, with d_j waits ending at t_j
