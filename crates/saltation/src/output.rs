@@ -361,15 +361,21 @@ fn tick_label(v: f64) -> String {
 
 /// [`plot_ccdf_svg`], and where `survival` is given its Kaplan–Meier curve
 /// in the same P(X ≥ x) convention (S just before each completed value),
-/// as green steps labelled with its number of censored values.
+/// as green steps labelled with its number of censored values, with the
+/// power law fitted with the censored values (its `CcdfFit`) as a dashed
+/// green line anchored on that curve at its xmin.
 fn plot_ccdf_and_survival_svg(
     path: &Path,
     title: &str,
     x_label: &str,
     sample: &[f64],
     fit: Option<CcdfFit>,
-    survival: Option<&Survival>,
+    survival: Option<(&Survival, Option<CcdfFit>)>,
 ) -> Result<(), OutputError> {
+    let (survival, censored_fit) = match survival {
+        Some((s, f)) => (Some(s), f),
+        None => (None, None),
+    };
     let perr = plot_err(path);
     let points = ccdf(sample);
     // The Kaplan–Meier steps: level S(t_{j−1}) up to t_j, then down to
@@ -436,6 +442,31 @@ fn plot_ccdf_and_survival_svg(
             .label(format!("Kaplan–Meier ({} censored)", s.censored))
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], GREEN));
         legend = true;
+        if let Some(f) = censored_fit {
+            // P(W ≥ xmin) on the Kaplan–Meier curve: S after the last step
+            // below xmin.
+            let below = s.time.partition_point(|&t| t < f.xmin);
+            let anchor = if below == 0 {
+                1.0
+            } else {
+                s.survival[below - 1]
+            };
+            let xmax = km.last().map_or(f.xmin, |p| p.0);
+            if anchor > 0.0 && xmax > f.xmin {
+                let line = (0..=50).map(|k| {
+                    let x = f.xmin * (xmax / f.xmin).powf(k as f64 / 50.0);
+                    (x, anchor * (x / f.xmin).powf(1.0 - f.alpha))
+                });
+                chart
+                    .draw_series(DashedLineSeries::new(line, 6, 4, GREEN.stroke_width(2)))
+                    .map_err(|e| perr(e.to_string()))?
+                    .label(format!(
+                        "with the censored: α = {:.2}, xmin = {:.3}",
+                        f.alpha, f.xmin
+                    ))
+                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], GREEN));
+            }
+        }
     }
     if let Some(f) = fit {
         legend = true;
@@ -474,7 +505,8 @@ fn plot_ccdf_and_survival_svg(
 /// silences after each record's last burst,
 /// `saltation_bursts::Detection::censored_quiet_times`) is not empty, the
 /// waiting-time plot also draws the Kaplan–Meier curve of the completed
-/// and censored waits together ([`waiting_survival_json`]).
+/// and censored waits together ([`waiting_survival_json`]) and the power
+/// law fitted with them (`saltation_powerlaw::censored::fit_censored_scan`).
 ///
 /// ```
 /// let dir = std::env::temp_dir().join("saltation-doc-ccdfs");
@@ -503,13 +535,23 @@ pub fn plot_burst_ccdfs(
     let survival = (!censored_waits.is_empty())
         .then(|| Survival::kaplan_meier(waiting_times, censored_waits).ok())
         .flatten();
+    // The fit with the censored waits, as `saltation bursts --fit` makes it
+    // (10 completed waits in the tail at least).
+    let censored_fit = survival.as_ref().and_then(|_| {
+        saltation_powerlaw::censored::fit_censored_scan(waiting_times, censored_waits, 10)
+            .ok()
+            .map(|f| CcdfFit {
+                xmin: f.xmin,
+                alpha: f.alpha,
+            })
+    });
     plot_ccdf_and_survival_svg(
         &dir.join("waiting_times.svg"),
         "waiting times",
         "waiting time (s)",
         waiting_times,
         fit(waiting_times),
-        survival.as_ref(),
+        survival.as_ref().map(|s| (s, censored_fit)),
     )
 }
 
