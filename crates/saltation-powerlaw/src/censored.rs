@@ -22,9 +22,14 @@
 //! both sides of every step and at the longest censored value.
 //! [`fit_censored`] takes `xmin` from the caller; [`fit_censored_scan`]
 //! chooses it as CSN do (§3.3), the xmin of the smallest distance among the
-//! completed values that leave at least `min_tail` of them above. No
-//! goodness-of-fit p-value is computed for censored data here (the
-//! bootstrap would have to draw the censoring as well).
+//! completed values that leave at least `min_tail` of them above.
+//! [`bootstrap_censored_p`] is CSN's semi-parametric bootstrap (§4.1) with
+//! the censoring drawn too: each synthetic value comes from the fitted law
+//! (with the tail's share of the data) or the values seen whole below xmin,
+//! and is censored at a time drawn from the censoring distribution that the
+//! data show, the Kaplan–Meier estimate with the roles swapped (censored
+//! values as the events; the "reverse" Kaplan–Meier), whose mass beyond the
+//! largest censoring time means "not censored".
 //!
 //! ```
 //! use saltation_powerlaw::censored::fit_censored;
@@ -36,8 +41,11 @@
 //! assert!(with.alpha < without.alpha); // the censored tail is heavier
 //! ```
 
-use crate::FitError;
+use rand::RngExt;
+use rayon::prelude::*;
+
 use crate::survival::Survival;
+use crate::{Bootstrap, BootstrapOptions, FitError, Law, PowerLaw, stream};
 
 /// A continuous power law fitted above a given `xmin` to values seen whole
 /// and right-censored ones ([`fit_censored`]).
@@ -188,6 +196,109 @@ pub fn fit_censored_scan(
     })
 }
 
+/// The bootstrap goodness-of-fit p-value of a censored fit (see the
+/// [module](self) documentation): `reps` synthetic data sets of the size of
+/// the data, each refitted above the same xmin (`scan_min_tail` `None`) or
+/// with the xmin scan of [`fit_censored_scan`] (`Some(min_tail)`, as the
+/// fit was made); p is the fraction whose distance to their Kaplan–Meier
+/// curve is at least the fit's. Replicate i uses `stream(seed, i)`:
+/// parallel and bit-identical for any thread count.
+///
+/// ```
+/// use saltation_powerlaw::censored::{bootstrap_censored_p, fit_censored};
+/// use saltation_powerlaw::BootstrapOptions;
+/// let seen: Vec<f64> = (0..300).map(|i| (1.0 - (i as f64 + 0.5) / 300.0).powf(-1.0 / 1.5)).collect();
+/// let f = fit_censored(&seen, &[20.0, 50.0], 1.0).unwrap();
+/// let b = bootstrap_censored_p(&seen, &[20.0, 50.0], &f, None, &BootstrapOptions { reps: 20, seed: 3 }).unwrap();
+/// assert!(b.fitted > 0 && b.p >= 0.0 && b.p <= 1.0);
+/// ```
+pub fn bootstrap_censored_p(
+    completed: &[f64],
+    censored: &[f64],
+    fit: &CensoredFit,
+    scan_min_tail: Option<usize>,
+    boot: &BootstrapOptions,
+) -> Result<Bootstrap, FitError> {
+    if boot.reps == 0 {
+        return Err(FitError::InvalidOption(
+            "bootstrap reps must be at least 1".to_owned(),
+        ));
+    }
+    let law = PowerLaw::new(Law::Continuous, fit.alpha, fit.xmin, None)?;
+    let n = completed.len() + censored.len();
+    let p_tail = (fit.completed + fit.censored) as f64 / n as f64;
+    let mut body: Vec<f64> = completed
+        .iter()
+        .copied()
+        .filter(|&x| x < fit.xmin)
+        .collect();
+    body.sort_unstable_by(f64::total_cmp);
+    // The censoring distribution: the reverse Kaplan–Meier steps, as the
+    // censoring times and their probabilities (the rest: not censored).
+    let reverse = Survival::kaplan_meier(censored, completed)?;
+    let mut level = 1.0;
+    let cuts: Vec<(f64, f64)> = reverse
+        .time
+        .iter()
+        .zip(&reverse.survival)
+        .map(|(&t, &v)| {
+            let mass = level - v;
+            level = v;
+            (t, mass)
+        })
+        .collect();
+    let results: Vec<Option<bool>> = (0..boot.reps)
+        .into_par_iter()
+        .map_init(
+            || (Vec::with_capacity(n), Vec::with_capacity(n)),
+            |(seen, cut), rep| {
+                let mut rng = stream(boot.seed, rep as u64);
+                seen.clear();
+                cut.clear();
+                for _ in 0..n {
+                    let x = if body.is_empty() || rng.random::<f64>() < p_tail {
+                        law.sample(&mut rng)
+                    } else {
+                        body[rng.random_range(0..body.len())]
+                    };
+                    let mut u: f64 = rng.random();
+                    let c = cuts
+                        .iter()
+                        .find(|&&(_, m)| {
+                            u -= m;
+                            u < 0.0
+                        })
+                        .map_or(f64::INFINITY, |&(t, _)| t);
+                    if x <= c {
+                        seen.push(x);
+                    } else {
+                        cut.push(c);
+                    }
+                }
+                let refit = match scan_min_tail {
+                    Some(m) => fit_censored_scan(seen, cut, m),
+                    None => fit_censored(seen, cut, fit.xmin),
+                };
+                refit.ok().map(|f| f.ks >= fit.ks)
+            },
+        )
+        .collect();
+    let exceed = results.iter().filter(|r| **r == Some(true)).count();
+    let failed = results.iter().filter(|r| r.is_none()).count();
+    let fitted = boot.reps - failed;
+    if fitted == 0 {
+        return Err(FitError::NoEstimate(
+            "no bootstrap replicate could be refitted".to_owned(),
+        ));
+    }
+    Ok(Bootstrap {
+        p: exceed as f64 / fitted as f64,
+        exceed,
+        fitted,
+        failed,
+    })
+}
+
 /// The Kolmogorov–Smirnov distance between `(x/xmin)^(1−α)` and the
 /// Kaplan–Meier estimate of the values at or above `xmin`.
 fn ks_to_kaplan_meier(
@@ -285,6 +396,55 @@ mod tests {
         // The same data fitted from the bottom of the body: far worse.
         let low = fit_censored(&seen, &cut, 0.5).unwrap();
         assert!(low.ks > 3.0 * f.ks, "{low:?}");
+    }
+
+    /// Power-law values (α, xmin = 1) censored by random spans of up to
+    /// `span` (or `ln(1 + x)` of them for a law that is not a power law).
+    fn censored_sample(seed: u64, n: usize, alpha: f64, log: bool) -> (Vec<f64>, Vec<f64>) {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+        let (mut seen, mut cut) = (Vec::new(), Vec::new());
+        for _ in 0..n {
+            let mut x = (1.0 - rng.random::<f64>()).powf(-1.0 / (alpha - 1.0));
+            if log {
+                x = 1.0 + 20.0 * x.ln();
+            }
+            let span = 1.0 + 100.0 * rng.random::<f64>();
+            if x > span {
+                cut.push(span);
+            } else {
+                seen.push(x);
+            }
+        }
+        (seen, cut)
+    }
+
+    #[test]
+    fn the_censored_bootstrap_keeps_a_power_law_and_rejects_what_is_not() {
+        let boot = BootstrapOptions { reps: 100, seed: 1 };
+        let (seen, cut) = censored_sample(5, 600, 1.8, false);
+        let f = fit_censored(&seen, &cut, 1.0).unwrap();
+        let b = bootstrap_censored_p(&seen, &cut, &f, None, &boot).unwrap();
+        assert!(b.p > 0.1 && b.failed == 0, "{b:?} {f:?}");
+        // The logarithm of a power law above 1 is exponential: not a power law.
+        let (seen, cut) = censored_sample(5, 600, 1.8, true);
+        let f = fit_censored(&seen, &cut, 1.0).unwrap();
+        let b = bootstrap_censored_p(&seen, &cut, &f, None, &boot).unwrap();
+        assert!(b.p < 0.05, "{b:?} {f:?}");
+    }
+
+    #[test]
+    fn the_censored_bootstrap_does_not_depend_on_the_thread_count() {
+        let (seen, cut) = censored_sample(6, 300, 2.0, false);
+        let f = fit_censored_scan(&seen, &cut, 20).unwrap();
+        let boot = BootstrapOptions { reps: 16, seed: 9 };
+        let run = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| bootstrap_censored_p(&seen, &cut, &f, Some(20), &boot).unwrap())
+        };
+        assert_eq!(run(1), run(3));
     }
 
     #[test]

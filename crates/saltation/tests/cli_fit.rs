@@ -174,6 +174,26 @@ fn censored_values_add_a_censored_fit_and_leave_the_plain_keys_alone() {
     // negative censored value is a bad input, not a fit.
     let (code, _, err) = run(&["--censored", c, "--compare", "-"], &sample_text(500));
     assert!(code != 0 && err.contains("--compare"), "{err}");
+    // --bootstrap gives the censored fit its p-value, reproducibly.
+    let args = [
+        "--json",
+        "--xmin",
+        "1",
+        "--bootstrap",
+        "20",
+        "--seed",
+        "4",
+        "--censored",
+        c,
+        "-",
+    ];
+    let (code, a, err) = run(&args, &sample_text(500));
+    assert_eq!(code, 0, "{err}");
+    let (_, b, _) = run(&args, &sample_text(500));
+    assert_eq!(a, b);
+    let v: serde_json::Value = serde_json::from_str(a.trim()).unwrap();
+    let p = v["censored"]["p"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&p), "{v}");
     std::fs::write(&censored, "-3\n").unwrap();
     let (code, _, err) = run(&["--censored", c, "-"], &sample_text(500));
     assert!(code != 0 && err.contains("-3"), "{err}");

@@ -18,9 +18,10 @@
 //! running when a record ended, known only to exceed what was seen): the
 //! JSON gains `censored`, the continuous law fitted to the sample and them
 //! together (`saltation_powerlaw::censored`: `alpha`, `xmin`, `sigma`,
-//! `completed`, `censored`, `ks` to the Kaplan–Meier curve, `loglik`; xmin
-//! by the KS scan unless `--xmin`). The other keys stay those of the sample
-//! alone.
+//! `completed`, `censored`, `ks` to the Kaplan–Meier curve, `loglik`, and
+//! `p`, null without `--bootstrap`, else the censored bootstrap's p-value;
+//! xmin by the KS scan unless `--xmin`). The other keys stay those of the
+//! sample alone.
 
 use std::io::{BufRead, Write};
 
@@ -54,8 +55,8 @@ pub struct FitArgs {
     #[arg(long)]
     pub compare: bool,
     /// Right-censored values (one per line or a CSV, as FILE): also fit the
-    /// continuous law with them (not with --discrete, --xmax, --bootstrap
-    /// or --compare).
+    /// continuous law with them, and with --bootstrap its p-value (not with
+    /// --discrete, --xmax or --compare).
     #[arg(long, value_name = "CENSORED")]
     pub censored: Option<String>,
     /// Write one JSON object instead of the human-readable report.
@@ -198,12 +199,10 @@ fn censored_object(f: &saltation_powerlaw::censored::CensoredFit) -> Value {
 
 /// Runs `saltation fit`.
 pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    if args.censored.is_some()
-        && (args.discrete || args.xmax.is_some() || args.bootstrap.is_some() || args.compare)
-    {
+    if args.censored.is_some() && (args.discrete || args.xmax.is_some() || args.compare) {
         return Err(CliError::Input(
-            "--censored fits the continuous law without --xmax; --discrete, --xmax, \
-             --bootstrap and --compare are not implemented with it"
+            "--censored fits the continuous law without --xmax; --discrete, --xmax and \
+             --compare are not implemented with it"
                 .to_owned(),
         ));
     }
@@ -274,8 +273,26 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         ),
         None => None,
     };
+    let censored_boot = match (&censored_fit, &censored, args.bootstrap) {
+        (Some(f), Some(c), Some(reps)) => Some(
+            saltation_powerlaw::censored::bootstrap_censored_p(
+                &sample,
+                c,
+                f,
+                args.xmin.is_none().then_some(opts.min_tail),
+                &BootstrapOptions {
+                    reps,
+                    seed: args.seed,
+                },
+            )
+            .map_err(fit_error)?,
+        ),
+        _ => None,
+    };
     if let Some(c) = &censored_fit {
-        obj.insert("censored".into(), censored_object(c));
+        let mut v = censored_object(c);
+        v["p"] = censored_boot.map_or(Value::Null, |b| json!(b.p));
+        obj.insert("censored".into(), v);
     }
     let io = |source| CliError::Io {
         path: "-".to_owned(),
@@ -316,26 +333,6 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
     writeln!(out, "  n      = {}, ntail = {}", f.n, f.ntail).map_err(io)?;
     writeln!(out, "  KS D   = {:.6}", f.ks).map_err(io)?;
     writeln!(out, "  loglik = {:.6}", f.loglik).map_err(io)?;
-    if let Some(c) = &censored_fit {
-        writeln!(
-            out,
-            "with the {} censored values ({} at or above xmin): alpha = {:.6} ± {:.6}, xmin = {}{}, \
-             {} seen whole in the tail, KS D to Kaplan–Meier = {:.6}",
-            censored.as_ref().map_or(0, Vec::len),
-            c.censored,
-            c.alpha,
-            c.sigma,
-            c.xmin,
-            if args.xmin.is_some() {
-                " (fixed)"
-            } else {
-                " (KS scan)"
-            },
-            c.completed,
-            c.ks
-        )
-        .map_err(io)?;
-    }
     if let Some(b) = boot {
         writeln!(
             out,
@@ -360,6 +357,34 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
             if c.at_bound { "  [at a bound]" } else { "" }
         )
         .map_err(io)?;
+    }
+    if let Some(c) = &censored_fit {
+        writeln!(
+            out,
+            "with the {} censored values ({} at or above xmin): alpha = {:.6} ± {:.6}, xmin = {}{}, \
+             {} seen whole in the tail, KS D to Kaplan–Meier = {:.6}",
+            censored.as_ref().map_or(0, Vec::len),
+            c.censored,
+            c.alpha,
+            c.sigma,
+            c.xmin,
+            if args.xmin.is_some() {
+                " (fixed)"
+            } else {
+                " (KS scan)"
+            },
+            c.completed,
+            c.ks
+        )
+        .map_err(io)?;
+        if let Some(b) = censored_boot {
+            writeln!(
+                out,
+                "  p      = {:.4}  (censored bootstrap: {} of {} replicates with D >= observed, {} failed, seed {})",
+                b.p, b.exceed, b.fitted, b.failed, args.seed
+            )
+            .map_err(io)?;
+        }
     }
     Ok(())
 }
