@@ -220,18 +220,26 @@ pub fn bootstrap_p(
             },
         )
         .collect();
-    let exceed = results.iter().filter(|r| **r == Some(true)).count();
-    let failed = results.iter().filter(|r| r.is_none()).count();
-    let fitted = boot.reps - failed;
-    if fitted == 0 {
-        return Err(FitError::NoEstimate(
-            "no bootstrap replicate could be refitted".to_owned(),
-        ));
+    Bootstrap::tally(&results)
+}
+
+impl Bootstrap {
+    /// The p-value of the replicates' outcomes: `Some(true)` for a distance
+    /// at least the observed one, `None` for a refit that failed.
+    pub(crate) fn tally(results: &[Option<bool>]) -> Result<Bootstrap, FitError> {
+        let exceed = results.iter().filter(|r| **r == Some(true)).count();
+        let failed = results.iter().filter(|r| r.is_none()).count();
+        let fitted = results.len() - failed;
+        if fitted == 0 {
+            return Err(FitError::NoEstimate(
+                "no bootstrap replicate could be refitted".to_owned(),
+            ));
+        }
+        Ok(Bootstrap {
+            p: exceed as f64 / fitted as f64,
+            exceed,
+            fitted,
+            failed,
+        })
     }
-    Ok(Bootstrap {
-        p: exceed as f64 / fitted as f64,
-        exceed,
-        fitted,
-        failed,
-    })
 }

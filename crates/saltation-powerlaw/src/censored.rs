@@ -44,6 +44,7 @@
 use rand::RngExt;
 use rayon::prelude::*;
 
+use crate::fit::validate_sample;
 use crate::survival::Survival;
 use crate::{Bootstrap, BootstrapOptions, FitError, Law, PowerLaw, stream};
 
@@ -90,19 +91,9 @@ pub fn fit_censored(
             "xmin = {xmin} must be finite and positive"
         )));
     }
-    for (index, &value) in completed.iter().chain(censored).enumerate() {
-        if !value.is_finite() {
-            return Err(FitError::NonFinite { index, value });
-        }
-        if value <= 0.0 {
-            return Err(FitError::NonPositive {
-                index,
-                value,
-                law: "continuous",
-                bound: "> 0",
-            });
-        }
-    }
+    // The continuous law's checks, with indices counting the completed
+    // values first.
+    validate_sample(&[completed, censored].concat(), Law::Continuous)?;
     let tail = |v: &[f64]| -> (usize, f64) {
         v.iter()
             .filter(|&&x| x >= xmin)
@@ -283,20 +274,7 @@ pub fn bootstrap_censored_p(
             },
         )
         .collect();
-    let exceed = results.iter().filter(|r| **r == Some(true)).count();
-    let failed = results.iter().filter(|r| r.is_none()).count();
-    let fitted = boot.reps - failed;
-    if fitted == 0 {
-        return Err(FitError::NoEstimate(
-            "no bootstrap replicate could be refitted".to_owned(),
-        ));
-    }
-    Ok(Bootstrap {
-        p: exceed as f64 / fitted as f64,
-        exceed,
-        fitted,
-        failed,
-    })
+    Bootstrap::tally(&results)
 }
 
 /// The Kolmogorov–Smirnov distance between `(x/xmin)^(1−α)` and the

@@ -169,6 +169,14 @@ pub fn fit_json(sample: &[f64], discrete: bool) -> Result<Value, CliError> {
     Ok(Value::Object(fit_object(&f)))
 }
 
+/// The report's line for a bootstrap p-value; `what` names the bootstrap.
+fn p_line(b: &saltation_powerlaw::Bootstrap, what: &str, seed: u64) -> String {
+    format!(
+        "  p      = {:.4}  ({what}{} of {} replicates with D >= observed, {} failed, seed {seed})",
+        b.p, b.exceed, b.fitted, b.failed
+    )
+}
+
 /// Reads the sample of `path` (`-`: standard input).
 fn read_path(path: &str) -> Result<Vec<f64>, CliError> {
     if path == "-" {
@@ -334,12 +342,7 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
     writeln!(out, "  KS D   = {:.6}", f.ks).map_err(io)?;
     writeln!(out, "  loglik = {:.6}", f.loglik).map_err(io)?;
     if let Some(b) = boot {
-        writeln!(
-            out,
-            "  p      = {:.4}  ({} of {} replicates with D >= observed, {} failed, seed {})",
-            b.p, b.exceed, b.fitted, b.failed, args.seed
-        )
-        .map_err(io)?;
+        writeln!(out, "{}", p_line(&b, "", args.seed)).map_err(io)?;
     }
     for c in &comps {
         let params: Vec<String> = c
@@ -378,12 +381,7 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         )
         .map_err(io)?;
         if let Some(b) = censored_boot {
-            writeln!(
-                out,
-                "  p      = {:.4}  (censored bootstrap: {} of {} replicates with D >= observed, {} failed, seed {})",
-                b.p, b.exceed, b.fitted, b.failed, args.seed
-            )
-            .map_err(io)?;
+            writeln!(out, "{}", p_line(&b, "censored bootstrap: ", args.seed)).map_err(io)?;
         }
     }
     Ok(())
