@@ -330,17 +330,7 @@ mod tests {
     fn the_exponent_is_recovered_under_censoring_and_dropping_the_censored_steepens_it() {
         // Power-law waits (α = 1.7, xmin = 1), each watched for a random
         // span: those longer than their span are censored at it.
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(4);
-        let (mut seen, mut cut) = (Vec::new(), Vec::new());
-        for _ in 0..20_000 {
-            let x = (1.0 - rng.random::<f64>()).powf(-1.0 / 0.7);
-            let span = 1.0 + 200.0 * rng.random::<f64>();
-            if x > span {
-                cut.push(span);
-            } else {
-                seen.push(x);
-            }
-        }
+        let (seen, cut) = censored_sample(4, 20_000, 1.7, false);
         let with = fit_censored(&seen, &cut, 1.0).unwrap();
         let without = fit_censored(&seen, &[], 1.0).unwrap();
         assert!(with.censored > 1000, "{with:?}");
