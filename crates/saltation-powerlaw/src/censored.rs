@@ -366,8 +366,9 @@ mod tests {
         assert!(low.ks > 3.0 * f.ks, "{low:?}");
     }
 
-    /// Power-law values (α, xmin = 1) censored by random spans of up to
-    /// `span` (or `ln(1 + x)` of them for a law that is not a power law).
+    /// `n` power-law values (α, xmin = 1), or with `log` their transform
+    /// 1 + 20 ln x (exponential, not a power law), each censored at a span
+    /// uniform in (1, 101) when longer.
     fn censored_sample(seed: u64, n: usize, alpha: f64, log: bool) -> (Vec<f64>, Vec<f64>) {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
         let (mut seen, mut cut) = (Vec::new(), Vec::new());

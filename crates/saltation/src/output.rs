@@ -536,9 +536,10 @@ pub fn plot_burst_ccdfs(
         .then(|| Survival::kaplan_meier(waiting_times, censored_waits).ok())
         .flatten();
     // The fit with the censored waits, as `saltation bursts --fit` makes it
-    // (10 completed waits in the tail at least).
+    // (the plain fit's minimum tail).
+    let min_tail = saltation_powerlaw::FitOptions::continuous().min_tail;
     let censored_fit = survival.as_ref().and_then(|_| {
-        saltation_powerlaw::censored::fit_censored_scan(waiting_times, censored_waits, 10)
+        saltation_powerlaw::censored::fit_censored_scan(waiting_times, censored_waits, min_tail)
             .ok()
             .map(|f| CcdfFit {
                 xmin: f.xmin,

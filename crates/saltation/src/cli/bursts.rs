@@ -440,18 +440,8 @@ fn censored_fit_or_why(
     censored: &[f64],
     plain: &serde_json::Value,
 ) -> serde_json::Value {
-    use saltation_powerlaw::censored::{CensoredFit, fit_censored, fit_censored_scan};
-    let object = |f: &CensoredFit| {
-        json!({
-            "xmin": f.xmin,
-            "alpha": f.alpha,
-            "sigma": f.sigma,
-            "completed": f.completed,
-            "censored": f.censored,
-            "ks": f.ks,
-            "loglik": f.loglik,
-        })
-    };
+    use super::fit::censored_object as object;
+    use saltation_powerlaw::censored::{fit_censored, fit_censored_scan};
     let min_tail = saltation_powerlaw::FitOptions::continuous().min_tail;
     let mut v = match fit_censored_scan(completed, censored, min_tail) {
         Ok(f) => object(&f),
@@ -550,7 +540,8 @@ fn summary(
         writeln!(out, "waiting-time fit: {}", f["waiting"])?;
         writeln!(
             out,
-            "waiting-time fit with the censored waits (same xmin): {}",
+            "waiting-time fit with the censored waits (xmin by KS to Kaplan–Meier; \
+             at_plain_xmin: the fit's above): {}",
             f["waiting_censored"]
         )?;
     }

@@ -192,8 +192,8 @@ fn read_path(path: &str) -> Result<Vec<f64>, CliError> {
     }
 }
 
-/// The censored fit as JSON (see the module documentation).
-fn censored_object(f: &saltation_powerlaw::censored::CensoredFit) -> Value {
+/// The censored fit as JSON (see the module documentation), without `p`.
+pub(crate) fn censored_object(f: &saltation_powerlaw::censored::CensoredFit) -> Value {
     json!({
         "alpha": f.alpha,
         "xmin": f.xmin,
