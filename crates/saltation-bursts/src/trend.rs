@@ -50,7 +50,7 @@
 //! hyperexponential waits of CV 2, a nominal 5 % test rejects a record
 //! without trend about 6 % of the time at n ≈ 100 onsets but 13–18 % at
 //! n = 10–20, where Laplace's rejects 20–30 % (this module's tests measure
-//! the n ≈ 100 case). Records pooled with different rates inflate the
+//! 6 % against 32 % at n ≈ 100 and 17 % against 26 % at n ≈ 15). Records pooled with different rates inflate the
 //! pooled CV, which makes the test conservative: test such records apart.
 //! The CV sees only completed waits: a record that ends in its longest
 //! silence keeps that silence out of the CV, and then the Lewis–Robinson
@@ -402,6 +402,30 @@ mod tests {
         // measured 0.32 and 0.06 (binomial standard error ≈ 0.5 %)
         assert!(laplace > 0.22, "Laplace rejects {laplace}");
         assert!(lr < 0.085, "Lewis–Robinson rejects {lr}");
+    }
+
+    #[test]
+    fn with_few_clustered_onsets_lewis_robinson_is_liberal_but_less_than_laplace() {
+        // The same waits, ≈ 15 onsets a record: the asymptotic p-value of
+        // the Lewis–Robinson form rejects too often (the module docs say
+        // so), though far less than Laplace's.
+        let c2: f64 = 4.0;
+        let p = 0.5 * (1.0 + ((c2 - 1.0) / (c2 + 1.0)).sqrt());
+        let hyper = |rng: &mut rand_pcg::Pcg64| {
+            let rate = if rng.random::<f64>() < p {
+                2.0 * p
+            } else {
+                2.0 * (1.0 - p)
+            };
+            -(1.0 - rng.random::<f64>()).ln() / rate
+        };
+        let (laplace, lr) = rejection_rates(12, 2000, 15.0, hyper);
+        // measured 0.17 and 0.26
+        assert!(lr > 0.08 && lr < 0.25, "Lewis–Robinson rejects {lr}");
+        assert!(
+            laplace > lr + 0.05,
+            "Laplace rejects {laplace}, Lewis–Robinson {lr}"
+        );
     }
 
     #[test]
