@@ -384,21 +384,23 @@ mod tests {
         (laplace as f64 / trials as f64, lr as f64 / trials as f64)
     }
 
-    #[test]
-    fn clustered_onsets_without_trend_fool_laplace_but_not_lewis_robinson() {
-        // Hyperexponential waits of mean 1 and CV 2 (balanced means: rate
-        // 2p with probability p, 2(1 − p) otherwise), ≈ 100 onsets a record.
+    /// A hyperexponential wait of mean 1 and CV 2 (balanced means: rate 2p
+    /// with probability p, 2(1 − p) otherwise).
+    fn hyperexponential(rng: &mut rand_pcg::Pcg64) -> f64 {
         let c2: f64 = 4.0;
         let p = 0.5 * (1.0 + ((c2 - 1.0) / (c2 + 1.0)).sqrt());
-        let hyper = |rng: &mut rand_pcg::Pcg64| {
-            let rate = if rng.random::<f64>() < p {
-                2.0 * p
-            } else {
-                2.0 * (1.0 - p)
-            };
-            -(1.0 - rng.random::<f64>()).ln() / rate
+        let rate = if rng.random::<f64>() < p {
+            2.0 * p
+        } else {
+            2.0 * (1.0 - p)
         };
-        let (laplace, lr) = rejection_rates(11, 2000, 100.0, hyper);
+        -(1.0 - rng.random::<f64>()).ln() / rate
+    }
+
+    #[test]
+    fn clustered_onsets_without_trend_fool_laplace_but_not_lewis_robinson() {
+        // Hyperexponential waits of CV 2, ≈ 100 onsets a record.
+        let (laplace, lr) = rejection_rates(11, 2000, 100.0, hyperexponential);
         // measured 0.32 and 0.06 (binomial standard error ≈ 0.5 %)
         assert!(laplace > 0.22, "Laplace rejects {laplace}");
         assert!(lr < 0.085, "Lewis–Robinson rejects {lr}");
@@ -409,17 +411,7 @@ mod tests {
         // The same waits, ≈ 15 onsets a record: the asymptotic p-value of
         // the Lewis–Robinson form rejects too often (the module docs say
         // so), though far less than Laplace's.
-        let c2: f64 = 4.0;
-        let p = 0.5 * (1.0 + ((c2 - 1.0) / (c2 + 1.0)).sqrt());
-        let hyper = |rng: &mut rand_pcg::Pcg64| {
-            let rate = if rng.random::<f64>() < p {
-                2.0 * p
-            } else {
-                2.0 * (1.0 - p)
-            };
-            -(1.0 - rng.random::<f64>()).ln() / rate
-        };
-        let (laplace, lr) = rejection_rates(12, 2000, 15.0, hyper);
+        let (laplace, lr) = rejection_rates(12, 2000, 15.0, hyperexponential);
         // measured 0.17 and 0.26
         assert!(lr > 0.08 && lr < 0.25, "Lewis–Robinson rejects {lr}");
         assert!(
@@ -440,21 +432,13 @@ mod tests {
     fn a_falling_rate_of_clustered_onsets_is_still_found_by_lewis_robinson() {
         // Hyperexponential waits (CV 2) whose rate falls fivefold across the
         // record: waits stretched by exp(ln 5 · t / horizon).
-        let c2: f64 = 4.0;
-        let p = 0.5 * (1.0 + ((c2 - 1.0) / (c2 + 1.0)).sqrt());
         let mut rng = rand_pcg::Pcg64::seed_from_u64(2);
         let horizon = 400.0;
         let mut found = 0;
         for _ in 0..200 {
             let (mut t, mut u, mut w) = (0.0, Vec::new(), Vec::new());
             loop {
-                let rate = if rng.random::<f64>() < p {
-                    2.0 * p
-                } else {
-                    2.0 * (1.0 - p)
-                };
-                let x =
-                    -(1.0 - rng.random::<f64>()).ln() / rate * (5.0_f64.ln() * t / horizon).exp();
+                let x = hyperexponential(&mut rng) * (5.0_f64.ln() * t / horizon).exp();
                 t += x;
                 if t > horizon {
                     break;
