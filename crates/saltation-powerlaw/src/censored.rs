@@ -86,14 +86,23 @@ pub fn fit_censored(
     censored: &[f64],
     xmin: f64,
 ) -> Result<CensoredFit, FitError> {
+    validate(completed, censored)?;
+    fit_checked(completed, censored, xmin)
+}
+
+/// The continuous law's checks of the values, with indices counting the
+/// completed values first.
+fn validate(completed: &[f64], censored: &[f64]) -> Result<(), FitError> {
+    validate_sample(&[completed, censored].concat(), Law::Continuous)
+}
+
+/// [`fit_censored`] on values already checked by [`validate`].
+fn fit_checked(completed: &[f64], censored: &[f64], xmin: f64) -> Result<CensoredFit, FitError> {
     if !(xmin.is_finite() && xmin > 0.0) {
         return Err(FitError::InvalidOption(format!(
             "xmin = {xmin} must be finite and positive"
         )));
     }
-    // The continuous law's checks, with indices counting the completed
-    // values first.
-    validate_sample(&[completed, censored].concat(), Law::Continuous)?;
     let tail = |v: &[f64]| -> (usize, f64) {
         v.iter()
             .filter(|&&x| x >= xmin)
@@ -155,11 +164,9 @@ pub fn fit_censored_scan(
             "min_tail must be at least 1".to_owned(),
         ));
     }
-    let mut candidates: Vec<f64> = completed
-        .iter()
-        .copied()
-        .filter(|x| x.is_finite() && *x > 0.0)
-        .collect();
+    // Checked once here, not at every candidate.
+    validate(completed, censored)?;
+    let mut candidates = completed.to_vec();
     candidates.sort_by(f64::total_cmp);
     if candidates.len() < min_tail {
         return Err(FitError::TailTooSmall {
@@ -172,7 +179,7 @@ pub fn fit_censored_scan(
     candidates.dedup();
     let mut best: Option<CensoredFit> = None;
     for &xmin in &candidates {
-        let f = match fit_censored(completed, censored, xmin) {
+        let f = match fit_checked(completed, censored, xmin) {
             Ok(f) => f,
             Err(FitError::AllEqual { .. }) => continue,
             Err(e) => return Err(e),

@@ -57,8 +57,6 @@ pub struct Survival {
     pub at_risk: Vec<usize>,
     /// Completed waits of length `time[j]`.
     pub events: Vec<usize>,
-    /// Completed waits in all.
-    pub completed: usize,
     /// Censored waits in all.
     pub censored: usize,
     /// The longest censored wait (0 without one): how far the data say
@@ -101,7 +99,6 @@ impl Survival {
         let mut cut: Vec<f64> = censored.iter().map(|w| w + 0.0).collect();
         cut.sort_by(f64::total_cmp);
         let mut s = Survival {
-            completed: done.len(),
             censored: cut.len(),
             longest_censored: cut.last().copied().unwrap_or(0.0),
             ..Survival::default()
@@ -150,6 +147,11 @@ impl Survival {
         }
     }
 
+    /// Completed waits in all (the sum of `events`).
+    pub fn completed(&self) -> usize {
+        self.events.iter().sum()
+    }
+
     /// The median wait: the first completed wait at which S falls to ½ or
     /// below; `None` when it never does (too much censoring to tell).
     pub fn median(&self) -> Option<f64> {
@@ -186,7 +188,7 @@ mod tests {
         // Greenwood at the first step: S √(d / (n (n − d))) = 7/8 √(1/56).
         close(s.std_error[0], 0.875 * (1.0_f64 / 56.0).sqrt());
         assert_eq!(s.median(), Some(9.2));
-        assert_eq!((s.completed, s.censored), (4, 4));
+        assert_eq!((s.completed(), s.censored), (4, 4));
     }
 
     #[test]

@@ -575,7 +575,7 @@ pub fn plot_burst_ccdfs(
 pub fn waiting_survival_json(completed: &[f64], censored: &[f64]) -> serde_json::Value {
     match Survival::kaplan_meier(completed, censored) {
         Ok(s) => serde_json::json!({
-            "completed": s.completed,
+            "completed": s.completed(),
             "censored": s.censored,
             "median": s.median(),
             "time": s.time,
@@ -600,7 +600,7 @@ pub(crate) fn waits_text(completed: &[f64], censored: &[f64]) -> String {
     format!(
         "{} completed, {} censored (the silences after each record's last burst{}); \
          median {} with them (Kaplan–Meier), {} of the completed ones alone",
-        s.completed,
+        s.completed(),
         s.censored,
         if s.censored > 0 {
             format!(", up to {:.3} s", s.longest_censored)
