@@ -25,6 +25,7 @@ const GRAIN: usize = 1024;
 /// assert_eq!(ux.len(), 1000);
 /// ```
 #[derive(Clone, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct TracerBatch {
     model: TracerModel,
     seed: u64,

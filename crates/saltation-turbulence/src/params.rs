@@ -252,6 +252,7 @@ impl ModelInputs {
 /// coefficients evaluated with the local ε = ⟨ε⟩e^χ, with the well-mixed
 /// rescaling of a), one χ shared by the three components.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct TracerModel {
     mean_dissipation: f64,
     viscosity: f64,

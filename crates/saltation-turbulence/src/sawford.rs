@@ -456,6 +456,7 @@ fn check_step(h: f64) -> Result<f64, TurbulenceError> {
 
 /// Constants of one component for [`Sawford::from_scaled`].
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub(crate) struct ScaledConstants {
     pub(crate) sigma2: f64,
     pub(crate) s0: f64,

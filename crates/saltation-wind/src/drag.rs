@@ -4,6 +4,7 @@ use crate::error::{WindError, positive};
 
 /// Air properties.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Air {
     /// Density ρa (kg/m³). Default 1.174 (the seed).
     pub density: f64,
@@ -90,6 +91,7 @@ impl DragLaw for SchillerNaumann {
 /// Cd = (√Cd∞ + √(24/Re))² with Cd∞ = 0.5 (a = √0.5, b = √24). Stokes limit b²/Re, Newton
 /// limit a².
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Dallavalle {
     /// √Cd∞.
     pub a: f64,
@@ -123,6 +125,7 @@ impl DragLaw for Dallavalle {
 
 /// Run-time choice among the built-in laws (a `match`, no virtual call).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum DragModel {
     /// [`Cheng`] (default).
     #[default]

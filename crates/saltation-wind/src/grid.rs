@@ -4,6 +4,7 @@ use crate::error::{WindError, finite, positive};
 
 /// Uniform vertical cells: face k sits at `bottom + k·dy`, k = 0..=cells.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Grid {
     bottom: f64,
     dy: f64,
@@ -115,6 +116,7 @@ pub const MAX_GRAIN_VOLUME: f64 = 1.0;
 /// # Ok::<(), saltation_wind::WindError>(())
 /// ```
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct GrainStressBins {
     grid: Grid,
     /// `cells + 1` bins, the last is "above the grid".
@@ -252,6 +254,7 @@ impl GrainStressBins {
 /// # Ok::<(), saltation_wind::WindError>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct SolidBins {
     grid: Grid,
     bins: Vec<i128>,

@@ -9,6 +9,7 @@ pub const KAPPA: f64 = 0.4;
 
 /// How the bed height h0 is found at each profile update.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum BedRule {
     /// Default (saltation_physics.md §6.3): h0 is the height where the horizontally averaged
     /// solid fraction first drops below `fraction` × the bulk value, scanning upward from the
@@ -39,6 +40,7 @@ pub enum BedRule {
 
 /// Optional lift force.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Lift {
     /// No lift (default; the lineage code zeroes it).
     #[default]
@@ -59,6 +61,7 @@ impl Lift {
 
 /// Everything that defines a wind profile. Build with [`WindConfig::new`] and adjust fields.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct WindConfig {
     /// Imposed shear velocity u* (m/s); τ = ρa u*².
     pub shear_velocity: f64,
@@ -209,6 +212,7 @@ pub struct UpdateReport {
 /// # Ok::<(), saltation_wind::WindError>(())
 /// ```
 #[derive(Debug, Clone)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct WindProfile {
     cfg: WindConfig,
     tau: f64,
@@ -741,6 +745,7 @@ impl WindProfile {
 /// A cell's distance above h0 and the logarithms the profile takes of it
 /// (`WindProfile::logs`).
 #[derive(Debug, Clone, Copy)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 struct CellLogs {
     dist: f64,
     ln_ratio: f64,

@@ -53,7 +53,7 @@ use crate::scene::TurbulenceMode;
 /// asleep grain counts for [`FluidForce::asleep_steps`] steps (the period of
 /// the clock that visits them), so a grain loads the window the same whether
 /// it is awake or asleep.
-#[derive(Debug)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct FluidForce {
     /// The mean wind profile.
     pub wind: WindProfile,
@@ -104,6 +104,12 @@ impl FluidForce {
             visited_asleep: false,
             overflow: false,
         }
+    }
+
+    /// The length of the per-grain arrays that are not public (a
+    /// checkpoint's consistency check).
+    pub(crate) fn per_grain_len(&self) -> usize {
+        self.held.len()
     }
 
     /// Whether the next application also visits the asleep grains above h0.
@@ -274,7 +280,7 @@ pub(crate) fn merge_filtered(a: &[u32], b: &[u32], keep: impl Fn(u32) -> bool, o
 ///
 /// Each launch is one step's force m Δv / dt on the top grain nearest a
 /// random point of the footprint (seeded, reproducible).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Feed {
     /// Feed rate (kg m⁻¹ s⁻¹); change it between steps to follow a schedule.
     pub rate: f64,

@@ -158,7 +158,7 @@ pub fn airborne_count(position: &[DVec3], height: f64) -> usize {
 
 /// Time series of the transport: flux q, airborne count (centre above
 /// h0 + `airborne_height_d` D), bed height h0 and θ/θc, one row per sample.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct TransportSeries {
     /// Airborne threshold above h0, in D.
     pub airborne_height_d: f64,
@@ -224,7 +224,7 @@ impl Observer for TransportSeries {
 /// `cell` from y = 0: solid volume fraction (grain volumes binned by centre),
 /// mass-weighted mean vx, mass-flux density, and — when the snapshot carries
 /// the wind — u, τg and τa at the cell centres.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct HeightProfiles {
     cell: f64,
     samples: u64,
@@ -332,7 +332,7 @@ impl Observer for HeightProfiles {
 }
 
 /// One hop: from an upward crossing of h0 + D to the next downward crossing.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Hop {
     /// Particle index.
     pub particle: usize,
@@ -354,7 +354,7 @@ pub struct Hop {
     pub impact_angle: f64,
 }
 
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 struct HopState {
     seen: bool,
     flying: bool,
@@ -382,7 +382,7 @@ struct HopState {
 /// jitter pointed up: hops of 1e-10 m at 1e-6 m/s in 30-min records). An
 /// impact is any fall below the current level, h0 rising past a grain at
 /// rest included: a grain in flight always lands.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct HopObserver {
     rest_speed: f64,
     state: Vec<HopState>,
@@ -551,7 +551,7 @@ impl Observer for HopObserver {
 }
 
 /// What a grain did when it crossed the hop level h0 + D.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum CrossingKind {
     /// The start of a hop: a grain above the current level moving up that
     /// crossed it by its own motion or, above it already, moves at least at
@@ -563,7 +563,7 @@ pub enum CrossingKind {
 
 /// One crossing of the hop level h0 + D, as the [`HopObserver`] saw it at a
 /// sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Crossing {
     /// Particle index.
     pub particle: usize,
@@ -598,7 +598,7 @@ impl Default for SplashConfig {
 }
 
 /// One impact with its splash.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Impact {
     /// The impacting particle.
     pub particle: usize,
@@ -626,7 +626,7 @@ pub struct Impact {
     pub complete: bool,
 }
 
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 struct OpenImpact {
     impact: Impact,
     ejecta_speed_sum: f64,
@@ -668,7 +668,7 @@ struct OpenImpact {
 /// splash.finish();
 /// assert_eq!(splash.impacts[0].ejecta, 1);
 /// ```
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct SplashObserver {
     config: SplashConfig,
     open: std::collections::VecDeque<OpenImpact>,
@@ -883,7 +883,7 @@ pub struct SplashSummary {
 /// profile update: the solid-fraction rule (the default, the h0 the run
 /// uses) and the lineage's wind-speed rule (lowest level where the wind
 /// integrated over one cell with the window's air stress exceeds 0.1 u*).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BedHeightComparison {
     /// Profile updates compared.
     pub updates: u64,
@@ -936,7 +936,7 @@ impl BedHeightComparison {
 ///
 /// Crossings are found with the minimal image between samples, so the
 /// sampling interval must keep |vx| Δt below Lx/2.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct VirtualCamera {
     x: f64,
     window_d: [f64; 2],

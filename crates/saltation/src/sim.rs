@@ -34,6 +34,9 @@ use crate::observe::{
 use crate::output::{self, OutputError};
 use crate::scene::{ConfigError, SceneConfig, StillSleep, TurbulenceMode};
 
+mod checkpoint;
+pub use checkpoint::STATE_VERSION;
+
 /// Why the simulation failed.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
@@ -52,6 +55,10 @@ pub enum SimError {
     /// The tracer model rejected an input.
     #[error("turbulence: {0}")]
     Turbulence(#[from] TurbulenceError),
+    /// A simulation checkpoint could not be written or read
+    /// ([`Simulation::save_state`], [`Simulation::load_state`]).
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
     /// A grain left the box or a state became non-finite.
     #[error("non-finite particle state at t = {time} s (particle {particle})")]
     NonFinite {
@@ -63,7 +70,7 @@ pub enum SimError {
 }
 
 /// The built-in observers of a run, sampled on their own intervals.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Observers {
     /// Flux, airborne count, h0, θ/θc every `sample_interval`.
     pub series: TransportSeries,
@@ -83,6 +90,8 @@ pub struct Observers {
 /// The saltation simulator of one scene (see the module docs).
 pub struct Simulation {
     scene: SceneConfig,
+    /// The seed of the tracer streams and the feeder.
+    seed: u64,
     dem: Dem<LinearSpringDashpot>,
     forcing: SceneForcing,
     tracers: Option<TracerBatch>,
@@ -113,7 +122,7 @@ pub struct Simulation {
 }
 
 /// The displacement sleeping rule's per-grain state ([`StillSleep`]).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 struct StillState {
     rule: StillSleep,
     /// (displacement_d · D)².
@@ -281,6 +290,7 @@ impl Simulation {
             fine_every: scene.tracer_every,
             window_steps: scene.wind_window_steps,
             scene,
+            seed,
             dem,
             forcing,
             tracers,
@@ -639,6 +649,11 @@ impl Simulation {
         &self.scene
     }
 
+    /// The seed of the tracer streams and the feeder (and, in a run, of the bed).
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
     /// The DEM engine (state, pair list, statuses).
     pub fn dem(&self) -> &Dem<LinearSpringDashpot> {
         &self.dem
@@ -745,7 +760,7 @@ impl Simulation {
 
 /// A set of particle indices collected over several steps, each once; read
 /// back in ascending order.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 struct Activity {
     mark: Vec<u64>,
     epoch: u64,
@@ -1047,6 +1062,111 @@ mod tests {
             scene.still_sleep = Some(rule);
             assert_eq!(scene.validate().unwrap_err().field, field);
         }
+    }
+
+    fn state_bytes(sim: &Simulation) -> Vec<u8> {
+        let mut b = Vec::new();
+        sim.save_state(&mut b).unwrap();
+        b
+    }
+
+    #[test]
+    fn a_loaded_state_continues_bit_identically_with_feed_still_sleep_and_tracers() {
+        check_continuation(fed_scene());
+    }
+
+    #[test]
+    fn a_loaded_state_continues_bit_identically_with_rolling_resistance() {
+        let mut scene = fed_scene();
+        scene.rolling_resistance = Some(crate::scene::Rolling {
+            friction: 0.5,
+            ..crate::scene::Rolling::default()
+        });
+        check_continuation(scene);
+    }
+
+    /// The windy tiny scene with a feed and the displacement rule: the
+    /// feeder's stream and pending mass, and the rule's per-grain clocks,
+    /// are part of the state too. Low launches, a low camera window and
+    /// short frames: hops end, and cross the camera, within 28 ms.
+    fn fed_scene() -> SceneConfig {
+        let mut scene = windy_tiny_scene();
+        scene.feed_rate = Schedule::constant(0.05);
+        scene.feed_height_d = 2.5;
+        scene.camera_window_d = [1.0, 60.0];
+        scene.camera_frame = 0.002;
+        scene.still_sleep = Some(StillSleep {
+            displacement_d: 1e-3,
+            steps: 200,
+            max_speed: 1e-2,
+            every: 100,
+            min_grains: 1,
+        });
+        scene
+    }
+
+    /// Runs `scene` 28 037 steps straight and, beside it, 3 037 steps, a
+    /// save and a load, and 25 000 steps: both end with the same bytes of
+    /// state (engine, wind, tracers, feeder, observers' records).
+    fn check_continuation(scene: SceneConfig) {
+        let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
+            .join("saltation-test-beds");
+        let (bed, _) = settled_bed(&scene, 3, &cache).unwrap();
+        let mut straight = Simulation::new(scene, &bed, 3).unwrap();
+        // Saved between windows and tracer steps (step 3 037), where the
+        // incremental sets and the feedback window are half filled.
+        for _ in 0..3_037 {
+            straight.step().unwrap();
+        }
+        let saved = state_bytes(&straight);
+        let mut resumed = Simulation::load_state(saved.as_slice()).unwrap();
+        assert_eq!(
+            state_bytes(&resumed),
+            saved,
+            "a loaded state saves the same bytes"
+        );
+        assert_eq!((resumed.steps(), resumed.seed()), (3_037, 3));
+        for _ in 0..25_000 {
+            straight.step().unwrap();
+            resumed.step().unwrap();
+        }
+        let (a, b) = (straight.observers(), resumed.observers());
+        assert!(
+            !a.hops.hops.is_empty()
+                && a.camera.counts.iter().sum::<u64>() > 0
+                && straight.forcing().feed.launched() > 0
+                && straight.still_slept() > 0,
+            "no hop, crossing, launch or still grain: the test exercised too little"
+        );
+        assert_eq!(a.camera.counts, b.camera.counts);
+        assert_eq!(state_bytes(&resumed), state_bytes(&straight));
+    }
+
+    #[test]
+    fn bad_states_are_typed_errors() {
+        let scene = windy_tiny_scene();
+        let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
+            .join("saltation-test-beds");
+        let (bed, _) = settled_bed(&scene, 3, &cache).unwrap();
+        let sim = Simulation::new(scene, &bed, 3).unwrap();
+        let saved = state_bytes(&sim);
+        let message = |bytes: &[u8]| match Simulation::load_state(bytes) {
+            Err(SimError::Checkpoint(m)) => m,
+            Err(e) => panic!("not a checkpoint error: {e}"),
+            Ok(_) => panic!("a bad state loaded"),
+        };
+        assert!(message(b"SALT").contains("too short"));
+        assert!(message(b"SALTDEM\0\x02\0\0\0rest").contains("bad magic"));
+        let mut v9 = saved.clone();
+        v9[8] = 9;
+        assert!(message(&v9).contains("unsupported checkpoint version 9"));
+        for cut in [13, saved.len() / 2, saved.len() - 1] {
+            let m = message(&saved[..cut]);
+            assert!(m.contains("truncated or corrupt"), "cut at {cut}: {m}");
+        }
+        let mut longer = saved.clone();
+        longer.push(0);
+        assert!(message(&longer).contains("1 bytes after the end"));
     }
 
     fn check_incremental_sets(scene: SceneConfig) -> Simulation {

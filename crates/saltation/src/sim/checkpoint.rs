@@ -1,0 +1,249 @@
+//! Checkpoints of a [`Simulation`]: all of its state, so that a run stopped
+//! at a step continues from the file with the bits it would have had.
+//!
+//! What a checkpoint holds: the scene (as JSON, whose floats read back bit
+//! for bit), the seed, the DEM engine (`saltation_dem`'s own checkpoint:
+//! particles, pair list with contact and rolling histories, sleep counters,
+//! clock), the wind profile with its window and logarithm cache, every
+//! tracer with its random stream, the feeder with its stream and pending
+//! mass, the incremental sets of the coupling (solid bins, tracer subset,
+//! activity since the last window), the displacement sleeping rule's
+//! per-grain state, and the built-in observers with everything they
+//! recorded (series, camera frames, hops, splash, profiles). It does **not**
+//! hold user forcings ([`Simulation::add_forcing`]) or user observers
+//! ([`Simulation::add_observer`]): add them again after
+//! [`Simulation::load_state`].
+//!
+//! Layout: the 8-byte magic `SALTSIM\0`, a little-endian `u32` format
+//! version ([`STATE_VERSION`]), then one `postcard` (serde) record; f64s are
+//! stored as their bits.
+
+use std::borrow::Cow;
+use std::io::{Read, Write};
+
+use glam::DVec3;
+use saltation_dem::{Gravity, Simulation as Dem};
+use saltation_turbulence::TracerBatch;
+use saltation_wind::SolidBins;
+use serde::{Deserialize, Serialize};
+
+use super::{Activity, Observers, SimError, Simulation, StillState};
+use crate::forcing::{Feed, FluidForce, SceneForcing};
+use crate::scene::SceneConfig;
+
+const MAGIC: &[u8; 8] = b"SALTSIM\0";
+/// Version of the simulation checkpoint format written by this build.
+pub const STATE_VERSION: u32 = 1;
+
+/// Everything of a [`Simulation`] but the parts rebuilt from the scene
+/// (gravity, the sampling clocks, scratch) and the user's own forcings and
+/// observers. Borrowed when saved, owned when loaded.
+#[derive(Serialize, Deserialize)]
+struct Saved<'a> {
+    scene_json: Cow<'a, str>,
+    seed: u64,
+    dem: Cow<'a, [u8]>,
+    fluid: Cow<'a, FluidForce>,
+    feed: Cow<'a, Feed>,
+    tracers: Cow<'a, Option<TracerBatch>>,
+    tracer_subset: Cow<'a, [usize]>,
+    tracer_list: Cow<'a, [u32]>,
+    subset_h0: Option<f64>,
+    solid: Cow<'a, SolidBins>,
+    solid_static: Cow<'a, SolidBins>,
+    static_y: Cow<'a, [f64]>,
+    moved_fine: Cow<'a, Activity>,
+    moved_window: Cow<'a, Activity>,
+    awake_now: Cow<'a, [u32]>,
+    observers: Cow<'a, Observers>,
+    particle_steps: u64,
+    shields_ratio: f64,
+    feed_rate: f64,
+    air_stress: Cow<'a, [f64]>,
+    still: Cow<'a, Option<StillState>>,
+}
+
+fn bad(what: impl std::fmt::Display) -> SimError {
+    SimError::Checkpoint(what.to_string())
+}
+
+impl Simulation {
+    /// Writes the simulation's state to `w` (see the module docs for what
+    /// it holds); [`Simulation::load_state`] continues from it bit for bit.
+    /// Take it between steps, before [`Simulation::finish_observers`] (which
+    /// closes the camera's last frame).
+    ///
+    /// ```no_run
+    /// use saltation::bed::settled_bed;
+    /// use saltation::{SceneConfig, Simulation};
+    ///
+    /// let scene = SceneConfig::small(20.0, 6.0, 4.0);
+    /// let (bed, _) = settled_bed(&scene, 1, &std::env::temp_dir().join("saltation-beds")).unwrap();
+    /// let mut sim = Simulation::new(scene, &bed, 1).unwrap();
+    /// for _ in 0..1000 {
+    ///     sim.step().unwrap();
+    /// }
+    /// let mut saved = Vec::new();
+    /// sim.save_state(&mut saved).unwrap();
+    /// let mut resumed = Simulation::load_state(saved.as_slice()).unwrap();
+    /// sim.step().unwrap();
+    /// resumed.step().unwrap();
+    /// assert_eq!(sim.flux().to_bits(), resumed.flux().to_bits());
+    /// ```
+    pub fn save_state(&self, mut w: impl Write) -> Result<(), SimError> {
+        let scene_json = serde_json::to_string(&self.scene).map_err(bad)?;
+        let mut dem = Vec::new();
+        self.dem.save_checkpoint(&mut dem)?;
+        let saved = Saved {
+            scene_json: Cow::Owned(scene_json),
+            seed: self.seed,
+            dem: Cow::Owned(dem),
+            fluid: Cow::Borrowed(&self.forcing.fluid),
+            feed: Cow::Borrowed(&self.forcing.feed),
+            tracers: Cow::Borrowed(&self.tracers),
+            tracer_subset: Cow::Borrowed(&self.tracer_subset),
+            tracer_list: Cow::Borrowed(&self.tracer_list),
+            subset_h0: self.subset_h0,
+            solid: Cow::Borrowed(&self.solid),
+            solid_static: Cow::Borrowed(&self.solid_static),
+            static_y: Cow::Borrowed(&self.static_y),
+            moved_fine: Cow::Borrowed(&self.moved_fine),
+            moved_window: Cow::Borrowed(&self.moved_window),
+            awake_now: Cow::Borrowed(&self.awake_now),
+            observers: Cow::Borrowed(&self.observers),
+            particle_steps: self.particle_steps,
+            shields_ratio: self.shields_ratio,
+            feed_rate: self.feed_rate,
+            air_stress: Cow::Borrowed(&self.air_stress),
+            still: Cow::Borrowed(&self.still),
+        };
+        w.write_all(MAGIC).map_err(bad)?;
+        w.write_all(&STATE_VERSION.to_le_bytes()).map_err(bad)?;
+        postcard::to_io(&saved, &mut w).map_err(bad)?;
+        w.flush().map_err(bad)
+    }
+
+    /// A simulation continued from a state written by
+    /// [`Simulation::save_state`], at the step it was saved; its scene and
+    /// seed are the saved ones ([`Simulation::scene`], [`Simulation::seed`]).
+    /// A file that is not such a state, is truncated, or does not fit
+    /// itself (array lengths, grain count) is a [`SimError::Checkpoint`].
+    pub fn load_state(mut r: impl Read) -> Result<Self, SimError> {
+        let mut head = [0u8; 12];
+        r.read_exact(&mut head)
+            .map_err(|_| bad("not a saltation simulation checkpoint (too short)"))?;
+        if &head[..8] != MAGIC {
+            return Err(bad("not a saltation simulation checkpoint (bad magic)"));
+        }
+        let version = u32::from_le_bytes([head[8], head[9], head[10], head[11]]);
+        if version != STATE_VERSION {
+            return Err(bad(format!(
+                "unsupported checkpoint version {version} (this build reads {STATE_VERSION})"
+            )));
+        }
+        let mut body = Vec::new();
+        r.read_to_end(&mut body).map_err(bad)?;
+        let (saved, rest): (Saved<'_>, _) = postcard::take_from_bytes(&body)
+            .map_err(|e| bad(format!("truncated or corrupt checkpoint ({e})")))?;
+        if !rest.is_empty() {
+            return Err(bad(format!(
+                "{} bytes after the end of the checkpoint",
+                rest.len()
+            )));
+        }
+        let scene = SceneConfig::from_json(&saved.scene_json)
+            .map_err(|e| bad(format!("the saved scene does not read back: {e}")))?;
+        if serde_json::to_string(&scene).map_err(bad)? != saved.scene_json {
+            return Err(bad("the saved scene does not read back bit for bit"));
+        }
+        scene.validate()?;
+        let dem = Dem::load_checkpoint(&saved.dem[..], scene.contact_law()?)?;
+        let n = dem.particles().len();
+        let fluid = saved.fluid.into_owned();
+        let tracers = saved.tracers.into_owned();
+        let still = saved.still.into_owned();
+        let (moved_fine, moved_window) = (
+            saved.moved_fine.into_owned(),
+            saved.moved_window.into_owned(),
+        );
+        let cells = fluid.wind.grid().cells();
+        let fits = fluid.tracer_velocity.len() == n
+            && fluid.tracer_acceleration.len() == n
+            && fluid.per_grain_len() == n
+            && saved.static_y.len() == n
+            && moved_fine.mark.len() == n
+            && moved_window.mark.len() == n
+            && tracers.as_ref().is_none_or(|t| t.len() == n)
+            && still
+                .as_ref()
+                .is_none_or(|s| [s.anchor.len(), s.since.len(), s.seen.len()] == [n; 3])
+            && saved.air_stress.len() == cells + 1
+            && [&saved.tracer_list[..], &saved.awake_now[..]]
+                .iter()
+                .all(|l| l.iter().all(|&i| (i as usize) < n))
+            && saved.tracer_subset.iter().all(|&i| i < n);
+        if !fits {
+            return Err(bad(format!(
+                "its parts do not fit a bed of {n} grains and {cells} wind cells"
+            )));
+        }
+        let gravity = Gravity::new(DVec3::new(0.0, -scene.gravity, 0.0));
+        let mut sim = Simulation {
+            sample_every: scene.steps_in(scene.sample_interval),
+            fine_every: scene.tracer_every,
+            window_steps: scene.wind_window_steps,
+            scene,
+            seed: saved.seed,
+            dem,
+            forcing: SceneForcing::new(gravity, fluid, saved.feed.into_owned()),
+            tracers,
+            tracer_subset: saved.tracer_subset.into_owned(),
+            tracer_list: saved.tracer_list.into_owned(),
+            subset_h0: saved.subset_h0,
+            solid: saved.solid.into_owned(),
+            solid_static: saved.solid_static.into_owned(),
+            static_y: saved.static_y.into_owned(),
+            moved_fine,
+            moved_window,
+            awake_now: saved.awake_now.into_owned(),
+            scratch: Vec::new(),
+            observers: saved.observers.into_owned(),
+            extra: Vec::new(),
+            particle_steps: saved.particle_steps,
+            shields_ratio: saved.shields_ratio,
+            feed_rate: saved.feed_rate,
+            air_stress: saved.air_stress.into_owned(),
+            still,
+        };
+        // The engine's run settings that its checkpoint does not hold.
+        sim.place_deep_sleep()?;
+        Ok(sim)
+    }
+
+    /// Writes [`Simulation::save_state`] to `path` through a temporary file
+    /// beside it, renamed over `path` once complete: a run killed while
+    /// writing leaves the previous checkpoint whole.
+    pub fn save_state_path(&self, path: &std::path::Path) -> Result<(), SimError> {
+        let mut tmp = path.as_os_str().to_owned();
+        tmp.push(".tmp");
+        let tmp = std::path::PathBuf::from(tmp);
+        let io = |e: std::io::Error| bad(format!("{}: {e}", path.display()));
+        {
+            let file = std::fs::File::create(&tmp).map_err(io)?;
+            let mut w = std::io::BufWriter::new(file);
+            self.save_state(&mut w)?;
+            w.into_inner()
+                .map_err(|e| io(e.into_error()))?
+                .sync_all()
+                .map_err(io)?;
+        }
+        std::fs::rename(&tmp, path).map_err(io)
+    }
+
+    /// [`Simulation::load_state`] from a file.
+    pub fn load_state_path(path: &std::path::Path) -> Result<Self, SimError> {
+        let file =
+            std::fs::File::open(path).map_err(|e| bad(format!("{}: {e}", path.display())))?;
+        Self::load_state(std::io::BufReader::new(file))
+    }
+}
