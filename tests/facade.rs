@@ -27,6 +27,158 @@ fn tiny_config_file(name: &str) -> String {
     path.display().to_string()
 }
 
+/// The tiny scene under a strong wind with a low feed, short camera frames
+/// and snapshots: a 30 ms run has hops, crossings, splashes and files of
+/// every kind.
+fn active_tiny_config_file(name: &str) -> String {
+    let mut scene = tiny_scene();
+    scene.shields_ratio = Schedule::constant(3.0);
+    scene.dissipation = 0.05;
+    scene.feed_rate = Schedule::constant(0.05);
+    scene.feed_height_d = 2.5;
+    scene.camera_window_d = [1.0, 60.0];
+    scene.camera_frame = 0.002;
+    scene.snapshot_interval = 0.01;
+    let dir = out_dir(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("scene.json");
+    std::fs::write(&path, serde_json::to_string(&scene).unwrap()).unwrap();
+    path.display().to_string()
+}
+
+/// Every file under `dir` but the metadata (wall times) and the checkpoint,
+/// by path relative to `dir`, with its bytes.
+fn run_files(dir: &std::path::Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let mut files = std::collections::BTreeMap::new();
+    let mut stack = vec![dir.to_owned()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            let rel = p.strip_prefix(dir).unwrap().display().to_string();
+            if p.is_dir() {
+                stack.push(p);
+            } else if !["metadata.json", "checkpoint.bin", "scene.json"].contains(&rel.as_str()) {
+                files.insert(rel, std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    files
+}
+
+#[test]
+fn a_run_resumed_from_its_checkpoint_writes_the_bytes_of_a_straight_run() {
+    let cfg = active_tiny_config_file("resume_config");
+    let cache = bed_cache().display().to_string();
+    let (straight, split) = (out_dir("resume_straight"), out_dir("resume_split"));
+    let (a, b) = (straight.display().to_string(), split.display().to_string());
+    let common = [
+        "--config",
+        cfg.as_str(),
+        "--seed",
+        "3",
+        "--bed-cache",
+        cache.as_str(),
+    ];
+    let run = |args: &[&str]| {
+        let (r, out) = simulate(args);
+        r.unwrap();
+        serde_json::from_str::<serde_json::Value>(&out).unwrap()
+    };
+    let mut argv = common.to_vec();
+    argv.extend(["--duration", "0.03", "--out", &a, "--json", "--no-progress"]);
+    let whole = run(&argv);
+    // The same run stopped at 12 ms with checkpoints every 5 ms, then
+    // resumed from its folder to 30 ms.
+    let mut argv = common.to_vec();
+    argv.extend([
+        "--duration",
+        "0.012",
+        "--checkpoint-every",
+        "0.005",
+        "--out",
+        &b,
+    ]);
+    argv.extend(["--json", "--no-progress"]);
+    let first = run(&argv);
+    assert_eq!(first["resumed_from"], serde_json::Value::Null);
+    let resumed = run(&[
+        "--resume",
+        &b,
+        "--duration",
+        "0.03",
+        "--json",
+        "--no-progress",
+    ]);
+    approx::assert_relative_eq!(
+        resumed["resumed_from"].as_f64().unwrap(),
+        0.012,
+        epsilon = 1e-12
+    );
+    for key in [
+        "duration",
+        "mean_flux",
+        "airborne_mean",
+        "bursts",
+        "particle_steps",
+        "steps",
+    ] {
+        assert_eq!(resumed[key], whole[key], "{key}");
+    }
+    assert!(
+        whole["impacts"].as_u64().unwrap() > 0,
+        "the run had no impact"
+    );
+    let (fa, fb) = (run_files(&straight), run_files(&split));
+    assert!(fa.contains_key("hops.csv") && fa.contains_key("snapshots/particles_00002.vtk"));
+    assert_eq!(fa.keys().collect::<Vec<_>>(), fb.keys().collect::<Vec<_>>());
+    for (name, bytes) in &fa {
+        assert!(bytes == &fb[name], "{name} differs");
+    }
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(split.join("metadata.json")).unwrap()).unwrap();
+    assert_eq!(meta["resumed_from"]["steps"], 12_000);
+    assert_eq!(meta["files"]["checkpoint"], "checkpoint.bin");
+    // The end checkpoint is at 30 ms: resuming it to 30 ms is refused.
+    let (r, _) = simulate(&["--resume", &b, "--duration", "0.03", "--no-progress"]);
+    let e = r.unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("t = 0.03"), "{e}");
+}
+
+#[test]
+fn resume_refuses_scene_flags_and_bad_checkpoints_clearly() {
+    for flag in [
+        ["--seed", "4"],
+        ["--dissipation", "0.1"],
+        ["--config", "{}"],
+    ] {
+        let argv = ["saltation", "simulate", "--resume", "x", flag[0], flag[1]];
+        assert!(
+            Cli::try_parse_from(argv).is_err(),
+            "{flag:?} accepted with --resume"
+        );
+    }
+    let (r, _) = simulate(&["--duration", "1", "--checkpoint-every", "0.1"]);
+    let e = r.unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(
+        e.to_string().contains("--checkpoint-every needs --out"),
+        "{e}"
+    );
+    let dir = out_dir("resume_bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let missing = dir.join("none.bin").display().to_string();
+    let (r, _) = simulate(&["--resume", &missing, "--duration", "1", "--no-progress"]);
+    let e = r.unwrap_err();
+    assert!(e.to_string().contains("none.bin"), "{e}");
+    let junk = dir.join("junk.bin");
+    std::fs::write(&junk, b"not a checkpoint at all").unwrap();
+    let junk = junk.display().to_string();
+    let (r, _) = simulate(&["--resume", &junk, "--duration", "1", "--no-progress"]);
+    let e = r.unwrap_err();
+    assert!(e.to_string().contains("bad magic"), "{e}");
+}
+
 #[test]
 fn negative_duration_is_a_clear_input_error_with_exit_code_2() {
     let (r, _) = simulate(&["--duration", "-1"]);
@@ -128,6 +280,7 @@ fn a_stopped_run_still_writes_every_output() {
         out_dir: Some(dir.clone()),
         bed_cache: Some(bed_cache()),
         progress: false,
+        checkpoint_every: None,
         stop: Some(Arc::new(AtomicBool::new(true))),
     };
     let report = run_scene(&scene, &options).unwrap();

@@ -159,6 +159,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     .map(|d| d.join(format!("eps_{eps}_seed_{seed}"))),
                 bed_cache: Some(cache.clone()),
                 progress: false,
+                checkpoint_every: None,
                 stop: Some(Arc::clone(&stop)),
             };
             let (line, summary) = match run_scene(&s, &options) {

@@ -46,6 +46,12 @@ pub struct RunOptions {
     /// Set to `true` (e.g. from a Ctrl-C handler) to end the run at the next
     /// step; everything observed so far is kept and written.
     pub stop: Option<Arc<AtomicBool>>,
+    /// Write the run's state to `checkpoint.bin` in `out_dir` every this
+    /// many simulated seconds, and at the end of the run (also when it is
+    /// stopped), so that [`resume_run`] can continue it; `None`: no
+    /// checkpoints (a resumed run still writes one at its end). Needs
+    /// `out_dir`.
+    pub checkpoint_every: Option<f64>,
 }
 
 impl RunOptions {
@@ -58,6 +64,7 @@ impl RunOptions {
             bed_cache: None,
             progress: false,
             stop: None,
+            checkpoint_every: None,
         }
     }
 
@@ -89,7 +96,24 @@ pub enum RunError {
     /// Burst detection rejected the activity series.
     #[error("burst detection: {0}")]
     Bursts(String),
+    /// Checkpoints were asked for without an output folder, or at an
+    /// interval that is not a positive number of seconds.
+    #[error("checkpoints need an output folder and an interval > 0 s (got {0} s)")]
+    Checkpoint(f64),
+    /// A resumed run was asked to end where its checkpoint already is.
+    #[error(
+        "the checkpoint is at t = {saved} s: a resumed run needs a duration beyond it (the total simulated time to reach), got {requested} s"
+    )]
+    ResumeDuration {
+        /// Simulated time of the checkpoint (s).
+        saved: f64,
+        /// The duration asked for (s).
+        requested: f64,
+    },
 }
+
+/// The file name of a run's checkpoint in its output folder.
+pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 
 impl OutputError {
     /// The file the error is about.
@@ -240,6 +264,10 @@ pub struct RunSummary {
     pub grains: usize,
     /// Whether the run was stopped before its duration.
     pub stopped_early: bool,
+    /// The simulated time (s) of the checkpoint this run continued from
+    /// ([`resume_run`]); `None` for a run from its bed. Every figure here
+    /// covers the whole run from its bed, except `wall_s` (this leg only).
+    pub resumed_from: Option<f64>,
     /// θ/θc at the end.
     pub shields_ratio_end: f64,
     /// ⟨ε⟩ (kg m⁻¹ s⁻³).
@@ -283,9 +311,10 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
     if !(options.duration.is_finite() && options.duration > 0.0) {
         return Err(RunError::Duration(options.duration));
     }
+    check_checkpoints(options)?;
     if let Some(dir) = &options.out_dir {
         prepare_out_dir(dir)?;
-        write_metadata(dir, scene, options, None)?;
+        write_metadata(dir, scene, options, options.seed, None, None)?;
     }
     let cache = options.cache_dir();
     // The bed's preparation (≈ 1–2 min when it is not cached) stops at the
@@ -309,26 +338,119 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
         s.finish_and_clear();
     }
     let (bed, from_cache) = prepared?;
-    let mut sim = Simulation::new(scene.clone(), &bed, options.seed)?;
+    let sim = Simulation::new(scene.clone(), &bed, options.seed)?;
+    drive(sim, options, from_cache, None)
+}
 
-    let steps = scene.steps_in(options.duration);
+/// Where a resumed run came from (its metadata records it).
+#[derive(Debug, Clone)]
+struct Resumed {
+    checkpoint: PathBuf,
+    time: f64,
+    steps: u64,
+}
+
+/// Continues the run whose state [`run_scene`] (or an earlier resume) wrote
+/// to `checkpoint` until its simulated time reaches `options.duration` (the
+/// run's **total** duration, beyond the checkpoint's time). The scene and
+/// the seed are the checkpoint's (`options.seed` and `options.bed_cache`
+/// are not used); the outputs written to `options.out_dir` cover the whole
+/// run from its bed, as if it had never stopped: they are the files a
+/// straight run writes, with the same bytes (the metadata's wall time
+/// aside), and a checkpoint at the end for the next resume.
+///
+/// ```no_run
+/// use saltation::run::{resume_run, run_scene, RunOptions, CHECKPOINT_FILE};
+/// use saltation::SceneConfig;
+///
+/// let out = std::path::PathBuf::from("out");
+/// let mut options = RunOptions::new(600.0);
+/// options.out_dir = Some(out.clone());
+/// options.checkpoint_every = Some(60.0);
+/// run_scene(&SceneConfig::paper(), &options).unwrap(); // killed at, say, 400 s
+/// options.duration = 1200.0; // then the whole run to 20 min
+/// let report = resume_run(&out.join(CHECKPOINT_FILE), &options).unwrap();
+/// assert!(report.summary.resumed_from.is_some());
+/// ```
+pub fn resume_run(checkpoint: &Path, options: &RunOptions) -> Result<RunReport, RunError> {
+    check_checkpoints(options)?;
+    let sim = Simulation::load_state_path(checkpoint)?;
+    if !(options.duration.is_finite() && options.duration > 0.0) {
+        return Err(RunError::Duration(options.duration));
+    }
+    let scene = sim.scene();
+    if scene.steps_in(options.duration) <= sim.steps() {
+        return Err(RunError::ResumeDuration {
+            saved: sim.time(),
+            requested: options.duration,
+        });
+    }
+    if let Some(dir) = &options.out_dir {
+        prepare_out_dir(dir)?;
+        // A fresh folder gets its metadata now (and an unwritable one fails
+        // now); the run's own folder keeps what it has until the end.
+        if !dir.join("metadata.json").exists() {
+            write_metadata(dir, scene, options, sim.seed(), None, None)?;
+        }
+    }
+    let resumed = Resumed {
+        checkpoint: checkpoint.to_owned(),
+        time: sim.time(),
+        steps: sim.steps(),
+    };
+    drive(sim, options, false, Some(resumed))
+}
+
+fn check_checkpoints(options: &RunOptions) -> Result<(), RunError> {
+    match options.checkpoint_every {
+        Some(s) if !(s.is_finite() && s > 0.0 && options.out_dir.is_some()) => {
+            Err(RunError::Checkpoint(s))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Steps `sim` until `options.duration`, writing snapshots and checkpoints
+/// on their intervals, then detects the bursts and writes every output.
+fn drive(
+    mut sim: Simulation,
+    options: &RunOptions,
+    from_cache: bool,
+    resumed: Option<Resumed>,
+) -> Result<RunReport, RunError> {
+    let scene = sim.scene().clone();
+    let scene = &scene;
+    let target = scene.steps_in(options.duration);
     let bar = options.progress.then(|| {
-        let bar = indicatif::ProgressBar::new(steps);
+        let bar = indicatif::ProgressBar::new(target);
         bar.set_style(
             indicatif::ProgressStyle::with_template(
                 "{bar:40} {percent:>3}% {msg} [{elapsed_precise} < {eta_precise}]",
             )
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
+        bar.set_position(sim.steps());
         bar
     });
     let snapshot_every = (scene.snapshot_interval > 0.0 && options.out_dir.is_some())
         .then(|| scene.steps_in(scene.snapshot_interval));
-    let mut snapshot_index = 0usize;
+    // A resumed run always leaves a checkpoint for the next resume.
+    let checkpoint = options.out_dir.as_ref().and_then(|dir| {
+        (options.checkpoint_every.is_some() || resumed.is_some()).then(|| dir.join(CHECKPOINT_FILE))
+    });
+    let checkpoint_every = options.checkpoint_every.map(|s| scene.steps_in(s));
+    let save = |sim: &Simulation, path: &Path| {
+        sim.save_state_path(path).map_err(|e| {
+            RunError::Output(OutputError::Io {
+                path: path.to_owned(),
+                source: std::io::Error::other(e.to_string()),
+            })
+        })
+    };
     let wall = Instant::now();
     let mut stopped_early = false;
-    let mut failure = None;
-    for k in 0..steps {
+    let mut failure: Option<RunError> = None;
+    while sim.steps() < target {
         if let Some(stop) = &options.stop
             && stop.load(Ordering::Relaxed)
         {
@@ -336,23 +458,35 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
             break;
         }
         if let Err(e) = sim.step() {
-            failure = Some(e);
+            failure = Some(e.into());
             break;
         }
+        let k = sim.steps();
         if let (Some(every), Some(dir)) = (snapshot_every, &options.out_dir)
-            && (k + 1).is_multiple_of(every)
+            && k.is_multiple_of(every)
         {
             let path = dir
                 .join("snapshots")
-                .join(format!("particles_{snapshot_index:05}.vtk"));
-            sim.write_vtk(&path)?;
-            snapshot_index += 1;
+                .join(format!("particles_{:05}.vtk", k / every - 1));
+            if let Err(e) = sim.write_vtk(&path) {
+                failure = Some(e.into());
+                break;
+            }
+        }
+        if let (Some(every), Some(path)) = (checkpoint_every, &checkpoint)
+            && k.is_multiple_of(every)
+            && k < target
+            && let Err(e) = save(&sim, path)
+        {
+            failure = Some(e);
+            break;
         }
         if let Some(bar) = &bar
-            && (k + 1).is_multiple_of(1000)
+            && k.is_multiple_of(1000)
         {
-            bar.set_position(k + 1);
-            let speed = sim.time() / wall.elapsed().as_secs_f64().max(1e-9);
+            bar.set_position(k);
+            let speed = (sim.time() - resumed.as_ref().map_or(0.0, |r| r.time))
+                / wall.elapsed().as_secs_f64().max(1e-9);
             bar.set_message(format!(
                 "t = {:.3} s, {:.3} sim-s/wall-s, {} awake",
                 sim.time(),
@@ -364,6 +498,14 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
     let wall_s = wall.elapsed().as_secs_f64();
     if let Some(bar) = &bar {
         bar.finish_and_clear();
+    }
+    // The state at the end, before the observers close their partial
+    // frames; not after a failed step (the last good checkpoint stays).
+    if let Some(path) = &checkpoint
+        && !matches!(failure, Some(RunError::Sim(_)))
+        && let Err(e) = save(&sim, path)
+    {
+        failure.get_or_insert(e);
     }
     sim.finish_observers();
 
@@ -398,6 +540,7 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
         steps: sim.steps(),
         grains: sim.grain_count(),
         stopped_early,
+        resumed_from: resumed.as_ref().map(|r| r.time),
         shields_ratio_end: scene.shields_ratio.value(sim.time()),
         dissipation: scene.dissipation,
         lagrangian_time: scene.lagrangian_time,
@@ -416,10 +559,10 @@ pub fn run_scene(scene: &SceneConfig, options: &RunOptions) -> Result<RunReport,
         simulation: sim,
     };
     if let Some(dir) = &options.out_dir {
-        write_outputs(dir, scene, options, &report)?;
+        write_outputs(dir, scene, options, &report, resumed.as_ref())?;
     }
     match failure {
-        Some(e) => Err(RunError::Sim(e)),
+        Some(e) => Err(e),
         None => Ok(report),
     }
 }
@@ -440,7 +583,9 @@ fn write_metadata(
     dir: &Path,
     scene: &SceneConfig,
     options: &RunOptions,
+    seed: u64,
     report: Option<&RunReport>,
+    resumed: Option<&Resumed>,
 ) -> Result<(), RunError> {
     let path = dir.join("metadata.json");
     let u_star = scene.shear_velocity(scene.shields_ratio.value(0.0));
@@ -448,8 +593,14 @@ fn write_metadata(
         "program": "saltation",
         "version": env!("CARGO_PKG_VERSION"),
         "model": "Carneiro, Rasmussen & Herrmann 2015 paper scene (saltation_physics.md defaults)",
-        "seed": options.seed,
+        "seed": seed,
         "duration_requested": options.duration,
+        "checkpoint_every": options.checkpoint_every,
+        "resumed_from": resumed.map(|r| serde_json::json!({
+            "checkpoint": r.checkpoint.display().to_string(),
+            "time": r.time,
+            "steps": r.steps,
+        })),
         "scene": scene,
         "derived": {
             "box_m": scene.box_size(),
@@ -525,6 +676,8 @@ fn write_metadata(
             "splash": "splash.csv",
             "plots": ["flux.svg", "airborne.svg", "burst_sizes.svg", "waiting_times.svg"],
             "snapshots": "snapshots/particles_NNNNN.vtk",
+            "checkpoint": (options.checkpoint_every.is_some() || resumed.is_some())
+                .then_some(CHECKPOINT_FILE),
         },
     });
     let text = serde_json::to_string_pretty(&meta).map_err(|e| {
@@ -542,6 +695,7 @@ fn write_outputs(
     scene: &SceneConfig,
     options: &RunOptions,
     r: &RunReport,
+    resumed: Option<&Resumed>,
 ) -> Result<(), RunError> {
     let s = &r.series;
     let scale = scene.flux_scale();
@@ -615,7 +769,7 @@ fn write_outputs(
         &r.bursts.waiting_times,
         &r.bursts.censored_waiting_times,
     )?;
-    write_metadata(dir, scene, options, Some(r))
+    write_metadata(dir, scene, options, r.simulation.seed(), Some(r), resumed)
 }
 
 #[cfg(test)]

@@ -16,7 +16,7 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use super::CliError;
-use crate::run::{RunOptions, RunSummary, run_scene};
+use crate::run::{CHECKPOINT_FILE, RunOptions, RunSummary, resume_run, run_scene};
 use crate::scene::{SceneConfig, TurbulenceMode};
 use crate::schedule::Schedule;
 
@@ -90,6 +90,26 @@ pub struct SimulateArgs {
     /// Never show the progress bar.
     #[arg(long)]
     pub no_progress: bool,
+    /// Write the run's state to `checkpoint.bin` in --out every S simulated
+    /// seconds and at the end of the run (Ctrl-C included), for --resume.
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub checkpoint_every: Option<f64>,
+    /// Continue the run saved in a checkpoint (its `checkpoint.bin`, or the
+    /// run's output folder) until --duration, the run's **total** simulated
+    /// time. The scene and the seed are the checkpoint's, so the flags that
+    /// set them are refused; the outputs (in the run's folder unless --out
+    /// says otherwise) cover the whole run, as a straight run's would, and
+    /// end with a new checkpoint.
+    #[arg(
+        long,
+        value_name = "FILE|DIR",
+        conflicts_with_all = [
+            "shields_ratio", "shields_schedule", "dissipation", "seed", "feed",
+            "lagrangian_time", "turbulence", "config", "bed_cache",
+            "snapshot_interval", "splash_window", "splash_radius",
+        ]
+    )]
+    pub resume: Option<PathBuf>,
 }
 
 impl SimulateArgs {
@@ -202,6 +222,7 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
         "steps": s.steps,
         "grains": s.grains,
         "stopped_early": s.stopped_early,
+        "resumed_from": s.resumed_from,
         "shields_ratio_end": s.shields_ratio_end,
         "dissipation": s.dissipation,
         "lagrangian_time": s.lagrangian_time,
@@ -218,7 +239,37 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
 
 /// Runs `saltation simulate`.
 pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    let scene = args.scene()?;
+    // A resumed run takes its scene from the checkpoint; a new one from the flags.
+    let (start, checkpoint) = match &args.resume {
+        Some(path) => {
+            if !args.duration.is_finite() || args.duration <= 0.0 {
+                return Err(CliError::Input(format!(
+                    "--duration must be a finite number of seconds > 0, got {}",
+                    args.duration
+                )));
+            }
+            let file = if path.is_dir() {
+                path.join(CHECKPOINT_FILE)
+            } else {
+                path.clone()
+            };
+            (Start::Checkpoint(file.clone()), Some(file))
+        }
+        None => (Start::Scene(Box::new(args.scene()?)), None),
+    };
+    if let Some(s) = args.checkpoint_every
+        && !(s.is_finite() && s > 0.0 && (args.out.is_some() || args.resume.is_some()))
+    {
+        return Err(CliError::Input(format!(
+            "--checkpoint-every needs --out and a finite number of seconds > 0, got {s}"
+        )));
+    }
+    // The resumed run writes into its own folder unless told otherwise.
+    let out_dir = args.out.clone().or_else(|| {
+        checkpoint
+            .as_ref()
+            .map(|f| f.parent().map(|p| p.to_owned()).unwrap_or_default())
+    });
     let stop = Arc::new(AtomicBool::new(false));
     {
         // Ctrl-C ends the run cleanly: the loop sees the flag, stops at the
@@ -230,13 +281,18 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let options = RunOptions {
         duration: args.duration,
         seed: args.seed,
-        out_dir: args.out.clone(),
+        out_dir: out_dir.clone(),
         bed_cache: args.bed_cache.clone(),
         progress: !args.no_progress
             && (args.progress || std::io::IsTerminal::is_terminal(&std::io::stderr())),
         stop: Some(stop),
+        checkpoint_every: args.checkpoint_every,
     };
-    let report = run_scene(&scene, &options).map_err(|e| match e {
+    let report = match &start {
+        Start::Scene(scene) => run_scene(scene, &options),
+        Start::Checkpoint(file) => resume_run(file, &options),
+    };
+    let report = report.map_err(|e| match e {
         crate::run::RunError::Output(o) => CliError::Io {
             path: o.path().display().to_string(),
             source: std::io::Error::other(o.to_string()),
@@ -244,15 +300,19 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
         crate::run::RunError::Bed(b @ crate::bed::BedError::Interrupted { .. }) => {
             CliError::Interrupted(format!(
                 "{b}; no simulation ran and that bed was not cached{}",
-                match &args.out {
+                match &out_dir {
                     Some(dir) => format!(" (the run's metadata is in {})", dir.display()),
                     None => String::new(),
                 }
             ))
         }
+        e @ (crate::run::RunError::ResumeDuration { .. } | crate::run::RunError::Checkpoint(_)) => {
+            CliError::Input(e.to_string())
+        }
         other => CliError::Library(Box::new(other)),
     })?;
     let s = &report.summary;
+    let scene = report.simulation.scene();
     let io = |source| CliError::Io {
         path: "-".to_owned(),
         source,
@@ -278,6 +338,16 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
             }
         )
         .map_err(io)?;
+        if let Some(t) = s.resumed_from {
+            writeln!(
+                out,
+                "resumed from     t = {t:.3} s ({})",
+                checkpoint
+                    .as_ref()
+                    .map_or(String::new(), |f| f.display().to_string())
+            )
+            .map_err(io)?;
+        }
         writeln!(out, "mean flux        {:.4e} kg m⁻¹ s⁻¹", s.mean_flux).map_err(io)?;
         writeln!(out, "mean airborne    {:.3} grains", s.airborne_mean).map_err(io)?;
         writeln!(out, "bursts           {}", s.bursts).map_err(io)?;
@@ -328,11 +398,19 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
             s.threads
         )
         .map_err(io)?;
-        if let Some(dir) = &args.out {
+        if let Some(dir) = &out_dir {
             writeln!(out, "outputs in       {}", dir.display()).map_err(io)?;
         }
     }
     Ok(())
+}
+
+/// What a run starts from.
+enum Start {
+    /// A new run of this scene from its settled bed.
+    Scene(Box<SceneConfig>),
+    /// A run continued from this checkpoint file.
+    Checkpoint(PathBuf),
 }
 
 /// `value` if it is a finite number > 0, else the input error that names `flag`.
