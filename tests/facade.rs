@@ -146,6 +146,31 @@ fn a_run_resumed_from_its_checkpoint_writes_the_bytes_of_a_straight_run() {
 }
 
 #[test]
+fn a_run_stopped_at_once_leaves_a_checkpoint_that_resumes_to_the_straight_run() {
+    let scene = tiny_scene();
+    saltation_tests::ensure_cached_bed(&scene, 3).unwrap();
+    let (stopped, straight) = (out_dir("resume_stopped"), out_dir("resume_stopped_ref"));
+    let options = |dir: &std::path::Path, stop: bool| RunOptions {
+        duration: 0.005,
+        seed: 3,
+        out_dir: Some(dir.to_owned()),
+        bed_cache: Some(bed_cache()),
+        progress: false,
+        stop: Some(Arc::new(AtomicBool::new(stop))),
+        checkpoint_every: Some(1.0),
+    };
+    let first = run_scene(&scene, &options(&stopped, true)).unwrap();
+    assert!(first.summary.stopped_early && first.summary.steps == 0);
+    let checkpoint = stopped.join(saltation::run::CHECKPOINT_FILE);
+    assert!(checkpoint.exists(), "a stopped run leaves its checkpoint");
+    let resumed = saltation::run::resume_run(&checkpoint, &options(&stopped, false)).unwrap();
+    let whole = run_scene(&scene, &options(&straight, false)).unwrap();
+    assert_eq!(resumed.summary.resumed_from, Some(0.0));
+    assert_eq!(resumed.summary.steps, whole.summary.steps);
+    assert_eq!(run_files(&stopped), run_files(&straight));
+}
+
+#[test]
 fn resume_refuses_scene_flags_and_bad_checkpoints_clearly() {
     for flag in [
         ["--seed", "4"],

@@ -9,6 +9,10 @@
 //! and `lineage_bed_height_difference_d`).
 //! With `--out DIR` it writes the time series, profiles, hops, camera
 //! activity, bursts, metadata, plots and snapshots there.
+//! With `--checkpoint-every S` it also writes `DIR/checkpoint.bin` every S
+//! simulated seconds and at the end (a stop included); `--resume DIR`
+//! continues that run to the total `--duration`, with the scene and seed of
+//! the checkpoint, and writes the files a straight run would have written.
 
 use std::io::Write;
 use std::path::PathBuf;
