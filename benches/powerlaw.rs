@@ -1,4 +1,5 @@
-//! saltation-powerlaw: full fits with the exhaustive xmin scan and the bootstrap.
+//! saltation-powerlaw: full fits with the exhaustive xmin scan, the bootstrap, and the
+//! censored fit's xmin scan.
 //!
 //! `cargo bench -p saltation-benches --bench powerlaw`
 
@@ -47,6 +48,23 @@ fn bench(c: &mut Criterion) {
                 &BootstrapOptions { reps: 100, seed: 1 },
             )
             .expect("boot")
+        })
+    });
+    // The censored fit's xmin scan: 2 000 values, one in ten censored at a
+    // uniform fraction of its value.
+    let xs = sample(Law::Continuous, 2.0, 2_000, 5);
+    let (mut seen, mut cut) = (Vec::new(), Vec::new());
+    for (i, &x) in xs.iter().enumerate() {
+        if i % 10 == 0 {
+            cut.push(x * (0.1 + 0.9 * ((i * 7919) % 1000) as f64 / 1000.0));
+        } else {
+            seen.push(x);
+        }
+    }
+    g.bench_function("fit_censored_scan_n2000", |b| {
+        b.iter(|| {
+            saltation_powerlaw::censored::fit_censored_scan(black_box(&seen), &cut, 50)
+                .expect("censored fit")
         })
     });
     g.finish();

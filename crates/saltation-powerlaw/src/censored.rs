@@ -103,6 +103,23 @@ fn fit_checked(completed: &[f64], censored: &[f64], xmin: f64) -> Result<Censore
             "xmin = {xmin} must be finite and positive"
         )));
     }
+    let above = |v: &[f64]| -> Vec<f64> { v.iter().copied().filter(|&x| x >= xmin).collect() };
+    let km = Survival::kaplan_meier(&above(completed), &above(censored))?;
+    fit_on_steps(completed, censored, xmin, &km, 0)
+}
+
+/// The fit above `xmin`, whose Kaplan–Meier steps are those of `km` from
+/// index `from` on: `km` is either the tail's own curve (`from` = 0) or the
+/// curve of all the values with `xmin = km.time[from]`. The two give the
+/// same steps (a value below xmin is never at risk at a step above it), so
+/// the scan builds one curve for all its candidates.
+fn fit_on_steps(
+    completed: &[f64],
+    censored: &[f64],
+    xmin: f64,
+    km: &Survival,
+    from: usize,
+) -> Result<CensoredFit, FitError> {
     let tail = |v: &[f64]| -> (usize, f64) {
         v.iter()
             .filter(|&&x| x >= xmin)
@@ -133,7 +150,7 @@ fn fit_checked(completed: &[f64], censored: &[f64], xmin: f64) -> Result<Censore
         completed: d,
         censored: c,
         loglik,
-        ks: ks_to_kaplan_meier(completed, censored, xmin, alpha)?,
+        ks: ks_to_steps(km, from, xmin, alpha),
     })
 }
 
@@ -177,9 +194,13 @@ pub fn fit_censored_scan(
     // The values seen whole at or above candidates[k] are those from k on.
     candidates.truncate(candidates.len() - min_tail + 1);
     candidates.dedup();
+    // One curve of all the values: its steps are the distinct completed
+    // values, the candidates first among them.
+    let km = Survival::kaplan_meier(completed, censored)?;
     let mut best: Option<CensoredFit> = None;
-    for &xmin in &candidates {
-        let f = match fit_checked(completed, censored, xmin) {
+    for (from, &xmin) in candidates.iter().enumerate() {
+        debug_assert_eq!(km.time[from].to_bits(), xmin.to_bits());
+        let f = match fit_on_steps(completed, censored, xmin, &km, from) {
             Ok(f) => f,
             Err(FitError::AllEqual { .. }) => continue,
             Err(e) => return Err(e),
@@ -285,27 +306,25 @@ pub fn bootstrap_censored_p(
 }
 
 /// The Kolmogorov–Smirnov distance between `(x/xmin)^(1−α)` and the
-/// Kaplan–Meier estimate of the values at or above `xmin`.
-fn ks_to_kaplan_meier(
-    completed: &[f64],
-    censored: &[f64],
-    xmin: f64,
-    alpha: f64,
-) -> Result<f64, FitError> {
-    let above = |v: &[f64]| -> Vec<f64> { v.iter().copied().filter(|&x| x >= xmin).collect() };
-    let km = Survival::kaplan_meier(&above(completed), &above(censored))?;
+/// Kaplan–Meier estimate of the values at or above `xmin`, whose steps are
+/// `km`'s from `from` on (see [`fit_on_steps`]): S restarts at 1 there and
+/// takes the same products as the tail's own curve, bit for bit.
+fn ks_to_steps(km: &Survival, from: usize, xmin: f64, alpha: f64) -> f64 {
     let model = |x: f64| (x / xmin).powf(1.0 - alpha);
     let mut d = 0.0_f64;
-    let mut before = 1.0;
-    for (&t, &after) in km.time.iter().zip(&km.survival) {
-        let m = model(t);
-        d = d.max((before - m).abs()).max((after - m).abs());
-        before = after;
+    let (mut before, mut value) = (1.0, 1.0_f64);
+    for j in from..km.time.len() {
+        value *= 1.0 - km.events[j] as f64 / km.at_risk[j] as f64;
+        let m = model(km.time[j]);
+        d = d.max((before - m).abs()).max((value - m).abs());
+        before = value;
     }
-    if km.longest_censored > km.time.last().copied().unwrap_or(xmin) {
+    // The longest censored value of the tail (none if it is below xmin).
+    if km.longest_censored >= xmin && km.longest_censored > km.time.last().copied().unwrap_or(xmin)
+    {
         d = d.max((before - model(km.longest_censored)).abs());
     }
-    Ok(d)
+    d
 }
 
 #[cfg(test)]
@@ -421,6 +440,34 @@ mod tests {
                 .install(|| bootstrap_censored_p(&seen, &cut, &f, Some(20), &boot).unwrap())
         };
         assert_eq!(run(1), run(3));
+    }
+
+    #[test]
+    fn the_scan_on_one_curve_gives_the_bits_of_a_fit_at_each_candidate() {
+        // Ties among the completed values, censored values tied with them,
+        // one below every candidate and the longest beyond every completed.
+        let (mut seen, mut cut) = censored_sample(11, 300, 2.2, false);
+        seen.extend([seen[3], seen[3], seen[40]]);
+        cut.extend([seen[3], seen[0] * 0.5, 1e6]);
+        let min_tail = 5;
+        let scan = fit_censored_scan(&seen, &cut, min_tail).unwrap();
+        let mut xs = seen.clone();
+        xs.sort_by(f64::total_cmp);
+        xs.truncate(xs.len() - min_tail + 1);
+        xs.dedup();
+        let brute = xs
+            .iter()
+            .map(|&x| fit_censored(&seen, &cut, x).unwrap())
+            .reduce(|b, f| if f.ks < b.ks { f } else { b })
+            .unwrap();
+        assert_eq!(scan, brute);
+        for &x in xs.iter().step_by(37) {
+            let one = fit_censored(&seen, &cut, x).unwrap();
+            let km = Survival::kaplan_meier(&seen, &cut).unwrap();
+            let from = km.time.partition_point(|&t| t < x);
+            let on_steps = fit_on_steps(&seen, &cut, x, &km, from).unwrap();
+            assert_eq!(one.ks.to_bits(), on_steps.ks.to_bits(), "xmin {x}");
+        }
     }
 
     #[test]
