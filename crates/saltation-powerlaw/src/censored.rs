@@ -30,6 +30,9 @@
 //! data show, the Kaplan–Meier estimate with the roles swapped (censored
 //! values as the events; the "reverse" Kaplan–Meier), whose mass beyond the
 //! largest censoring time means "not censored".
+//! [`compare_censored`] tests the censored fit against the alternatives of
+//! [`compare_with`](crate::compare_with), each fitted with the censored
+//! values through its survival function.
 //!
 //! ```
 //! use saltation_powerlaw::censored::fit_censored;
@@ -44,9 +47,13 @@
 use rand::RngExt;
 use rayon::prelude::*;
 
+use crate::compare::{PowerLawSide, compare_tail};
 use crate::fit::validate_sample;
 use crate::survival::Survival;
-use crate::{Bootstrap, BootstrapOptions, FitError, Law, PowerLaw, stream};
+use crate::{
+    Alternative, Bootstrap, BootstrapOptions, CompareOptions, Comparison, FitError, Law, PowerLaw,
+    stream,
+};
 
 /// A continuous power law fitted above a given `xmin` to values seen whole
 /// and right-censored ones ([`fit_censored`]).
@@ -305,6 +312,58 @@ pub fn bootstrap_censored_p(
     Bootstrap::tally(&results)
 }
 
+/// The likelihood-ratio test of a censored power-law fit against an
+/// alternative (CSN §5 with censoring): the alternative is fitted by
+/// maximum likelihood to the same tail, each censored value `y` entering
+/// through its survival function `S(y | x ≥ xmin)` as in the power law's
+/// fit, and Vuong's statistic is taken over the per-value log-likelihood
+/// ratios of all the tail's values, seen whole (densities) and censored
+/// (survival functions); `n` counts both. For the power law with cutoff,
+/// which nests the power law, `r` is the raw ratio and `p` the chi-square
+/// (1 dof) p-value, as in [`compare_with`](crate::compare_with). Options and
+/// bounds are those of the uncensored test (the bounds follow the tail's
+/// values of both kinds). Fewer than two values seen whole in the tail is
+/// an error.
+///
+/// The test assumes, as the fit does, that where a value was censored
+/// says nothing about the value (a record stopped by the clock).
+///
+/// ```
+/// use saltation_powerlaw::censored::{compare_censored, fit_censored};
+/// use saltation_powerlaw::{Alternative, CompareOptions};
+/// // exponential waits of mean 10 above 1, the longest three censored
+/// let waits: Vec<f64> = (0..300).map(|i| 1.0 - 10.0 * (1.0 - (i as f64 + 0.5) / 300.0).ln()).collect();
+/// let (seen, cut) = waits.split_at(297);
+/// let f = fit_censored(seen, cut, 1.0).unwrap();
+/// let c = compare_censored(seen, cut, &f, Alternative::Exponential, &CompareOptions::default()).unwrap();
+/// assert!(c.r < 0.0 && c.p < 0.01); // the exponential wins, significantly
+/// ```
+pub fn compare_censored(
+    completed: &[f64],
+    censored: &[f64],
+    fit: &CensoredFit,
+    alt: Alternative,
+    opts: &CompareOptions,
+) -> Result<Comparison, FitError> {
+    validate(completed, censored)?;
+    let xmin = fit.xmin;
+    let above = |v: &[f64]| -> Vec<f64> { v.iter().copied().filter(|&x| x >= xmin).collect() };
+    let (tail, cut) = (above(completed), above(censored));
+    let ln_c = ((fit.alpha - 1.0) / xmin).ln();
+    let pl = PowerLawSide {
+        alpha: fit.alpha,
+        seen: tail
+            .iter()
+            .map(|&x| ln_c - fit.alpha * (x / xmin).ln())
+            .collect(),
+        cut: cut
+            .iter()
+            .map(|&y| (1.0 - fit.alpha) * (y / xmin).ln())
+            .collect(),
+    };
+    compare_tail(&tail, &cut, xmin, &pl, false, alt, opts)
+}
+
 /// The Kolmogorov–Smirnov distance between `(x/xmin)^(1−α)` and the
 /// Kaplan–Meier estimate of the values at or above `xmin`, whose steps are
 /// `km`'s from `from` on (see [`fit_on_steps`]): S restarts at 1 there and
@@ -411,6 +470,75 @@ mod tests {
             }
         }
         (seen, cut)
+    }
+
+    #[test]
+    fn without_censored_values_the_comparisons_are_the_uncensored_ones() {
+        let (seen, _) = censored_sample(21, 800, 2.3, false);
+        let xmin = 1.5;
+        let cf = fit_censored(&seen, &[], xmin).unwrap();
+        let plain = crate::fit(&seen, &crate::FitOptions::continuous().with_xmin(xmin)).unwrap();
+        approx::assert_relative_eq!(cf.alpha, plain.dist.alpha, max_relative = 1e-12);
+        for alt in Alternative::ALL {
+            let c = compare_censored(&seen, &[], &cf, alt, &CompareOptions::default()).unwrap();
+            let u = crate::compare(&seen, &plain, alt).unwrap();
+            assert_eq!(c.at_bound, u.at_bound, "{alt:?}");
+            for (a, b) in [(c.r, u.r), (c.p, u.p), (c.loglik, u.loglik)] {
+                approx::assert_relative_eq!(a, b, max_relative = 1e-6, epsilon = 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn censored_exponential_waits_are_told_from_a_power_law_and_their_rate_is_recovered() {
+        // Exponential waits of rate 0.05 above 1, censored at uniform
+        // times in [1, 101]: a quarter of them are cut.
+        let (seen, cut) = censored_sample(5, 3000, 2.0, true);
+        assert!(cut.len() > 500, "{} censored", cut.len());
+        let opts = CompareOptions::default();
+        let f = fit_censored(&seen, &cut, 1.0).unwrap();
+        let c = compare_censored(&seen, &cut, &f, Alternative::Exponential, &opts).unwrap();
+        assert!(c.r < -3.0 && c.p < 1e-3, "{c:?}");
+        approx::assert_relative_eq!(c.params[0].1, 0.05, max_relative = 0.06);
+        // Their rate from the values seen whole alone is biased high: the
+        // long waits are the ones cut.
+        let drop = fit_censored(&seen, &[], 1.0).unwrap();
+        let d = compare_censored(&seen, &[], &drop, Alternative::Exponential, &opts).unwrap();
+        assert!(d.params[0].1 > 1.3 * 0.05, "{d:?}");
+        // Power-law waits under the same censoring: the power law wins.
+        let (seen, cut) = censored_sample(6, 3000, 2.0, false);
+        let f = fit_censored(&seen, &cut, 1.0).unwrap();
+        let c = compare_censored(&seen, &cut, &f, Alternative::Exponential, &opts).unwrap();
+        assert!(c.r > 3.0 && c.p < 1e-3, "{c:?}");
+    }
+
+    #[test]
+    fn a_censored_lognormal_is_recovered_and_preferred() {
+        // ln x ~ N(1, 0.8²) above xmin = e^-0.6 (2σ below the median),
+        // censored at uniform times in [xmin, 30].
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(9);
+        let (mu, sigma, xmin) = (1.0, 0.8, (-0.6_f64).exp());
+        let (mut seen, mut cut) = (Vec::new(), Vec::new());
+        while seen.len() + cut.len() < 4000 {
+            let (u, v): (f64, f64) = (1.0 - rng.random::<f64>(), rng.random());
+            let z = (-2.0 * u.ln()).sqrt() * (2.0 * std::f64::consts::PI * v).cos();
+            let x = (mu + sigma * z).exp();
+            if x < xmin {
+                continue;
+            }
+            let span = xmin + (30.0 - xmin) * rng.random::<f64>();
+            if x > span {
+                cut.push(span)
+            } else {
+                seen.push(x)
+            }
+        }
+        let f = fit_censored(&seen, &cut, xmin).unwrap();
+        let opts = CompareOptions::default();
+        let c = compare_censored(&seen, &cut, &f, Alternative::Lognormal, &opts).unwrap();
+        assert!(!c.at_bound && c.r < -3.0, "{c:?}");
+        approx::assert_relative_eq!(c.params[0].1, mu, epsilon = 0.08);
+        approx::assert_relative_eq!(c.params[1].1, sigma, epsilon = 0.06);
     }
 
     #[test]

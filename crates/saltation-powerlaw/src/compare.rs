@@ -323,6 +323,29 @@ fn ln_pdf_alt(alt: Alternative, p: [f64; 2], xmin: f64, c: f64, x: f64) -> f64 {
     }
 }
 
+/// Per-value log survival `ln P(X > y | X ≥ xmin)` of a continuous
+/// alternative at `y ≥ xmin`: the likelihood of a value censored at `y`.
+fn ln_sf_alt(alt: Alternative, p: [f64; 2], xmin: f64, y: f64) -> f64 {
+    match alt {
+        Alternative::Exponential => -p[0] * (y - xmin),
+        Alternative::StretchedExponential => {
+            let (lambda, beta) = (p[0], p[1]);
+            (beta * (lambda * xmin).ln()).exp() - (beta * (lambda * y).ln()).exp()
+        }
+        Alternative::Lognormal => {
+            let (mu, sigma) = (p[0], p[1]);
+            ln_norm_sf((y.ln() - mu) / sigma) - ln_norm_sf((xmin.ln() - mu) / sigma)
+        }
+        Alternative::TruncatedPowerLaw => {
+            // ∫_y^∞ x^−α e^−λx dx = y^(1−α) e^(−λy) e^(ln_cutoff_integral(α, λy)).
+            let (alpha, lambda) = (p[0], p[1]);
+            (1.0 - alpha) * (y / xmin).ln() - lambda * (y - xmin)
+                + ln_cutoff_integral(alpha, lambda * y)
+                - ln_cutoff_integral(alpha, lambda * xmin)
+        }
+    }
+}
+
 /// Parameter bounds for the alternatives (closed intervals `(lo, hi)`; an
 /// end may be infinite).
 ///
@@ -573,12 +596,13 @@ fn mu_range(b: &Bounds, l0: f64, l1: f64, sigma: f64) -> (f64, f64) {
     )
 }
 
-/// Fits `alt` by maximum likelihood to `tail` (values `>= xmin`) within
-/// `bounds` and returns its parameters, log-likelihood, and whether the
-/// optimum sits on a bound.
+/// Fits `alt` by maximum likelihood to `tail` (values `>= xmin` seen
+/// whole) and `cut` (values `>= xmin` right-censored, entering through the
+/// survival function; continuous only) within `bounds` and returns its
+/// parameters, log-likelihood, and whether the optimum sits on a bound.
 fn fit_alternative(
     alt: Alternative,
-    tail: &[f64],
+    (tail, cut): (&[f64], &[f64]),
     xmin: f64,
     pl_alpha: f64,
     discrete: bool,
@@ -589,9 +613,15 @@ fn fit_alternative(
     let mean = tail.iter().sum::<f64>() / n;
     let ll = |p: [f64; 2]| {
         let c = ln_norm_alt(alt, p, xmin, discrete);
-        tail.iter()
+        let seen = tail
+            .iter()
             .map(|&x| ln_pdf_alt(alt, p, xmin, c, x))
-            .sum::<f64>()
+            .sum::<f64>();
+        if cut.is_empty() {
+            seen
+        } else {
+            seen + cut.iter().map(|&y| ln_sf_alt(alt, p, xmin, y)).sum::<f64>()
+        }
     };
     let ln2 = |(lo, hi): (f64, f64)| (lo.ln(), hi.ln());
     match alt {
@@ -601,8 +631,12 @@ fn fit_alternative(
             // e^{-λ} = m / (1 + m) with m the mean excess.
             let free = if discrete {
                 (1.0 / (mean - xmin)).ln_1p()
-            } else {
+            } else if cut.is_empty() {
                 1.0 / (mean - xmin)
+            } else {
+                // Censored: the events over the whole exposure.
+                let exposure: f64 = tail.iter().chain(cut).map(|&x| x - xmin).sum();
+                n / exposure
             };
             let (lo, hi) = b.exponential_lambda;
             let lambda = free.clamp(lo.max(f64::MIN_POSITIVE), hi);
@@ -623,7 +657,8 @@ fn fit_alternative(
             ([q[0].exp(), q[1].exp()], -v, edge)
         }
         Alternative::Lognormal => {
-            let (l0, l1) = (xmin.ln(), tail.iter().copied().fold(xmin, f64::max).ln());
+            let top = tail.iter().chain(cut).copied().fold(xmin, f64::max);
+            let (l0, l1) = (xmin.ln(), top.ln());
             let m = tail.iter().map(|x| x.ln()).sum::<f64>() / n;
             let sd = (tail.iter().map(|x| (x.ln() - m).powi(2)).sum::<f64>() / n)
                 .max(1e-24)
@@ -738,6 +773,39 @@ pub fn compare_with(
     crate::fit::validate_sample(sample, fit.dist.law)?;
     let xmin = fit.dist.xmin;
     let tail: Vec<f64> = sample.iter().copied().filter(|&x| x >= xmin).collect();
+    let pl = PowerLawSide {
+        alpha: fit.dist.alpha,
+        seen: tail.iter().map(|&x| fit.dist.ln_pdf(x)).collect(),
+        cut: Vec::new(),
+    };
+    compare_tail(&tail, &[], xmin, &pl, discrete, alt, opts)
+}
+
+/// The power law's side of a comparison: its exponent and its log
+/// likelihood per tail value, seen whole and censored.
+pub(crate) struct PowerLawSide {
+    /// The exponent α.
+    pub(crate) alpha: f64,
+    /// `ln p(x)` of each value seen whole, in the tail's order.
+    pub(crate) seen: Vec<f64>,
+    /// `ln S(y)` of each censored value, in its order.
+    pub(crate) cut: Vec<f64>,
+}
+
+/// The comparison on a tail: `tail` the values seen whole (≥ xmin), `cut`
+/// the censored ones (≥ xmin; empty for [`compare_with`]), `pl` the power
+/// law's likelihoods of them. Vuong's statistic takes each value's log
+/// likelihood ratio, a censored value's being that of the two survival
+/// functions at it.
+pub(crate) fn compare_tail(
+    tail: &[f64],
+    cut: &[f64],
+    xmin: f64,
+    pl: &PowerLawSide,
+    discrete: bool,
+    alt: Alternative,
+    opts: &CompareOptions,
+) -> Result<Comparison, FitError> {
     if tail.len() < 2 {
         return Err(FitError::TailTooSmall {
             ntail: tail.len(),
@@ -746,30 +814,30 @@ pub fn compare_with(
     }
     let bounds = match opts.bounds {
         Some(b) => b,
-        None => Bounds::for_tail(&tail, xmin, fit.dist.alpha)?,
+        None if cut.is_empty() => Bounds::for_tail(tail, xmin, pl.alpha)?,
+        None => Bounds::for_tail(&[tail, cut].concat(), xmin, pl.alpha)?,
     };
     bounds.validate()?;
     let (mut params, mut loglik, mut at_bound) = fit_alternative(
         alt,
-        &tail,
+        (tail, cut),
         xmin,
-        fit.dist.alpha,
+        pl.alpha,
         discrete,
         &bounds,
         opts.grid,
     );
     let mut at_power_law = false;
-    let pl: Vec<f64> = tail.iter().map(|&x| fit.dist.ln_pdf(x)).collect();
-    let pl_ll: f64 = pl.iter().sum();
+    let pl_ll: f64 = pl.seen.iter().sum::<f64>() + pl.cut.iter().sum::<f64>();
     let (a_lo, a_hi) = bounds.cutoff_alpha;
     if alt.nests_power_law()
         && bounds.cutoff_lambda.0 <= 0.0
-        && (a_lo..=a_hi).contains(&fit.dist.alpha)
+        && (a_lo..=a_hi).contains(&pl.alpha)
         && (loglik.is_nan() || loglik < pl_ll)
     {
         // The supremum over λ > 0 is the power law itself (λ → 0), the
         // lower bound of λ.
-        params = [fit.dist.alpha, 0.0];
+        params = [pl.alpha, 0.0];
         loglik = pl_ll;
         at_power_law = true;
         at_bound = true;
@@ -780,15 +848,20 @@ pub fn compare_with(
             alt.name()
         )));
     }
-    let n = tail.len() as f64;
+    let n = (tail.len() + cut.len()) as f64;
     let diffs: Vec<f64> = if at_power_law {
-        vec![0.0; tail.len()]
+        vec![0.0; tail.len() + cut.len()]
     } else {
         let c = ln_norm_alt(alt, params, xmin, discrete);
-        tail.iter()
-            .zip(&pl)
-            .map(|(&x, &l)| l - ln_pdf_alt(alt, params, xmin, c, x))
-            .collect()
+        let seen = tail
+            .iter()
+            .zip(&pl.seen)
+            .map(|(&x, &l)| l - ln_pdf_alt(alt, params, xmin, c, x));
+        let censored = cut
+            .iter()
+            .zip(&pl.cut)
+            .map(|(&y, &l)| l - ln_sf_alt(alt, params, xmin, y));
+        seen.chain(censored).collect()
     };
     let lr: f64 = diffs.iter().sum();
     let (r, p) = if alt.nests_power_law() {
@@ -814,7 +887,7 @@ pub fn compare_with(
             Alternative::Exponential => [bounds.exponential_lambda, (0.0, 0.0)],
             Alternative::StretchedExponential => [bounds.weibull_lambda, bounds.weibull_beta],
             Alternative::Lognormal => {
-                let l1 = tail.iter().copied().fold(xmin, f64::max).ln();
+                let l1 = tail.iter().chain(cut).copied().fold(xmin, f64::max).ln();
                 [
                     mu_range(&bounds, xmin.ln(), l1, params[1]),
                     bounds.lognormal_sigma,
@@ -854,6 +927,42 @@ pub fn compare_with(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_survival_functions_are_the_integrals_of_the_densities() {
+        // S(y) = ∫_y^∞ p(x) dx, by Gauss–Legendre in u = ln(x / y) over
+        // [0, 80] in 800 panels.
+        let xmin = 2.0;
+        let cases = [
+            (Alternative::Exponential, [0.3, 0.0]),
+            (Alternative::StretchedExponential, [0.2, 0.6]),
+            (Alternative::Lognormal, [1.5, 0.9]),
+            (Alternative::TruncatedPowerLaw, [1.7, 0.05]),
+            (Alternative::TruncatedPowerLaw, [-0.5, 0.4]),
+        ];
+        for (alt, p) in cases {
+            let c = ln_norm_alt(alt, p, xmin, false);
+            for y in [xmin, 2.5, 7.0, 30.0] {
+                let (panels, top) = (800, 80.0);
+                let w = top / panels as f64;
+                let mut integral = 0.0;
+                for k in 0..panels {
+                    let mid = (k as f64 + 0.5) * w;
+                    for (x, wt) in GL16_X.iter().zip(GL16_W.iter()) {
+                        for u in [mid - 0.5 * w * x, mid + 0.5 * w * x] {
+                            let xx = y * u.exp();
+                            integral += wt * 0.5 * w * xx * ln_pdf_alt(alt, p, xmin, c, xx).exp();
+                        }
+                    }
+                }
+                let sf = ln_sf_alt(alt, p, xmin, y).exp();
+                assert!(
+                    (sf - integral).abs() <= 1e-9 * integral.max(1e-300),
+                    "{alt:?} {p:?} at {y}: S = {sf:e}, integral {integral:e}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn summed_normaliser_matches_closed_forms() {

@@ -172,8 +172,39 @@ fn censored_values_add_a_censored_fit_and_leave_the_plain_keys_alone() {
     assert_eq!(v["censored"]["xmin"], 2.0);
     // What is not implemented with censoring is refused by name, and a
     // negative censored value is a bad input, not a fit.
-    let (code, _, err) = run(&["--censored", c, "--compare", "-"], &sample_text(500));
-    assert!(code != 0 && err.contains("--compare"), "{err}");
+    let (code, _, err) = run(&["--censored", c, "--xmax", "50", "-"], &sample_text(500));
+    assert!(code != 0 && err.contains("--xmax"), "{err}");
+    // --compare gives the censored fit its own comparisons, beside the plain ones.
+    let (code, out, err) = run(
+        &["--json", "--compare", "--censored", c, "-"],
+        &sample_text(500),
+    );
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    for alt in [
+        "exponential",
+        "stretched_exponential",
+        "lognormal",
+        "truncated_power_law",
+    ] {
+        let (plain, cut) = (&v["compare"][alt], &v["censored"]["compare"][alt]);
+        assert!(plain["R"].is_f64() && cut["R"].is_f64(), "{alt}: {v}");
+        assert_ne!(
+            plain["loglik"], cut["loglik"],
+            "{alt}: the censored values changed nothing"
+        );
+    }
+    // A power-law sample: the exponential loses with or without the censored values.
+    assert!(
+        v["censored"]["compare"]["exponential"]["R"]
+            .as_f64()
+            .unwrap()
+            > 2.0,
+        "{v}"
+    );
+    let (code, text, err) = run(&["--compare", "--censored", c, "-"], &sample_text(500));
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(text.matches("[censored]").count(), 4, "{text}");
     // --bootstrap gives the censored fit its p-value, reproducibly.
     let args = [
         "--json",

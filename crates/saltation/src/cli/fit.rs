@@ -20,8 +20,10 @@
 //! together (`saltation_powerlaw::censored`: `alpha`, `xmin`, `sigma`,
 //! `completed`, `censored`, `ks` to the Kaplan–Meier curve, `loglik`, and
 //! `p`, null without `--bootstrap`, else the censored bootstrap's p-value;
-//! xmin by the KS scan unless `--xmin`). The other keys stay those of the
-//! sample alone.
+//! xmin by the KS scan unless `--xmin`), and with `--compare` its own
+//! `compare` (the same keys, each alternative fitted with the censored
+//! values too, `saltation_powerlaw::censored::compare_censored`). The other
+//! keys stay those of the sample alone.
 
 use std::io::{BufRead, Write};
 
@@ -55,8 +57,8 @@ pub struct FitArgs {
     #[arg(long)]
     pub compare: bool,
     /// Right-censored values (one per line or a CSV, as FILE): also fit the
-    /// continuous law with them, and with --bootstrap its p-value (not with
-    /// --discrete, --xmax or --compare).
+    /// continuous law with them, with --bootstrap its p-value and with
+    /// --compare its comparisons (not with --discrete or --xmax).
     #[arg(long, value_name = "CENSORED")]
     pub censored: Option<String>,
     /// Write one JSON object instead of the human-readable report.
@@ -207,10 +209,10 @@ pub(crate) fn censored_object(f: &saltation_powerlaw::censored::CensoredFit) -> 
 
 /// Runs `saltation fit`.
 pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    if args.censored.is_some() && (args.discrete || args.xmax.is_some() || args.compare) {
+    if args.censored.is_some() && (args.discrete || args.xmax.is_some()) {
         return Err(CliError::Input(
-            "--censored fits the continuous law without --xmax; --discrete, --xmax and \
-             --compare are not implemented with it"
+            "--censored fits the continuous law without --xmax; --discrete and --xmax are \
+             not implemented with it"
                 .to_owned(),
         ));
     }
@@ -258,15 +260,7 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         let mut cm = Map::new();
         for alt in Alternative::ALL {
             let c = compare(&sample, &f, alt).map_err(fit_error)?;
-            let mut o = Map::new();
-            o.insert("R".into(), json!(c.r));
-            o.insert("p".into(), json!(c.p));
-            for (k, v) in &c.params {
-                o.insert((*k).into(), json!(v));
-            }
-            o.insert("loglik".into(), json!(c.loglik));
-            o.insert("at_bound".into(), json!(c.at_bound));
-            cm.insert(alt.name().into(), Value::Object(o));
+            cm.insert(alt.name().into(), comparison_object(&c));
             comps.push(c);
         }
         obj.insert("compare".into(), Value::Object(cm));
@@ -297,9 +291,26 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         ),
         _ => None,
     };
+    let mut censored_comps = Vec::new();
+    if let (Some(cf), Some(cut), true) = (&censored_fit, &censored, args.compare) {
+        for alt in Alternative::ALL {
+            let opts = saltation_powerlaw::CompareOptions::default();
+            censored_comps.push(
+                saltation_powerlaw::censored::compare_censored(&sample, cut, cf, alt, &opts)
+                    .map_err(fit_error)?,
+            );
+        }
+    }
     if let Some(c) = &censored_fit {
         let mut v = censored_object(c);
         v["p"] = censored_boot.map_or(Value::Null, |b| json!(b.p));
+        if args.compare {
+            let cm: Map<String, Value> = censored_comps
+                .iter()
+                .map(|c| (c.alternative.name().to_owned(), comparison_object(c)))
+                .collect();
+            v["compare"] = Value::Object(cm);
+        }
         obj.insert("censored".into(), v);
     }
     let io = |source| CliError::Io {
@@ -345,21 +356,7 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         writeln!(out, "{}", p_line(&b, "", args.seed)).map_err(io)?;
     }
     for c in &comps {
-        let params: Vec<String> = c
-            .params
-            .iter()
-            .map(|(k, v)| format!("{k} = {v:.6}"))
-            .collect();
-        writeln!(
-            out,
-            "  vs {:<22} R = {:>9.4}  p = {:.4}  ({}){}",
-            c.alternative.name(),
-            c.r,
-            c.p,
-            params.join(", "),
-            if c.at_bound { "  [at a bound]" } else { "" }
-        )
-        .map_err(io)?;
+        writeln!(out, "{}", comparison_line(c)).map_err(io)?;
     }
     if let Some(c) = &censored_fit {
         writeln!(
@@ -383,6 +380,40 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         if let Some(b) = censored_boot {
             writeln!(out, "{}", p_line(&b, "censored bootstrap: ", args.seed)).map_err(io)?;
         }
+        for c in &censored_comps {
+            writeln!(out, "{}  [censored]", comparison_line(c)).map_err(io)?;
+        }
     }
     Ok(())
+}
+
+/// One alternative's comparison as JSON: `R`, `p`, its parameters,
+/// `loglik`, `at_bound`.
+fn comparison_object(c: &saltation_powerlaw::Comparison) -> Value {
+    let mut o = Map::new();
+    o.insert("R".into(), json!(c.r));
+    o.insert("p".into(), json!(c.p));
+    for (k, v) in &c.params {
+        o.insert((*k).into(), json!(v));
+    }
+    o.insert("loglik".into(), json!(c.loglik));
+    o.insert("at_bound".into(), json!(c.at_bound));
+    Value::Object(o)
+}
+
+/// The report's line for one alternative's comparison.
+fn comparison_line(c: &saltation_powerlaw::Comparison) -> String {
+    let params: Vec<String> = c
+        .params
+        .iter()
+        .map(|(k, v)| format!("{k} = {v:.6}"))
+        .collect();
+    format!(
+        "  vs {:<22} R = {:>9.4}  p = {:.4}  ({}){}",
+        c.alternative.name(),
+        c.r,
+        c.p,
+        params.join(", "),
+        if c.at_bound { "  [at a bound]" } else { "" }
+    )
 }
