@@ -233,47 +233,6 @@ struct Args {
     vtk: Vec<std::path::PathBuf>,
 }
 
-/// Positions and radii of a snapshot written by `saltation`'s `write_vtk`
-/// (legacy ASCII poly data: POINTS, then the `radius` scalars).
-fn read_vtk(path: &std::path::Path) -> Result<(Vec<DVec3>, Vec<f64>), Box<dyn std::error::Error>> {
-    let text = std::fs::read_to_string(path)?;
-    let mut lines = text.lines();
-    let bad = |what: &str| format!("{}: {what}", path.display());
-    let n: usize = lines
-        .by_ref()
-        .find_map(|l| l.strip_prefix("POINTS "))
-        .and_then(|l| l.split_whitespace().next())
-        .ok_or_else(|| bad("no POINTS line"))?
-        .parse()?;
-    let mut position = Vec::with_capacity(n);
-    for _ in 0..n {
-        let l = lines.next().ok_or_else(|| bad("too few points"))?;
-        let v: Vec<f64> = l
-            .split_whitespace()
-            .map(str::parse)
-            .collect::<Result<_, _>>()?;
-        if v.len() != 3 {
-            return Err(bad("a point without three coordinates").into());
-        }
-        position.push(DVec3::new(v[0], v[1], v[2]));
-    }
-    lines
-        .by_ref()
-        .find(|l| l.starts_with("SCALARS radius"))
-        .ok_or_else(|| bad("no radius scalars"))?;
-    lines.next(); // LOOKUP_TABLE
-    let radius = (0..n)
-        .map(|_| -> Result<f64, Box<dyn std::error::Error>> {
-            Ok(lines
-                .next()
-                .ok_or_else(|| bad("too few radii"))?
-                .trim()
-                .parse()?)
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    Ok((position, radius))
-}
-
 /// The one-line summary of a classification (the probe's first line).
 fn exposure_summary(exposure: &[Exposure], scene: &SceneConfig) -> String {
     let above_h0 = exposure.iter().filter(|e| e.height_d > 0.0).count();
@@ -316,7 +275,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if !vtk.is_empty() {
         for path in &vtk {
-            let (position, radius) = read_vtk(path)?;
+            let saltation::output::VtkSnapshot {
+                position, radius, ..
+            } = saltation::output::read_vtk(path)?;
             let bed = saltation::bed::Bed {
                 position,
                 radius,

@@ -54,6 +54,16 @@ pub enum OutputError {
         /// What is inconsistent.
         message: String,
     },
+    /// A file read back ([`read_vtk`]) is not in the format this crate writes.
+    #[error("{path}: line {line}: {message}")]
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// The 1-based line where it went wrong.
+        line: usize,
+        /// What was expected.
+        message: String,
+    },
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> OutputError + '_ {
@@ -241,6 +251,146 @@ pub fn write_vtk(
         writeln!(w, "{} {} {}", v.x, v.y, v.z).map_err(&e)?;
     }
     w.flush().map_err(&e)
+}
+
+/// A particle snapshot read back by [`read_vtk`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct VtkSnapshot {
+    /// Simulated time of the snapshot (s).
+    pub time: f64,
+    /// Centres (m).
+    pub position: Vec<DVec3>,
+    /// Velocities (m/s).
+    pub velocity: Vec<DVec3>,
+    /// Radii (m).
+    pub radius: Vec<f64>,
+    /// Engine statuses (`saltation_dem::Status as u8`).
+    pub status: Vec<u8>,
+}
+
+/// Reads a snapshot written by [`write_vtk`] (the `snapshots/` of a run),
+/// with the bits it was written with (floats are written in their shortest
+/// exact form). A file in another layout is an [`OutputError::Format`] that
+/// names the line.
+///
+/// ```
+/// use glam::DVec3;
+/// use saltation::output::{read_vtk, write_vtk};
+/// let path = std::env::temp_dir().join(format!("read_vtk_doc_{}.vtk", std::process::id()));
+/// let (x, v) = ([DVec3::new(1e-3, 2e-4, 0.1)], [DVec3::new(0.5, -1.0 / 3.0, 0.0)]);
+/// write_vtk(&path, 0.25, &x, &v, &[1e-4], &[1]).unwrap();
+/// let s = read_vtk(&path).unwrap();
+/// assert_eq!((s.time, s.position[0], s.velocity[0], s.status[0]), (0.25, x[0], v[0], 1));
+/// # std::fs::remove_file(&path).unwrap();
+/// ```
+pub fn read_vtk(path: &Path) -> Result<VtkSnapshot, OutputError> {
+    let text = std::fs::read_to_string(path).map_err(io_err(path))?;
+    let mut r = VtkReader {
+        path,
+        lines: text.lines().collect(),
+        at: 0,
+    };
+    r.exact("# vtk DataFile Version 3.0")?;
+    let title = r.line("the title")?;
+    let time = title
+        .strip_prefix("saltation particles at t = ")
+        .and_then(|t| t.strip_suffix(" s"))
+        .and_then(|t| t.parse::<f64>().ok())
+        .ok_or_else(|| r.bad("expected `saltation particles at t = T s`"))?;
+    r.exact("ASCII")?;
+    r.exact("DATASET POLYDATA")?;
+    let points = r.line("POINTS")?;
+    let n: usize = points
+        .strip_prefix("POINTS ")
+        .and_then(|p| p.strip_suffix(" double"))
+        .and_then(|p| p.parse().ok())
+        .ok_or_else(|| r.bad("expected `POINTS N double`"))?;
+    let position = r.vectors(n, "a point")?;
+    r.exact(&format!("VERTICES {n} {}", 2 * n))?;
+    for _ in 0..n {
+        r.line("a vertex")?;
+    }
+    r.exact(&format!("POINT_DATA {n}"))?;
+    r.exact("SCALARS radius double 1")?;
+    r.exact("LOOKUP_TABLE default")?;
+    let radius = (0..n)
+        .map(|_| r.number("a radius"))
+        .collect::<Result<_, _>>()?;
+    r.exact("SCALARS status int 1")?;
+    r.exact("LOOKUP_TABLE default")?;
+    let status = (0..n)
+        .map(|_| {
+            let l = r.line("a status")?;
+            l.trim()
+                .parse::<u8>()
+                .map_err(|_| r.bad("expected a status (0–255)"))
+        })
+        .collect::<Result<_, _>>()?;
+    r.exact("VECTORS velocity double")?;
+    let velocity = r.vectors(n, "a velocity")?;
+    Ok(VtkSnapshot {
+        time,
+        position,
+        velocity,
+        radius,
+        status,
+    })
+}
+
+/// The lines of a snapshot being read, and where [`read_vtk`] is.
+struct VtkReader<'a> {
+    path: &'a Path,
+    lines: Vec<&'a str>,
+    /// Lines read so far (the last one read is line `at`, 1-based).
+    at: usize,
+}
+
+impl<'a> VtkReader<'a> {
+    fn bad(&self, message: &str) -> OutputError {
+        OutputError::Format {
+            path: self.path.to_owned(),
+            line: self.at.max(1),
+            message: message.to_owned(),
+        }
+    }
+
+    fn line(&mut self, what: &str) -> Result<&'a str, OutputError> {
+        match self.lines.get(self.at) {
+            Some(l) => {
+                self.at += 1;
+                Ok(l)
+            }
+            None => Err(self.bad(&format!("the file ends before {what}"))),
+        }
+    }
+
+    fn exact(&mut self, want: &str) -> Result<(), OutputError> {
+        if self.line(want)? == want {
+            Ok(())
+        } else {
+            Err(self.bad(&format!("expected `{want}`")))
+        }
+    }
+
+    fn number(&mut self, what: &str) -> Result<f64, OutputError> {
+        let l = self.line(what)?;
+        l.trim()
+            .parse()
+            .map_err(|_| self.bad(&format!("expected {what}, a number")))
+    }
+
+    fn vectors(&mut self, n: usize, what: &str) -> Result<Vec<DVec3>, OutputError> {
+        (0..n)
+            .map(|_| {
+                let l = self.line(what)?;
+                let v: Result<Vec<f64>, _> = l.split_whitespace().map(str::parse).collect();
+                match v.as_deref() {
+                    Ok(&[x, y, z]) => Ok(DVec3::new(x, y, z)),
+                    _ => Err(self.bad(&format!("expected {what}, three numbers"))),
+                }
+            })
+            .collect()
+    }
 }
 
 fn plot_err(path: &Path) -> impl Fn(String) -> OutputError + '_ {
@@ -750,6 +900,66 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("saltation-output-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         dir.join(name)
+    }
+
+    #[test]
+    fn a_snapshot_reads_back_with_its_bits_and_a_bad_one_names_its_line() {
+        let path = tmp("round_trip.vtk");
+        let x: Vec<DVec3> = (0..50)
+            .map(|i| DVec3::new(1.0 / (i as f64 + 3.0), 1e-7 * i as f64, -0.1 / 7.0))
+            .collect();
+        let v: Vec<DVec3> = x.iter().map(|p| *p * -2.0 / 3.0).collect();
+        let r: Vec<f64> = (0..50).map(|i| 1e-4 * (1.0 + i as f64 / 97.0)).collect();
+        let st: Vec<u8> = (0..50).map(|i| (i % 3) as u8).collect();
+        write_vtk(&path, 1.0 / 3.0, &x, &v, &r, &st).unwrap();
+        let back = read_vtk(&path).unwrap();
+        let bits = |a: &[DVec3]| {
+            a.iter()
+                .flat_map(|p| p.to_array().map(f64::to_bits))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(back.time.to_bits(), (1.0f64 / 3.0).to_bits());
+        assert_eq!(bits(&back.position), bits(&x));
+        assert_eq!(bits(&back.velocity), bits(&v));
+        assert_eq!(
+            back.radius.iter().map(|r| r.to_bits()).collect::<Vec<_>>(),
+            r.iter().map(|r| r.to_bits()).collect::<Vec<_>>()
+        );
+        assert_eq!(back.status, st);
+        let text = std::fs::read_to_string(&path).unwrap();
+        let line = |k: usize| text.lines().nth(k - 1).unwrap().to_owned();
+        for (k, replacement, says) in [
+            (
+                1,
+                "# vtk DataFile Version 2.0",
+                "expected `# vtk DataFile Version 3.0`",
+            ),
+            (2, "particles", "saltation particles at t"),
+            (8, "0.1 0.2", "three numbers"),
+            (5 + 50 + 1 + 50 + 4, "x", "a radius, a number"),
+        ] {
+            let bad: String = text
+                .lines()
+                .enumerate()
+                .map(|(i, l)| if i + 1 == k { replacement.to_owned() } else { l.to_owned() } + "\n")
+                .collect();
+            std::fs::write(&path, bad).unwrap();
+            match read_vtk(&path) {
+                Err(OutputError::Format {
+                    line: at, message, ..
+                }) => {
+                    assert_eq!(at, k, "{message} (line {k} was `{}`)", line(k));
+                    assert!(message.contains(says), "{message}");
+                }
+                other => panic!("line {k}: {other:?}"),
+            }
+        }
+        std::fs::write(&path, &text[..text.len() / 2]).unwrap();
+        assert!(matches!(read_vtk(&path), Err(OutputError::Format { .. })));
+        assert!(matches!(
+            read_vtk(&tmp("none.vtk")),
+            Err(OutputError::Io { .. })
+        ));
     }
 
     #[test]

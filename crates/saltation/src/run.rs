@@ -121,7 +121,8 @@ impl OutputError {
         match self {
             OutputError::Io { path, .. }
             | OutputError::Plot { path, .. }
-            | OutputError::Shape { path, .. } => path,
+            | OutputError::Shape { path, .. }
+            | OutputError::Format { path, .. } => path,
         }
     }
 }
