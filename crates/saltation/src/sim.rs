@@ -871,6 +871,24 @@ mod tests {
     use crate::bed::settled_bed;
     use crate::schedule::Schedule;
 
+    /// A displacement sleeping rule loose enough that the tiny bed's
+    /// grains qualify within 10 ms.
+    fn loose_still_sleep() -> StillSleep {
+        StillSleep {
+            displacement_d: 1e-3,
+            steps: 200,
+            max_speed: 1e-2,
+            every: 100,
+            min_grains: 1,
+        }
+    }
+
+    /// The tests' bed cache, under the workspace's target folder.
+    fn test_beds() -> std::path::PathBuf {
+        std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
+            .join("saltation-test-beds")
+    }
+
     fn windy_tiny_scene() -> SceneConfig {
         // A tiny bed under a strong wind: grains move, fall asleep and wake.
         let mut scene = SceneConfig::small(10.0, 5.0, 3.0);
@@ -889,14 +907,7 @@ mod tests {
     #[test]
     fn still_sleep_puts_grains_to_sleep_and_keeps_the_incremental_sets_exact() {
         let mut scene = windy_tiny_scene();
-        // Loose enough that the tiny bed's grains qualify within 10 ms.
-        scene.still_sleep = Some(StillSleep {
-            displacement_d: 1e-3,
-            steps: 200,
-            max_speed: 1e-2,
-            every: 100,
-            min_grains: 1,
-        });
+        scene.still_sleep = Some(loose_still_sleep());
         let sim = check_incremental_sets(scene);
         assert!(sim.still_slept() > 0, "the rule put nobody to sleep");
     }
@@ -913,8 +924,7 @@ mod tests {
             friction: 0.2,
             ..Rolling::default()
         });
-        let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
-            .join("saltation-test-beds");
+        let cache = test_beds();
         assert_ne!(
             cache_path(&scene, 3, &cache).unwrap(),
             cache_path(&rolling, 3, &cache).unwrap(),
@@ -953,8 +963,7 @@ mod tests {
         let mut scene = windy_tiny_scene();
         assert_eq!(scene.deep_sleep, Some(DeepSleep::default()));
         scene.deep_sleep = None;
-        let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
-            .join("saltation-test-beds");
+        let cache = test_beds();
         let (bed, _) = settled_bed(&scene, 3, &cache).unwrap();
         let plain = Simulation::new(scene.clone(), &bed, 3).unwrap();
         assert_eq!(plain.dem.deep_sleep(), None);
@@ -1002,8 +1011,7 @@ mod tests {
     fn frozen_floor_is_off_by_default_follows_h0_when_on_and_needs_sleeping() {
         let mut scene = windy_tiny_scene();
         assert_eq!(scene.frozen_depth_d, None);
-        let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
-            .join("saltation-test-beds");
+        let cache = test_beds();
         let (bed, _) = settled_bed(&scene, 3, &cache).unwrap();
         let plain = Simulation::new(scene.clone(), &bed, 3).unwrap();
         assert_eq!(plain.dem.frozen_below(), None);
@@ -1095,13 +1103,7 @@ mod tests {
         scene.feed_height_d = 2.5;
         scene.camera_window_d = [1.0, 60.0];
         scene.camera_frame = 0.002;
-        scene.still_sleep = Some(StillSleep {
-            displacement_d: 1e-3,
-            steps: 200,
-            max_speed: 1e-2,
-            every: 100,
-            min_grains: 1,
-        });
+        scene.still_sleep = Some(loose_still_sleep());
         scene
     }
 
@@ -1109,8 +1111,7 @@ mod tests {
     /// save and a load, and 25 000 steps: both end with the same bytes of
     /// state (engine, wind, tracers, feeder, observers' records).
     fn check_continuation(scene: SceneConfig) {
-        let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
-            .join("saltation-test-beds");
+        let cache = test_beds();
         let (bed, _) = settled_bed(&scene, 3, &cache).unwrap();
         let mut straight = Simulation::new(scene, &bed, 3).unwrap();
         // Saved between windows and tracer steps (step 3 037), where the
@@ -1145,8 +1146,7 @@ mod tests {
     #[test]
     fn bad_states_are_typed_errors() {
         let scene = windy_tiny_scene();
-        let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
-            .join("saltation-test-beds");
+        let cache = test_beds();
         let (bed, _) = settled_bed(&scene, 3, &cache).unwrap();
         let sim = Simulation::new(scene, &bed, 3).unwrap();
         let saved = state_bytes(&sim);
@@ -1170,8 +1170,7 @@ mod tests {
     }
 
     fn check_incremental_sets(scene: SceneConfig) -> Simulation {
-        let cache = std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
-            .join("saltation-test-beds");
+        let cache = test_beds();
         let (bed, _) = settled_bed(&scene, 3, &cache).unwrap();
         let mut sim = Simulation::new(scene, &bed, 3).unwrap();
         let (mut windows, mut tracer_steps) = (0, 0);
