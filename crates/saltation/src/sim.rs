@@ -1162,11 +1162,18 @@ mod tests {
         assert!(message(&v9).contains("unsupported checkpoint version 9"));
         for cut in [13, saved.len() / 2, saved.len() - 1] {
             let m = message(&saved[..cut]);
-            assert!(m.contains("truncated or corrupt"), "cut at {cut}: {m}");
+            assert!(m.contains("truncated"), "cut at {cut}: {m}");
         }
         let mut longer = saved.clone();
         longer.push(0);
-        assert!(message(&longer).contains("1 bytes after the end"));
+        assert!(message(&longer).contains("truncated or extended"));
+        // One byte changed anywhere in the state: the hash says so.
+        for at in [20, saved.len() / 3, saved.len() - 17] {
+            let mut flipped = saved.clone();
+            flipped[at] ^= 0x10;
+            let m = message(&flipped);
+            assert!(m.contains("corrupt checkpoint"), "byte {at}: {m}");
+        }
     }
 
     fn check_incremental_sets(scene: SceneConfig) -> Simulation {

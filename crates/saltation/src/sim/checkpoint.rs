@@ -15,8 +15,10 @@
 //! [`Simulation::load_state`].
 //!
 //! Layout: the 8-byte magic `SALTSIM\0`, a little-endian `u32` format
-//! version ([`STATE_VERSION`]), then one `postcard` (serde) record; f64s are
-//! stored as their bits.
+//! version ([`STATE_VERSION`]), one `postcard` (serde) record (f64s stored
+//! as their bits), and a trailer of the record's length and its 64-bit
+//! FNV-1a hash (little-endian `u64`s): a file cut short or changed on disk
+//! is an error, never a state with wrong indices in it.
 
 use std::borrow::Cow;
 use std::io::{Read, Write};
@@ -36,8 +38,9 @@ const MAGIC: &[u8; 8] = b"SALTSIM\0";
 pub const STATE_VERSION: u32 = 1;
 
 /// Everything of a [`Simulation`] but the parts rebuilt from the scene
-/// (gravity, the sampling clocks, scratch) and the user's own forcings and
-/// observers. Borrowed when saved, owned when loaded.
+/// (gravity, the sampling clocks), derived (the tracer subset as indices)
+/// or scratch, and the user's own forcings and observers. Borrowed when
+/// saved, owned when loaded.
 #[derive(Serialize, Deserialize)]
 struct Saved<'a> {
     scene_json: Cow<'a, str>,
@@ -46,7 +49,6 @@ struct Saved<'a> {
     fluid: Cow<'a, FluidForce>,
     feed: Cow<'a, Feed>,
     tracers: Cow<'a, Option<TracerBatch>>,
-    tracer_subset: Cow<'a, [usize]>,
     tracer_list: Cow<'a, [u32]>,
     subset_h0: Option<f64>,
     solid: Cow<'a, SolidBins>,
@@ -101,7 +103,6 @@ impl Simulation {
             fluid: Cow::Borrowed(&self.forcing.fluid),
             feed: Cow::Borrowed(&self.forcing.feed),
             tracers: Cow::Borrowed(&self.tracers),
-            tracer_subset: Cow::Borrowed(&self.tracer_subset),
             tracer_list: Cow::Borrowed(&self.tracer_list),
             subset_h0: self.subset_h0,
             solid: Cow::Borrowed(&self.solid),
@@ -119,7 +120,11 @@ impl Simulation {
         };
         w.write_all(MAGIC).map_err(bad)?;
         w.write_all(&STATE_VERSION.to_le_bytes()).map_err(bad)?;
-        postcard::to_io(&saved, &mut w).map_err(bad)?;
+        let mut hashed = Fnv1a::new(&mut w);
+        postcard::to_io(&saved, &mut hashed).map_err(bad)?;
+        let (len, hash) = (hashed.len, hashed.hash);
+        w.write_all(&len.to_le_bytes()).map_err(bad)?;
+        w.write_all(&hash.to_le_bytes()).map_err(bad)?;
         w.flush().map_err(bad)
     }
 
@@ -143,7 +148,30 @@ impl Simulation {
         }
         let mut body = Vec::new();
         r.read_to_end(&mut body).map_err(bad)?;
-        let (saved, rest): (Saved<'_>, _) = postcard::take_from_bytes(&body)
+        let Some(split) = body.len().checked_sub(16) else {
+            return Err(bad("truncated checkpoint (no trailer)"));
+        };
+        let trailer = |k: usize| {
+            let mut b = [0u8; 8];
+            b.copy_from_slice(&body[split + 8 * k..split + 8 * k + 8]);
+            u64::from_le_bytes(b)
+        };
+        let (len, hash) = (trailer(0), trailer(1));
+        let body = &body[..split];
+        if len != body.len() as u64 {
+            return Err(bad(format!(
+                "truncated or extended checkpoint ({} bytes of state, the trailer says {len})",
+                body.len()
+            )));
+        }
+        let mut check = Fnv1a::new(std::io::sink());
+        check.write_all(body).map_err(bad)?;
+        if check.hash != hash {
+            return Err(bad(
+                "corrupt checkpoint (its hash does not match its bytes)",
+            ));
+        }
+        let (saved, rest): (Saved<'_>, _) = postcard::take_from_bytes(body)
             .map_err(|e| bad(format!("truncated or corrupt checkpoint ({e})")))?;
         if !rest.is_empty() {
             return Err(bad(format!(
@@ -180,8 +208,7 @@ impl Simulation {
             && saved.air_stress.len() == cells + 1
             && [&saved.tracer_list[..], &saved.awake_now[..]]
                 .iter()
-                .all(|l| l.iter().all(|&i| (i as usize) < n))
-            && saved.tracer_subset.iter().all(|&i| i < n);
+                .all(|l| l.iter().all(|&i| (i as usize) < n));
         if !fits {
             return Err(bad(format!(
                 "its parts do not fit a bed of {n} grains and {cells} wind cells"
@@ -197,7 +224,8 @@ impl Simulation {
             dem,
             forcing: SceneForcing::new(gravity, fluid, saved.feed.into_owned()),
             tracers,
-            tracer_subset: saved.tracer_subset.into_owned(),
+            // The same list as indices (derived, not saved).
+            tracer_subset: saved.tracer_list.iter().map(|&i| i as usize).collect(),
             tracer_list: saved.tracer_list.into_owned(),
             subset_h0: saved.subset_h0,
             solid: saved.solid.into_owned(),
@@ -245,5 +273,38 @@ impl Simulation {
         let file =
             std::fs::File::open(path).map_err(|e| bad(format!("{}: {e}", path.display())))?;
         Self::load_state(std::io::BufReader::new(file))
+    }
+}
+
+/// A writer that passes bytes on and keeps their count and 64-bit FNV-1a
+/// hash (the checkpoint's trailer).
+struct Fnv1a<W: Write> {
+    inner: W,
+    len: u64,
+    hash: u64,
+}
+
+impl<W: Write> Fnv1a<W> {
+    fn new(inner: W) -> Self {
+        Fnv1a {
+            inner,
+            len: 0,
+            hash: 0xcbf2_9ce4_8422_2325,
+        }
+    }
+}
+
+impl<W: Write> Write for Fnv1a<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.inner.write(buf)?;
+        for &b in &buf[..n] {
+            self.hash = (self.hash ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
+        }
+        self.len += n as u64;
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
     }
 }
