@@ -244,7 +244,7 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
 /// Runs `saltation simulate`.
 pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
     // A resumed run takes its scene from the checkpoint; a new one from the flags.
-    let (start, checkpoint) = match &args.resume {
+    let start = match &args.resume {
         Some(path) => {
             if !args.duration.is_finite() || args.duration <= 0.0 {
                 return Err(CliError::Input(format!(
@@ -257,9 +257,13 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
             } else {
                 path.clone()
             };
-            (Start::Checkpoint(file.clone()), Some(file))
+            Start::Checkpoint(file)
         }
-        None => (Start::Scene(Box::new(args.scene()?)), None),
+        None => Start::Scene(Box::new(args.scene()?)),
+    };
+    let checkpoint = match &start {
+        Start::Checkpoint(file) => Some(file.as_path()),
+        Start::Scene(_) => None,
     };
     if let Some(s) = args.checkpoint_every
         && !(s.is_finite() && s > 0.0 && (args.out.is_some() || args.resume.is_some()))
@@ -269,11 +273,10 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
         )));
     }
     // The resumed run writes into its own folder unless told otherwise.
-    let out_dir = args.out.clone().or_else(|| {
-        checkpoint
-            .as_ref()
-            .map(|f| f.parent().map(|p| p.to_owned()).unwrap_or_default())
-    });
+    let out_dir = args
+        .out
+        .clone()
+        .or_else(|| checkpoint.map(|f| f.parent().map(|p| p.to_owned()).unwrap_or_default()));
     let stop = Arc::new(AtomicBool::new(false));
     {
         // Ctrl-C ends the run cleanly: the loop sees the flag, stops at the
@@ -346,9 +349,7 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
             writeln!(
                 out,
                 "resumed from     t = {t:.3} s ({})",
-                checkpoint
-                    .as_ref()
-                    .map_or(String::new(), |f| f.display().to_string())
+                checkpoint.map_or(String::new(), |f| f.display().to_string())
             )
             .map_err(io)?;
         }
