@@ -101,6 +101,9 @@ fn a_run_resumed_from_its_checkpoint_writes_the_bytes_of_a_straight_run() {
     argv.extend(["--json", "--no-progress"]);
     let first = run(&argv);
     assert_eq!(first["resumed_from"], serde_json::Value::Null);
+    let at_12_ms = out_dir("resume_branch").join("at_12_ms.bin");
+    std::fs::create_dir_all(at_12_ms.parent().unwrap()).unwrap();
+    std::fs::copy(split.join("checkpoint.bin"), &at_12_ms).unwrap();
     let resumed = run(&[
         "--resume",
         &b,
@@ -138,6 +141,58 @@ fn a_run_resumed_from_its_checkpoint_writes_the_bytes_of_a_straight_run() {
         serde_json::from_slice(&std::fs::read(split.join("metadata.json")).unwrap()).unwrap();
     assert_eq!(meta["resumed_from"]["steps"], 12_000);
     assert_eq!(meta["files"]["checkpoint"], "checkpoint.bin");
+    // Branches from the 12 ms checkpoint: with the saved θ/θc given again,
+    // the straight run's bytes; with the wind stopped, the same record up
+    // to 12 ms (the header and 13 samples) and less flux after it.
+    let from = at_12_ms.display().to_string();
+    let (same, calm) = (out_dir("resume_branch_same"), out_dir("resume_branch_calm"));
+    let (c, d) = (same.display().to_string(), calm.display().to_string());
+    let branch = |dir: &str, ratio: &str| {
+        let argv = [
+            "--resume",
+            from.as_str(),
+            "--shields-ratio",
+            ratio,
+            "--duration",
+            "0.03",
+        ];
+        run(&[&argv[..], &["--out", dir, "--json", "--no-progress"]].concat())
+    };
+    branch(&c, "3");
+    // (its folder lacks the snapshot the first leg wrote at 10 ms, in its own)
+    let mut before_branch = fa.clone();
+    before_branch.remove("snapshots/particles_00000.vtk");
+    assert!(
+        run_files(&same) == before_branch,
+        "a branch with the saved θ/θc is the straight run"
+    );
+    let calmed = branch(&d, "0");
+    assert!(calmed["mean_flux"].as_f64().unwrap() < whole["mean_flux"].as_f64().unwrap());
+    let series = |dir: &std::path::Path| std::fs::read_to_string(dir.join("series.csv")).unwrap();
+    let (a_rows, d_rows) = (series(&straight), series(&calm));
+    let ratio_at = |rows: &str, k: usize| {
+        rows.lines()
+            .nth(k)
+            .unwrap()
+            .split(',')
+            .nth(1)
+            .unwrap()
+            .to_owned()
+    };
+    assert_eq!(
+        ratio_at(&d_rows, 13),
+        "3",
+        "before the branch: the saved schedule"
+    );
+    assert_eq!(ratio_at(&d_rows, 14), "0", "after it: the new one");
+    assert_eq!(
+        d_rows.lines().take(14).collect::<Vec<_>>(),
+        a_rows.lines().take(14).collect::<Vec<_>>()
+    );
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(calm.join("metadata.json")).unwrap()).unwrap();
+    assert_eq!(meta["resumed_from"]["changed_shields_ratio"], true);
+    assert_eq!(meta["resumed_from"]["changed_feed_rate"], false);
     // The end checkpoint is at 30 ms: resuming it to 30 ms is refused.
     let (r, _) = simulate(&["--resume", &b, "--duration", "0.03", "--no-progress"]);
     let e = r.unwrap_err();
@@ -176,6 +231,7 @@ fn resume_refuses_scene_flags_and_bad_checkpoints_clearly() {
         ["--seed", "4"],
         ["--dissipation", "0.1"],
         ["--config", "{}"],
+        ["--snapshot-interval", "1"],
     ] {
         let argv = ["saltation", "simulate", "--resume", "x", flag[0], flag[1]];
         assert!(

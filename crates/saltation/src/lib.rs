@@ -39,7 +39,9 @@ pub mod schedule;
 pub mod sim;
 pub mod threshold;
 
-pub use run::{RunOptions, RunReport, RunSummary, run_scene};
+pub use run::{
+    ResumeChanges, RunOptions, RunReport, RunSummary, resume_run, resume_run_with, run_scene,
+};
 pub use scene::{ConfigError, SceneConfig, TurbulenceMode};
 pub use schedule::{Schedule, ScheduleError};
 pub use sim::{SimError, Simulation};

@@ -349,6 +349,20 @@ struct Resumed {
     checkpoint: PathBuf,
     time: f64,
     steps: u64,
+    /// The schedules the branch replaced ([`ResumeChanges`]).
+    changes: ResumeChanges,
+}
+
+/// What a resumed run changes from its checkpoint ([`resume_run_with`]):
+/// `None` keeps the saved schedule. A run changed this way is a branch of
+/// the saved one (its outputs are no longer those of a straight run), and
+/// its metadata says so.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ResumeChanges {
+    /// A new θ/θc schedule, in the run's simulated time.
+    pub shields_ratio: Option<crate::Schedule>,
+    /// A new feed-rate schedule, in the run's simulated time.
+    pub feed_rate: Option<crate::Schedule>,
 }
 
 /// Continues the run whose state [`run_scene`] (or an earlier resume) wrote
@@ -374,8 +388,26 @@ struct Resumed {
 /// assert!(report.summary.resumed_from.is_some());
 /// ```
 pub fn resume_run(checkpoint: &Path, options: &RunOptions) -> Result<RunReport, RunError> {
+    resume_run_with(checkpoint, options, &ResumeChanges::default())
+}
+
+/// [`resume_run`] with new θ/θc and feed-rate schedules from the
+/// checkpoint's time on: a branch of the saved run, e.g. several drops of
+/// θ/θc from one saturated state (the paper's Fig. 5, the hysteresis runs).
+/// An invalid schedule is an error before anything runs.
+pub fn resume_run_with(
+    checkpoint: &Path,
+    options: &RunOptions,
+    changes: &ResumeChanges,
+) -> Result<RunReport, RunError> {
     check_checkpoints(options)?;
-    let sim = Simulation::load_state_path(checkpoint)?;
+    let mut sim = Simulation::load_state_path(checkpoint)?;
+    if let Some(s) = &changes.shields_ratio {
+        sim.set_shields_schedule(s.clone())?;
+    }
+    if let Some(s) = &changes.feed_rate {
+        sim.set_feed_schedule(s.clone())?;
+    }
     if !(options.duration.is_finite() && options.duration > 0.0) {
         return Err(RunError::Duration(options.duration));
     }
@@ -398,6 +430,7 @@ pub fn resume_run(checkpoint: &Path, options: &RunOptions) -> Result<RunReport, 
         checkpoint: checkpoint.to_owned(),
         time: sim.time(),
         steps: sim.steps(),
+        changes: changes.clone(),
     };
     drive(sim, options, false, Some(resumed))
 }
@@ -601,6 +634,9 @@ fn write_metadata(
             "checkpoint": r.checkpoint.display().to_string(),
             "time": r.time,
             "steps": r.steps,
+            // A branch: the schedules it replaced (the scene above has the new ones).
+            "changed_shields_ratio": r.changes.shields_ratio.is_some(),
+            "changed_feed_rate": r.changes.feed_rate.is_some(),
         })),
         "scene": scene,
         "derived": {

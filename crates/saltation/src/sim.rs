@@ -649,6 +649,36 @@ impl Simulation {
         &self.scene
     }
 
+    /// Replaces the θ/θc schedule from the next step on (e.g. to branch a
+    /// run loaded with [`Simulation::load_state`]: hold θ/θc, then drop it,
+    /// as in the paper's Fig. 5). The schedule's times are the run's
+    /// simulated times, so a schedule for a branch at t starts its knots at
+    /// t or before. An invalid schedule is a [`SimError::Config`] and
+    /// changes nothing.
+    ///
+    /// ```no_run
+    /// use saltation::{Schedule, Simulation};
+    /// let mut sim = Simulation::load_state_path(std::path::Path::new("run1/checkpoint.bin")).unwrap();
+    /// sim.set_shields_schedule(Schedule::constant(0.94)).unwrap();
+    /// ```
+    pub fn set_shields_schedule(&mut self, schedule: crate::Schedule) -> Result<(), SimError> {
+        let mut scene = self.scene.clone();
+        scene.shields_ratio = schedule;
+        scene.validate()?;
+        self.scene = scene;
+        Ok(())
+    }
+
+    /// Replaces the feed-rate schedule from the next step on, as
+    /// [`Simulation::set_shields_schedule`] does for θ/θc.
+    pub fn set_feed_schedule(&mut self, schedule: crate::Schedule) -> Result<(), SimError> {
+        let mut scene = self.scene.clone();
+        scene.feed_rate = schedule;
+        scene.validate()?;
+        self.scene = scene;
+        Ok(())
+    }
+
     /// The seed of the tracer streams and the feeder (and, in a run, of the bed).
     pub fn seed(&self) -> u64 {
         self.seed

@@ -12,7 +12,9 @@
 //! With `--checkpoint-every S` it also writes `DIR/checkpoint.bin` every S
 //! simulated seconds and at the end (a stop included); `--resume DIR`
 //! continues that run to the total `--duration`, with the scene and seed of
-//! the checkpoint, and writes the files a straight run would have written.
+//! the checkpoint, and writes the files a straight run would have written;
+//! with `--shields-ratio`, `--shields-schedule` or `--feed` it branches the
+//! run with those schedules from the checkpoint on.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -20,7 +22,9 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 use super::CliError;
-use crate::run::{CHECKPOINT_FILE, RunOptions, RunSummary, resume_run, run_scene};
+use crate::run::{
+    CHECKPOINT_FILE, ResumeChanges, RunOptions, RunSummary, resume_run_with, run_scene,
+};
 use crate::scene::{SceneConfig, TurbulenceMode};
 use crate::schedule::Schedule;
 
@@ -101,15 +105,17 @@ pub struct SimulateArgs {
     /// Continue the run saved in a checkpoint (its `checkpoint.bin`, or the
     /// run's output folder) until --duration, the run's **total** simulated
     /// time. The scene and the seed are the checkpoint's, so the flags that
-    /// set them are refused; the outputs (in the run's folder unless --out
-    /// says otherwise) cover the whole run, as a straight run's would, and
-    /// end with a new checkpoint.
+    /// set them are refused, except --shields-ratio, --shields-schedule and
+    /// --feed, which branch the run: its θ/θc or feed rate follow them from
+    /// the checkpoint on (schedule knots in the run's time). The outputs (in
+    /// the run's folder unless --out says otherwise; give a branch its own)
+    /// cover the whole run, as a straight run's would, and end with a new
+    /// checkpoint.
     #[arg(
         long,
         value_name = "FILE|DIR",
         conflicts_with_all = [
-            "shields_ratio", "shields_schedule", "dissipation", "seed", "feed",
-            "lagrangian_time", "turbulence", "config", "bed_cache",
+            "dissipation", "seed", "lagrangian_time", "turbulence", "config", "bed_cache",
             "snapshot_interval", "splash_window", "splash_radius",
         ]
     )]
@@ -134,16 +140,12 @@ impl SimulateArgs {
             }
             None => SceneConfig::paper(),
         };
-        if let Some(r) = self.shields_ratio {
-            if !r.is_finite() || r < 0.0 {
-                return Err(CliError::Input(format!(
-                    "--shields-ratio must be a finite number >= 0, got {r}"
-                )));
-            }
-            scene.shields_ratio = Schedule::constant(r);
+        let changes = self.schedule_changes()?;
+        if let Some(s) = changes.shields_ratio {
+            scene.shields_ratio = s;
         }
-        if let Some(s) = &self.shields_schedule {
-            scene.shields_ratio = s.clone();
+        if let Some(s) = changes.feed_rate {
+            scene.feed_rate = s;
         }
         if let Some(e) = self.dissipation {
             if !e.is_finite() || e < 0.0 {
@@ -159,14 +161,7 @@ impl SimulateArgs {
                 self.duration
             )));
         }
-        if let Some(f) = self.feed {
-            if !f.is_finite() || f < 0.0 {
-                return Err(CliError::Input(format!(
-                    "--feed must be a finite rate >= 0 (kg m⁻¹ s⁻¹), got {f}"
-                )));
-            }
-            scene.feed_rate = Schedule::constant(f);
-        }
+
         if let Some(i) = self.snapshot_interval {
             if !i.is_finite() || i < 0.0 {
                 return Err(CliError::Input(format!(
@@ -200,6 +195,36 @@ impl SimulateArgs {
             .validate()
             .map_err(|e| CliError::Input(e.to_string()))?;
         Ok(scene)
+    }
+}
+
+impl SimulateArgs {
+    /// The θ/θc and feed-rate schedules the flags set (`--shields-ratio`,
+    /// `--shields-schedule`, which wins, and `--feed`), checked; `None`
+    /// where no flag sets one. A new run puts them in its scene; a resumed
+    /// one branches with them.
+    pub fn schedule_changes(&self) -> Result<ResumeChanges, CliError> {
+        let mut changes = ResumeChanges::default();
+        if let Some(r) = self.shields_ratio {
+            if !r.is_finite() || r < 0.0 {
+                return Err(CliError::Input(format!(
+                    "--shields-ratio must be a finite number >= 0, got {r}"
+                )));
+            }
+            changes.shields_ratio = Some(Schedule::constant(r));
+        }
+        if let Some(s) = &self.shields_schedule {
+            changes.shields_ratio = Some(s.clone());
+        }
+        if let Some(f) = self.feed {
+            if !f.is_finite() || f < 0.0 {
+                return Err(CliError::Input(format!(
+                    "--feed must be a finite rate >= 0 (kg m⁻¹ s⁻¹), got {f}"
+                )));
+            }
+            changes.feed_rate = Some(Schedule::constant(f));
+        }
+        Ok(changes)
     }
 }
 
@@ -297,7 +322,7 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
     };
     let report = match &start {
         Start::Scene(scene) => run_scene(scene, &options),
-        Start::Checkpoint(file) => resume_run(file, &options),
+        Start::Checkpoint(file) => resume_run_with(file, &options, &args.schedule_changes()?),
     };
     let report = report.map_err(|e| match e {
         crate::run::RunError::Output(o) => CliError::Io {
