@@ -37,7 +37,11 @@
 //!   [`Comparison::sample`] to draw from the fitted alternative.
 //! * [`censored::fit_censored`]: the continuous law above a given xmin fitted
 //!   to values seen whole and right-censored ones (waits still running at a
-//!   record's end), closed form.
+//!   record's end), closed form; with [`censored::fit_censored_scan`] (xmin
+//!   by the KS distance to the Kaplan–Meier curve),
+//!   [`censored::bootstrap_censored_p`] (its p-value, the censoring drawn
+//!   too) and [`censored::compare_censored`] (the alternatives fitted with
+//!   the censored values).
 //! * [`survival::Survival`]: the Kaplan–Meier estimate of P(X > x) from
 //!   values seen whole and right-censored ones, with Greenwood errors.
 //! * [`plot`]: data for log-binned densities, CCDFs and fitted lines.
