@@ -193,8 +193,21 @@ fn a_run_resumed_from_its_checkpoint_writes_the_bytes_of_a_straight_run() {
         serde_json::from_slice(&std::fs::read(calm.join("metadata.json")).unwrap()).unwrap();
     assert_eq!(meta["resumed_from"]["changed_shields_ratio"], true);
     assert_eq!(meta["resumed_from"]["changed_feed_rate"], false);
-    // The end checkpoint is at 30 ms: resuming it to 30 ms is refused.
-    let (r, _) = simulate(&["--resume", &b, "--duration", "0.03", "--no-progress"]);
+    // The end checkpoint is at 30 ms: resuming it to 30 ms steps nothing and
+    // writes the same files again; resuming it to 20 ms is refused.
+    run(&[
+        "--resume",
+        &b,
+        "--duration",
+        "0.03",
+        "--json",
+        "--no-progress",
+    ]);
+    assert!(
+        run_files(&split) == fa,
+        "the saved state's outputs, written again"
+    );
+    let (r, _) = simulate(&["--resume", &b, "--duration", "0.02", "--no-progress"]);
     let e = r.unwrap_err();
     assert_eq!(e.exit_code(), 2);
     assert!(e.to_string().contains("t = 0.03"), "{e}");

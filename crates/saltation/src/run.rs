@@ -100,9 +100,9 @@ pub enum RunError {
     /// interval that is not a positive number of seconds.
     #[error("checkpoints need an output folder and an interval > 0 s (got {0} s)")]
     Checkpoint(f64),
-    /// A resumed run was asked to end where its checkpoint already is.
+    /// A resumed run was asked to end before its checkpoint.
     #[error(
-        "the checkpoint is at t = {saved} s: a resumed run needs a duration beyond it (the total simulated time to reach), got {requested} s"
+        "the checkpoint is at t = {saved} s: a resumed run needs a duration at or beyond it (the total simulated time to reach), got {requested} s"
     )]
     ResumeDuration {
         /// Simulated time of the checkpoint (s).
@@ -372,7 +372,10 @@ pub struct ResumeChanges {
 /// are not used); the outputs written to `options.out_dir` cover the whole
 /// run from its bed, as if it had never stopped: they are the files a
 /// straight run writes, with the same bytes (the metadata's wall time
-/// aside), and a checkpoint at the end for the next resume.
+/// aside), and a checkpoint at the end for the next resume. A duration
+/// equal to the checkpoint's time steps nothing and writes the outputs of
+/// the saved state: the way to the records of a run killed (`kill -9`, a
+/// lost machine) after its last checkpoint.
 ///
 /// ```no_run
 /// use saltation::run::{resume_run, run_scene, RunOptions, CHECKPOINT_FILE};
@@ -412,7 +415,7 @@ pub fn resume_run_with(
         return Err(RunError::Duration(options.duration));
     }
     let scene = sim.scene();
-    if scene.steps_in(options.duration) <= sim.steps() {
+    if scene.steps_in(options.duration) < sim.steps() {
         return Err(RunError::ResumeDuration {
             saved: sim.time(),
             requested: options.duration,

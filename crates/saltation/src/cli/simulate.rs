@@ -110,7 +110,8 @@ pub struct SimulateArgs {
     /// the checkpoint on (schedule knots in the run's time). The outputs (in
     /// the run's folder unless --out says otherwise; give a branch its own)
     /// cover the whole run, as a straight run's would, and end with a new
-    /// checkpoint.
+    /// checkpoint. A --duration equal to the checkpoint's time only writes
+    /// the outputs of the saved state (a run killed after its checkpoint).
     #[arg(
         long,
         value_name = "FILE|DIR",
