@@ -1,6 +1,8 @@
-//! The censored bootstrap's p-values under its null: a power law censored
-//! independently of the values. Slow (60 data sets × 100 replicates, with
-//! and without the xmin scan): `#[ignore]`d, run by `.ci/run`.
+//! The censored bootstrap's p-values, and the censored nested test's, under
+//! their null: a power law censored independently of the values. Slow (60
+//! data sets × 100 replicates, with and without the xmin scan; 100 fits of
+//! the power law with cutoff with censored values, ≈ 70 s): `#[ignore]`d,
+//! run by `.ci/run`.
 
 use rand::{RngExt, SeedableRng};
 use saltation_powerlaw::BootstrapOptions;
@@ -61,4 +63,43 @@ fn censored_bootstrap_p_values_are_close_to_uniform_under_the_null() {
             below(0.5)
         );
     }
+}
+
+#[test]
+#[ignore = "slow: 200 fits of the power law with cutoff, half of them censored"]
+fn the_censored_nested_test_keeps_its_level_and_dropping_the_censored_values_fakes_a_cutoff() {
+    // The power law with cutoff nests the power law at λ = 0, on the
+    // boundary: 2 LR is a 50:50 mixture of 0 and χ²(1) under the null, so
+    // the χ²(1) p-value is conservative, P(p < 0.1) ≈ 0.05. The null data's
+    // tails above xmin = 1 with their censored values keep that level.
+    // Their values seen whole alone are no power law: the long values are
+    // the ones cut, and the test finds the cutoff that this makes.
+    // Measured (these 100 seeds): P(p < 0.1) = 0.06 and P(p < 0.05) =
+    // 0.01 with the censored values; 0.20 and 0.10 without them (standard
+    // errors ≈ 0.02–0.04).
+    use saltation_powerlaw::censored::compare_censored;
+    use saltation_powerlaw::{Alternative, CompareOptions};
+    let opts = CompareOptions::default();
+    let mut p = [Vec::new(), Vec::new()];
+    for seed in 0..100 {
+        let (seen, cut) = null_data(seed);
+        for (k, cut) in [&cut[..], &[]].into_iter().enumerate() {
+            let f = fit_censored(&seen, cut, 1.0).unwrap();
+            let c =
+                compare_censored(&seen, cut, &f, Alternative::TruncatedPowerLaw, &opts).unwrap();
+            p[k].push(c.p);
+        }
+    }
+    let below = |k: usize, t: f64| p[k].iter().filter(|&&x| x < t).count() as f64 / 100.0;
+    assert!(
+        below(0, 0.1) <= 0.1,
+        "with censoring: P(p < 0.1) = {}",
+        below(0, 0.1)
+    );
+    assert!(
+        below(1, 0.1) >= 0.12 && below(1, 0.1) > below(0, 0.1),
+        "dropped censored values: P(p < 0.1) = {} (with them {})",
+        below(1, 0.1),
+        below(0, 0.1)
+    );
 }
