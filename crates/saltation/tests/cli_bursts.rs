@@ -301,6 +301,46 @@ fn fit_flag_adds_size_and_waiting_fits_or_reports_why_not() {
     assert_eq!(plain["ntail"], same["completed"]);
 }
 
+#[test]
+fn compare_flag_tests_every_fit_against_the_alternatives_and_needs_fit() {
+    let mut x = Vec::new();
+    for k in 1..200 {
+        x.extend(std::iter::repeat_n(k as f64, 1 + k % 7));
+        x.extend(std::iter::repeat_n(0.0, 1 + (k * 13) % 11));
+    }
+    let args = ["--threshold", "0.5", "--fit", "--json", "-"];
+    let plain = json(&run(&args, &lines(&x)));
+    let v = json(&run(
+        &["--threshold", "0.5", "--fit", "--compare", "--json", "-"],
+        &lines(&x),
+    ));
+    for key in ["size", "waiting", "waiting_censored"] {
+        let (fit, before) = (&v["fits"][key], &plain["fits"][key]);
+        assert_eq!(fit["alpha"], before["alpha"], "{key}: the fit is the same");
+        assert!(
+            before.get("compare").is_none(),
+            "{key}: no compare without the flag"
+        );
+        for alt in [
+            "exponential",
+            "stretched_exponential",
+            "lognormal",
+            "truncated_power_law",
+        ] {
+            let c = &fit["compare"][alt];
+            assert!(
+                c["R"].is_number() || c["error"].is_string(),
+                "{key} {alt}: {c}"
+            );
+        }
+    }
+    // The censored fit's alternatives are fitted with the censored wait.
+    let (w, wc) = (&v["fits"]["waiting"], &v["fits"]["waiting_censored"]);
+    assert_ne!(w["compare"]["exponential"], wc["compare"]["exponential"]);
+    let out = run(&["--compare", "-"], &lines(&x));
+    assert_eq!(out.status.code(), Some(2), "--compare without --fit");
+}
+
 /// Regression: a sample too small to fit used to fail the whole command, so
 /// the bursts that were found were lost; now the fit says why instead.
 #[test]

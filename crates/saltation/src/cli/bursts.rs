@@ -58,6 +58,12 @@ pub struct BurstsArgs {
     /// cannot be fitted (e.g. too few bursts) gives `{"error": why}` instead.
     #[arg(long)]
     pub fit: bool,
+    /// With --fit: also test each fit against the exponential, stretched
+    /// exponential, lognormal and power law with cutoff (`compare` in each
+    /// fit, as `saltation fit --compare` writes it; the censored waiting-time
+    /// fit's alternatives are fitted with the censored waits too).
+    #[arg(long, requires = "fit")]
+    pub compare: bool,
     /// Print exactly one JSON object instead of the human summary.
     #[arg(long)]
     pub json: bool,
@@ -161,10 +167,10 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
     }
     let exposure = crate::output::exposure_json;
     let fits = if args.fit {
-        let waiting = fit_or_why(&waits);
-        let censored = censored_fit_or_why(&waits, &censored_waits, &waiting);
+        let waiting = fit_or_why(&waits, args.compare);
+        let censored = censored_fit_or_why(&waits, &censored_waits, &waiting, args.compare);
         Some(json!({
-            "size": fit_or_why(&sizes),
+            "size": fit_or_why(&sizes, args.compare),
             "waiting": waiting,
             "waiting_censored": censored,
         }))
@@ -424,8 +430,19 @@ fn stats(xs: &[f64]) -> String {
 /// The power-law fit of `sample` as `saltation fit --json` prints it, or,
 /// when the sample cannot be fitted (too few values in the tail, all equal,
 /// ...), `{"error": "why"}`: the bursts found are reported either way.
-fn fit_or_why(sample: &[f64]) -> serde_json::Value {
-    super::fit::fit_json(sample, false).unwrap_or_else(|why| json!({ "error": why.to_string() }))
+/// With `compare`, the fit's `compare` object is added.
+fn fit_or_why(sample: &[f64], compare: bool) -> serde_json::Value {
+    let opts = saltation_powerlaw::FitOptions::continuous();
+    match saltation_powerlaw::fit(sample, &opts) {
+        Ok(f) => {
+            let mut v = serde_json::Value::Object(super::fit::fit_object(&f));
+            if compare {
+                v["compare"] = super::fit::compare_json(sample, &f);
+            }
+            v
+        }
+        Err(why) => json!({ "error": why.to_string() }),
+    }
 }
 
 /// The waiting-time power law fitted with the censored waits
@@ -439,12 +456,19 @@ fn censored_fit_or_why(
     completed: &[f64],
     censored: &[f64],
     plain: &serde_json::Value,
+    compare: bool,
 ) -> serde_json::Value {
     use super::fit::censored_object as object;
     use saltation_powerlaw::censored::{fit_censored, fit_censored_scan};
     let min_tail = saltation_powerlaw::FitOptions::continuous().min_tail;
     let mut v = match fit_censored_scan(completed, censored, min_tail) {
-        Ok(f) => object(&f),
+        Ok(f) => {
+            let mut v = object(&f);
+            if compare {
+                v["compare"] = super::fit::compare_censored_json(completed, censored, &f);
+            }
+            v
+        }
         Err(why) => return json!({ "error": why.to_string() }),
     };
     v["at_plain_xmin"] = match plain["xmin"]

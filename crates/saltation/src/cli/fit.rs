@@ -137,7 +137,8 @@ pub fn read_sample(reader: &mut dyn BufRead, path: &str) -> Result<Vec<f64>, Cli
     Ok(out)
 }
 
-fn fit_object(f: &Fit) -> Map<String, Value> {
+/// A fit as the JSON object of `saltation fit --json` (`p` null: no bootstrap).
+pub(crate) fn fit_object(f: &Fit) -> Map<String, Value> {
     let mut m = Map::new();
     m.insert("alpha".into(), json!(f.dist.alpha));
     m.insert("xmin".into(), json!(f.dist.xmin));
@@ -385,6 +386,49 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         }
     }
     Ok(())
+}
+
+/// The four alternatives against `f` (a fit of `sample`), as the `compare`
+/// object of `saltation fit --json`; an alternative that cannot be fitted
+/// gives `{"error": why}`.
+pub(crate) fn compare_json(sample: &[f64], f: &Fit) -> Value {
+    Value::Object(
+        Alternative::ALL
+            .iter()
+            .map(|&alt| {
+                let v = compare(sample, f, alt).map_or_else(
+                    |why| json!({ "error": why.to_string() }),
+                    |c| comparison_object(&c),
+                );
+                (alt.name().to_owned(), v)
+            })
+            .collect(),
+    )
+}
+
+/// [`compare_json`] for a fit with censored values
+/// (`saltation_powerlaw::censored::compare_censored`).
+pub(crate) fn compare_censored_json(
+    completed: &[f64],
+    censored: &[f64],
+    f: &saltation_powerlaw::censored::CensoredFit,
+) -> Value {
+    let opts = saltation_powerlaw::CompareOptions::default();
+    Value::Object(
+        Alternative::ALL
+            .iter()
+            .map(|&alt| {
+                let v = saltation_powerlaw::censored::compare_censored(
+                    completed, censored, f, alt, &opts,
+                )
+                .map_or_else(
+                    |why| json!({ "error": why.to_string() }),
+                    |c| comparison_object(&c),
+                );
+                (alt.name().to_owned(), v)
+            })
+            .collect(),
+    )
 }
 
 /// One alternative's comparison as JSON: `R`, `p`, its parameters,
