@@ -348,7 +348,8 @@ pub fn compare_censored(
     validate(completed, censored)?;
     let xmin = fit.xmin;
     let above = |v: &[f64]| -> Vec<f64> { v.iter().copied().filter(|&x| x >= xmin).collect() };
-    let (tail, cut) = (above(completed), above(censored));
+    let (tail, mut cut) = (above(completed), above(censored));
+    cut.sort_by(f64::total_cmp);
     let ln_c = ((fit.alpha - 1.0) / xmin).ln();
     let pl = PowerLawSide {
         alpha: fit.alpha,

@@ -346,6 +346,78 @@ fn ln_sf_alt(alt: Alternative, p: [f64; 2], xmin: f64, y: f64) -> f64 {
     }
 }
 
+/// `ln S(y)` of every `y` in `ys` (ascending, each `>= xmin`), in order,
+/// handed to `each(k, ln_s)`: [`ln_sf_alt`] for all of them at once. For
+/// the power law with cutoff, whose survival function is an integral, it
+/// integrates from the largest value down, adding the piece between
+/// consecutive values (Gauss–Legendre in `u = ln(x / xmin)`, pieces at most
+/// 0.25 long in u and 0.5 in λx): two quadratures per call instead of one
+/// per value. A piece over which λx grows by more than 40 is taken by the
+/// per-value formula instead (the lower value's survival then owes nothing
+/// to the upper's). The other laws use their closed forms.
+fn ln_sf_sorted(
+    alt: Alternative,
+    p: [f64; 2],
+    xmin: f64,
+    ys: &[f64],
+    mut each: impl FnMut(usize, f64),
+) {
+    let Alternative::TruncatedPowerLaw = alt else {
+        for (k, &y) in ys.iter().enumerate() {
+            each(k, ln_sf_alt(alt, p, xmin, y));
+        }
+        return;
+    };
+    let Some(&top) = ys.last() else {
+        return;
+    };
+    let (alpha, lambda) = (p[0], p[1]);
+    let c = lambda * xmin;
+    let g = |u: f64| (1.0 - alpha) * u - c * u.exp_m1();
+    let ln_total = ln_cutoff_integral(alpha, c);
+    // ln ∫_u^∞ e^g, from the top.
+    let direct = |y: f64| g((y / xmin).ln()) + ln_cutoff_integral(alpha, lambda * y);
+    let mut ln_s = direct(top);
+    each(ys.len() - 1, ln_s - ln_total);
+    for k in (0..ys.len() - 1).rev() {
+        let (y0, y1) = (ys[k], ys[k + 1]);
+        if y1 > y0 {
+            if lambda * (y1 - y0) > 40.0 {
+                ln_s = direct(y0);
+            } else {
+                let (u0, u1) = ((y0 / xmin).ln(), (y1 / xmin).ln());
+                let pieces = ((u1 - u0) / 0.25)
+                    .max(lambda * (y1 - y0) / 0.5)
+                    .ceil()
+                    .max(1.0);
+                let w = (u1 - u0) / pieces;
+                // log-sum-exp of the nodes, shifted by the larger end's exponent
+                let shift = g(u0).max(g(u1));
+                let mut sum = 0.0;
+                for j in 0..pieces as usize {
+                    let mid = u0 + (j as f64 + 0.5) * w;
+                    for (x, wt) in GL16_X.iter().zip(GL16_W.iter()) {
+                        let h = 0.5 * w * x;
+                        sum += wt
+                            * 0.5
+                            * w
+                            * ((g(mid - h) - shift).exp() + (g(mid + h) - shift).exp());
+                    }
+                }
+                let piece = shift + sum.ln();
+                // ln(e^ln_s + e^piece)
+                let (hi, lo) = if ln_s > piece {
+                    (ln_s, piece)
+                } else {
+                    (piece, ln_s)
+                };
+                ln_s = hi + (lo - hi).exp().ln_1p();
+            }
+        }
+        each(k, ln_s - ln_total);
+    }
+}
+
 /// Parameter bounds for the alternatives (closed intervals `(lo, hi)`; an
 /// end may be infinite).
 ///
@@ -620,7 +692,9 @@ fn fit_alternative(
         if cut.is_empty() {
             seen
         } else {
-            seen + cut.iter().map(|&y| ln_sf_alt(alt, p, xmin, y)).sum::<f64>()
+            let mut censored = 0.0;
+            ln_sf_sorted(alt, p, xmin, cut, |_, l| censored += l);
+            seen + censored
         }
     };
     let ln2 = |(lo, hi): (f64, f64)| (lo.ln(), hi.ln());
@@ -793,8 +867,8 @@ pub(crate) struct PowerLawSide {
 }
 
 /// The comparison on a tail: `tail` the values seen whole (≥ xmin), `cut`
-/// the censored ones (≥ xmin; empty for [`compare_with`]), `pl` the power
-/// law's likelihoods of them. Vuong's statistic takes each value's log
+/// the censored ones (≥ xmin, ascending; empty for [`compare_with`]), `pl`
+/// the power law's likelihoods of them, in their orders. Vuong's statistic takes each value's log
 /// likelihood ratio, a censored value's being that of the two survival
 /// functions at it.
 pub(crate) fn compare_tail(
@@ -812,6 +886,10 @@ pub(crate) fn compare_tail(
             min_tail: 2,
         });
     }
+    debug_assert!(
+        cut.windows(2).all(|w| w[0] <= w[1]),
+        "censored values ascending"
+    );
     let bounds = match opts.bounds {
         Some(b) => b,
         None if cut.is_empty() => Bounds::for_tail(tail, xmin, pl.alpha)?,
@@ -857,10 +935,8 @@ pub(crate) fn compare_tail(
             .iter()
             .zip(&pl.seen)
             .map(|(&x, &l)| l - ln_pdf_alt(alt, params, xmin, c, x));
-        let censored = cut
-            .iter()
-            .zip(&pl.cut)
-            .map(|(&y, &l)| l - ln_sf_alt(alt, params, xmin, y));
+        let mut censored = vec![0.0; cut.len()];
+        ln_sf_sorted(alt, params, xmin, cut, |k, l| censored[k] = pl.cut[k] - l);
         seen.chain(censored).collect()
     };
     let lr: f64 = diffs.iter().sum();
@@ -959,6 +1035,37 @@ mod tests {
                 assert!(
                     (sf - integral).abs() <= 1e-9 * integral.max(1e-300),
                     "{alt:?} {p:?} at {y}: S = {sf:e}, integral {integral:e}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_sorted_survival_of_the_cutoff_law_matches_its_per_value_formula() {
+        // Values spread over four decades with ties, and parameters from
+        // a rising density (α < 0) to a cutoff that bites inside the range.
+        let xmin = 1.5;
+        let mut ys: Vec<f64> = (0..300).map(|i| xmin * 1.03_f64.powi(i)).collect();
+        ys.extend([xmin, 7.0, 7.0, 4000.0]);
+        ys.sort_by(f64::total_cmp);
+        for p in [
+            [1.8, 1e-4],
+            [2.5, 0.01],
+            [0.6, 0.3],
+            [-0.5, 0.05],
+            [1.2, 30.0],
+        ] {
+            let mut got = vec![f64::NAN; ys.len()];
+            ln_sf_sorted(Alternative::TruncatedPowerLaw, p, xmin, &ys, |k, l| {
+                got[k] = l
+            });
+            for (k, &y) in ys.iter().enumerate() {
+                let want = ln_sf_alt(Alternative::TruncatedPowerLaw, p, xmin, y);
+                let tol = 1e-10 * (1.0 + want.abs());
+                assert!(
+                    (got[k] - want).abs() <= tol,
+                    "{p:?} at {y}: {} against {want}",
+                    got[k]
                 );
             }
         }

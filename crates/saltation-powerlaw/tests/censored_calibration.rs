@@ -1,7 +1,7 @@
 //! The censored bootstrap's p-values, and the censored nested test's, under
 //! their null: a power law censored independently of the values. Slow (60
 //! data sets × 100 replicates, with and without the xmin scan; 100 fits of
-//! the power law with cutoff with censored values, ≈ 70 s): `#[ignore]`d,
+//! the power law with cutoff with censored values, ≈ 20 s): `#[ignore]`d,
 //! run by `.ci/run`.
 
 use rand::{RngExt, SeedableRng};
