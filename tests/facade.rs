@@ -195,17 +195,16 @@ fn a_run_resumed_from_its_checkpoint_writes_the_bytes_of_a_straight_run() {
     assert_eq!(meta["resumed_from"]["changed_feed_rate"], false);
     // The end checkpoint is at 30 ms: resuming it to 30 ms steps nothing and
     // writes the same files again; resuming it to 20 ms is refused.
-    run(&[
-        "--resume",
-        &b,
-        "--duration",
-        "0.03",
-        "--json",
-        "--no-progress",
-    ]);
+    let (r, text) = simulate(&["--resume", &b, "--duration", "0.03", "--no-progress"]);
+    r.unwrap();
     assert!(
         run_files(&split) == fa,
         "the saved state's outputs, written again"
+    );
+    // The text report says where the run came from, and that its wall time is the leg's.
+    assert!(
+        text.contains("resumed from     t = 0.030 s") && text.contains("of this leg"),
+        "{text}"
     );
     let (r, _) = simulate(&["--resume", &b, "--duration", "0.02", "--no-progress"]);
     let e = r.unwrap_err();

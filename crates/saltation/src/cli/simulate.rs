@@ -423,9 +423,15 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
         .map_err(io)?;
         writeln!(
             out,
-            "wall             {:.2} s ({:.2} s per simulated second, {} threads)",
+            "wall             {:.2} s ({:.2} s per simulated second{}, {} threads)",
             s.wall_s,
-            s.wall_s / s.duration.max(1e-12),
+            // A resumed run's wall time is its own leg's.
+            s.wall_s / (s.duration - s.resumed_from.unwrap_or(0.0)).max(1e-12),
+            if s.resumed_from.is_some() {
+                " of this leg"
+            } else {
+                ""
+            },
             s.threads
         )
         .map_err(io)?;
