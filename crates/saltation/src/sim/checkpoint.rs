@@ -39,7 +39,8 @@ pub const STATE_VERSION: u32 = 1;
 
 /// Everything of a [`Simulation`] but the parts rebuilt from the scene
 /// (gravity, the sampling clocks), derived (the tracer subset as indices)
-/// or scratch, and the user's own forcings and observers. Borrowed when
+/// or scratch (the window's solid bins), and the user's own forcings and
+/// observers. Borrowed when
 /// saved, owned when loaded.
 #[derive(Serialize, Deserialize)]
 struct Saved<'a> {
@@ -51,7 +52,6 @@ struct Saved<'a> {
     tracers: Cow<'a, Option<TracerBatch>>,
     tracer_list: Cow<'a, [u32]>,
     subset_h0: Option<f64>,
-    solid: Cow<'a, SolidBins>,
     solid_static: Cow<'a, SolidBins>,
     static_y: Cow<'a, [f64]>,
     moved_fine: Cow<'a, Activity>,
@@ -105,7 +105,6 @@ impl Simulation {
             tracers: Cow::Borrowed(&self.tracers),
             tracer_list: Cow::Borrowed(&self.tracer_list),
             subset_h0: self.subset_h0,
-            solid: Cow::Borrowed(&self.solid),
             solid_static: Cow::Borrowed(&self.solid_static),
             static_y: Cow::Borrowed(&self.static_y),
             moved_fine: Cow::Borrowed(&self.moved_fine),
@@ -215,6 +214,7 @@ impl Simulation {
             )));
         }
         let gravity = Gravity::new(DVec3::new(0.0, -scene.gravity, 0.0));
+        let fluid_solid = fluid.wind.new_solid_bins();
         let mut sim = Simulation {
             sample_every: scene.steps_in(scene.sample_interval),
             fine_every: scene.tracer_every,
@@ -228,7 +228,9 @@ impl Simulation {
             tracer_subset: saved.tracer_list.iter().map(|&i| i as usize).collect(),
             tracer_list: saved.tracer_list.into_owned(),
             subset_h0: saved.subset_h0,
-            solid: saved.solid.into_owned(),
+            // Refilled from the static bins and the awake grains at each
+            // window end before it is read.
+            solid: fluid_solid,
             solid_static: saved.solid_static.into_owned(),
             static_y: saved.static_y.into_owned(),
             moved_fine,
