@@ -662,18 +662,21 @@ impl Simulation {
     /// sim.set_shields_schedule(Schedule::constant(0.94)).unwrap();
     /// ```
     pub fn set_shields_schedule(&mut self, schedule: crate::Schedule) -> Result<(), SimError> {
-        let mut scene = self.scene.clone();
-        scene.shields_ratio = schedule;
-        scene.validate()?;
-        self.scene = scene;
-        Ok(())
+        self.edit_scene(|s| s.shields_ratio = schedule)
     }
 
     /// Replaces the feed-rate schedule from the next step on, as
     /// [`Simulation::set_shields_schedule`] does for θ/θc.
     pub fn set_feed_schedule(&mut self, schedule: crate::Schedule) -> Result<(), SimError> {
+        self.edit_scene(|s| s.feed_rate = schedule)
+    }
+
+    /// Applies `edit` to the scene if the result is valid; else nothing
+    /// changes. For the run controls that the step reads from the scene
+    /// (the schedules), not for what the setup built from it.
+    fn edit_scene(&mut self, edit: impl FnOnce(&mut SceneConfig)) -> Result<(), SimError> {
         let mut scene = self.scene.clone();
-        scene.feed_rate = schedule;
+        edit(&mut scene);
         scene.validate()?;
         self.scene = scene;
         Ok(())

@@ -266,13 +266,19 @@ fn json_output_is_byte_identical_across_runs() {
     assert_eq!(a.stdout, b.stdout);
 }
 
-#[test]
-fn fit_flag_adds_size_and_waiting_fits_or_reports_why_not() {
+/// 199 bursts of sizes and gaps that vary: enough for every fit.
+fn bursty_series() -> Vec<f64> {
     let mut x = Vec::new();
     for k in 1..200 {
         x.extend(std::iter::repeat_n(k as f64, 1 + k % 7));
         x.extend(std::iter::repeat_n(0.0, 1 + (k * 13) % 11));
     }
+    x
+}
+
+#[test]
+fn fit_flag_adds_size_and_waiting_fits_or_reports_why_not() {
+    let x = bursty_series();
     let out = run(&["--threshold", "0.5", "--fit", "--json", "-"], &lines(&x));
     assert!(out.status.success());
     let v = json(&out);
@@ -303,11 +309,7 @@ fn fit_flag_adds_size_and_waiting_fits_or_reports_why_not() {
 
 #[test]
 fn compare_flag_tests_every_fit_against_the_alternatives_and_needs_fit() {
-    let mut x = Vec::new();
-    for k in 1..200 {
-        x.extend(std::iter::repeat_n(k as f64, 1 + k % 7));
-        x.extend(std::iter::repeat_n(0.0, 1 + (k * 13) % 11));
-    }
+    let x = bursty_series();
     let args = ["--threshold", "0.5", "--fit", "--json", "-"];
     let plain = json(&run(&args, &lines(&x)));
     let v = json(&run(
