@@ -392,18 +392,7 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
 /// object of `saltation fit --json`; an alternative that cannot be fitted
 /// gives `{"error": why}`.
 pub(crate) fn compare_json(sample: &[f64], f: &Fit) -> Value {
-    Value::Object(
-        Alternative::ALL
-            .iter()
-            .map(|&alt| {
-                let v = compare(sample, f, alt).map_or_else(
-                    |why| json!({ "error": why.to_string() }),
-                    |c| comparison_object(&c),
-                );
-                (alt.name().to_owned(), v)
-            })
-            .collect(),
-    )
+    alternatives_json(|alt| compare(sample, f, alt))
 }
 
 /// [`compare_json`] for a fit with censored values
@@ -414,14 +403,20 @@ pub(crate) fn compare_censored_json(
     f: &saltation_powerlaw::censored::CensoredFit,
 ) -> Value {
     let opts = saltation_powerlaw::CompareOptions::default();
+    alternatives_json(|alt| {
+        saltation_powerlaw::censored::compare_censored(completed, censored, f, alt, &opts)
+    })
+}
+
+/// The `compare` object of the four alternatives, each from `test`.
+fn alternatives_json(
+    test: impl Fn(Alternative) -> Result<saltation_powerlaw::Comparison, FitError>,
+) -> Value {
     Value::Object(
         Alternative::ALL
             .iter()
             .map(|&alt| {
-                let v = saltation_powerlaw::censored::compare_censored(
-                    completed, censored, f, alt, &opts,
-                )
-                .map_or_else(
+                let v = test(alt).map_or_else(
                     |why| json!({ "error": why.to_string() }),
                     |c| comparison_object(&c),
                 );
