@@ -256,15 +256,18 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         obj.insert("p".into(), json!(b.p));
         boot = Some(b);
     }
-    let mut comps = Vec::new();
+    // An alternative that cannot be fitted is reported as such; the fit and
+    // the other alternatives stand.
+    let comps: Vec<Tested> = if args.compare {
+        Alternative::ALL
+            .iter()
+            .map(|&alt| (alt, compare(&sample, &f, alt)))
+            .collect()
+    } else {
+        Vec::new()
+    };
     if args.compare {
-        let mut cm = Map::new();
-        for alt in Alternative::ALL {
-            let c = compare(&sample, &f, alt).map_err(fit_error)?;
-            cm.insert(alt.name().into(), comparison_object(&c));
-            comps.push(c);
-        }
-        obj.insert("compare".into(), Value::Object(cm));
+        obj.insert("compare".into(), tested_json(&comps));
     }
     let censored_fit = match &censored {
         Some(c) => Some(
@@ -292,25 +295,26 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         ),
         _ => None,
     };
-    let mut censored_comps = Vec::new();
-    if let (Some(cf), Some(cut), true) = (&censored_fit, &censored, args.compare) {
-        for alt in Alternative::ALL {
+    let censored_comps: Vec<Tested> = match (&censored_fit, &censored, args.compare) {
+        (Some(cf), Some(cut), true) => {
             let opts = saltation_powerlaw::CompareOptions::default();
-            censored_comps.push(
-                saltation_powerlaw::censored::compare_censored(&sample, cut, cf, alt, &opts)
-                    .map_err(fit_error)?,
-            );
+            Alternative::ALL
+                .iter()
+                .map(|&alt| {
+                    let c = saltation_powerlaw::censored::compare_censored(
+                        &sample, cut, cf, alt, &opts,
+                    );
+                    (alt, c)
+                })
+                .collect()
         }
-    }
+        _ => Vec::new(),
+    };
     if let Some(c) = &censored_fit {
         let mut v = censored_object(c);
         v["p"] = censored_boot.map_or(Value::Null, |b| json!(b.p));
         if args.compare {
-            let cm: Map<String, Value> = censored_comps
-                .iter()
-                .map(|c| (c.alternative.name().to_owned(), comparison_object(c)))
-                .collect();
-            v["compare"] = Value::Object(cm);
+            v["compare"] = tested_json(&censored_comps);
         }
         obj.insert("censored".into(), v);
     }
@@ -357,7 +361,7 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         writeln!(out, "{}", p_line(&b, "", args.seed)).map_err(io)?;
     }
     for c in &comps {
-        writeln!(out, "{}", comparison_line(c)).map_err(io)?;
+        writeln!(out, "{}", tested_line(c)).map_err(io)?;
     }
     if let Some(c) = &censored_fit {
         writeln!(
@@ -382,17 +386,27 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
             writeln!(out, "{}", p_line(&b, "censored bootstrap: ", args.seed)).map_err(io)?;
         }
         for c in &censored_comps {
-            writeln!(out, "{}  [censored]", comparison_line(c)).map_err(io)?;
+            writeln!(out, "{}  [censored]", tested_line(c)).map_err(io)?;
         }
     }
     Ok(())
 }
 
+/// An alternative and its test against the power law, or why it could not be fitted.
+type Tested = (
+    Alternative,
+    Result<saltation_powerlaw::Comparison, FitError>,
+);
+
 /// The four alternatives against `f` (a fit of `sample`), as the `compare`
 /// object of `saltation fit --json`; an alternative that cannot be fitted
 /// gives `{"error": why}`.
 pub(crate) fn compare_json(sample: &[f64], f: &Fit) -> Value {
-    alternatives_json(|alt| compare(sample, f, alt))
+    let tested: Vec<Tested> = Alternative::ALL
+        .iter()
+        .map(|&alt| (alt, compare(sample, f, alt)))
+        .collect();
+    tested_json(&tested)
 }
 
 /// [`compare_json`] for a fit with censored values
@@ -403,27 +417,39 @@ pub(crate) fn compare_censored_json(
     f: &saltation_powerlaw::censored::CensoredFit,
 ) -> Value {
     let opts = saltation_powerlaw::CompareOptions::default();
-    alternatives_json(|alt| {
-        saltation_powerlaw::censored::compare_censored(completed, censored, f, alt, &opts)
-    })
+    let tested: Vec<Tested> = Alternative::ALL
+        .iter()
+        .map(|&alt| {
+            let c =
+                saltation_powerlaw::censored::compare_censored(completed, censored, f, alt, &opts);
+            (alt, c)
+        })
+        .collect();
+    tested_json(&tested)
 }
 
-/// The `compare` object of the four alternatives, each from `test`.
-fn alternatives_json(
-    test: impl Fn(Alternative) -> Result<saltation_powerlaw::Comparison, FitError>,
-) -> Value {
+/// The `compare` object: each alternative's comparison, or `{"error": why}`.
+fn tested_json(tested: &[Tested]) -> Value {
     Value::Object(
-        Alternative::ALL
+        tested
             .iter()
-            .map(|&alt| {
-                let v = test(alt).map_or_else(
-                    |why| json!({ "error": why.to_string() }),
-                    |c| comparison_object(&c),
-                );
+            .map(|(alt, c)| {
+                let v = match c {
+                    Ok(c) => comparison_object(c),
+                    Err(why) => json!({ "error": why.to_string() }),
+                };
                 (alt.name().to_owned(), v)
             })
             .collect(),
     )
+}
+
+/// The report's line for one alternative: its comparison, or why not.
+fn tested_line((alt, c): &Tested) -> String {
+    match c {
+        Ok(c) => comparison_line(c),
+        Err(why) => format!("  vs {:<22} not fitted: {why}", alt.name()),
+    }
 }
 
 /// One alternative's comparison as JSON: `R`, `p`, its parameters,
