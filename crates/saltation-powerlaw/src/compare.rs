@@ -337,13 +337,16 @@ fn ln_sf_alt(alt: Alternative, p: [f64; 2], xmin: f64, y: f64) -> f64 {
             ln_norm_sf((y.ln() - mu) / sigma) - ln_norm_sf((xmin.ln() - mu) / sigma)
         }
         Alternative::TruncatedPowerLaw => {
-            // ∫_y^∞ x^−α e^−λx dx = y^(1−α) e^(−λy) e^(ln_cutoff_integral(α, λy)).
-            let (alpha, lambda) = (p[0], p[1]);
-            (1.0 - alpha) * (y / xmin).ln() - lambda * (y - xmin)
-                + ln_cutoff_integral(alpha, lambda * y)
-                - ln_cutoff_integral(alpha, lambda * xmin)
+            ln_cutoff_tail(p[0], p[1], xmin, y) - ln_cutoff_integral(p[0], p[1] * xmin)
         }
     }
+}
+
+/// `ln ∫_y^∞ exp(−α ln(x/xmin) − λ(x − xmin)) dx/xmin` for `y ≥ xmin`, the
+/// unnormalised tail of the power law with cutoff: with `x = y e^w` it is
+/// `(1−α) ln(y/xmin) − λ(y − xmin) + ln_cutoff_integral(α, λy)`.
+fn ln_cutoff_tail(alpha: f64, lambda: f64, xmin: f64, y: f64) -> f64 {
+    (1.0 - alpha) * (y / xmin).ln() - lambda * (y - xmin) + ln_cutoff_integral(alpha, lambda * y)
 }
 
 /// `ln S(y)` of every `y` in `ys` (ascending, each `>= xmin`), in order,
@@ -376,7 +379,7 @@ fn ln_sf_sorted(
     let g = |u: f64| (1.0 - alpha) * u - c * u.exp_m1();
     let ln_total = ln_cutoff_integral(alpha, c);
     // ln ∫_u^∞ e^g, from the top.
-    let direct = |y: f64| g((y / xmin).ln()) + ln_cutoff_integral(alpha, lambda * y);
+    let direct = |y: f64| ln_cutoff_tail(alpha, lambda, xmin, y);
     let mut ln_s = direct(top);
     each(ys.len() - 1, ln_s - ln_total);
     for k in (0..ys.len() - 1).rev() {

@@ -258,11 +258,8 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
     }
     // An alternative that cannot be fitted is reported as such; the fit and
     // the other alternatives stand.
-    let comps: Vec<Tested> = if args.compare {
-        Alternative::ALL
-            .iter()
-            .map(|&alt| (alt, compare(&sample, &f, alt)))
-            .collect()
+    let comps = if args.compare {
+        test_plain(&sample, &f)
     } else {
         Vec::new()
     };
@@ -295,19 +292,8 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         ),
         _ => None,
     };
-    let censored_comps: Vec<Tested> = match (&censored_fit, &censored, args.compare) {
-        (Some(cf), Some(cut), true) => {
-            let opts = saltation_powerlaw::CompareOptions::default();
-            Alternative::ALL
-                .iter()
-                .map(|&alt| {
-                    let c = saltation_powerlaw::censored::compare_censored(
-                        &sample, cut, cf, alt, &opts,
-                    );
-                    (alt, c)
-                })
-                .collect()
-        }
+    let censored_comps = match (&censored_fit, &censored, args.compare) {
+        (Some(cf), Some(cut), true) => test_censored(&sample, cut, cf),
         _ => Vec::new(),
     };
     if let Some(c) = &censored_fit {
@@ -402,11 +388,7 @@ type Tested = (
 /// object of `saltation fit --json`; an alternative that cannot be fitted
 /// gives `{"error": why}`.
 pub(crate) fn compare_json(sample: &[f64], f: &Fit) -> Value {
-    let tested: Vec<Tested> = Alternative::ALL
-        .iter()
-        .map(|&alt| (alt, compare(sample, f, alt)))
-        .collect();
-    tested_json(&tested)
+    tested_json(&test_plain(sample, f))
 }
 
 /// [`compare_json`] for a fit with censored values
@@ -416,16 +398,32 @@ pub(crate) fn compare_censored_json(
     censored: &[f64],
     f: &saltation_powerlaw::censored::CensoredFit,
 ) -> Value {
+    tested_json(&test_censored(completed, censored, f))
+}
+
+/// The four alternatives tested against the fit `f` of `sample`.
+fn test_plain(sample: &[f64], f: &Fit) -> Vec<Tested> {
+    Alternative::ALL
+        .iter()
+        .map(|&alt| (alt, compare(sample, f, alt)))
+        .collect()
+}
+
+/// The four alternatives tested against a fit with censored values.
+fn test_censored(
+    completed: &[f64],
+    censored: &[f64],
+    f: &saltation_powerlaw::censored::CensoredFit,
+) -> Vec<Tested> {
     let opts = saltation_powerlaw::CompareOptions::default();
-    let tested: Vec<Tested> = Alternative::ALL
+    Alternative::ALL
         .iter()
         .map(|&alt| {
             let c =
                 saltation_powerlaw::censored::compare_censored(completed, censored, f, alt, &opts);
             (alt, c)
         })
-        .collect();
-    tested_json(&tested)
+        .collect()
 }
 
 /// The `compare` object: each alternative's comparison, or `{"error": why}`.

@@ -124,6 +124,34 @@ pub struct SimulateArgs {
 }
 
 impl SimulateArgs {
+    /// The θ/θc and feed-rate schedules the flags set (`--shields-ratio`,
+    /// `--shields-schedule`, which wins, and `--feed`), checked; `None`
+    /// where no flag sets one. A new run puts them in its scene; a resumed
+    /// one branches with them.
+    pub fn schedule_changes(&self) -> Result<ResumeChanges, CliError> {
+        let mut changes = ResumeChanges::default();
+        if let Some(r) = self.shields_ratio {
+            if !r.is_finite() || r < 0.0 {
+                return Err(CliError::Input(format!(
+                    "--shields-ratio must be a finite number >= 0, got {r}"
+                )));
+            }
+            changes.shields_ratio = Some(Schedule::constant(r));
+        }
+        if let Some(s) = &self.shields_schedule {
+            changes.shields_ratio = Some(s.clone());
+        }
+        if let Some(f) = self.feed {
+            if !f.is_finite() || f < 0.0 {
+                return Err(CliError::Input(format!(
+                    "--feed must be a finite rate >= 0 (kg m⁻¹ s⁻¹), got {f}"
+                )));
+            }
+            changes.feed_rate = Some(Schedule::constant(f));
+        }
+        Ok(changes)
+    }
+
     /// The scene these arguments describe, validated.
     pub fn scene(&self) -> Result<SceneConfig, CliError> {
         let mut scene = match &self.config {
@@ -196,36 +224,6 @@ impl SimulateArgs {
             .validate()
             .map_err(|e| CliError::Input(e.to_string()))?;
         Ok(scene)
-    }
-}
-
-impl SimulateArgs {
-    /// The θ/θc and feed-rate schedules the flags set (`--shields-ratio`,
-    /// `--shields-schedule`, which wins, and `--feed`), checked; `None`
-    /// where no flag sets one. A new run puts them in its scene; a resumed
-    /// one branches with them.
-    pub fn schedule_changes(&self) -> Result<ResumeChanges, CliError> {
-        let mut changes = ResumeChanges::default();
-        if let Some(r) = self.shields_ratio {
-            if !r.is_finite() || r < 0.0 {
-                return Err(CliError::Input(format!(
-                    "--shields-ratio must be a finite number >= 0, got {r}"
-                )));
-            }
-            changes.shields_ratio = Some(Schedule::constant(r));
-        }
-        if let Some(s) = &self.shields_schedule {
-            changes.shields_ratio = Some(s.clone());
-        }
-        if let Some(f) = self.feed {
-            if !f.is_finite() || f < 0.0 {
-                return Err(CliError::Input(format!(
-                    "--feed must be a finite rate >= 0 (kg m⁻¹ s⁻¹), got {f}"
-                )));
-            }
-            changes.feed_rate = Some(Schedule::constant(f));
-        }
-        Ok(changes)
     }
 }
 
