@@ -101,6 +101,7 @@ fn a_run_resumed_from_its_checkpoint_writes_the_bytes_of_a_straight_run() {
     argv.extend(["--json", "--no-progress"]);
     let first = run(&argv);
     assert_eq!(first["resumed_from"], serde_json::Value::Null);
+    assert_eq!(first["continuation"], serde_json::Value::Null);
     let at_12_ms = out_dir("resume_branch").join("at_12_ms.bin");
     std::fs::create_dir_all(at_12_ms.parent().unwrap()).unwrap();
     std::fs::copy(split.join("checkpoint.bin"), &at_12_ms).unwrap();
@@ -140,6 +141,10 @@ fn a_run_resumed_from_its_checkpoint_writes_the_bytes_of_a_straight_run() {
     let meta: serde_json::Value =
         serde_json::from_slice(&std::fs::read(split.join("metadata.json")).unwrap()).unwrap();
     assert_eq!(meta["resumed_from"]["steps"], 12_000);
+    // The continuation probe: this build is the writer.
+    assert_eq!(meta["resumed_from"]["same_bits"], true);
+    assert_eq!(resumed["continuation"]["same_bits"], true);
+    assert!(resumed["continuation"]["probe_steps"].as_u64().unwrap() > 0);
     assert_eq!(meta["files"]["checkpoint"], "checkpoint.bin");
     // Branches from the 12 ms checkpoint: with the saved θ/θc given again,
     // the straight run's bytes; with the wind stopped, the same record up

@@ -762,6 +762,27 @@ pub(crate) fn waits_text(completed: &[f64], censored: &[f64]) -> String {
     )
 }
 
+/// A continuation probe's verdict as JSON: `same_bits` (true, false, or
+/// null without a probe) and `probe_steps` (null without a probe), as in a
+/// resumed run's metadata and `saltation simulate --json`.
+///
+/// ```
+/// use saltation::sim::Continuation;
+/// let v = saltation::output::continuation_json(Continuation::Same { steps: 1000 });
+/// assert_eq!(v["same_bits"], true);
+/// assert_eq!(v["probe_steps"], 1000);
+/// assert!(saltation::output::continuation_json(Continuation::Unknown)["same_bits"].is_null());
+/// ```
+pub fn continuation_json(c: crate::sim::Continuation) -> serde_json::Value {
+    use crate::sim::Continuation;
+    let (same, steps) = match c {
+        Continuation::Same { steps } => (Some(true), Some(steps)),
+        Continuation::Differs { steps } => (Some(false), Some(steps)),
+        Continuation::Unknown => (None, None),
+    };
+    serde_json::json!({"same_bits": same, "probe_steps": steps})
+}
+
 /// A quiet-time exposure as the JSON object every output of ours prints
 /// for it: `quiet_time` (s), `onsets` and `quiet_time_per_onset` (s, `null`
 /// without an onset).

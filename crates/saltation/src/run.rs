@@ -27,7 +27,7 @@ use crate::bed::{BedError, cache_path, settled_bed_or_stop};
 use crate::observe::{SplashSummary, TransportSeries};
 use crate::output::{self, OutputError};
 use crate::scene::{ConfigError, SceneConfig};
-use crate::sim::{SimError, Simulation};
+use crate::sim::{Continuation, SimError, Simulation};
 
 /// How to run a scene.
 #[derive(Debug, Clone)]
@@ -269,6 +269,12 @@ pub struct RunSummary {
     /// ([`resume_run`]); `None` for a run from its bed. Every figure here
     /// covers the whole run from its bed, except `wall_s` (this leg only).
     pub resumed_from: Option<f64>,
+    /// What the checkpoint's continuation probe said about this build, for a
+    /// resumed run ([`Simulation::load_state_checked`]): whether it continues
+    /// the saved run with the writing build's bits. `None` for a run from
+    /// its bed. Serialized as [`output::continuation_json`].
+    #[serde(serialize_with = "continuation_as_json")]
+    pub continuation: Option<Continuation>,
     /// θ/θc at the end.
     pub shields_ratio_end: f64,
     /// ⟨ε⟩ (kg m⁻¹ s⁻³).
@@ -289,6 +295,13 @@ pub struct RunSummary {
     pub lineage_bed_height_difference_d: Option<f64>,
     /// Fraction of the profile updates where the two h0 agree within 0.5 D.
     pub bed_heights_within_half_d: Option<f64>,
+}
+
+fn continuation_as_json<S: serde::Serializer>(
+    c: &Option<Continuation>,
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    c.map(output::continuation_json).serialize(s)
 }
 
 /// Everything a run measured.
@@ -349,6 +362,8 @@ struct Resumed {
     checkpoint: PathBuf,
     time: f64,
     steps: u64,
+    /// The probe's verdict on this build, taken before any change.
+    continuation: Continuation,
     /// The schedules the branch replaced ([`ResumeChanges`]).
     changes: ResumeChanges,
 }
@@ -377,6 +392,12 @@ pub struct ResumeChanges {
 /// the saved state: the way to the records of a run killed (`kill -9`, a
 /// lost machine) after its last checkpoint.
 ///
+/// The bits are a straight run's where this build's arithmetic is the
+/// writer's: [`RunSummary::continuation`] and the metadata's
+/// `resumed_from.same_bits` give the verdict of the checkpoint's
+/// continuation probe ([`Simulation::load_state_checked`]); with another
+/// build the run goes on with the same model and its own rounding.
+///
 /// ```no_run
 /// use saltation::run::{resume_run, run_scene, RunOptions, CHECKPOINT_FILE};
 /// use saltation::SceneConfig;
@@ -404,7 +425,8 @@ pub fn resume_run_with(
     changes: &ResumeChanges,
 ) -> Result<RunReport, RunError> {
     check_checkpoints(options)?;
-    let mut sim = Simulation::load_state_path(checkpoint)?;
+    // The probe runs on the saved schedules, before a branch changes them.
+    let (mut sim, continuation) = Simulation::load_state_path_checked(checkpoint)?;
     if let Some(s) = &changes.shields_ratio {
         sim.set_shields_schedule(s.clone())?;
     }
@@ -433,6 +455,7 @@ pub fn resume_run_with(
         checkpoint: checkpoint.to_owned(),
         time: sim.time(),
         steps: sim.steps(),
+        continuation,
         changes: changes.clone(),
     };
     drive(sim, options, false, Some(resumed))
@@ -467,6 +490,12 @@ fn drive(
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
         bar.set_position(sim.steps());
+        if let Some(Continuation::Differs { steps }) = resumed.as_ref().map(|r| r.continuation) {
+            bar.println(format!(
+                "warning: this build steps the checkpoint to other bits than the build that wrote it \
+                 (a probe of {steps} steps): the run goes on with the same model and its own rounding"
+            ));
+        }
         bar
     });
     let snapshot_every = (scene.snapshot_interval > 0.0 && options.out_dir.is_some())
@@ -578,6 +607,7 @@ fn drive(
         grains: sim.grain_count(),
         stopped_early,
         resumed_from: resumed.as_ref().map(|r| r.time),
+        continuation: resumed.as_ref().map(|r| r.continuation),
         shields_ratio_end: scene.shields_ratio.value(sim.time()),
         dissipation: scene.dissipation,
         lagrangian_time: scene.lagrangian_time,
@@ -637,6 +667,10 @@ fn write_metadata(
             "checkpoint": r.checkpoint.display().to_string(),
             "time": r.time,
             "steps": r.steps,
+            // The continuation probe: true, the writer's bits; false, other
+            // arithmetic (the same model); null, no probe in the checkpoint.
+            "same_bits": output::continuation_json(r.continuation)["same_bits"],
+            "probe_steps": output::continuation_json(r.continuation)["probe_steps"],
             // A branch: the schedules it replaced (the scene above has the new ones).
             "changed_shields_ratio": r.changes.shields_ratio.is_some(),
             "changed_feed_rate": r.changes.feed_rate.is_some(),

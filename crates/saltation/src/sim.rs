@@ -35,7 +35,7 @@ use crate::output::{self, OutputError};
 use crate::scene::{ConfigError, SceneConfig, StillSleep, TurbulenceMode};
 
 mod checkpoint;
-pub use checkpoint::STATE_VERSION;
+pub use checkpoint::{Continuation, STATE_VERSION};
 
 /// Why the simulation failed.
 #[derive(Debug, thiserror::Error)]
@@ -1160,6 +1160,13 @@ mod tests {
             "a loaded state saves the same bytes"
         );
         assert_eq!((resumed.steps(), resumed.seed()), (3_037, 3));
+        let (_, check) = Simulation::load_state_checked(saved.as_slice()).unwrap();
+        assert_eq!(
+            check,
+            Continuation::Same {
+                steps: straight.probe_steps()
+            }
+        );
         for _ in 0..25_000 {
             straight.step().unwrap();
             resumed.step().unwrap();
@@ -1206,6 +1213,53 @@ mod tests {
             flipped[at] ^= 0x10;
             let m = message(&flipped);
             assert!(m.contains("corrupt checkpoint"), "byte {at}: {m}");
+        }
+    }
+
+    /// A checkpoint of format `version` with `record` (record and probe for
+    /// format 2) and a trailer that fits it.
+    fn with_trailer(version: u32, record: &[u8]) -> Vec<u8> {
+        let hash = record.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
+            (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+        });
+        let mut file = b"SALTSIM\0".to_vec();
+        file.extend(version.to_le_bytes());
+        file.extend(record);
+        file.extend((record.len() as u64).to_le_bytes());
+        file.extend(hash.to_le_bytes());
+        file
+    }
+
+    #[test]
+    fn a_probe_this_build_does_not_reproduce_reads_as_other_arithmetic() {
+        let scene = windy_tiny_scene();
+        let (bed, _) = settled_bed(&scene, 3, &test_beds()).unwrap();
+        let mut sim = Simulation::new(scene, &bed, 3).unwrap();
+        for _ in 0..500 {
+            sim.step().unwrap();
+        }
+        let saved = state_bytes(&sim);
+        let steps = sim.probe_steps();
+        let (_, check) = Simulation::load_state_checked(saved.as_slice()).unwrap();
+        assert_eq!(check, Continuation::Same { steps });
+        // The record and probe between the 12-byte head and the trailer.
+        let inner = &saved[12..saved.len() - 16];
+        let (record, probe) = inner.split_at(inner.len() - 16);
+        assert_eq!(probe[..8], steps.to_le_bytes());
+        // The hash another build would have reached.
+        let mut other = inner.to_vec();
+        other[inner.len() - 1] ^= 1;
+        let (loaded, check) =
+            Simulation::load_state_checked(with_trailer(2, &other).as_slice()).unwrap();
+        assert_eq!(check, Continuation::Differs { steps });
+        assert_eq!(loaded.steps(), 500);
+        // No probe (a writer that could not step the state), and format 1.
+        let mut none = record.to_vec();
+        none.extend([0u8; 16]);
+        for file in [with_trailer(2, &none), with_trailer(1, record)] {
+            let (loaded, check) = Simulation::load_state_checked(file.as_slice()).unwrap();
+            assert_eq!(check, Continuation::Unknown);
+            assert_eq!(state_bytes(&loaded), saved, "the same state");
         }
     }
 

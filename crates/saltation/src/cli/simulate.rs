@@ -27,6 +27,7 @@ use crate::run::{
 };
 use crate::scene::{SceneConfig, TurbulenceMode};
 use crate::schedule::Schedule;
+use crate::sim::Continuation;
 
 /// Arguments of `saltation simulate`.
 #[derive(Debug, Clone, clap::Args)]
@@ -251,6 +252,7 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
         "grains": s.grains,
         "stopped_early": s.stopped_early,
         "resumed_from": s.resumed_from,
+        "continuation": s.continuation.map(crate::output::continuation_json),
         "shields_ratio_end": s.shields_ratio_end,
         "dissipation": s.dissipation,
         "lagrangian_time": s.lagrangian_time,
@@ -376,6 +378,17 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
                 checkpoint.map_or(String::new(), |f| f.display().to_string())
             )
             .map_err(io)?;
+            let verdict = match s.continuation {
+                Some(Continuation::Same { steps }) => format!(
+                    "the writer's bits (this build stepped the saved state {steps} steps as it did)"
+                ),
+                Some(Continuation::Differs { steps }) => format!(
+                    "NOT the writer's bits: this build stepped the saved state {steps} steps to \
+                     others (another version, compiler or target); the same model, its own rounding"
+                ),
+                _ => "not checked (the checkpoint has no continuation probe)".to_owned(),
+            };
+            writeln!(out, "continues with   {verdict}").map_err(io)?;
         }
         writeln!(out, "mean flux        {:.4e} kg m⁻¹ s⁻¹", s.mean_flux).map_err(io)?;
         writeln!(out, "mean airborne    {:.3} grains", s.airborne_mean).map_err(io)?;

@@ -16,9 +16,23 @@
 //!
 //! Layout: the 8-byte magic `SALTSIM\0`, a little-endian `u32` format
 //! version ([`STATE_VERSION`]), one `postcard` (serde) record (f64s stored
-//! as their bits), and a trailer of the record's length and its 64-bit
-//! FNV-1a hash (little-endian `u64`s): a file cut short or changed on disk
-//! is an error, never a state with wrong indices in it.
+//! as their bits), the continuation probe (two little-endian `u64`s: a step
+//! count, 0 for none, and a hash), and a trailer of the length of the record
+//! and probe and their 64-bit FNV-1a hash (little-endian `u64`s): a file cut
+//! short or changed on disk is an error, never a state with wrong indices in
+//! it. Format 1 (no probe) is still read.
+//!
+//! **The continuation probe.** A state continues bit for bit only with
+//! arithmetic that is bit for bit the writer's: the same code, compiler and
+//! target. Another build reads the same format and continues with its own
+//! rounding: the same model, not the same bits. So the writer takes a copy
+//! of the state a few steps further ([`Simulation::probe_steps`]: one sample
+//! interval, wind window and tracer step at least) and stores the hash of
+//! the copy's state there; [`Simulation::load_state_checked`] repeats the
+//! steps on a copy of what it loaded and compares ([`Continuation`]). Equal
+//! hashes show that the loading build steps this very state as the writer
+//! did over those steps (code paths the state reaches later are not
+//! probed); different ones show that it does not.
 
 use std::borrow::Cow;
 use std::io::{Read, Write};
@@ -34,8 +48,33 @@ use crate::forcing::{Feed, FluidForce, SceneForcing};
 use crate::scene::SceneConfig;
 
 const MAGIC: &[u8; 8] = b"SALTSIM\0";
-/// Version of the simulation checkpoint format written by this build.
-pub const STATE_VERSION: u32 = 1;
+/// Version of the simulation checkpoint format written by this build (2:
+/// with the continuation probe). Format 1 is read too.
+pub const STATE_VERSION: u32 = 2;
+
+/// What a checkpoint's continuation probe says about the build that loads
+/// it ([`Simulation::load_state_checked`]; see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Continuation {
+    /// This build stepped a copy of the saved state `steps` steps further to
+    /// the very bits the writing build reached: it continues the run as the
+    /// writer would have.
+    Same {
+        /// Steps of the probe.
+        steps: u64,
+    },
+    /// This build reached other bits over the probe's `steps` steps (or
+    /// failed to step them): its arithmetic is not the writer's (another
+    /// version, compiler, target or flags). The run continues with the same
+    /// model, but not with the bits a straight run of the writing build has.
+    Differs {
+        /// Steps of the probe.
+        steps: u64,
+    },
+    /// The checkpoint has no probe (format 1, or a state the writing build
+    /// could not step further).
+    Unknown,
+}
 
 /// Everything of a [`Simulation`] but the parts rebuilt from the scene
 /// (gravity, the sampling clocks), derived (the tracer subset as indices)
@@ -73,7 +112,9 @@ impl Simulation {
     /// Writes the simulation's state to `w` (see the module docs for what
     /// it holds); [`Simulation::load_state`] continues from it bit for bit.
     /// Take it between steps, before [`Simulation::finish_observers`] (which
-    /// closes the camera's last frame).
+    /// closes the camera's last frame). It also steps a copy of the state
+    /// [`Simulation::probe_steps`] steps further for the continuation probe
+    /// (the module docs): the cost of those steps and of one load.
     ///
     /// ```no_run
     /// use saltation::bed::settled_bed;
@@ -93,6 +134,37 @@ impl Simulation {
     /// assert_eq!(sim.flux().to_bits(), resumed.flux().to_bits());
     /// ```
     pub fn save_state(&self, mut w: impl Write) -> Result<(), SimError> {
+        let body = self.state_record()?;
+        let steps = self.probe_steps();
+        let probe = probe_hash(&body, steps).map_or([0, 0], |h| [steps, h]);
+        w.write_all(MAGIC).map_err(bad)?;
+        w.write_all(&STATE_VERSION.to_le_bytes()).map_err(bad)?;
+        let mut hashed = Fnv1a::new(&mut w);
+        hashed.write_all(&body).map_err(bad)?;
+        for v in probe {
+            hashed.write_all(&v.to_le_bytes()).map_err(bad)?;
+        }
+        let (len, hash) = (hashed.len, hashed.hash);
+        w.write_all(&len.to_le_bytes()).map_err(bad)?;
+        w.write_all(&hash.to_le_bytes()).map_err(bad)?;
+        w.flush().map_err(bad)
+    }
+
+    /// Steps of the continuation probe of this simulation's checkpoints
+    /// (module docs): the longest of its clocks (sample interval, tracer
+    /// step, wind window, the displacement rule's check), so that the probe
+    /// passes each of them at least once; 1 000 for the paper scene.
+    pub fn probe_steps(&self) -> u64 {
+        let still = self.still.as_ref().map_or(1, |s| s.rule.every);
+        self.sample_every
+            .max(self.fine_every)
+            .max(self.window_steps)
+            .max(still)
+    }
+
+    /// The postcard record of the state (the checkpoint without its head,
+    /// probe and trailer).
+    fn state_record(&self) -> Result<Vec<u8>, SimError> {
         let scene_json = serde_json::to_string(&self.scene).map_err(bad)?;
         let mut dem = Vec::new();
         self.dem.save_checkpoint(&mut dem)?;
@@ -117,14 +189,7 @@ impl Simulation {
             air_stress: Cow::Borrowed(&self.air_stress),
             still: Cow::Borrowed(&self.still),
         };
-        w.write_all(MAGIC).map_err(bad)?;
-        w.write_all(&STATE_VERSION.to_le_bytes()).map_err(bad)?;
-        let mut hashed = Fnv1a::new(&mut w);
-        postcard::to_io(&saved, &mut hashed).map_err(bad)?;
-        let (len, hash) = (hashed.len, hashed.hash);
-        w.write_all(&len.to_le_bytes()).map_err(bad)?;
-        w.write_all(&hash.to_le_bytes()).map_err(bad)?;
-        w.flush().map_err(bad)
+        postcard::to_allocvec(&saved).map_err(bad)
     }
 
     /// A simulation continued from a state written by
@@ -132,44 +197,42 @@ impl Simulation {
     /// seed are the saved ones ([`Simulation::scene`], [`Simulation::seed`]).
     /// A file that is not such a state, is truncated, or does not fit
     /// itself (array lengths, grain count) is a [`SimError::Checkpoint`].
-    pub fn load_state(mut r: impl Read) -> Result<Self, SimError> {
-        let mut head = [0u8; 12];
-        r.read_exact(&mut head)
-            .map_err(|_| bad("not a saltation simulation checkpoint (too short)"))?;
-        if &head[..8] != MAGIC {
-            return Err(bad("not a saltation simulation checkpoint (bad magic)"));
-        }
-        let version = u32::from_le_bytes([head[8], head[9], head[10], head[11]]);
-        if version != STATE_VERSION {
-            return Err(bad(format!(
-                "unsupported checkpoint version {version} (this build reads {STATE_VERSION})"
-            )));
-        }
-        let mut body = Vec::new();
-        r.read_to_end(&mut body).map_err(bad)?;
-        let Some(split) = body.len().checked_sub(16) else {
-            return Err(bad("truncated checkpoint (no trailer)"));
+    pub fn load_state(r: impl Read) -> Result<Self, SimError> {
+        let (body, _) = read_state(r)?;
+        Self::from_record(&body)
+    }
+
+    /// [`Simulation::load_state`], and what the checkpoint's continuation
+    /// probe says about this build (module docs): a copy of the loaded
+    /// state is stepped as far as the writer stepped its own, and the two
+    /// hashes are compared. Costs those steps and one more load.
+    ///
+    /// ```no_run
+    /// use saltation::sim::Continuation;
+    /// use saltation::Simulation;
+    ///
+    /// let (sim, check) =
+    ///     Simulation::load_state_path_checked(std::path::Path::new("run1/checkpoint.bin")).unwrap();
+    /// if let Continuation::Differs { steps } = check {
+    ///     eprintln!("not the writer's arithmetic over {steps} steps: the same model, other bits");
+    /// }
+    /// # drop(sim);
+    /// ```
+    pub fn load_state_checked(r: impl Read) -> Result<(Self, Continuation), SimError> {
+        let (body, probe) = read_state(r)?;
+        let sim = Self::from_record(&body)?;
+        let check = match probe {
+            None => Continuation::Unknown,
+            Some(Probe { steps, hash }) if probe_hash(&body, steps) == Some(hash) => {
+                Continuation::Same { steps }
+            }
+            Some(Probe { steps, .. }) => Continuation::Differs { steps },
         };
-        let trailer = |k: usize| {
-            let mut b = [0u8; 8];
-            b.copy_from_slice(&body[split + 8 * k..split + 8 * k + 8]);
-            u64::from_le_bytes(b)
-        };
-        let (len, hash) = (trailer(0), trailer(1));
-        let body = &body[..split];
-        if len != body.len() as u64 {
-            return Err(bad(format!(
-                "truncated or extended checkpoint ({} bytes of state, the trailer says {len})",
-                body.len()
-            )));
-        }
-        let mut check = Fnv1a::new(std::io::sink());
-        check.write_all(body).map_err(bad)?;
-        if check.hash != hash {
-            return Err(bad(
-                "corrupt checkpoint (its hash does not match its bytes)",
-            ));
-        }
+        Ok((sim, check))
+    }
+
+    /// The simulation of a state record.
+    fn from_record(body: &[u8]) -> Result<Self, SimError> {
         let (saved, rest): (Saved<'_>, _) = postcard::take_from_bytes(body)
             .map_err(|e| bad(format!("truncated or corrupt checkpoint ({e})")))?;
         if !rest.is_empty() {
@@ -178,6 +241,93 @@ impl Simulation {
                 rest.len()
             )));
         }
+        Self::from_saved(saved)
+    }
+}
+
+/// A checkpoint's continuation probe: the hash of the state `steps` steps
+/// after the saved one.
+#[derive(Clone, Copy)]
+struct Probe {
+    steps: u64,
+    hash: u64,
+}
+
+/// The record of a checkpoint read from `r`, with its probe (`None` in
+/// format 1 or where the writer had none), checked against the trailer.
+fn read_state(mut r: impl Read) -> Result<(Vec<u8>, Option<Probe>), SimError> {
+    let mut head = [0u8; 12];
+    r.read_exact(&mut head)
+        .map_err(|_| bad("not a saltation simulation checkpoint (too short)"))?;
+    if &head[..8] != MAGIC {
+        return Err(bad("not a saltation simulation checkpoint (bad magic)"));
+    }
+    let version = u32::from_le_bytes([head[8], head[9], head[10], head[11]]);
+    if !(1..=STATE_VERSION).contains(&version) {
+        return Err(bad(format!(
+            "unsupported checkpoint version {version} (this build reads 1 to {STATE_VERSION})"
+        )));
+    }
+    let mut body = Vec::new();
+    r.read_to_end(&mut body).map_err(bad)?;
+    let Some(split) = body.len().checked_sub(16) else {
+        return Err(bad("truncated checkpoint (no trailer)"));
+    };
+    let trailer = |k: usize| {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(&body[split + 8 * k..split + 8 * k + 8]);
+        u64::from_le_bytes(b)
+    };
+    let (len, hash) = (trailer(0), trailer(1));
+    body.truncate(split);
+    if len != body.len() as u64 {
+        return Err(bad(format!(
+            "truncated or extended checkpoint ({} bytes of state, the trailer says {len})",
+            body.len()
+        )));
+    }
+    let mut check = Fnv1a::new(std::io::sink());
+    check.write_all(&body).map_err(bad)?;
+    if check.hash != hash {
+        return Err(bad(
+            "corrupt checkpoint (its hash does not match its bytes)",
+        ));
+    }
+    if version == 1 {
+        return Ok((body, None));
+    }
+    let Some(at) = body.len().checked_sub(16) else {
+        return Err(bad("truncated checkpoint (no probe)"));
+    };
+    let word = |k: usize| {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(&body[at + 8 * k..at + 8 * k + 8]);
+        u64::from_le_bytes(b)
+    };
+    let probe = (word(0) > 0).then(|| Probe {
+        steps: word(0),
+        hash: word(1),
+    });
+    body.truncate(at);
+    Ok((body, probe))
+}
+
+/// The FNV-1a hash of the state record of a copy of `body` stepped `steps`
+/// steps further, the continuation probe; `None` where the copy does not
+/// load or step.
+fn probe_hash(body: &[u8], steps: u64) -> Option<u64> {
+    let mut copy = Simulation::from_record(body).ok()?;
+    for _ in 0..steps {
+        copy.step().ok()?;
+    }
+    let mut hashed = Fnv1a::new(std::io::sink());
+    hashed.write_all(&copy.state_record().ok()?).ok()?;
+    Some(hashed.hash)
+}
+
+impl Simulation {
+    /// The simulation of a parsed state record.
+    fn from_saved(saved: Saved<'_>) -> Result<Self, SimError> {
         let scene = SceneConfig::from_json(&saved.scene_json)
             .map_err(|e| bad(format!("the saved scene does not read back: {e}")))?;
         if serde_json::to_string(&scene).map_err(bad)? != saved.scene_json {
@@ -272,10 +422,20 @@ impl Simulation {
 
     /// [`Simulation::load_state`] from a file.
     pub fn load_state_path(path: &std::path::Path) -> Result<Self, SimError> {
-        let file =
-            std::fs::File::open(path).map_err(|e| bad(format!("{}: {e}", path.display())))?;
-        Self::load_state(std::io::BufReader::new(file))
+        Self::load_state(open(path)?)
     }
+
+    /// [`Simulation::load_state_checked`] from a file.
+    pub fn load_state_path_checked(
+        path: &std::path::Path,
+    ) -> Result<(Self, Continuation), SimError> {
+        Self::load_state_checked(open(path)?)
+    }
+}
+
+fn open(path: &std::path::Path) -> Result<std::io::BufReader<std::fs::File>, SimError> {
+    let file = std::fs::File::open(path).map_err(|e| bad(format!("{}: {e}", path.display())))?;
+    Ok(std::io::BufReader::new(file))
 }
 
 /// A writer that passes bytes on and keeps their count and 64-bit FNV-1a
