@@ -1,6 +1,7 @@
 //! What a run checkpoint costs: its size, and the time to write it (to
-//! memory and through `save_state_path`'s temporary file, synced) and to
-//! read it back, the minimum of `--repeat` tries each. Reads a
+//! memory and through `save_state_path`'s temporary file, synced; both
+//! include the continuation probe's steps) and to read it back, with and
+//! without the probe's check, the minimum of `--repeat` tries each. Reads a
 //! `checkpoint.bin` that `saltation simulate --checkpoint-every S` wrote.
 //!
 //! ```text
@@ -46,6 +47,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Simulation::load_state(bytes.as_slice())?;
         Ok(())
     })?;
+    let mut verdict = None;
+    let load_checked = min_time(a.repeat, || {
+        verdict = Some(Simulation::load_state_checked(bytes.as_slice())?.1);
+        Ok(())
+    })?;
     let mut buf = Vec::with_capacity(bytes.len());
     let save = min_time(a.repeat, || {
         buf.clear();
@@ -84,6 +90,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "load from memory  {:.1} ms ({:.0} MB/s)",
         1e3 * load,
         mb / load
+    );
+    println!(
+        "load and check    {:.1} ms (the probe: {} steps of a copy and a second load; {:?})",
+        1e3 * load_checked,
+        sim.probe_steps(),
+        verdict
     );
     println!("(minimum of {} tries each)", a.repeat.max(1));
     Ok(())

@@ -345,6 +345,13 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
         other => CliError::Library(Box::new(other)),
     })?;
     let s = &report.summary;
+    if let Some(Continuation::Differs { steps }) = s.continuation {
+        // On stderr too, where a script printing --json still shows it.
+        eprintln!(
+            "saltation: warning: this build stepped the checkpoint {steps} steps to other bits than \
+             the build that wrote it: the resumed run has the same model, not the writer's bits"
+        );
+    }
     let scene = report.simulation.scene();
     let io = |source| CliError::Io {
         path: "-".to_owned(),
