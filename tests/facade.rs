@@ -141,6 +141,24 @@ fn a_run_resumed_from_its_checkpoint_writes_the_bytes_of_a_straight_run() {
     let meta: serde_json::Value =
         serde_json::from_slice(&std::fs::read(split.join("metadata.json")).unwrap()).unwrap();
     assert_eq!(meta["resumed_from"]["steps"], 12_000);
+    // The legs: 0–12 ms from the bed, 12–30 ms from the checkpoint.
+    let legs = resumed["legs"].as_array().unwrap();
+    assert_eq!(legs.len(), 2);
+    assert_eq!(
+        [&legs[0]["resumed"], &legs[1]["resumed"]],
+        [&serde_json::json!(false), &serde_json::json!(true)]
+    );
+    assert_eq!(first["legs"][0]["to"], legs[0]["to"]);
+    assert_eq!(legs[0]["to"], legs[1]["from"]);
+    assert_eq!(legs[1]["to"], resumed["duration"]);
+    assert_eq!(legs[1]["same_bits"], true);
+    let total: f64 = legs.iter().map(|l| l["wall_s"].as_f64().unwrap()).sum();
+    approx::assert_relative_eq!(
+        resumed["wall_s_total"].as_f64().unwrap(),
+        total,
+        max_relative = 1e-12
+    );
+    assert_eq!(meta["summary"]["legs"].as_array().unwrap().len(), 2);
     // The continuation probe: this build is the writer.
     assert_eq!(meta["resumed_from"]["same_bits"], true);
     assert_eq!(resumed["continuation"]["same_bits"], true);

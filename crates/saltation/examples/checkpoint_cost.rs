@@ -1,7 +1,8 @@
 //! What a run checkpoint costs: its size, and the time to write it (to
 //! memory and through `save_state_path`'s temporary file, synced; both
-//! include the continuation probe's steps) and to read it back, with and
-//! without the probe's check, the minimum of `--repeat` tries each. Reads a
+//! include the continuation probe's steps) and to read it back, without and
+//! with the probe's check (of this build's own save), the minimum of
+//! `--repeat` tries each. Reads a
 //! `checkpoint.bin` that `saltation simulate --checkpoint-every S` wrote.
 //!
 //! ```text
@@ -47,15 +48,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Simulation::load_state(bytes.as_slice())?;
         Ok(())
     })?;
-    let mut verdict = None;
-    let load_checked = min_time(a.repeat, || {
-        verdict = Some(Simulation::load_state_checked(bytes.as_slice())?.1);
-        Ok(())
-    })?;
     let mut buf = Vec::with_capacity(bytes.len());
     let save = min_time(a.repeat, || {
         buf.clear();
         sim.save_state(&mut buf)?;
+        Ok(())
+    })?;
+    // The check on this build's own checkpoint (the file may be of format 1,
+    // without a probe).
+    let mut verdict = None;
+    let load_checked = min_time(a.repeat, || {
+        verdict = Some(Simulation::load_state_checked(buf.as_slice())?.1);
         Ok(())
     })?;
     let tmp = std::env::temp_dir().join(format!("checkpoint_cost_{}.bin", std::process::id()));

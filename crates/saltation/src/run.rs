@@ -253,8 +253,15 @@ pub struct RunSummary {
     /// The silence after the record's last burst, a censored wait; see
     /// [`BurstStats::censored_waiting_times`].
     pub censored_waiting_times: Vec<f64>,
-    /// Wall time of the stepping loop (s).
+    /// Wall time of the stepping loop (s), of this leg (this process's
+    /// stepping) only; [`RunSummary::wall_s_total`] sums the legs.
     pub wall_s: f64,
+    /// Wall time of every leg of the run ([`RunSummary::legs`]) together (s).
+    pub wall_s_total: f64,
+    /// The legs of the run, from its bed on: one per process that stepped
+    /// it (this one last); the checkpoints carry them
+    /// ([`Simulation::run_notes`]).
+    pub legs: Vec<Leg>,
     /// Σ over steps of the number of awake particles integrated.
     pub particle_steps: u64,
     /// Rayon threads available.
@@ -295,6 +302,60 @@ pub struct RunSummary {
     pub lineage_bed_height_difference_d: Option<f64>,
     /// Fraction of the profile updates where the two h0 agree within 0.5 D.
     pub bed_heights_within_half_d: Option<f64>,
+}
+
+/// One leg of a run: the stretch that one process stepped, from the bed or
+/// from a checkpoint ([`RunSummary::legs`], `legs` in the metadata's
+/// summary and in `saltation simulate --json`).
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+pub struct Leg {
+    /// Simulated time at its start (s).
+    pub from: f64,
+    /// Simulated time at its end (s); for a leg that was killed, at its last
+    /// checkpoint (the wall time after it was lost with the work).
+    pub to: f64,
+    /// Wall time of its stepping loop up to `to` (s).
+    pub wall_s: f64,
+    /// Rayon threads it had.
+    pub threads: usize,
+    /// The version of the program that ran it.
+    pub version: String,
+    /// Whether it started from a checkpoint.
+    pub resumed: bool,
+    /// For a leg from a checkpoint, the continuation probe's verdict: true,
+    /// the writer's bits; false, other arithmetic; `None` without a probe
+    /// (or for a leg from the bed).
+    pub same_bits: Option<bool>,
+    /// Whether it changed the schedules at its start (a branch).
+    pub branch: bool,
+}
+
+/// What the run driver keeps in [`Simulation::run_notes`]: the legs, and any
+/// other fields found there (kept as they were).
+#[derive(Debug, Default, Serialize, serde::Deserialize)]
+struct Notes {
+    legs: Vec<Leg>,
+    #[serde(flatten)]
+    other: serde_json::Map<String, serde_json::Value>,
+}
+
+impl Notes {
+    /// The notes of a loaded simulation: empty for none; text that is not
+    /// the driver's is kept under `"notes"`.
+    fn of(sim: &Simulation) -> Notes {
+        let text = sim.run_notes();
+        if text.is_empty() {
+            return Notes::default();
+        }
+        serde_json::from_str(text).unwrap_or_else(|_| {
+            let mut other = serde_json::Map::new();
+            other.insert("notes".into(), text.into());
+            Notes {
+                legs: Vec::new(),
+                other,
+            }
+        })
+    }
 }
 
 fn continuation_as_json<S: serde::Serializer>(
@@ -505,7 +566,30 @@ fn drive(
         (options.checkpoint_every.is_some() || resumed.is_some()).then(|| dir.join(CHECKPOINT_FILE))
     });
     let checkpoint_every = options.checkpoint_every.map(|s| scene.steps_in(s));
-    let save = |sim: &Simulation, path: &Path| {
+    // The run's legs: the checkpoint's, and this one, which every checkpoint
+    // records up to its own time.
+    let mut notes = Notes::of(&sim);
+    let leg = |sim: &Simulation, wall_s: f64| Leg {
+        from: resumed.as_ref().map_or(0.0, |r| r.time),
+        to: sim.time(),
+        wall_s,
+        threads: rayon::current_num_threads(),
+        version: env!("CARGO_PKG_VERSION").to_owned(),
+        resumed: resumed.is_some(),
+        same_bits: resumed.as_ref().and_then(|r| match r.continuation {
+            Continuation::Same { .. } => Some(true),
+            Continuation::Differs { .. } => Some(false),
+            Continuation::Unknown => None,
+        }),
+        branch: resumed
+            .as_ref()
+            .is_some_and(|r| r.changes.shields_ratio.is_some() || r.changes.feed_rate.is_some()),
+    };
+    let save = |sim: &mut Simulation, notes: &mut Notes, wall_s: f64, path: &Path| {
+        notes.legs.push(leg(sim, wall_s));
+        let text = serde_json::to_string(&*notes);
+        notes.legs.pop();
+        sim.set_run_notes(text.unwrap_or_default());
         sim.save_state_path(path).map_err(|e| {
             RunError::Output(OutputError::Io {
                 path: path.to_owned(),
@@ -542,7 +626,7 @@ fn drive(
         if let (Some(every), Some(path)) = (checkpoint_every, &checkpoint)
             && k.is_multiple_of(every)
             && k < target
-            && let Err(e) = save(&sim, path)
+            && let Err(e) = save(&mut sim, &mut notes, wall.elapsed().as_secs_f64(), path)
         {
             failure = Some(e);
             break;
@@ -569,11 +653,15 @@ fn drive(
     // frames; not after a failed step (the last good checkpoint stays).
     if let Some(path) = &checkpoint
         && !matches!(failure, Some(RunError::Sim(_)))
-        && let Err(e) = save(&sim, path)
+        && let Err(e) = save(&mut sim, &mut notes, wall_s, path)
     {
         failure.get_or_insert(e);
     }
     sim.finish_observers();
+    // The simulation handed back carries the whole run's legs too.
+    notes.legs.push(leg(&sim, wall_s));
+    sim.set_run_notes(serde_json::to_string(&notes).unwrap_or_default());
+    let legs = notes.legs;
 
     let obs = sim.observers();
     let series = obs.series.clone();
@@ -601,6 +689,8 @@ fn drive(
         waiting_times: bursts.waiting_times.clone(),
         censored_waiting_times: bursts.censored_waiting_times.clone(),
         wall_s,
+        wall_s_total: legs.iter().map(|l| l.wall_s).sum(),
+        legs,
         particle_steps: sim.particle_steps(),
         threads: rayon::current_num_threads(),
         steps: sim.steps(),

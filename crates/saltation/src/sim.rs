@@ -119,6 +119,8 @@ pub struct Simulation {
     feed_rate: f64,
     air_stress: Vec<f64>,
     still: Option<StillState>,
+    /// Text the checkpoint carries with the state ([`Simulation::run_notes`]).
+    run_notes: String,
 }
 
 /// The displacement sleeping rule's per-grain state ([`StillSleep`]).
@@ -311,6 +313,7 @@ impl Simulation {
             feed_rate: 0.0,
             air_stress: Vec::new(),
             still: None,
+            run_notes: String::new(),
         };
         sim.place_deep_sleep()?;
         if let Some(rule) = sim.scene.still_sleep.filter(|_| sim.scene.sleep) {
@@ -685,6 +688,28 @@ impl Simulation {
     /// The seed of the tracer streams and the feeder (and, in a run, of the bed).
     pub fn seed(&self) -> u64 {
         self.seed
+    }
+
+    /// Text that a checkpoint ([`Simulation::save_state`]) carries with the
+    /// state and that the simulation itself never reads: the run driver
+    /// ([`crate::run`]) keeps the run's legs there, as JSON; empty for a new
+    /// simulation.
+    pub fn run_notes(&self) -> &str {
+        &self.run_notes
+    }
+
+    /// Replaces [`Simulation::run_notes`].
+    ///
+    /// ```no_run
+    /// # let mut sim: saltation::Simulation = unimplemented!();
+    /// sim.set_run_notes(r#"{"operator": "tunnel run 7"}"#.to_owned());
+    /// let mut saved = Vec::new();
+    /// sim.save_state(&mut saved).unwrap();
+    /// let back = saltation::Simulation::load_state(saved.as_slice()).unwrap();
+    /// assert_eq!(back.run_notes(), sim.run_notes());
+    /// ```
+    pub fn set_run_notes(&mut self, notes: String) {
+        self.run_notes = notes;
     }
 
     /// The DEM engine (state, pair list, statuses).
@@ -1152,8 +1177,10 @@ mod tests {
         for _ in 0..3_037 {
             straight.step().unwrap();
         }
+        straight.set_run_notes("{\"legs\": \"ü\"}".to_owned());
         let saved = state_bytes(&straight);
         let mut resumed = Simulation::load_state(saved.as_slice()).unwrap();
+        assert_eq!(resumed.run_notes(), straight.run_notes());
         assert_eq!(
             state_bytes(&resumed),
             saved,
@@ -1256,7 +1283,10 @@ mod tests {
         // No probe (a writer that could not step the state), and format 1.
         let mut none = record.to_vec();
         none.extend([0u8; 16]);
-        for file in [with_trailer(2, &none), with_trailer(1, record)] {
+        // Format 1 had no run notes (the last byte here: an empty string).
+        assert_eq!(record.last(), Some(&0));
+        let v1 = &record[..record.len() - 1];
+        for file in [with_trailer(2, &none), with_trailer(1, v1)] {
             let (loaded, check) = Simulation::load_state_checked(file.as_slice()).unwrap();
             assert_eq!(check, Continuation::Unknown);
             assert_eq!(state_bytes(&loaded), saved, "the same state");

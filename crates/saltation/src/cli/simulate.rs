@@ -246,6 +246,8 @@ pub fn summary_json(s: &RunSummary) -> serde_json::Value {
             &s.censored_waiting_times
         ),
         "wall_s": s.wall_s,
+        "wall_s_total": s.wall_s_total,
+        "legs": s.legs,
         "particle_steps": s.particle_steps,
         "threads": s.threads,
         "steps": s.steps,
@@ -453,6 +455,17 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
             s.threads
         )
         .map_err(io)?;
+        if s.legs.len() > 1 {
+            let simulated: f64 = s.legs.iter().map(|l| l.to - l.from).sum();
+            writeln!(
+                out,
+                "wall, all legs   {:.2} s over {} legs ({:.2} s per simulated second)",
+                s.wall_s_total,
+                s.legs.len(),
+                s.wall_s_total / simulated.max(1e-12)
+            )
+            .map_err(io)?;
+        }
         if let Some(dir) = &out_dir {
             writeln!(out, "outputs in       {}", dir.display()).map_err(io)?;
         }

@@ -8,8 +8,9 @@
 //! tracer with its random stream, the feeder with its stream and pending
 //! mass, the incremental sets of the coupling (solid bins, tracer subset,
 //! activity since the last window), the displacement sleeping rule's
-//! per-grain state, and the built-in observers with everything they
-//! recorded (series, camera frames, hops, splash, profiles). It does **not**
+//! per-grain state, the built-in observers with everything they
+//! recorded (series, camera frames, hops, splash, profiles), and the
+//! [`Simulation::run_notes`] (the run driver's legs). It does **not**
 //! hold user forcings ([`Simulation::add_forcing`]) or user observers
 //! ([`Simulation::add_observer`]): add them again after
 //! [`Simulation::load_state`].
@@ -165,6 +166,14 @@ impl Simulation {
     /// The postcard record of the state (the checkpoint without its head,
     /// probe and trailer).
     fn state_record(&self) -> Result<Vec<u8>, SimError> {
+        let mut record = Vec::new();
+        self.write_record(&mut record)?;
+        Ok(record)
+    }
+
+    /// Writes [`Simulation::state_record`] to `w`: the [`Saved`] record,
+    /// then (from format 2 on) the run notes as a second one.
+    fn write_record(&self, mut w: impl Write) -> Result<(), SimError> {
         let scene_json = serde_json::to_string(&self.scene).map_err(bad)?;
         let mut dem = Vec::new();
         self.dem.save_checkpoint(&mut dem)?;
@@ -189,7 +198,10 @@ impl Simulation {
             air_stress: Cow::Borrowed(&self.air_stress),
             still: Cow::Borrowed(&self.still),
         };
-        postcard::to_allocvec(&saved).map_err(bad)
+        postcard::to_io(&saved, &mut w).map_err(bad)?;
+        postcard::to_io(self.run_notes.as_str(), w)
+            .map(drop)
+            .map_err(bad)
     }
 
     /// A simulation continued from a state written by
@@ -198,8 +210,8 @@ impl Simulation {
     /// A file that is not such a state, is truncated, or does not fit
     /// itself (array lengths, grain count) is a [`SimError::Checkpoint`].
     pub fn load_state(r: impl Read) -> Result<Self, SimError> {
-        let (body, _) = read_state(r)?;
-        Self::from_record(&body)
+        let stored = read_state(r)?;
+        Self::from_record(&stored.record, stored.version)
     }
 
     /// [`Simulation::load_state`], and what the checkpoint's continuation
@@ -219,11 +231,11 @@ impl Simulation {
     /// # drop(sim);
     /// ```
     pub fn load_state_checked(r: impl Read) -> Result<(Self, Continuation), SimError> {
-        let (body, probe) = read_state(r)?;
-        let sim = Self::from_record(&body)?;
-        let check = match probe {
+        let stored = read_state(r)?;
+        let sim = Self::from_record(&stored.record, stored.version)?;
+        let check = match stored.probe {
             None => Continuation::Unknown,
-            Some(Probe { steps, hash }) if probe_hash(&body, steps) == Some(hash) => {
+            Some(Probe { steps, hash }) if probe_hash(&stored.record, steps) == Some(hash) => {
                 Continuation::Same { steps }
             }
             Some(Probe { steps, .. }) => Continuation::Differs { steps },
@@ -232,16 +244,25 @@ impl Simulation {
     }
 
     /// The simulation of a state record.
-    fn from_record(body: &[u8]) -> Result<Self, SimError> {
-        let (saved, rest): (Saved<'_>, _) = postcard::take_from_bytes(body)
-            .map_err(|e| bad(format!("truncated or corrupt checkpoint ({e})")))?;
+    /// The simulation of a state record of format `version` (1: without
+    /// the run notes).
+    fn from_record(body: &[u8], version: u32) -> Result<Self, SimError> {
+        let corrupt = |e: postcard::Error| bad(format!("truncated or corrupt checkpoint ({e})"));
+        let (saved, mut rest): (Saved<'_>, _) = postcard::take_from_bytes(body).map_err(corrupt)?;
+        let mut notes = String::new();
+        if version >= 2 {
+            let (n, after): (&str, _) = postcard::take_from_bytes(rest).map_err(corrupt)?;
+            (notes, rest) = (n.to_owned(), after);
+        }
         if !rest.is_empty() {
             return Err(bad(format!(
                 "{} bytes after the end of the checkpoint",
                 rest.len()
             )));
         }
-        Self::from_saved(saved)
+        let mut sim = Self::from_saved(saved)?;
+        sim.run_notes = notes;
+        Ok(sim)
     }
 }
 
@@ -253,9 +274,18 @@ struct Probe {
     hash: u64,
 }
 
-/// The record of a checkpoint read from `r`, with its probe (`None` in
-/// format 1 or where the writer had none), checked against the trailer.
-fn read_state(mut r: impl Read) -> Result<(Vec<u8>, Option<Probe>), SimError> {
+/// What a checkpoint file holds between its head and its trailer.
+struct Stored {
+    /// The state record ([`Simulation::state_record`]).
+    record: Vec<u8>,
+    /// `None` in format 1 or where the writer had none.
+    probe: Option<Probe>,
+    version: u32,
+}
+
+/// The record of a checkpoint read from `r`, with its probe, checked
+/// against the trailer.
+fn read_state(mut r: impl Read) -> Result<Stored, SimError> {
     let mut head = [0u8; 12];
     r.read_exact(&mut head)
         .map_err(|_| bad("not a saltation simulation checkpoint (too short)"))?;
@@ -294,7 +324,11 @@ fn read_state(mut r: impl Read) -> Result<(Vec<u8>, Option<Probe>), SimError> {
         ));
     }
     if version == 1 {
-        return Ok((body, None));
+        return Ok(Stored {
+            record: body,
+            probe: None,
+            version,
+        });
     }
     let Some(at) = body.len().checked_sub(16) else {
         return Err(bad("truncated checkpoint (no probe)"));
@@ -309,19 +343,24 @@ fn read_state(mut r: impl Read) -> Result<(Vec<u8>, Option<Probe>), SimError> {
         hash: word(1),
     });
     body.truncate(at);
-    Ok((body, probe))
+    Ok(Stored {
+        record: body,
+        probe,
+        version,
+    })
 }
 
 /// The FNV-1a hash of the state record of a copy of `body` stepped `steps`
 /// steps further, the continuation probe; `None` where the copy does not
 /// load or step.
 fn probe_hash(body: &[u8], steps: u64) -> Option<u64> {
-    let mut copy = Simulation::from_record(body).ok()?;
+    let mut copy = Simulation::from_record(body, STATE_VERSION).ok()?;
     for _ in 0..steps {
         copy.step().ok()?;
     }
+    // Streamed into the hash: no second record in memory.
     let mut hashed = Fnv1a::new(std::io::sink());
-    hashed.write_all(&copy.state_record().ok()?).ok()?;
+    copy.write_record(&mut hashed).ok()?;
     Some(hashed.hash)
 }
 
@@ -394,6 +433,7 @@ impl Simulation {
             feed_rate: saved.feed_rate,
             air_stress: saved.air_stress.into_owned(),
             still,
+            run_notes: String::new(),
         };
         // The engine's run settings that its checkpoint does not hold.
         sim.place_deep_sleep()?;
