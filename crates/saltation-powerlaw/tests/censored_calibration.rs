@@ -2,7 +2,9 @@
 //! their null: a power law censored independently of the values. Slow (60
 //! data sets × 100 replicates, with and without the xmin scan; 100 fits of
 //! the power law with cutoff with censored values, ≈ 20 s): `#[ignore]`d,
-//! run by `.ci/run`.
+//! run by `.ci/run`. And the level and power of Vuong's test against the
+//! exponential on records of onsets censored at their ends, the case of
+//! docs/validation.md's four records (fast: small samples).
 
 use rand::{RngExt, SeedableRng};
 use saltation_powerlaw::BootstrapOptions;
@@ -102,4 +104,129 @@ fn the_censored_nested_test_keeps_its_level_and_dropping_the_censored_values_fak
         below(1, 0.1),
         below(0, 0.1)
     );
+}
+
+/// The record lengths (s) of the four μr-0.5 records of docs/validation.md
+/// (seeds 7 and 8 for 30 min, 9 and 10 for 3 113 and 3 512 s).
+const RECORD_LENGTHS: [f64; 4] = [1800.0, 1800.0, 3113.0, 3512.0];
+
+/// Waits between onsets in records of [`RECORD_LENGTHS`], each wait drawn
+/// by `draw`, the first one from the record's start (a bed at rest); the
+/// silence at each record's end is censored at its length so far.
+fn records(seed: u64, mut draw: impl FnMut(&mut rand_pcg::Pcg64) -> f64) -> (Vec<f64>, Vec<f64>) {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(5000 + seed);
+    let (mut seen, mut cut) = (Vec::new(), Vec::new());
+    for length in RECORD_LENGTHS {
+        let mut t = 0.0;
+        loop {
+            let w = draw(&mut rng);
+            if t + w > length {
+                cut.push(length - t);
+                break;
+            }
+            seen.push(w);
+            t += w;
+        }
+    }
+    (seen, cut)
+}
+
+#[test]
+fn vuong_against_the_exponential_keeps_its_level_on_censored_poisson_records() {
+    // The question docs/validation.md asks of the four records: their
+    // censored waits favour a power law over the exponential at p = 0.050
+    // (R = 1.96, xmin chosen by the censored scan). Is that what memoryless
+    // onsets give by chance, the scan picking the most power-law-like tail?
+    // Poisson onsets in records of the same lengths, of mean wait 276 s (the
+    // records' ≈ 37 onsets in 10 225 s) and half and twice that, fitted and
+    // compared as the CLI does (`saltation fit --censored --compare`).
+    // Measured (2 000 data sets each, these seeds; 74, 37 and 18.5
+    // completed waits on average; 32 of the last had fewer than 10 and no
+    // fit): the power law favoured at p < 0.05 in 0.0005, 0.0020 and 0.0015
+    // of them, R ≥ 1.96 in the same ones; the exponential favoured at
+    // p < 0.05 in only 0.056, 0.033 and 0.029 (the scan keeps the ≥ 10
+    // longest waits that look most like a power law, where the two laws
+    // are hard to tell apart).
+    use saltation_powerlaw::censored::compare_censored;
+    use saltation_powerlaw::{Alternative, CompareOptions};
+    let opts = CompareOptions::default();
+    let trials = 2000;
+    for mean in [138.0, 276.0, 552.0] {
+        let (mut favour_pl, mut beyond, mut favour_exp, mut n_seen) = (0, 0, 0, 0);
+        // Data sets with fewer than 10 completed waits have no tail to fit.
+        let mut fitted = 0;
+        for seed in 0..trials {
+            let (seen, cut) = records(seed, |rng| -mean * (1.0 - rng.random::<f64>()).ln());
+            n_seen += seen.len();
+            let Ok(f) = fit_censored_scan(&seen, &cut, 10) else {
+                continue;
+            };
+            fitted += 1;
+            let c = compare_censored(&seen, &cut, &f, Alternative::Exponential, &opts).unwrap();
+            beyond += usize::from(c.r >= 1.96);
+            if c.p < 0.05 {
+                if c.r > 0.0 {
+                    favour_pl += 1;
+                } else {
+                    favour_exp += 1;
+                }
+            }
+        }
+        let rate = |k: usize| k as f64 / fitted as f64;
+        eprintln!(
+            "Poisson records, mean wait {mean} s: {:.1} completed waits each, {fitted} fitted; \
+             p < 0.05 for the power law {}, R >= 1.96 {}, p < 0.05 for the exponential {}",
+            n_seen as f64 / trials as f64,
+            rate(favour_pl),
+            rate(beyond),
+            rate(favour_exp)
+        );
+        // Two-sided at 5 %: at most 2.5 % in one direction when calibrated.
+        assert!(
+            rate(favour_pl) <= 0.025 && rate(beyond) <= 0.025,
+            "mean {mean} s: memoryless onsets favour a power law at p < 0.05 in {}",
+            rate(favour_pl)
+        );
+    }
+}
+
+#[test]
+fn vuong_tells_censored_power_law_records_from_exponential_ones() {
+    // The power of the same test: waits from a power law of α = 1.65 above
+    // 51 s (the records' censored fit) with 30 % of them shorter (uniform
+    // below 51 s), in records of the same lengths. Measured (2 000 data
+    // sets, 33.5 completed and 4 censored waits on average; 21 with fewer
+    // than 10 completed and no fit): the power law favoured at p < 0.05 in
+    // 0.56 of them.
+    use saltation_powerlaw::censored::compare_censored;
+    use saltation_powerlaw::{Alternative, CompareOptions};
+    let opts = CompareOptions::default();
+    let trials = 2000;
+    let (mut favour_pl, mut n_seen, mut n_cut, mut fitted) = (0, 0, 0, 0);
+    for seed in 0..trials {
+        let (seen, cut) = records(seed, |rng| {
+            if rng.random::<f64>() < 0.3 {
+                51.0 * rng.random::<f64>()
+            } else {
+                51.0 * (1.0 - rng.random::<f64>()).powf(-1.0 / 0.65)
+            }
+        });
+        n_seen += seen.len();
+        n_cut += cut.len();
+        let Ok(f) = fit_censored_scan(&seen, &cut, 10) else {
+            continue;
+        };
+        fitted += 1;
+        let c = compare_censored(&seen, &cut, &f, Alternative::Exponential, &opts).unwrap();
+        if c.p < 0.05 && c.r > 0.0 {
+            favour_pl += 1;
+        }
+    }
+    let power = favour_pl as f64 / fitted as f64;
+    eprintln!(
+        "power-law records: {:.1} completed waits, {:.1} censored each; {fitted} fitted; the power law favoured at p < 0.05 in {power}",
+        n_seen as f64 / trials as f64,
+        n_cut as f64 / trials as f64
+    );
+    assert!(power > 0.4, "power {power}");
 }
