@@ -300,16 +300,9 @@ fn read_state(mut r: impl Read) -> Result<Stored, SimError> {
     }
     let mut body = Vec::new();
     r.read_to_end(&mut body).map_err(bad)?;
-    let Some(split) = body.len().checked_sub(16) else {
+    let Some([len, hash]) = pop_words(&mut body) else {
         return Err(bad("truncated checkpoint (no trailer)"));
     };
-    let trailer = |k: usize| {
-        let mut b = [0u8; 8];
-        b.copy_from_slice(&body[split + 8 * k..split + 8 * k + 8]);
-        u64::from_le_bytes(b)
-    };
-    let (len, hash) = (trailer(0), trailer(1));
-    body.truncate(split);
     if len != body.len() as u64 {
         return Err(bad(format!(
             "truncated or extended checkpoint ({} bytes of state, the trailer says {len})",
@@ -323,31 +316,33 @@ fn read_state(mut r: impl Read) -> Result<Stored, SimError> {
             "corrupt checkpoint (its hash does not match its bytes)",
         ));
     }
-    if version == 1 {
-        return Ok(Stored {
-            record: body,
-            probe: None,
-            version,
-        });
-    }
-    let Some(at) = body.len().checked_sub(16) else {
-        return Err(bad("truncated checkpoint (no probe)"));
+    let probe = match version {
+        1 => None,
+        _ => match pop_words(&mut body) {
+            Some([0, _]) => None,
+            Some([steps, hash]) => Some(Probe { steps, hash }),
+            None => return Err(bad("truncated checkpoint (no probe)")),
+        },
     };
-    let word = |k: usize| {
-        let mut b = [0u8; 8];
-        b.copy_from_slice(&body[at + 8 * k..at + 8 * k + 8]);
-        u64::from_le_bytes(b)
-    };
-    let probe = (word(0) > 0).then(|| Probe {
-        steps: word(0),
-        hash: word(1),
-    });
-    body.truncate(at);
     Ok(Stored {
         record: body,
         probe,
         version,
     })
+}
+
+/// The last 16 bytes of `bytes` as two little-endian `u64`s, taken off it;
+/// `None` if it is shorter.
+fn pop_words(bytes: &mut Vec<u8>) -> Option<[u64; 2]> {
+    let at = bytes.len().checked_sub(16)?;
+    let word = |k: usize| {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(&bytes[at + 8 * k..at + 8 * k + 8]);
+        u64::from_le_bytes(b)
+    };
+    let words = [word(0), word(1)];
+    bytes.truncate(at);
+    Some(words)
 }
 
 /// The FNV-1a hash of the state record of a copy of `body` stepped `steps`
