@@ -11,7 +11,14 @@ use saltation::{RunOptions, Schedule, Simulation, TurbulenceMode, run_scene};
 use saltation_tests::{bed_cache, out_dir, tiny_scene};
 
 fn simulate(args: &[&str]) -> (Result<(), CliError>, String) {
-    let mut argv = vec!["saltation", "simulate"];
+    let mut argv = vec!["simulate"];
+    argv.extend_from_slice(args);
+    saltation(&argv)
+}
+
+/// `saltation ARGS` (a subcommand and its flags), run in this process.
+fn saltation(args: &[&str]) -> (Result<(), CliError>, String) {
+    let mut argv = vec!["saltation"];
     argv.extend_from_slice(args);
     let cli = Cli::try_parse_from(argv).expect("flags parse");
     let mut out = Vec::new();
@@ -159,6 +166,17 @@ fn a_run_resumed_from_its_checkpoint_writes_the_bytes_of_a_straight_run() {
         max_relative = 1e-12
     );
     assert_eq!(meta["summary"]["legs"].as_array().unwrap().len(), 2);
+    // `saltation checkpoint` on the resumed run's folder: where it ended.
+    let (r, shown) = saltation(&["checkpoint", &b, "--json"]);
+    r.unwrap();
+    let shown: serde_json::Value = serde_json::from_str(&shown).unwrap();
+    assert_eq!(shown["steps"], resumed["steps"]);
+    assert_eq!(shown["legs"], resumed["legs"]);
+    assert_eq!(shown["format"], saltation::sim::STATE_VERSION);
+    assert_eq!(shown["continuation"]["same_bits"], true);
+    let (r, text) = saltation(&["checkpoint", &b]);
+    r.unwrap();
+    assert!(text.contains("with the writer's bits"), "{text}");
     // The continuation probe: this build is the writer.
     assert_eq!(meta["resumed_from"]["same_bits"], true);
     assert_eq!(resumed["continuation"]["same_bits"], true);
@@ -293,6 +311,12 @@ fn resume_refuses_scene_flags_and_bad_checkpoints_clearly() {
     let (r, _) = simulate(&["--resume", &junk, "--duration", "1", "--no-progress"]);
     let e = r.unwrap_err();
     assert!(e.to_string().contains("bad magic"), "{e}");
+    let (r, _) = saltation(&["checkpoint", &junk]);
+    let e = r.unwrap_err();
+    assert_eq!(e.exit_code(), 2);
+    assert!(e.to_string().contains("bad magic"), "{e}");
+    let (r, _) = saltation(&["checkpoint", &missing]);
+    assert!(r.unwrap_err().to_string().contains("none.bin"));
 }
 
 #[test]

@@ -1,5 +1,5 @@
-//! The `saltation` command-line tool: `saltation simulate`, `saltation fit`
-//! and `saltation bursts`. See `saltation --help`.
+//! The `saltation` command-line tool: `saltation simulate`, `saltation fit`,
+//! `saltation bursts` and `saltation checkpoint`. See `saltation --help`.
 
 use std::io::Write;
 use std::process::ExitCode;

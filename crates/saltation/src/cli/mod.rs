@@ -1,4 +1,4 @@
-//! The `saltation` command line: one binary, three subcommands.
+//! The `saltation` command line: one binary, four subcommands.
 //!
 //! Each subcommand lives in its own module with a `clap::Args` struct and a
 //! `run` function that writes its report to the given writer, so that the
@@ -17,6 +17,7 @@ use std::io::Write;
 use clap::{Parser, Subcommand};
 
 pub mod bursts;
+pub mod checkpoint;
 pub mod fit;
 pub mod simulate;
 
@@ -39,6 +40,8 @@ pub enum Command {
     Fit(fit::FitArgs),
     /// Detect bursts in a time series (or several records, pooled) and report sizes and waiting times.
     Bursts(bursts::BurstsArgs),
+    /// Show what a run's checkpoint holds and whether this build continues it bit for bit.
+    Checkpoint(checkpoint::CheckpointArgs),
 }
 
 impl Cli {
@@ -48,6 +51,7 @@ impl Cli {
             Command::Simulate(args) => simulate::run(args, out),
             Command::Fit(args) => fit::run(args, out),
             Command::Bursts(args) => bursts::run(args, out),
+            Command::Checkpoint(args) => checkpoint::run(args, out),
         }
     }
 }
