@@ -234,6 +234,32 @@ fn a_run_resumed_from_its_checkpoint_writes_the_bytes_of_a_straight_run() {
         serde_json::from_slice(&std::fs::read(calm.join("metadata.json")).unwrap()).unwrap();
     assert_eq!(meta["resumed_from"]["changed_shields_ratio"], true);
     assert_eq!(meta["resumed_from"]["changed_feed_rate"], false);
+    // A branch to another ⟨ε⟩: the same record up to 12 ms, then the
+    // tracers of the new model (redrawn) drive another one.
+    let gusty = out_dir("resume_branch_gusty");
+    let g = gusty.display().to_string();
+    let argv = [
+        "--resume",
+        &from,
+        "--dissipation",
+        "0.2",
+        "--duration",
+        "0.03",
+    ];
+    let gust = run(&[&argv[..], &["--out", &g, "--json", "--no-progress"]].concat());
+    assert_eq!(gust["dissipation"], 0.2);
+    assert_eq!(gust["legs"][1]["branch"], true);
+    let g_rows = series(&gusty);
+    assert_eq!(
+        g_rows.lines().take(14).collect::<Vec<_>>(),
+        a_rows.lines().take(14).collect::<Vec<_>>()
+    );
+    assert_ne!(g_rows, a_rows, "another ⟨ε⟩ changed nothing");
+    let meta: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(gusty.join("metadata.json")).unwrap()).unwrap();
+    assert_eq!(meta["resumed_from"]["changed_dissipation"], true);
+    assert_eq!(meta["resumed_from"]["changed_lagrangian_time"], false);
+    assert_eq!(meta["scene"]["dissipation"], 0.2);
     // The end checkpoint is at 30 ms: resuming it to 30 ms steps nothing and
     // writes the same files again; resuming it to 20 ms is refused.
     let (r, text) = simulate(&["--resume", &b, "--duration", "0.03", "--no-progress"]);
@@ -282,7 +308,7 @@ fn a_run_stopped_at_once_leaves_a_checkpoint_that_resumes_to_the_straight_run() 
 fn resume_refuses_scene_flags_and_bad_checkpoints_clearly() {
     for flag in [
         ["--seed", "4"],
-        ["--dissipation", "0.1"],
+        ["--turbulence", "off"],
         ["--config", "{}"],
         ["--snapshot-interval", "1"],
     ] {

@@ -179,6 +179,30 @@ impl TracerBatch {
         }
     }
 
+    /// Replaces the model and redraws every tracer from the new model's
+    /// stationary state, each with its own stream (in index order): a
+    /// branch to other turbulence (another ⟨ε⟩ or T_L), whose old states
+    /// are not stationary under the new model. Deterministic: the same
+    /// streams give the same states for any thread count.
+    ///
+    /// ```
+    /// use saltation_turbulence::{Closure, ModelInputs, TracerBatch};
+    /// let calm = ModelInputs::new(0.01, 1.5e-5, Closure::ReLambda(970.0)).build().unwrap();
+    /// let gusty = ModelInputs::new(0.05, 1.5e-5, Closure::ReLambda(970.0)).build().unwrap();
+    /// let mut batch = TracerBatch::new(calm, 100, 7);
+    /// batch.step(1e-3).unwrap();
+    /// batch.set_model(gusty);
+    /// assert_eq!(batch.model().mean_dissipation(), 0.05);
+    /// batch.step(1e-3).unwrap();
+    /// ```
+    pub fn set_model(&mut self, model: TracerModel) {
+        self.model = model;
+        for i in 0..self.len() {
+            let s = self.model.stationary_state(&mut self.rng[i]);
+            self.set_unchecked(i, &s);
+        }
+    }
+
     /// The model.
     pub fn model(&self) -> &TracerModel {
         &self.model

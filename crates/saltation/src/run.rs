@@ -439,6 +439,21 @@ pub struct ResumeChanges {
     pub shields_ratio: Option<crate::Schedule>,
     /// A new feed-rate schedule, in the run's simulated time.
     pub feed_rate: Option<crate::Schedule>,
+    /// A new mean dissipation ⟨ε⟩ (kg m⁻¹ s⁻³): every tracer is redrawn
+    /// from the new model ([`Simulation::set_turbulence`]).
+    pub dissipation: Option<f64>,
+    /// A new T_L0 (s), the same way.
+    pub lagrangian_time: Option<f64>,
+}
+
+impl ResumeChanges {
+    /// Whether anything changes (a branch, not a straight continuation).
+    pub fn is_branch(&self) -> bool {
+        self.shields_ratio.is_some()
+            || self.feed_rate.is_some()
+            || self.dissipation.is_some()
+            || self.lagrangian_time.is_some()
+    }
 }
 
 /// Continues the run whose state [`run_scene`] (or an earlier resume) wrote
@@ -476,10 +491,11 @@ pub fn resume_run(checkpoint: &Path, options: &RunOptions) -> Result<RunReport, 
     resume_run_with(checkpoint, options, &ResumeChanges::default())
 }
 
-/// [`resume_run`] with new θ/θc and feed-rate schedules from the
-/// checkpoint's time on: a branch of the saved run, e.g. several drops of
-/// θ/θc from one saturated state (the paper's Fig. 5, the hysteresis runs).
-/// An invalid schedule is an error before anything runs.
+/// [`resume_run`] with new θ/θc and feed-rate schedules, or another ⟨ε⟩ or
+/// T_L0, from the checkpoint's time on: a branch of the saved run, e.g.
+/// several drops of θ/θc from one saturated state (the paper's Fig. 5, the
+/// hysteresis runs), or several ⟨ε⟩ from one bed (paired runs). An invalid
+/// change is an error before anything runs.
 pub fn resume_run_with(
     checkpoint: &Path,
     options: &RunOptions,
@@ -493,6 +509,14 @@ pub fn resume_run_with(
     }
     if let Some(s) = &changes.feed_rate {
         sim.set_feed_schedule(s.clone())?;
+    }
+    if changes.dissipation.is_some() || changes.lagrangian_time.is_some() {
+        let scene = sim.scene();
+        let (eps, tl) = (
+            changes.dissipation.unwrap_or(scene.dissipation),
+            changes.lagrangian_time.unwrap_or(scene.lagrangian_time),
+        );
+        sim.set_turbulence(eps, tl)?;
     }
     if !(options.duration.is_finite() && options.duration > 0.0) {
         return Err(RunError::Duration(options.duration));
@@ -581,9 +605,7 @@ fn drive(
             Continuation::Differs { .. } => Some(false),
             Continuation::Unknown => None,
         }),
-        branch: resumed
-            .as_ref()
-            .is_some_and(|r| r.changes.shields_ratio.is_some() || r.changes.feed_rate.is_some()),
+        branch: resumed.as_ref().is_some_and(|r| r.changes.is_branch()),
     };
     let save = |sim: &mut Simulation, notes: &mut Notes, wall_s: f64, path: &Path| {
         notes.legs.push(leg(sim, wall_s));
@@ -764,6 +786,8 @@ fn write_metadata(
             // A branch: the schedules it replaced (the scene above has the new ones).
             "changed_shields_ratio": r.changes.shields_ratio.is_some(),
             "changed_feed_rate": r.changes.feed_rate.is_some(),
+            "changed_dissipation": r.changes.dissipation.is_some(),
+            "changed_lagrangian_time": r.changes.lagrangian_time.is_some(),
         })),
         "scene": scene,
         "derived": {

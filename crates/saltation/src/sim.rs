@@ -674,6 +674,47 @@ impl Simulation {
         self.edit_scene(|s| s.feed_rate = schedule)
     }
 
+    /// Replaces the turbulence from the next step on: the mean dissipation
+    /// ⟨ε⟩ (kg m⁻¹ s⁻³, as [`SceneConfig::dissipation`]) and the calibration
+    /// knob T_L0 (s, [`SceneConfig::lagrangian_time`]). Every grain's
+    /// tracer is redrawn from the new model's stationary state with its own
+    /// stream (`TracerBatch::set_model`): a branch of a run loaded with
+    /// [`Simulation::load_state`] to other turbulence, e.g. several ⟨ε⟩
+    /// from one bed (paired runs). The run must have tracers (⟨ε⟩ > 0 at
+    /// its start) and keep them (⟨ε⟩ > 0); an invalid value is a
+    /// [`SimError::Config`] (or a turbulence error) and changes nothing.
+    ///
+    /// ```no_run
+    /// use saltation::Simulation;
+    /// let mut sim = Simulation::load_state_path(std::path::Path::new("run1/checkpoint.bin")).unwrap();
+    /// sim.set_turbulence(0.04, sim.scene().lagrangian_time).unwrap();
+    /// ```
+    pub fn set_turbulence(
+        &mut self,
+        dissipation: f64,
+        lagrangian_time: f64,
+    ) -> Result<(), SimError> {
+        let mut scene = self.scene.clone();
+        scene.dissipation = dissipation;
+        scene.lagrangian_time = lagrangian_time;
+        scene.validate()?;
+        if self.tracers.is_none() || dissipation <= 0.0 {
+            return Err(SimError::Config(ConfigError {
+                field: "dissipation",
+                value: dissipation,
+                reason: "a turbulence branch needs tracers before and after it: ⟨ε⟩ > 0 at the \
+                         run's start and in the branch",
+            }));
+        }
+        let model = scene.tracer_model()?;
+        if let Some(batch) = &mut self.tracers {
+            batch.set_model(model);
+            copy_tracers(batch, &mut self.forcing.fluid, None);
+        }
+        self.scene = scene;
+        Ok(())
+    }
+
     /// Applies `edit` to the scene if the result is valid; else nothing
     /// changes. For the run controls that the step reads from the scene
     /// (the schedules), not for what the setup built from it.
@@ -1241,6 +1282,62 @@ mod tests {
             let m = message(&flipped);
             assert!(m.contains("corrupt checkpoint"), "byte {at}: {m}");
         }
+    }
+
+    #[test]
+    fn a_turbulence_branch_redraws_the_tracers_from_the_new_model_and_refuses_bad_values() {
+        let scene = windy_tiny_scene();
+        let (bed, _) = settled_bed(&scene, 3, &test_beds()).unwrap();
+        let mut sim = Simulation::new(scene.clone(), &bed, 3).unwrap();
+        for _ in 0..200 {
+            sim.step().unwrap();
+        }
+        let before = state_bytes(&sim);
+        for (eps, tl) in [
+            (f64::NAN, 1.0),
+            (0.0, 1.0),
+            (0.05, -1.0),
+            (0.05, f64::INFINITY),
+        ] {
+            let e = sim.set_turbulence(eps, tl).unwrap_err();
+            assert!(matches!(e, SimError::Config(_)), "({eps}, {tl}): {e}");
+        }
+        assert_eq!(
+            state_bytes(&sim),
+            before,
+            "a refused branch changed the state"
+        );
+        sim.set_turbulence(0.2, 0.5).unwrap();
+        assert_eq!(
+            (sim.scene().dissipation, sim.scene().lagrangian_time),
+            (0.2, 0.5)
+        );
+        let batch = sim.tracers().unwrap();
+        let mut expected = scene.clone();
+        expected.dissipation = 0.2;
+        expected.lagrangian_time = 0.5;
+        let model = expected.tracer_model().unwrap();
+        assert_eq!(
+            batch.model().sigma_u2().to_bits(),
+            model.sigma_u2().to_bits()
+        );
+        // The fluid force reads the new tracers at once.
+        let fluid = &sim.forcing().fluid;
+        for i in 0..sim.grain_count() {
+            assert_eq!(
+                fluid.tracer_velocity[i].x.to_bits(),
+                batch.velocity(0)[i].to_bits()
+            );
+        }
+        sim.step().unwrap();
+        // No tracers to branch: a run without turbulence.
+        let mut still_air = scene;
+        still_air.dissipation = 0.0;
+        let mut calm = Simulation::new(still_air, &bed, 3).unwrap();
+        assert!(matches!(
+            calm.set_turbulence(0.05, 1.0),
+            Err(SimError::Config(_))
+        ));
     }
 
     /// A checkpoint of format `version` with `record` (record and probe for

@@ -106,9 +106,11 @@ pub struct SimulateArgs {
     /// Continue the run saved in a checkpoint (its `checkpoint.bin`, or the
     /// run's output folder) until --duration, the run's **total** simulated
     /// time. The scene and the seed are the checkpoint's, so the flags that
-    /// set them are refused, except --shields-ratio, --shields-schedule and
-    /// --feed, which branch the run: its θ/θc or feed rate follow them from
-    /// the checkpoint on (schedule knots in the run's time). The outputs (in
+    /// set them are refused, except --shields-ratio, --shields-schedule,
+    /// --feed, --dissipation and --lagrangian-time, which branch the run:
+    /// its θ/θc or feed rate follow them from the checkpoint on (schedule
+    /// knots in the run's time); another ⟨ε⟩ or T_L0 redraws every tracer
+    /// from the new model. The outputs (in
     /// the run's folder unless --out says otherwise; give a branch its own)
     /// cover the whole run, as a straight run's would, and end with a new
     /// checkpoint. A --duration equal to the checkpoint's time only writes
@@ -117,7 +119,7 @@ pub struct SimulateArgs {
         long,
         value_name = "FILE|DIR",
         conflicts_with_all = [
-            "dissipation", "seed", "lagrangian_time", "turbulence", "config", "bed_cache",
+            "seed", "turbulence", "config", "bed_cache",
             "snapshot_interval", "splash_window", "splash_radius",
         ]
     )]
@@ -125,10 +127,11 @@ pub struct SimulateArgs {
 }
 
 impl SimulateArgs {
-    /// The θ/θc and feed-rate schedules the flags set (`--shields-ratio`,
-    /// `--shields-schedule`, which wins, and `--feed`), checked; `None`
-    /// where no flag sets one. A new run puts them in its scene; a resumed
-    /// one branches with them.
+    /// The θ/θc and feed-rate schedules, ⟨ε⟩ and T_L0 the flags set
+    /// (`--shields-ratio`, `--shields-schedule`, which wins, `--feed`,
+    /// `--dissipation`, `--lagrangian-time`), checked; `None` where no flag
+    /// sets one. A new run puts them in its scene; a resumed one branches
+    /// with them.
     pub fn schedule_changes(&self) -> Result<ResumeChanges, CliError> {
         let mut changes = ResumeChanges::default();
         if let Some(r) = self.shields_ratio {
@@ -149,6 +152,17 @@ impl SimulateArgs {
                 )));
             }
             changes.feed_rate = Some(Schedule::constant(f));
+        }
+        if let Some(e) = self.dissipation {
+            if !e.is_finite() || e < 0.0 {
+                return Err(CliError::Input(format!(
+                    "--dissipation must be a finite number >= 0 (kg m⁻¹ s⁻³), got {e}"
+                )));
+            }
+            changes.dissipation = Some(e);
+        }
+        if let Some(tl) = self.lagrangian_time {
+            changes.lagrangian_time = Some(positive("--lagrangian-time", tl, "seconds")?);
         }
         Ok(changes)
     }
@@ -177,13 +191,11 @@ impl SimulateArgs {
         if let Some(s) = changes.feed_rate {
             scene.feed_rate = s;
         }
-        if let Some(e) = self.dissipation {
-            if !e.is_finite() || e < 0.0 {
-                return Err(CliError::Input(format!(
-                    "--dissipation must be a finite number >= 0 (kg m⁻¹ s⁻³), got {e}"
-                )));
-            }
+        if let Some(e) = changes.dissipation {
             scene.dissipation = e;
+        }
+        if let Some(tl) = changes.lagrangian_time {
+            scene.lagrangian_time = tl;
         }
         if !self.duration.is_finite() || self.duration <= 0.0 {
             return Err(CliError::Input(format!(
@@ -199,9 +211,6 @@ impl SimulateArgs {
                 )));
             }
             scene.snapshot_interval = i;
-        }
-        if let Some(tl) = self.lagrangian_time {
-            scene.lagrangian_time = positive("--lagrangian-time", tl, "seconds")?;
         }
         if let Some(w) = self.splash_window {
             scene.splash_window = positive("--splash-window", w, "seconds")?;
