@@ -14,7 +14,10 @@
 //! continues that run to the total `--duration`, with the scene and seed of
 //! the checkpoint, and writes the files a straight run would have written;
 //! with `--shields-ratio`, `--shields-schedule` or `--feed` it branches the
-//! run with those schedules from the checkpoint on.
+//! run with those schedules from the checkpoint on, with `--dissipation` or
+//! `--lagrangian-time` to other turbulence (every tracer redrawn). A resumed
+//! run's JSON adds `continuation` (the checkpoint's probe: `same_bits`,
+//! `probe_steps`); every run's adds `legs` and `wall_s_total`.
 
 use std::io::Write;
 use std::path::PathBuf;
