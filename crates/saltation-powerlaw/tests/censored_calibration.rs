@@ -4,7 +4,8 @@
 //! the power law with cutoff with censored values, ≈ 20 s): `#[ignore]`d,
 //! run by `.ci/run`. And the level and power of Vuong's test against the
 //! exponential on records of onsets censored at their ends, the case of
-//! docs/validation.md's four records (fast: small samples).
+//! docs/validation.md's four records, and its level against the lognormal
+//! and the stretched exponential on censored power laws (fast).
 
 use rand::{RngExt, SeedableRng};
 use saltation_powerlaw::BootstrapOptions;
@@ -229,4 +230,42 @@ fn vuong_tells_censored_power_law_records_from_exponential_ones() {
         n_cut as f64 / trials as f64
     );
     assert!(power > 0.4, "power {power}");
+}
+
+#[test]
+fn vuong_against_heavy_tailed_alternatives_keeps_its_level_on_censored_power_laws() {
+    // Under the null (a power law censored independently of the values,
+    // [`null_data`], xmin = 1), how often does Vuong's test favour a
+    // lognormal or a stretched exponential at p < 0.1? Calibrated it would
+    // be at most 0.05 (two-sided 0.1, one direction). Measured (these 200
+    // seeds, ≈ 2 s): neither alternative favoured once; the power law
+    // favoured over the lognormal in 0.015 and over the stretched
+    // exponential in 0.13 (both can imitate a power law, so the test is
+    // conservative: "indistinguishable" is its usual answer on a power law).
+    use saltation_powerlaw::censored::compare_censored;
+    use saltation_powerlaw::{Alternative, CompareOptions};
+    let opts = CompareOptions::default();
+    for alt in [Alternative::Lognormal, Alternative::StretchedExponential] {
+        let (mut favour_alt, mut favour_pl) = (0, 0);
+        let trials = 200;
+        for seed in 0..trials {
+            let (seen, cut) = null_data(seed);
+            let f = fit_censored(&seen, &cut, 1.0).unwrap();
+            let c = compare_censored(&seen, &cut, &f, alt, &opts).unwrap();
+            if c.p < 0.1 {
+                if c.r < 0.0 {
+                    favour_alt += 1;
+                } else {
+                    favour_pl += 1;
+                }
+            }
+        }
+        let rate = |k: usize| k as f64 / trials as f64;
+        eprintln!(
+            "{alt:?}: favoured at p < 0.1 in {}, the power law in {}",
+            rate(favour_alt),
+            rate(favour_pl)
+        );
+        assert!(rate(favour_alt) <= 0.05, "{alt:?}: {}", rate(favour_alt));
+    }
 }
