@@ -178,6 +178,26 @@ impl BurstStats {
     }
 }
 
+/// The bursts of a simulation's virtual camera so far, with its scene's
+/// rule (threshold, quiescence; from rest): what a run reports at its end.
+pub fn camera_bursts(sim: &Simulation) -> Result<BurstStats, RunError> {
+    let scene = sim.scene();
+    let counts: Vec<f64> = sim
+        .observers()
+        .camera
+        .counts
+        .iter()
+        .map(|&c| c as f64)
+        .collect();
+    detect_bursts(
+        &counts,
+        scene.camera_frame,
+        scene.camera_threshold,
+        scene.burst_quiescence,
+        true,
+    )
+}
+
 /// Detects bursts in a per-frame activity series: a frame is active when its
 /// count exceeds `threshold`; bursts separated by a quiet time of at most
 /// `quiescence` seconds merge (the seed's 3 s rule, scaled). `from_rest`:
@@ -689,14 +709,7 @@ fn drive(
     let series = obs.series.clone();
     let splash = obs.splash.summary();
     let d = scene.diameter;
-    let counts: Vec<f64> = obs.camera.counts.iter().map(|&c| c as f64).collect();
-    let bursts = detect_bursts(
-        &counts,
-        scene.camera_frame,
-        scene.camera_threshold,
-        scene.burst_quiescence,
-        true,
-    )?;
+    let bursts = camera_bursts(&sim)?;
     let summary = RunSummary {
         duration: sim.time(),
         mean_flux: series.mean_flux(scene.transient).unwrap_or(0.0),

@@ -742,7 +742,8 @@ impl Simulation {
     /// Replaces [`Simulation::run_notes`].
     ///
     /// ```no_run
-    /// # let mut sim: saltation::Simulation = unimplemented!();
+    /// use saltation::Simulation;
+    /// let mut sim = Simulation::load_state_path(std::path::Path::new("run1/checkpoint.bin")).unwrap();
     /// sim.set_run_notes(r#"{"operator": "tunnel run 7"}"#.to_owned());
     /// let mut saved = Vec::new();
     /// sim.save_state(&mut saved).unwrap();

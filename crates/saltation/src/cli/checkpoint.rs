@@ -24,7 +24,7 @@ use std::path::PathBuf;
 use serde_json::json;
 
 use super::CliError;
-use crate::run::{CHECKPOINT_FILE, Leg, detect_bursts};
+use crate::run::{CHECKPOINT_FILE, Leg, camera_bursts};
 use crate::sim::Continuation;
 use crate::{Simulation, output};
 
@@ -74,15 +74,7 @@ pub fn run(args: &CheckpointArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let wall_s_total: f64 = legs.iter().map(|l| l.wall_s).sum();
     let scene = sim.scene();
     let obs = sim.observers();
-    let counts: Vec<f64> = obs.camera.counts.iter().map(|&c| c as f64).collect();
-    let bursts = detect_bursts(
-        &counts,
-        scene.camera_frame,
-        scene.camera_threshold,
-        scene.burst_quiescence,
-        true,
-    )
-    .map_err(|e| CliError::Library(Box::new(e)))?;
+    let bursts = camera_bursts(&sim).map_err(|e| CliError::Library(Box::new(e)))?;
     let airborne = obs.series.airborne.last().copied().unwrap_or(0);
     let t = sim.time();
     let (ratio, feed) = (scene.shields_ratio.value(t), scene.feed_rate.value(t));
