@@ -774,13 +774,7 @@ pub(crate) fn waits_text(completed: &[f64], censored: &[f64]) -> String {
 /// assert!(saltation::output::continuation_json(Continuation::Unknown)["same_bits"].is_null());
 /// ```
 pub fn continuation_json(c: crate::sim::Continuation) -> serde_json::Value {
-    use crate::sim::Continuation;
-    let (same, steps) = match c {
-        Continuation::Same { steps } => (Some(true), Some(steps)),
-        Continuation::Differs { steps } => (Some(false), Some(steps)),
-        Continuation::Unknown => (None, None),
-    };
-    serde_json::json!({"same_bits": same, "probe_steps": steps})
+    serde_json::json!({"same_bits": c.same_bits(), "probe_steps": c.probe_steps()})
 }
 
 /// A quiet-time exposure as the JSON object every output of ours prints

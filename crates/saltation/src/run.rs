@@ -346,7 +346,8 @@ pub struct Leg {
     /// the writer's bits; false, other arithmetic; `None` without a probe
     /// (or for a leg from the bed).
     pub same_bits: Option<bool>,
-    /// Whether it changed the schedules at its start (a branch).
+    /// Whether it changed the schedules or the turbulence at its start (a
+    /// branch, [`ResumeChanges`]).
     pub branch: bool,
 }
 
@@ -354,16 +355,17 @@ pub struct Leg {
 /// other fields found there (kept as they were).
 #[derive(Debug, Default, Serialize, serde::Deserialize)]
 struct Notes {
+    #[serde(default)]
     legs: Vec<Leg>,
     #[serde(flatten)]
     other: serde_json::Map<String, serde_json::Value>,
 }
 
 impl Notes {
-    /// The notes of a loaded simulation: empty for none; text that is not
-    /// the driver's is kept under `"notes"`.
-    fn of(sim: &Simulation) -> Notes {
-        let text = sim.run_notes();
+    /// The notes of a loaded simulation ([`Simulation::run_notes`]): empty
+    /// for none; the fields of a JSON object that are not the driver's are
+    /// kept as they are, and text that is no JSON object under `"notes"`.
+    fn parse(text: &str) -> Notes {
         if text.is_empty() {
             return Notes::default();
         }
@@ -445,7 +447,7 @@ struct Resumed {
     steps: u64,
     /// The probe's verdict on this build, taken before any change.
     continuation: Continuation,
-    /// The schedules the branch replaced ([`ResumeChanges`]).
+    /// What the branch changed ([`ResumeChanges`]).
     changes: ResumeChanges,
 }
 
@@ -612,7 +614,7 @@ fn drive(
     let checkpoint_every = options.checkpoint_every.map(|s| scene.steps_in(s));
     // The run's legs: the checkpoint's, and this one, which every checkpoint
     // records up to its own time.
-    let mut notes = Notes::of(&sim);
+    let mut notes = Notes::parse(sim.run_notes());
     let leg = |sim: &Simulation, wall_s: f64| Leg {
         from: resumed.as_ref().map_or(0.0, |r| r.time),
         to: sim.time(),
@@ -620,11 +622,7 @@ fn drive(
         threads: rayon::current_num_threads(),
         version: env!("CARGO_PKG_VERSION").to_owned(),
         resumed: resumed.is_some(),
-        same_bits: resumed.as_ref().and_then(|r| match r.continuation {
-            Continuation::Same { .. } => Some(true),
-            Continuation::Differs { .. } => Some(false),
-            Continuation::Unknown => None,
-        }),
+        same_bits: resumed.as_ref().and_then(|r| r.continuation.same_bits()),
         branch: resumed.as_ref().is_some_and(|r| r.changes.is_branch()),
     };
     let save = |sim: &mut Simulation, notes: &mut Notes, wall_s: f64, path: &Path| {
@@ -976,6 +974,32 @@ fn write_outputs(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn run_notes_that_are_not_the_drivers_are_kept_beside_its_legs() {
+        assert!(Notes::parse("").legs.is_empty());
+        let leg = Leg {
+            from: 0.0,
+            to: 1.5,
+            wall_s: 3.0,
+            threads: 2,
+            version: "0.1.0".into(),
+            resumed: false,
+            same_bits: None,
+            branch: false,
+        };
+        for (text, key) in [
+            (r#"{"operator": "run 7"}"#, "operator"),
+            ("tunnel run 7", "notes"),
+        ] {
+            let mut notes = Notes::parse(text);
+            assert!(notes.legs.is_empty());
+            notes.legs.push(leg.clone());
+            let again = Notes::parse(&serde_json::to_string(&notes).unwrap());
+            assert_eq!(again.legs, std::slice::from_ref(&leg));
+            assert!(again.other.contains_key(key), "{text}: {:?}", again.other);
+        }
+    }
 
     #[test]
     fn detected_quiet_time_is_split_at_the_first_burst_and_the_halves_add_up_to_it() {

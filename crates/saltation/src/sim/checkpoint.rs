@@ -77,6 +77,32 @@ pub enum Continuation {
     Unknown,
 }
 
+impl Continuation {
+    /// `Some(true)` for [`Continuation::Same`], `Some(false)` for
+    /// [`Continuation::Differs`], `None` without a probe.
+    ///
+    /// ```
+    /// use saltation::sim::Continuation;
+    /// assert_eq!(Continuation::Differs { steps: 10 }.same_bits(), Some(false));
+    /// assert_eq!(Continuation::Unknown.probe_steps(), None);
+    /// ```
+    pub fn same_bits(&self) -> Option<bool> {
+        match self {
+            Continuation::Same { .. } => Some(true),
+            Continuation::Differs { .. } => Some(false),
+            Continuation::Unknown => None,
+        }
+    }
+
+    /// The probe's steps, `None` without a probe.
+    pub fn probe_steps(&self) -> Option<u64> {
+        match *self {
+            Continuation::Same { steps } | Continuation::Differs { steps } => Some(steps),
+            Continuation::Unknown => None,
+        }
+    }
+}
+
 /// Everything of a [`Simulation`] but the parts rebuilt from the scene
 /// (gravity, the sampling clocks), derived (the tracer subset as indices)
 /// or scratch (the window's solid bins), and the user's own forcings and
