@@ -16,12 +16,13 @@
 //! [`Simulation::load_state`].
 //!
 //! Layout: the 8-byte magic `SALTSIM\0`, a little-endian `u32` format
-//! version ([`STATE_VERSION`]), one `postcard` (serde) record (f64s stored
-//! as their bits), the continuation probe (two little-endian `u64`s: a step
+//! version ([`STATE_VERSION`]), the state as `postcard` (serde) records
+//! (f64s stored as their bits: the simulation, then the run notes), the
+//! continuation probe (two little-endian `u64`s: a step
 //! count, 0 for none, and a hash), and a trailer of the length of the record
 //! and probe and their 64-bit FNV-1a hash (little-endian `u64`s): a file cut
 //! short or changed on disk is an error, never a state with wrong indices in
-//! it. Format 1 (no probe) is still read.
+//! it. Format 1 (no run notes, no probe) is still read.
 //!
 //! **The continuation probe.** A state continues bit for bit only with
 //! arithmetic that is bit for bit the writer's: the same code, compiler and
@@ -269,7 +270,6 @@ impl Simulation {
         Ok((sim, check))
     }
 
-    /// The simulation of a state record.
     /// The simulation of a state record of format `version` (1: without
     /// the run notes).
     fn from_record(body: &[u8], version: u32) -> Result<Self, SimError> {
