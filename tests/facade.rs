@@ -176,7 +176,7 @@ fn a_run_resumed_from_its_checkpoint_writes_the_bytes_of_a_straight_run() {
     assert_eq!(shown["continuation"]["same_bits"], true);
     let (r, text) = saltation(&["checkpoint", &b]);
     r.unwrap();
-    assert!(text.contains("with the writer's bits"), "{text}");
+    assert!(text.contains("the writer's bits"), "{text}");
     // The continuation probe: this build is the writer.
     assert_eq!(meta["resumed_from"]["same_bits"], true);
     assert_eq!(resumed["continuation"]["same_bits"], true);

@@ -777,6 +777,22 @@ pub fn continuation_json(c: crate::sim::Continuation) -> serde_json::Value {
     serde_json::json!({"same_bits": c.same_bits(), "probe_steps": c.probe_steps()})
 }
 
+/// A continuation probe's verdict in words, for the text reports of
+/// `saltation simulate --resume` and `saltation checkpoint`.
+pub(crate) fn continuation_text(c: crate::sim::Continuation) -> String {
+    use crate::sim::Continuation;
+    match c {
+        Continuation::Same { steps } => format!(
+            "the writer's bits (this build stepped the saved state {steps} steps as it did)"
+        ),
+        Continuation::Differs { steps } => format!(
+            "NOT the writer's bits: this build stepped the saved state {steps} steps to others \
+             (another version, compiler or target); the same model, its own rounding"
+        ),
+        Continuation::Unknown => "not checked (the checkpoint has no continuation probe)".into(),
+    }
+}
+
 /// A quiet-time exposure as the JSON object every output of ours prints
 /// for it: `quiet_time` (s), `onsets` and `quiet_time_per_onset` (s, `null`
 /// without an onset).

@@ -351,6 +351,14 @@ pub struct Leg {
     pub branch: bool,
 }
 
+/// Wall time per simulated second over `legs` (`None` for no simulated
+/// time).
+pub fn wall_per_simulated_second(legs: &[Leg]) -> Option<f64> {
+    let simulated: f64 = legs.iter().map(|l| l.to - l.from).sum();
+    let wall: f64 = legs.iter().map(|l| l.wall_s).sum();
+    (simulated > 0.0).then(|| wall / simulated)
+}
+
 /// What the run driver keeps in [`Simulation::run_notes`]: the legs, and any
 /// other fields found there (kept as they were).
 #[derive(Debug, Default, Serialize, serde::Deserialize)]

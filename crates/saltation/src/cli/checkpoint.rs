@@ -24,8 +24,7 @@ use std::path::PathBuf;
 use serde_json::json;
 
 use super::CliError;
-use crate::run::{CHECKPOINT_FILE, Leg, camera_bursts};
-use crate::sim::Continuation;
+use crate::run::{CHECKPOINT_FILE, Leg, camera_bursts, wall_per_simulated_second};
 use crate::{Simulation, output};
 
 /// Arguments of `saltation checkpoint`.
@@ -156,13 +155,12 @@ pub fn run(args: &CheckpointArgs, out: &mut dyn Write) -> Result<(), CliError> {
             "legs             not recorded (a checkpoint of format 1 or of a library run)".into(),
         )?;
     } else {
-        let simulated: f64 = legs.iter().map(|l| l.to - l.from).sum();
         w(
             out,
             format!(
                 "legs             {}, {wall_s_total:.1} s of wall ({:.2} s per simulated second)",
                 legs.len(),
-                wall_s_total / simulated.max(1e-12)
+                wall_per_simulated_second(&legs).unwrap_or(0.0)
             ),
         )?;
         for l in &legs {
@@ -187,18 +185,11 @@ pub fn run(args: &CheckpointArgs, out: &mut dyn Write) -> Result<(), CliError> {
             )?;
         }
     }
-    let verdict = match check {
-        None => "not checked (--no-check)".to_owned(),
-        Some(Continuation::Same { steps }) => {
-            format!("this build continues it with the writer's bits (a probe of {steps} steps)")
-        }
-        Some(Continuation::Differs { steps }) => format!(
-            "this build continues it with OTHER bits than the writer's (a probe of {steps} steps): \
-             the same model, its own rounding"
-        ),
-        Some(Continuation::Unknown) => "the checkpoint has no continuation probe".to_owned(),
-    };
-    w(out, format!("continuation     {verdict}"))
+    let verdict = check.map_or(
+        "not checked (--no-check)".to_owned(),
+        output::continuation_text,
+    );
+    w(out, format!("continues with   {verdict}"))
 }
 
 fn io_err(source: std::io::Error, path: &str) -> CliError {

@@ -399,16 +399,8 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
                 checkpoint.map_or(String::new(), |f| f.display().to_string())
             )
             .map_err(io)?;
-            let verdict = match s.continuation {
-                Some(Continuation::Same { steps }) => format!(
-                    "the writer's bits (this build stepped the saved state {steps} steps as it did)"
-                ),
-                Some(Continuation::Differs { steps }) => format!(
-                    "NOT the writer's bits: this build stepped the saved state {steps} steps to \
-                     others (another version, compiler or target); the same model, its own rounding"
-                ),
-                _ => "not checked (the checkpoint has no continuation probe)".to_owned(),
-            };
+            let verdict =
+                crate::output::continuation_text(s.continuation.unwrap_or(Continuation::Unknown));
             writeln!(out, "continues with   {verdict}").map_err(io)?;
         }
         writeln!(out, "mean flux        {:.4e} kg m⁻¹ s⁻¹", s.mean_flux).map_err(io)?;
@@ -468,13 +460,12 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
         )
         .map_err(io)?;
         if s.legs.len() > 1 {
-            let simulated: f64 = s.legs.iter().map(|l| l.to - l.from).sum();
             writeln!(
                 out,
                 "wall, all legs   {:.2} s over {} legs ({:.2} s per simulated second)",
                 s.wall_s_total,
                 s.legs.len(),
-                s.wall_s_total / simulated.max(1e-12)
+                crate::run::wall_per_simulated_second(&s.legs).unwrap_or(0.0)
             )
             .map_err(io)?;
         }
