@@ -296,6 +296,8 @@ pub struct Feed {
     pub diameter: f64,
     pending: f64,
     launched: u64,
+    /// The last call's launches (`non_awake_touched`): kept in checkpoints,
+    /// as a reader may ask for them between steps.
     launched_now: Vec<u32>,
     rng: Pcg64,
 }

@@ -388,7 +388,12 @@ pub struct HopObserver {
     state: Vec<HopState>,
     seen_upto: usize,
     flying: Vec<u32>,
+    /// Scratch of `observe_moved` (refilled by `merge_filtered` before each
+    /// use; not in checkpoints).
+    #[serde(skip)]
     visit: Vec<u32>,
+    /// The last call's results ([`HopObserver::crossings`]): kept in
+    /// checkpoints, as a reader may ask for them between steps.
     crossings: Vec<Crossing>,
     /// Completed hops, in the order they ended.
     pub hops: Vec<Hop>,

@@ -134,6 +134,8 @@ struct StillState {
     since: Vec<u64>,
     /// The last check at which the grain was awake (`u64::MAX`: never).
     seen: Vec<u64>,
+    /// Scratch of `sleep_still` (cleared before each use; not in checkpoints).
+    #[serde(skip)]
     put: Vec<u32>,
     slept: u64,
 }
