@@ -395,8 +395,13 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
         if let Some(t) = s.resumed_from {
             writeln!(
                 out,
-                "resumed from     t = {t:.3} s ({})",
-                checkpoint.map_or(String::new(), |f| f.display().to_string())
+                "resumed from     t = {t:.3} s ({}){}",
+                checkpoint.map_or(String::new(), |f| f.display().to_string()),
+                if s.legs.last().is_some_and(|l| l.branch) {
+                    ", and branched there (see the metadata's resumed_from)"
+                } else {
+                    ""
+                }
             )
             .map_err(io)?;
             let verdict =
