@@ -189,7 +189,15 @@ pub fn run(args: &CheckpointArgs, out: &mut dyn Write) -> Result<(), CliError> {
         "not checked (--no-check)".to_owned(),
         output::continuation_text,
     );
-    w(out, format!("continues with   {verdict}"))
+    w(out, format!("continues with   {verdict}"))?;
+    // The state's records as files, without stepping: a resume to its own time.
+    w(
+        out,
+        format!(
+            "records so far   saltation simulate --resume {path} --duration {t} --out DIR \
+             (steps nothing, writes them)"
+        ),
+    )
 }
 
 fn io_err(source: std::io::Error, path: &str) -> CliError {
