@@ -289,9 +289,9 @@ fn a_run_stopped_at_once_leaves_a_checkpoint_that_resumes_to_the_straight_run() 
         seed: 3,
         out_dir: Some(dir.to_owned()),
         bed_cache: Some(bed_cache()),
-        progress: false,
         stop: Some(Arc::new(AtomicBool::new(stop))),
         checkpoint_every: Some(1.0),
+        ..RunOptions::new(0.005)
     };
     let first = run_scene(&scene, &options(&stopped, true)).unwrap();
     assert!(first.summary.stopped_early && first.summary.steps == 0);
@@ -445,9 +445,8 @@ fn a_stopped_run_still_writes_every_output() {
         seed: 3,
         out_dir: Some(dir.clone()),
         bed_cache: Some(bed_cache()),
-        progress: false,
-        checkpoint_every: None,
         stop: Some(Arc::new(AtomicBool::new(true))),
+        ..RunOptions::new(10.0)
     };
     let report = run_scene(&scene, &options).unwrap();
     assert!(report.summary.stopped_early);

@@ -158,9 +158,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     .as_ref()
                     .map(|d| d.join(format!("eps_{eps}_seed_{seed}"))),
                 bed_cache: Some(cache.clone()),
-                progress: false,
-                checkpoint_every: None,
                 stop: Some(Arc::clone(&stop)),
+                ..RunOptions::new(args.duration)
             };
             let (line, summary) = match run_scene(&s, &options) {
                 Ok(r) => {

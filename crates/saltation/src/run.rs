@@ -52,6 +52,12 @@ pub struct RunOptions {
     /// checkpoints (a resumed run still writes one at its end). Needs
     /// `out_dir`.
     pub checkpoint_every: Option<f64>,
+    /// For a resume ([`resume_run`]): refuse, before stepping, a checkpoint
+    /// that this build does not continue with the writer's bits (its
+    /// continuation probe differs or is missing), for work that must be
+    /// bit for bit reproducible; `false` (the default) goes on and reports
+    /// it.
+    pub require_same_bits: bool,
 }
 
 impl RunOptions {
@@ -65,6 +71,7 @@ impl RunOptions {
             progress: false,
             stop: None,
             checkpoint_every: None,
+            require_same_bits: false,
         }
     }
 
@@ -110,6 +117,12 @@ pub enum RunError {
         /// The duration asked for (s).
         requested: f64,
     },
+    /// [`RunOptions::require_same_bits`] and a checkpoint that this build
+    /// does not continue with the writer's bits.
+    #[error(
+        "this build does not continue the checkpoint with the bits of the build that wrote it ({0:?}); without the bit-for-bit requirement it would go on with its own rounding"
+    )]
+    OtherBits(Continuation),
 }
 
 /// The file name of a run's checkpoint in its output folder.
@@ -534,6 +547,9 @@ pub fn resume_run_with(
     check_checkpoints(options)?;
     // The probe runs on the saved schedules, before a branch changes them.
     let (mut sim, continuation) = Simulation::load_state_path_checked(checkpoint)?;
+    if options.require_same_bits && continuation.same_bits() != Some(true) {
+        return Err(RunError::OtherBits(continuation));
+    }
     if let Some(s) = &changes.shields_ratio {
         sim.set_shields_schedule(s.clone())?;
     }
@@ -982,6 +998,51 @@ fn write_outputs(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn require_same_bits_refuses_a_checkpoint_with_another_or_no_probe() {
+        use crate::sim::tests::{test_beds, windy_tiny_scene, with_trailer};
+        let dir = std::env::temp_dir().join(format!("saltation-same-bits-{}", std::process::id()));
+        let mut options = RunOptions::new(0.002);
+        options.out_dir = Some(dir.clone());
+        options.bed_cache = Some(test_beds());
+        options.checkpoint_every = Some(0.001);
+        run_scene(&windy_tiny_scene(), &options).unwrap();
+        let file = dir.join(CHECKPOINT_FILE);
+        let saved = std::fs::read(&file).unwrap();
+        let inner = &saved[12..saved.len() - 16];
+        let mut other = inner.to_vec();
+        other[inner.len() - 1] ^= 1; // the probe's hash, as another build's
+        // No probe (a writer that could not step the state).
+        let mut none = inner[..inner.len() - 16].to_vec();
+        none.extend([0u8; 16]);
+        options.duration = 0.003;
+        options.require_same_bits = true;
+        for (bytes, expected) in [
+            (with_trailer(2, &other), Some(false)),
+            (with_trailer(2, &none), None),
+        ] {
+            let path = dir.join("other.bin");
+            std::fs::write(&path, bytes).unwrap();
+            match resume_run(&path, &options) {
+                Err(RunError::OtherBits(c)) => {
+                    assert_eq!(c.same_bits(), expected);
+                }
+                other => panic!("not refused: {:?}", other.map(|r| r.summary.continuation)),
+            }
+            // Without the requirement it goes on, and says so.
+            options.require_same_bits = false;
+            let report = resume_run(&path, &options).unwrap();
+            assert_eq!(
+                report.summary.continuation.and_then(|c| c.same_bits()),
+                expected
+            );
+            options.require_same_bits = true;
+        }
+        // This build's own checkpoint passes.
+        assert!(resume_run(&file, &options).is_ok());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 
     #[test]
     fn run_notes_that_are_not_the_drivers_are_kept_beside_its_legs() {

@@ -968,7 +968,7 @@ fn snapshot<'a>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::bed::settled_bed;
     use crate::schedule::Schedule;
@@ -986,12 +986,12 @@ mod tests {
     }
 
     /// The tests' bed cache, under the workspace's target folder.
-    fn test_beds() -> std::path::PathBuf {
+    pub(crate) fn test_beds() -> std::path::PathBuf {
         std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../target"))
             .join("saltation-test-beds")
     }
 
-    fn windy_tiny_scene() -> SceneConfig {
+    pub(crate) fn windy_tiny_scene() -> SceneConfig {
         // A tiny bed under a strong wind: grains move, fall asleep and wake.
         let mut scene = SceneConfig::small(10.0, 5.0, 3.0);
         scene.box_d[1] = 60.0;
@@ -1345,7 +1345,7 @@ mod tests {
 
     /// A checkpoint of format `version` with `record` (record and probe for
     /// format 2) and a trailer that fits it.
-    fn with_trailer(version: u32, record: &[u8]) -> Vec<u8> {
+    pub(crate) fn with_trailer(version: u32, record: &[u8]) -> Vec<u8> {
         let hash = record.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
             (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
         });

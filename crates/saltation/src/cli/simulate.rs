@@ -127,6 +127,12 @@ pub struct SimulateArgs {
         ]
     )]
     pub resume: Option<PathBuf>,
+    /// With --resume: refuse (exit code 2) a checkpoint that this build does
+    /// not continue with the bits of the build that wrote it (its
+    /// continuation probe differs, or it has none) instead of going on with
+    /// this build's own rounding.
+    #[arg(long, requires = "resume")]
+    pub require_same_bits: bool,
 }
 
 impl SimulateArgs {
@@ -334,6 +340,7 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
             && (args.progress || std::io::IsTerminal::is_terminal(&std::io::stderr())),
         stop: Some(stop),
         checkpoint_every: args.checkpoint_every,
+        require_same_bits: args.require_same_bits,
     };
     let report = match &start {
         Start::Scene(scene) => run_scene(scene, &options),
@@ -353,9 +360,9 @@ pub fn run(args: &SimulateArgs, out: &mut dyn Write) -> Result<(), CliError> {
                 }
             ))
         }
-        e @ (crate::run::RunError::ResumeDuration { .. } | crate::run::RunError::Checkpoint(_)) => {
-            CliError::Input(e.to_string())
-        }
+        e @ (crate::run::RunError::ResumeDuration { .. }
+        | crate::run::RunError::Checkpoint(_)
+        | crate::run::RunError::OtherBits(_)) => CliError::Input(e.to_string()),
         other => CliError::Library(Box::new(other)),
     })?;
     let s = &report.summary;
