@@ -364,6 +364,12 @@ pub struct Leg {
     pub branch: bool,
 }
 
+/// The legs that a simulation's run notes record (none for a checkpoint of
+/// format 1 or of a simulation that no run driver stepped).
+pub fn legs_of(sim: &Simulation) -> Vec<Leg> {
+    Notes::parse(sim.run_notes()).legs
+}
+
 /// Wall time per simulated second over `legs` (`None` for no simulated
 /// time).
 pub fn wall_per_simulated_second(legs: &[Leg]) -> Option<f64> {

@@ -24,7 +24,7 @@ use std::path::PathBuf;
 use serde_json::json;
 
 use super::CliError;
-use crate::run::{CHECKPOINT_FILE, Leg, camera_bursts, wall_per_simulated_second};
+use crate::run::{CHECKPOINT_FILE, camera_bursts, legs_of, wall_per_simulated_second};
 use crate::{Simulation, output};
 
 /// Arguments of `saltation checkpoint`.
@@ -66,10 +66,7 @@ pub fn run(args: &CheckpointArgs, out: &mut dyn Write) -> Result<(), CliError> {
     };
     // A file that loaded has the magic and a version it reads.
     let format = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
-    let legs: Vec<Leg> = serde_json::from_str::<serde_json::Value>(sim.run_notes())
-        .ok()
-        .and_then(|v| serde_json::from_value(v["legs"].clone()).ok())
-        .unwrap_or_default();
+    let legs = legs_of(&sim);
     let wall_s_total: f64 = legs.iter().map(|l| l.wall_s).sum();
     let scene = sim.scene();
     let obs = sim.observers();
