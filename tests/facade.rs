@@ -177,6 +177,11 @@ fn a_run_resumed_from_its_checkpoint_writes_the_bytes_of_a_straight_run() {
     let (r, text) = saltation(&["checkpoint", &b]);
     r.unwrap();
     assert!(text.contains("the writer's bits"), "{text}");
+    let (r, unchecked) = saltation(&["checkpoint", &b, "--no-check", "--json"]);
+    r.unwrap();
+    let unchecked: serde_json::Value = serde_json::from_str(&unchecked).unwrap();
+    assert!(unchecked["continuation"].is_null());
+    assert_eq!(unchecked["bursts"], shown["bursts"]);
     // The continuation probe: this build is the writer.
     assert_eq!(meta["resumed_from"]["same_bits"], true);
     assert_eq!(resumed["continuation"]["same_bits"], true);
