@@ -1380,9 +1380,13 @@ pub(crate) mod tests {
             Simulation::load_state_checked(with_trailer(2, &other).as_slice()).unwrap();
         assert_eq!(check, Continuation::Differs { steps });
         assert_eq!(loaded.steps(), 500);
-        // No probe (a writer that could not step the state), and format 1.
+        // No probe (a writer that could not step the state, or one that
+        // left it out), and format 1.
         let mut none = record.to_vec();
         none.extend([0u8; 16]);
+        let mut unprobed = Vec::new();
+        sim.save_state_unprobed(&mut unprobed).unwrap();
+        assert_eq!(unprobed, with_trailer(2, &none));
         // Format 1 had no run notes (the last byte here: an empty string).
         assert_eq!(record.last(), Some(&0));
         let v1 = &record[..record.len() - 1];

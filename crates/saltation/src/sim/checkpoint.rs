@@ -142,7 +142,9 @@ impl Simulation {
     /// Take it between steps, before [`Simulation::finish_observers`] (which
     /// closes the camera's last frame). It also steps a copy of the state
     /// [`Simulation::probe_steps`] steps further for the continuation probe
-    /// (the module docs): the cost of those steps and of one load.
+    /// (the module docs): the cost of those steps and of one load. A loop
+    /// that saves far more often than it will ever resume can leave the
+    /// probe out with [`Simulation::save_state_unprobed`].
     ///
     /// ```no_run
     /// use saltation::bed::settled_bed;
@@ -161,10 +163,34 @@ impl Simulation {
     /// resumed.step().unwrap();
     /// assert_eq!(sim.flux().to_bits(), resumed.flux().to_bits());
     /// ```
-    pub fn save_state(&self, mut w: impl Write) -> Result<(), SimError> {
+    pub fn save_state(&self, w: impl Write) -> Result<(), SimError> {
+        self.write_state(w, true)
+    }
+
+    /// [`Simulation::save_state`] without the continuation probe: the cost
+    /// of serializing the state only; a load of it reports
+    /// [`Continuation::Unknown`].
+    ///
+    /// ```no_run
+    /// use saltation::sim::Continuation;
+    /// use saltation::Simulation;
+    /// let sim = Simulation::load_state_path(std::path::Path::new("run1/checkpoint.bin")).unwrap();
+    /// let mut quick = Vec::new();
+    /// sim.save_state_unprobed(&mut quick).unwrap();
+    /// let (_, check) = Simulation::load_state_checked(quick.as_slice()).unwrap();
+    /// assert_eq!(check, Continuation::Unknown);
+    /// ```
+    pub fn save_state_unprobed(&self, w: impl Write) -> Result<(), SimError> {
+        self.write_state(w, false)
+    }
+
+    fn write_state(&self, mut w: impl Write, probed: bool) -> Result<(), SimError> {
         let body = self.state_record()?;
         let steps = self.probe_steps();
-        let probe = probe_hash(&body, steps).map_or([0, 0], |h| [steps, h]);
+        let probe = probed
+            .then(|| probe_hash(&body, steps))
+            .flatten()
+            .map_or([0, 0], |h| [steps, h]);
         w.write_all(MAGIC).map_err(bad)?;
         w.write_all(&STATE_VERSION.to_le_bytes()).map_err(bad)?;
         let mut hashed = Fnv1a::new(&mut w);
