@@ -107,18 +107,25 @@ fn the_censored_nested_test_keeps_its_level_and_dropping_the_censored_values_fak
     );
 }
 
-/// The record lengths (s) of the four μr-0.5 records of docs/validation.md
-/// (seeds 7 and 8 for 30 min, 9 and 10 for 3 113 and 3 512 s).
-const RECORD_LENGTHS: [f64; 4] = [1800.0, 1800.0, 3113.0, 3512.0];
+/// The quiet time (s) of each of the four μr-0.5 records of
+/// docs/validation.md (seeds 7 and 8 for 30 min, 9 and 10 for 3 113 and
+/// 3 512 s), their length less their bursts.
+const RECORD_LENGTHS: [f64; 4] = [1777.1, 1770.9, 3061.7, 3485.3];
 
-/// Waits between onsets in records of [`RECORD_LENGTHS`], each wait drawn
-/// by `draw`, the first one from the record's start (a bed at rest); the
-/// silence at each record's end is censored at its length so far.
+/// Onsets in records of [`RECORD_LENGTHS`] of quiet time, the intervals
+/// between them drawn by `draw`, as `saltation bursts --from-rest` counts
+/// them: the waits are the intervals between onsets (the one from the start
+/// to the first onset is not a wait), and the silence after each record's
+/// last onset is censored at the record's end (a record without an onset
+/// gives neither).
 fn records(seed: u64, mut draw: impl FnMut(&mut rand_pcg::Pcg64) -> f64) -> (Vec<f64>, Vec<f64>) {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(5000 + seed);
     let (mut seen, mut cut) = (Vec::new(), Vec::new());
     for length in RECORD_LENGTHS {
-        let mut t = 0.0;
+        let mut t = draw(&mut rng);
+        if t > length {
+            continue;
+        }
         loop {
             let w = draw(&mut rng);
             if t + w > length {
@@ -138,16 +145,16 @@ fn vuong_against_the_exponential_keeps_its_level_on_censored_poisson_records() {
     // censored waits favour a power law over the exponential at p = 0.050
     // (R = 1.96, xmin chosen by the censored scan). Is that what memoryless
     // onsets give by chance, the scan picking the most power-law-like tail?
-    // Poisson onsets in records of the same lengths, of mean wait 276 s (the
-    // records' ≈ 37 onsets in 10 225 s) and half and twice that, fitted and
-    // compared as the CLI does (`saltation fit --censored --compare`).
-    // Measured (2 000 data sets each, these seeds; 74, 37 and 18.5
-    // completed waits on average; 32 of the last had fewer than 10 and no
-    // fit): the power law favoured at p < 0.05 in 0.0005, 0.0020 and 0.0015
-    // of them, R ≥ 1.96 in the same ones; the exponential favoured at
-    // p < 0.05 in only 0.056, 0.033 and 0.029 (the scan keeps the ≥ 10
-    // longest waits that look most like a power law, where the two laws
-    // are hard to tell apart).
+    // Poisson onsets in records of the same quiet times, of mean wait 276 s
+    // (the records' 37 onsets in 10 095 s of quiet) and half and twice
+    // that, fitted and compared as the CLI does (`saltation fit --censored
+    // --compare`). Measured (2 000 data sets each, these seeds; 69, 32.5
+    // and 14.4 completed waits on average, the records had 33; 249 of the
+    // last had fewer than 10 and no fit): the power law favoured at
+    // p < 0.05 in 0, 0.0010 and 0.0017 of them, R ≥ 1.96 in the same ones;
+    // the exponential favoured at p < 0.05 in only 0.054, 0.041 and 0.035
+    // (the scan keeps the ≥ 10 longest waits that look most like a power
+    // law, where the two laws are hard to tell apart).
     use saltation_powerlaw::censored::compare_censored;
     use saltation_powerlaw::{Alternative, CompareOptions};
     let opts = CompareOptions::default();
@@ -195,10 +202,10 @@ fn vuong_against_the_exponential_keeps_its_level_on_censored_poisson_records() {
 fn vuong_tells_censored_power_law_records_from_exponential_ones() {
     // The power of the same test: waits from a power law of α = 1.65 above
     // 51 s (the records' censored fit) with 30 % of them shorter (uniform
-    // below 51 s), in records of the same lengths. Measured (2 000 data
-    // sets, 33.5 completed and 4 censored waits on average; 21 with fewer
+    // below 51 s), in records of the same quiet times. Measured (2 000 data
+    // sets, 29.5 completed and 3.8 censored waits on average; 67 with fewer
     // than 10 completed and no fit): the power law favoured at p < 0.05 in
-    // 0.56 of them.
+    // 0.48 of them.
     use saltation_powerlaw::censored::compare_censored;
     use saltation_powerlaw::{Alternative, CompareOptions};
     let opts = CompareOptions::default();
