@@ -549,3 +549,54 @@ fn plot_flag_draws_the_pooled_ccdfs_and_an_unwritable_folder_is_an_error() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("x.txt"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// 150 bursts of two samples, the quiet gaps between them drawn from
+/// `gap(u)` at the points of the golden-ratio sequence.
+fn gapped_series(gap: impl Fn(f64) -> usize) -> Vec<f64> {
+    let mut x = Vec::new();
+    for k in 1..=150 {
+        let u = (k as f64 * 0.618_033_988_7).fract();
+        x.extend([1.0, 1.0]);
+        x.extend(std::iter::repeat_n(0.0, gap(u)));
+    }
+    x
+}
+
+#[test]
+fn poisson_null_tells_memoryless_waits_from_heavy_tailed_ones() {
+    let exponential = gapped_series(|u| (20.0 * -(1.0 - u).ln()).ceil() as usize);
+    let heavy = gapped_series(|u| (5.0 * (1.0 - u).powf(-1.0 / 0.8)).ceil() as usize);
+    let null = |x: &[f64], seed: &str| {
+        let args = [
+            "--threshold",
+            "0.5",
+            "--fit",
+            "--compare",
+            "--poisson-null",
+            "300",
+            "--seed",
+            seed,
+            "--json",
+            "-",
+        ];
+        let v = json(&run(&args, &lines(x)));
+        let w = &v["fits"]["waiting_censored"];
+        assert_eq!(w["poisson_null"]["r"], w["compare"]["exponential"]["R"]);
+        assert_eq!(w["poisson_null"]["replicates"], 300);
+        w["poisson_null"].clone()
+    };
+    // Measured: p = 0.67 for the exponential gaps, 1/301 (none of the 300
+    // Poisson records as far from the exponential) for the heavy ones.
+    let (e, h) = (null(&exponential, "1"), null(&heavy, "1"));
+    assert!(e["p"].as_f64().unwrap() > 0.2, "{e}");
+    assert!(h["p"].as_f64().unwrap() < 0.02, "{h}");
+    // One record: its own rate, the mean of its quiet time per onset.
+    assert_eq!(e["mean_waits"].as_array().map(Vec::len), Some(1));
+    // The same seed, the same p; the flag needs --compare.
+    assert_eq!(null(&exponential, "1"), e);
+    let out = run(
+        &["--threshold", "0.5", "--fit", "--poisson-null", "10", "-"],
+        "",
+    );
+    assert!(!out.status.success());
+}

@@ -64,6 +64,19 @@ pub struct BurstsArgs {
     /// fit's alternatives are fitted with the censored waits too).
     #[arg(long, requires = "fit")]
     pub compare: bool,
+    /// With --compare: the Monte Carlo p-value of the censored waits'
+    /// comparison with the exponential under memoryless onsets, from N
+    /// simulated sets of records (`poisson_null` in `waiting_censored`):
+    /// each record's onsets a Poisson process at its own rate (its onsets
+    /// over its quiet time) through its quiet time, the waits counted as
+    /// here (between onsets; the last silence censored), fitted and compared
+    /// as the observed ones. Vuong's nominal p is conservative on small
+    /// censored samples; this one is not.
+    #[arg(long, value_name = "N", requires = "compare")]
+    pub poisson_null: Option<usize>,
+    /// Seed of --poisson-null's simulated records.
+    #[arg(long, value_name = "S", default_value_t = 1, requires = "poisson_null")]
+    pub seed: u64,
     /// Print exactly one JSON object instead of the human summary.
     #[arg(long)]
     pub json: bool,
@@ -168,7 +181,14 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let exposure = crate::output::exposure_json;
     let fits = if args.fit {
         let waiting = fit_or_why(&waits, args.compare);
-        let censored = censored_fit_or_why(&waits, &censored_waits, &waiting, args.compare);
+        let mut censored = censored_fit_or_why(&waits, &censored_waits, &waiting, args.compare);
+        if let (Some(reps), Some(r)) = (
+            args.poisson_null,
+            censored["compare"]["exponential"]["R"].as_f64(),
+        ) {
+            let exposures: Vec<QuietExposure> = records.iter().map(|r| r.quiet).collect();
+            censored["poisson_null"] = poisson_null(&exposures, r, reps, args.seed);
+        }
         Some(json!({
             "size": fit_or_why(&sizes, args.compare),
             "waiting": waiting,
@@ -480,6 +500,57 @@ fn censored_fit_or_why(
         None => json!({ "error": "no fit of the completed waits to take xmin from" }),
     };
     v
+}
+
+/// `--poisson-null`: the share of `reps` simulated sets of records, each
+/// record's onsets a Poisson process at its own rate through its quiet
+/// time, whose censored waits favour the power law over the exponential at
+/// least as strongly as the observed `r` (Vuong's R of the censored
+/// comparison), with the same xmin scan and comparison; `p` counts the
+/// observed set as one of them, (1 + k) / (1 + fitted).
+fn poisson_null(records: &[QuietExposure], r: f64, reps: usize, seed: u64) -> serde_json::Value {
+    use rand::{RngExt, SeedableRng};
+    use saltation_powerlaw::censored::{compare_censored, fit_censored_scan};
+    use saltation_powerlaw::{Alternative, CompareOptions};
+    let min_tail = saltation_powerlaw::FitOptions::continuous().min_tail;
+    let opts = CompareOptions::default();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let (mut fitted, mut beyond) = (0usize, 0usize);
+    for _ in 0..reps {
+        let (mut seen, mut cut) = (Vec::new(), Vec::new());
+        for (q, mean) in records.iter().filter_map(|q| Some((q, q.mean_wait()?))) {
+            let mut draw = || -mean * (1.0 - rng.random::<f64>()).ln();
+            // The interval before the first onset is no wait.
+            let mut t = draw();
+            if t > q.quiet_seconds {
+                continue;
+            }
+            loop {
+                let w = draw();
+                if t + w > q.quiet_seconds {
+                    cut.push(q.quiet_seconds - t);
+                    break;
+                }
+                seen.push(w);
+                t += w;
+            }
+        }
+        let Ok(f) = fit_censored_scan(&seen, &cut, min_tail) else {
+            continue;
+        };
+        if let Ok(c) = compare_censored(&seen, &cut, &f, Alternative::Exponential, &opts) {
+            fitted += 1;
+            beyond += usize::from(c.r >= r);
+        }
+    }
+    json!({
+        "replicates": reps,
+        "fitted": fitted,
+        "r": r,
+        "beyond": beyond,
+        "p": (1 + beyond) as f64 / (1 + fitted) as f64,
+        "mean_waits": records.iter().map(|q| q.mean_wait()).collect::<Vec<_>>(),
+    })
 }
 
 /// What `run` pooled over the records, for the human summary.
