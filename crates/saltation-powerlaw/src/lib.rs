@@ -42,6 +42,11 @@
 //!   [`censored::bootstrap_censored_p`] (its p-value, the censoring drawn
 //!   too) and [`censored::compare_censored`] (the alternatives fitted with
 //!   the censored values).
+//! * [`memoryless::record_waits`]: the waits of onsets in a finite record as
+//!   a burst detector counts them (between onsets; the last silence
+//!   censored), and [`memoryless::exponential_null`]: the Monte Carlo
+//!   p-value of the censored comparison with the exponential under
+//!   memoryless onsets at each record's rate or one pooled rate.
 //! * [`survival::Survival`]: the Kaplan–Meier estimate of P(X > x) from
 //!   values seen whole and right-censored ones, with Greenwood errors.
 //! * [`plot`]: data for log-binned densities, CCDFs and fitted lines.
@@ -69,6 +74,7 @@ pub mod censored;
 mod compare;
 mod error;
 mod fit;
+pub mod memoryless;
 pub mod plot;
 mod special;
 pub mod survival;

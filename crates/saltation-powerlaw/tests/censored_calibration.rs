@@ -10,6 +10,7 @@
 use rand::{RngExt, SeedableRng};
 use saltation_powerlaw::BootstrapOptions;
 use saltation_powerlaw::censored::{bootstrap_censored_p, fit_censored, fit_censored_scan};
+use saltation_powerlaw::memoryless::record_waits;
 
 /// 300 values: 30 % uniform on (0, 1), the rest a power law of α = 1.8
 /// above 1; half of them watched for a span uniform in (1, 101), censored
@@ -113,28 +114,14 @@ fn the_censored_nested_test_keeps_its_level_and_dropping_the_censored_values_fak
 const RECORD_LENGTHS: [f64; 4] = [1777.1, 1770.9, 3061.7, 3485.3];
 
 /// Onsets in records of [`RECORD_LENGTHS`] of quiet time, the intervals
-/// between them drawn by `draw`, as `saltation bursts --from-rest` counts
-/// them: the waits are the intervals between onsets (the one from the start
-/// to the first onset is not a wait), and the silence after each record's
-/// last onset is censored at the record's end (a record without an onset
-/// gives neither).
+/// between them drawn by `draw`, counted as `saltation bursts --from-rest`
+/// counts them ([`record_waits`]: the waits between onsets, the silence after
+/// each record's last onset censored).
 fn records(seed: u64, mut draw: impl FnMut(&mut rand_pcg::Pcg64) -> f64) -> (Vec<f64>, Vec<f64>) {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(5000 + seed);
     let (mut seen, mut cut) = (Vec::new(), Vec::new());
     for length in RECORD_LENGTHS {
-        let mut t = draw(&mut rng);
-        if t > length {
-            continue;
-        }
-        loop {
-            let w = draw(&mut rng);
-            if t + w > length {
-                cut.push(length - t);
-                break;
-            }
-            seen.push(w);
-            t += w;
-        }
+        record_waits(length, &mut rng, &mut draw, &mut seen, &mut cut).unwrap();
     }
     (seen, cut)
 }

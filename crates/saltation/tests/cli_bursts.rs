@@ -566,7 +566,7 @@ fn gapped_series(gap: impl Fn(f64) -> usize) -> Vec<f64> {
 fn poisson_null_tells_memoryless_waits_from_heavy_tailed_ones() {
     let exponential = gapped_series(|u| (20.0 * -(1.0 - u).ln()).ceil() as usize);
     let heavy = gapped_series(|u| (5.0 * (1.0 - u).powf(-1.0 / 0.8)).ceil() as usize);
-    let null = |x: &[f64], seed: &str| {
+    let null_at = |x: &[f64], seed: &str, rate: &str| {
         let args = [
             "--threshold",
             "0.5",
@@ -576,6 +576,8 @@ fn poisson_null_tells_memoryless_waits_from_heavy_tailed_ones() {
             "300",
             "--seed",
             seed,
+            "--poisson-rate",
+            rate,
             "--json",
             "-",
         ];
@@ -583,9 +585,11 @@ fn poisson_null_tells_memoryless_waits_from_heavy_tailed_ones() {
         let w = &v["fits"]["waiting_censored"];
         assert_eq!(w["poisson_null"]["r"], w["compare"]["exponential"]["R"]);
         assert_eq!(w["poisson_null"]["replicates"], 300);
+        assert_eq!(w["poisson_null"]["rates"], rate);
         w["poisson_null"].clone()
     };
-    // Measured: p = 0.67 for the exponential gaps, 1/301 (none of the 300
+    let null = |x: &[f64], seed: &str| null_at(x, seed, "per-record");
+    // Measured: p = 0.61 for the exponential gaps, 1/301 (none of the 300
     // Poisson records as far from the exponential) for the heavy ones.
     let (e, h) = (null(&exponential, "1"), null(&heavy, "1"));
     assert!(e["p"].as_f64().unwrap() > 0.2, "{e}");
@@ -594,9 +598,68 @@ fn poisson_null_tells_memoryless_waits_from_heavy_tailed_ones() {
     assert_eq!(e["mean_waits"].as_array().map(Vec::len), Some(1));
     // The same seed, the same p; the flag needs --compare.
     assert_eq!(null(&exponential, "1"), e);
+    // One record: its own rate is the pooled one, so the same draws.
+    let pooled = null_at(&exponential, "1", "pooled");
+    assert_eq!(
+        (&pooled["p"], &pooled["mean_waits"]),
+        (&e["p"], &e["mean_waits"])
+    );
     let out = run(
         &["--threshold", "0.5", "--fit", "--poisson-null", "10", "-"],
         "",
     );
     assert!(!out.status.success());
+    // No replicates, or a rate of no kind, is refused before reading.
+    for bad in [
+        &["--poisson-null", "0"][..],
+        &["--poisson-null", "10", "--poisson-rate", "mean"],
+    ] {
+        let mut args = vec!["--threshold", "0.5", "--fit", "--compare"];
+        args.extend_from_slice(bad);
+        args.push("-");
+        let out = run(&args, &lines(&exponential));
+        assert_eq!(out.status.code(), Some(2), "{bad:?}");
+    }
+}
+
+#[test]
+fn poisson_null_pools_the_rates_of_several_records_when_asked() {
+    // Two records of memoryless gaps, one with twice the other's rate:
+    // per record each its own mean wait, pooled one for both.
+    let fast = gapped_series(|u| (10.0 * -(1.0 - u).ln()).ceil() as usize);
+    let slow = gapped_series(|u| (20.0 * -(1.0 - u).ln()).ceil() as usize);
+    let (dir, a, b) = two_records("poisson-rates", &fast, &slow);
+    let means = |rate: &str| {
+        let args = [
+            a.as_str(),
+            b.as_str(),
+            "--threshold",
+            "0.5",
+            "--fit",
+            "--compare",
+            "--poisson-null",
+            "50",
+            "--poisson-rate",
+            rate,
+            "--json",
+        ];
+        let v = json(&run(&args, ""));
+        let m = &v["fits"]["waiting_censored"]["poisson_null"]["mean_waits"];
+        let m: Vec<f64> = m
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        m
+    };
+    let own = means("per-record");
+    assert!(own[1] > 1.5 * own[0], "{own:?}");
+    let pooled = means("pooled");
+    assert_eq!(pooled[0].to_bits(), pooled[1].to_bits());
+    assert!(
+        own[0] < pooled[0] && pooled[0] < own[1],
+        "{own:?} {pooled:?}"
+    );
+    std::fs::remove_dir_all(dir).unwrap();
 }

@@ -67,16 +67,23 @@ pub struct BurstsArgs {
     /// With --compare: the Monte Carlo p-value of the censored waits'
     /// comparison with the exponential under memoryless onsets, from N
     /// simulated sets of records (`poisson_null` in `waiting_censored`):
-    /// each record's onsets a Poisson process at its own rate (its onsets
-    /// over its quiet time) through its quiet time, the waits counted as
-    /// here (between onsets; the last silence censored), fitted and compared
-    /// as the observed ones. Vuong's nominal p is conservative on small
-    /// censored samples; this one is not.
-    #[arg(long, value_name = "N", requires = "compare")]
+    /// each record's onsets a Poisson process (at the rate --poisson-rate
+    /// says) through its quiet time, the waits counted as here (between
+    /// onsets; the last silence censored), fitted and compared as the
+    /// observed ones (`saltation_powerlaw::memoryless::exponential_null`).
+    /// Vuong's nominal p is conservative on small censored samples; this
+    /// one is not.
+    #[arg(long, value_name = "N", requires = "compare", value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub poisson_null: Option<usize>,
-    /// Seed of --poisson-null's simulated records.
+    /// Seed of --poisson-null's simulated records (replicate i draws from
+    /// its own stream: the same p for any thread count).
     #[arg(long, value_name = "S", default_value_t = 1, requires = "poisson_null")]
     pub seed: u64,
+    /// The onset rate of --poisson-null's records: `per-record` (each its
+    /// own onsets over its quiet time; a record without an onset has none)
+    /// or `pooled` (one rate, all onsets over all quiet time).
+    #[arg(long, value_name = "RATE", default_value = "per-record", value_parser = ["per-record", "pooled"], requires = "poisson_null")]
+    pub poisson_rate: String,
     /// Print exactly one JSON object instead of the human summary.
     #[arg(long)]
     pub json: bool,
@@ -182,12 +189,12 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let fits = if args.fit {
         let waiting = fit_or_why(&waits, args.compare);
         let mut censored = censored_fit_or_why(&waits, &censored_waits, &waiting, args.compare);
-        if let (Some(reps), Some(r)) = (
+        if let (Some(_), Some(r)) = (
             args.poisson_null,
             censored["compare"]["exponential"]["R"].as_f64(),
         ) {
             let exposures: Vec<QuietExposure> = records.iter().map(|r| r.quiet).collect();
-            censored["poisson_null"] = poisson_null(&exposures, r, reps, args.seed);
+            censored["poisson_null"] = poisson_null(&exposures, r, args);
         }
         Some(json!({
             "size": fit_or_why(&sizes, args.compare),
@@ -502,55 +509,42 @@ fn censored_fit_or_why(
     v
 }
 
-/// `--poisson-null`: the share of `reps` simulated sets of records, each
-/// record's onsets a Poisson process at its own rate through its quiet
-/// time, whose censored waits favour the power law over the exponential at
-/// least as strongly as the observed `r` (Vuong's R of the censored
-/// comparison), with the same xmin scan and comparison; `p` counts the
-/// observed set as one of them, (1 + k) / (1 + fitted).
-fn poisson_null(records: &[QuietExposure], r: f64, reps: usize, seed: u64) -> serde_json::Value {
-    use rand::{RngExt, SeedableRng};
-    use saltation_powerlaw::censored::{compare_censored, fit_censored_scan};
-    use saltation_powerlaw::{Alternative, CompareOptions};
-    let min_tail = saltation_powerlaw::FitOptions::continuous().min_tail;
-    let opts = CompareOptions::default();
-    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
-    let (mut fitted, mut beyond) = (0usize, 0usize);
-    for _ in 0..reps {
-        let (mut seen, mut cut) = (Vec::new(), Vec::new());
-        for (q, mean) in records.iter().filter_map(|q| Some((q, q.mean_wait()?))) {
-            let mut draw = || -mean * (1.0 - rng.random::<f64>()).ln();
-            // The interval before the first onset is no wait.
-            let mut t = draw();
-            if t > q.quiet_seconds {
-                continue;
-            }
-            loop {
-                let w = draw();
-                if t + w > q.quiet_seconds {
-                    cut.push(q.quiet_seconds - t);
-                    break;
-                }
-                seen.push(w);
-                t += w;
-            }
-        }
-        let Ok(f) = fit_censored_scan(&seen, &cut, min_tail) else {
-            continue;
-        };
-        if let Ok(c) = compare_censored(&seen, &cut, &f, Alternative::Exponential, &opts) {
-            fitted += 1;
-            beyond += usize::from(c.r >= r);
-        }
+/// `--poisson-null`: [`exponential_null`] of the records' quiet times and
+/// onsets against the observed `r`, with the xmin scan and comparison of
+/// the observed fit, as JSON (`{"error": why}` where it cannot be run).
+///
+/// [`exponential_null`]: saltation_powerlaw::memoryless::exponential_null
+fn poisson_null(records: &[QuietExposure], r: f64, args: &BurstsArgs) -> serde_json::Value {
+    use saltation_powerlaw::memoryless::{NullOptions, OnsetRecord, Rates, exponential_null};
+    let Some(replicates) = args.poisson_null else {
+        return serde_json::Value::Null;
+    };
+    let rates = match args.poisson_rate.as_str() {
+        "pooled" => Rates::Pooled,
+        _ => Rates::PerRecord,
+    };
+    let opts = NullOptions {
+        replicates,
+        seed: args.seed,
+        rates,
+        ..NullOptions::default()
+    };
+    let onsets: Vec<OnsetRecord> = records
+        .iter()
+        .map(|q| OnsetRecord::new(q.quiet_seconds, q.onsets))
+        .collect();
+    match exponential_null(&onsets, r, &opts) {
+        Ok(t) => json!({
+            "replicates": t.replicates,
+            "fitted": t.fitted,
+            "r": t.r,
+            "beyond": t.beyond,
+            "p": t.p,
+            "rates": args.poisson_rate,
+            "mean_waits": t.mean_waits,
+        }),
+        Err(why) => json!({ "error": why.to_string() }),
     }
-    json!({
-        "replicates": reps,
-        "fitted": fitted,
-        "r": r,
-        "beyond": beyond,
-        "p": (1 + beyond) as f64 / (1 + fitted) as f64,
-        "mean_waits": records.iter().map(|q| q.mean_wait()).collect::<Vec<_>>(),
-    })
 }
 
 /// What `run` pooled over the records, for the human summary.
