@@ -45,7 +45,8 @@ use crate::{Alternative, CompareOptions, FitError, FitOptions, stream};
 /// (for Poisson onsets the start is as good as an onset).
 ///
 /// `draw` must give times ≥ 0 (a negative or non-finite one is an error,
-/// the waits drawn so far stay appended) and must not give 0 for ever.
+/// the waits drawn so far stay appended) and must not give 0 for ever; a
+/// record of length 0 adds nothing and draws nothing.
 ///
 /// ```
 /// use rand::{RngExt, SeedableRng};
@@ -65,7 +66,15 @@ pub fn record_waits<R: Rng + ?Sized>(
     completed: &mut Vec<f64>,
     censored: &mut Vec<f64>,
 ) -> Result<(), FitError> {
-    check_time(0, length)?;
+    if !(length.is_finite() && length >= 0.0) {
+        return Err(FitError::InvalidOption(format!(
+            "the record's length {length} must be finite and >= 0"
+        )));
+    }
+    if length == 0.0 {
+        // No time for a wait (and draws of 0 would never pass its end).
+        return Ok(());
+    }
     let mut next = |k: usize| {
         let w = draw(rng);
         check_time(k, w).map(|()| w)
@@ -290,6 +299,21 @@ mod tests {
     }
 
     #[test]
+    fn a_record_without_quiet_time_adds_nothing_instead_of_drawing_zero_waits_for_ever() {
+        // A record that is one burst from its start (`--from-rest`): one
+        // onset, no quiet time, so a mean wait of 0 s. Its draws are all 0,
+        // which never passed its end (the first version of the CLI's null
+        // looped for ever on it).
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(0);
+        let (mut seen, mut cut) = (Vec::new(), Vec::new());
+        record_waits(0.0, &mut rng, |_| 0.0, &mut seen, &mut cut).unwrap();
+        assert!(seen.is_empty() && cut.is_empty());
+        let records = [OnsetRecord::new(0.0, 1), OnsetRecord::new(900.0, 12)];
+        let null = exponential_null(&records, 1.0, &NullOptions::default()).unwrap();
+        assert_eq!(null.mean_waits[0], Some(0.0));
+    }
+
+    #[test]
     fn a_bad_draw_or_quiet_time_is_a_typed_error_not_a_hang() {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(0);
         let (mut seen, mut cut) = (Vec::new(), Vec::new());
@@ -297,6 +321,8 @@ mod tests {
         assert!(matches!(nan, Err(FitError::NonFinite { index: 0, .. })));
         let neg = record_waits(10.0, &mut rng, |_| -1.0, &mut seen, &mut cut);
         assert!(matches!(neg, Err(FitError::Negative { .. })));
+        let long = record_waits(f64::NAN, &mut rng, |_| 1.0, &mut seen, &mut cut);
+        assert!(matches!(long, Err(FitError::InvalidOption(_))));
         let opts = NullOptions::default();
         let bad = [OnsetRecord::new(f64::INFINITY, 3)];
         assert!(matches!(

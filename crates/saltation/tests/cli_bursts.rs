@@ -663,3 +663,29 @@ fn poisson_null_pools_the_rates_of_several_records_when_asked() {
     );
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn poisson_null_ends_when_a_record_is_one_burst_from_its_start() {
+    // Regression: with --from-rest a record active from its first sample
+    // has one onset and no quiet time, a mean wait of 0 s; the first
+    // version of --poisson-null drew waits of 0 s for it without end.
+    let gaps = gapped_series(|u| (20.0 * -(1.0 - u).ln()).ceil() as usize);
+    let (dir, a, b) = two_records("poisson-busy", &gaps, &[1.0; 50]);
+    let args = [
+        a.as_str(),
+        b.as_str(),
+        "--threshold",
+        "0.5",
+        "--from-rest",
+        "--fit",
+        "--compare",
+        "--poisson-null",
+        "20",
+        "--json",
+    ];
+    let v = json(&run(&args, ""));
+    let null = &v["fits"]["waiting_censored"]["poisson_null"];
+    assert_eq!(null["mean_waits"][1], 0.0, "{null}");
+    assert_eq!(null["replicates"], 20);
+    std::fs::remove_dir_all(dir).unwrap();
+}
