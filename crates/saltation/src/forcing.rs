@@ -50,9 +50,13 @@ use crate::scene::TurbulenceMode;
 /// The streamwise force of every grain above h0 is accumulated over the whole
 /// feedback window into [`FluidForce::window`]; the simulation records it
 /// once per window as Nw steps (`WindProfile::record_steps`). One visit of an
-/// asleep grain counts for [`FluidForce::asleep_steps`] steps (the period of
-/// the clock that visits them), so a grain loads the window the same whether
-/// it is awake or asleep.
+/// asleep grain counts for [`FluidForce::asleep_steps`] steps, the steps
+/// until the next visit or the window's end (the simulation sets it before
+/// each visit), so a grain loads the window the same whether it is awake or
+/// asleep, and every window holds Nw steps of the asleep grains' load
+/// whatever the period of the visits. A window that starts between two
+/// visits gets one of its own ([`FluidForce::visit_asleep_for_load`]),
+/// which loads the window and hands no forces.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct FluidForce {
     /// The mean wind profile.
@@ -69,8 +73,9 @@ pub struct FluidForce {
     pub tracer_acceleration: Vec<DVec3>,
     /// The feedback window: Σ Fx over the window's steps, binned by grain height.
     pub window: GrainStressBins,
-    /// How many DEM steps one visit of the asleep grains stands for in the
-    /// window (the tracer clock's period; the simulation sets it). Default 1.
+    /// How many DEM steps the next visit of the asleep grains stands for in
+    /// the window (the simulation sets it before each visit: the steps until
+    /// the next visit or the window's end). Default 1.
     pub asleep_steps: u32,
     /// When set (m/s²): an asleep grain is handed its fluid force only when
     /// the force differs from the one it felt at its last awake step by more
@@ -80,6 +85,10 @@ pub struct FluidForce {
     held: Vec<DVec3>,
     exposed_asleep: Vec<u32>,
     check_asleep: bool,
+    /// The next application visits the asleep grains for their load only
+    /// (set and used within one step, so never in a checkpoint).
+    #[serde(skip)]
+    load_only: bool,
     visited_asleep: bool,
     overflow: bool,
 }
@@ -101,6 +110,7 @@ impl FluidForce {
             held: vec![DVec3::ZERO; particles],
             exposed_asleep: Vec::new(),
             check_asleep: true,
+            load_only: false,
             visited_asleep: false,
             overflow: false,
         }
@@ -115,6 +125,20 @@ impl FluidForce {
     /// Whether the next application also visits the asleep grains above h0.
     pub fn set_check_asleep(&mut self, on: bool) {
         self.check_asleep = on;
+    }
+
+    /// Whether the next application visits the asleep grains above h0
+    /// ([`set_check_asleep`](Self::set_check_asleep)).
+    pub fn checks_asleep(&self) -> bool {
+        self.check_asleep
+    }
+
+    /// The next application, if it does not check them anyway, visits the
+    /// asleep grains above h0 only to load the window, for
+    /// [`asleep_steps`](Self::asleep_steps) steps: it hands them no force,
+    /// so it wakes none. For a window that starts between two checks.
+    pub fn visit_asleep_for_load(&mut self) {
+        self.load_only = true;
     }
 
     /// Refreshes the list of asleep grains whose centre is above h0.
@@ -189,10 +213,11 @@ impl FluidForce {
         } else {
             fx *= f64::from(self.asleep_steps);
             let held = self.held.get(i).copied().unwrap_or(DVec3::ZERO);
-            let moves = self.wake_change.is_none_or(|a| {
-                let lim = a * p.mass[i];
-                (f - held).length_squared() > lim * lim
-            });
+            let moves = !self.load_only
+                && self.wake_change.is_none_or(|a| {
+                    let lim = a * p.mass[i];
+                    (f - held).length_squared() > lim * lim
+                });
             if moves {
                 force[i] += f;
             }
@@ -218,7 +243,8 @@ impl Forcing for FluidForce {
             self.one(i, p, force);
         }
         self.visited_asleep = self.check_asleep;
-        if self.check_asleep {
+        self.load_only &= !self.check_asleep;
+        if self.check_asleep || self.load_only {
             let list = std::mem::take(&mut self.exposed_asleep);
             for &i in &list {
                 if p.status[i as usize] == Status::Asleep {
@@ -227,6 +253,7 @@ impl Forcing for FluidForce {
             }
             self.exposed_asleep = list;
         }
+        self.load_only = false;
     }
 
     /// The exposed asleep grains on the steps that visit them, none otherwise.

@@ -253,6 +253,9 @@ impl Simulation {
             TurbulenceMode::Off
         };
         let mut fluid = FluidForce::new(wind, n, mode, lift);
+        // The forces of the start (`prime`) visit the asleep grains too, for
+        // one tracer period (the first window holds that visit and one
+        // step of the awake grains' load more than its steps).
         fluid.asleep_steps = u32::try_from(scene.tracer_every).unwrap_or(u32::MAX);
         fluid.wake_change =
             (scene.sleep && scene.wake_on_load_change).then_some(scene.wake_acceleration);
@@ -355,7 +358,10 @@ impl Simulation {
         // 3. Contact forces and torques (pairs and walls).
         self.dem.compute_contacts();
         // 4. Forcings: gravity, fluid drag with the tracer velocities (and
-        //    lift), feed, user forcings — one batch call.
+        //    lift), feed, user forcings — one batch call. The asleep grains
+        //    above h0 are visited on the tracer clock (D6), each visit
+        //    loading the window for the steps it stands for.
+        self.weigh_asleep_visit(step);
         self.dem.apply_forcing(&mut self.forcing);
         self.forcing.fluid.set_check_asleep(false);
         // 5. Second half-kick (and the engine's sleeping bookkeeping).
@@ -392,6 +398,34 @@ impl Simulation {
             self.moved_fine.restart(&self.awake_now);
         }
         Ok(())
+    }
+
+    /// The steps that a visit of the asleep grains above h0 on this step
+    /// stands for in the feedback window: until the next visit on the
+    /// tracer clock (the step after each tracer step) or the window's end,
+    /// whichever comes first. A window that starts between two visits gets
+    /// a visit of its own that only loads it (with the list of the exposed
+    /// grains refreshed: h0 has just moved), so every window holds Nw steps
+    /// of their load for any tracer period. With the period dividing Nw
+    /// (the defaults: 10 and 100) every visit stands for one period, and a
+    /// window never starts between two.
+    fn weigh_asleep_visit(&mut self, step: u64) {
+        let (every, window) = (self.scene.tracer_every, self.window_steps);
+        let checks = self.forcing.fluid.checks_asleep();
+        let starts = (step - 1).is_multiple_of(window);
+        if !(checks || starts) {
+            return;
+        }
+        let next = step + every - (step - 1) % every;
+        let end = step.div_ceil(window) * window;
+        let steps = next.min(end + 1) - step;
+        let fluid = &mut self.forcing.fluid;
+        fluid.asleep_steps = u32::try_from(steps).unwrap_or(u32::MAX);
+        if !checks {
+            let p = self.dem.particles();
+            fluid.refresh_exposed(p.position(), p.status());
+            fluid.visit_asleep_for_load();
+        }
     }
 
     /// Puts to sleep the awake grains that stayed put ([`StillSleep`]);
@@ -1394,6 +1428,58 @@ pub(crate) mod tests {
             let (loaded, check) = Simulation::load_state_checked(file.as_slice()).unwrap();
             assert_eq!(check, Continuation::Unknown);
             assert_eq!(state_bytes(&loaded), saved, "the same state");
+        }
+    }
+
+    #[test]
+    fn the_asleep_grains_load_every_feedback_window_the_same_for_any_tracer_period() {
+        // A quiet tiny bed in the mean wind alone (no tracers): its exposed
+        // grains sleep, so the fluid force of each is the same at every
+        // visit of a window, and only the count of steps a visit stands for
+        // can differ between tracer periods. Regression: each visit stood for
+        // one period, so with a period of 30 steps the windows of 100 held
+        // 90 or 120 steps of that load, and with 300 two windows in three
+        // held none: the near-bed wind blew as over a bare bed between
+        // visits, and quiet μr-0.5 paper beds entrained far more often
+        // (docs/speed-vs-error.md, `### Tracer sub-cycling in the coupled
+        // simulator`). No wake by the wind (`wake_acceleration` 100 g), so
+        // that the statuses, and so the grains visited, are the same at
+        // every period.
+        let mut scene = SceneConfig::small(10.0, 5.0, 3.0);
+        scene.dissipation = 0.0;
+        scene.shields_ratio = Schedule::constant(0.5);
+        scene.wake_acceleration = 1e3;
+        let cache = test_beds();
+        let (bed, _) = settled_bed(&scene, 3, &cache).unwrap();
+        let run = |every: u64| {
+            let mut scene = scene.clone();
+            scene.tracer_every = every;
+            let mut sim = Simulation::new(scene, &bed, 3).unwrap();
+            let mut exposed = 0;
+            for _ in 0..30_000 {
+                sim.step().unwrap();
+                exposed = exposed.max(sim.forcing.fluid.exposed().len());
+            }
+            assert!(
+                exposed > 0,
+                "no asleep grain above h0: the test shows nothing"
+            );
+            (sim.wind().grain_stress().to_vec(), sim.awake_count())
+        };
+        let (reference, awake) = run(10);
+        let top = reference.iter().fold(0.0_f64, |m, t| m.max(t.abs()));
+        assert!(top > 0.0, "no grain-borne stress");
+        for every in [30, 300, 7] {
+            let (stress, awake_then) = run(every);
+            assert_eq!(awake_then, awake, "period {every}: another bed state");
+            let worst = stress
+                .iter()
+                .zip(&reference)
+                .fold(0.0_f64, |m, (a, b)| m.max((a - b).abs()));
+            assert!(
+                worst <= 1e-9 * top,
+                "period {every}: grain stress differs by {worst} of {top}"
+            );
         }
     }
 
