@@ -642,4 +642,30 @@ mod tests {
         f.set_check_asleep(true);
         assert!(apply(&mut f, &g, &[])[0].x > 0.0);
     }
+
+    #[test]
+    fn a_visit_for_load_loads_the_window_for_its_steps_and_hands_no_force() {
+        let g = Grains::new(&[20.0 * D], vec![Status::Asleep]);
+        let mut f = FluidForce::new(wind(5.0 * D), 1, TurbulenceMode::Off, Lift::Off);
+        f.refresh_exposed(&g.position, &g.status);
+        f.set_check_asleep(true);
+        f.asleep_steps = 1;
+        let felt = apply(&mut f, &g, &[])[0];
+        let one = f.window.clone();
+        f.window.clear();
+        f.set_check_asleep(false);
+        f.asleep_steps = 3;
+        f.visit_asleep_for_load();
+        assert_eq!(apply(&mut f, &g, &[])[0], DVec3::ZERO, "a force was handed");
+        assert!(felt.x > 0.0);
+        let (a, b) = (one.force_above(-1.0), f.window.force_above(-1.0));
+        assert!(
+            (b - 3.0 * a).abs() <= 1e-12 * b.abs(),
+            "{b} against 3 × {a}"
+        );
+        // The flag is spent: the next application visits nobody asleep.
+        f.window.clear();
+        let _ = apply(&mut f, &g, &[]);
+        assert_eq!(f.window.force_above(-1.0).to_bits(), 0.0_f64.to_bits());
+    }
 }
