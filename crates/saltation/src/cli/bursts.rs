@@ -633,6 +633,20 @@ fn summary(
              at_plain_xmin: the fit's above): {}",
             f["waiting_censored"]
         )?;
+        let null = &f["waiting_censored"]["poisson_null"];
+        if let (Some(p), Some(r)) = (null["p"].as_f64(), null["r"].as_f64()) {
+            writeln!(
+                out,
+                "against memoryless onsets ({} rates): Monte Carlo p = {p:.4} ({} of {} fitted \
+                 sets of Poisson records with R >= {r:.3}, of {} simulated)",
+                null["rates"].as_str().unwrap_or("per-record"),
+                null["beyond"],
+                null["fitted"],
+                null["replicates"]
+            )?;
+        } else if let Some(why) = null["error"].as_str() {
+            writeln!(out, "against memoryless onsets: not run: {why}")?;
+        }
     }
     if !bursts.is_empty() {
         let record = if several { "record " } else { "" };
