@@ -661,6 +661,25 @@ fn poisson_null_pools_the_rates_of_several_records_when_asked() {
         own[0] < pooled[0] && pooled[0] < own[1],
         "{own:?} {pooled:?}"
     );
+    // The human summary says it in a line of its own.
+    let args = [
+        a.as_str(),
+        b.as_str(),
+        "--threshold",
+        "0.5",
+        "--fit",
+        "--compare",
+        "--poisson-null",
+        "50",
+        "--poisson-rate",
+        "pooled",
+    ];
+    let out = run(&args, "");
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("against memoryless onsets (pooled rates): Monte Carlo p = "),
+        "{text}"
+    );
     std::fs::remove_dir_all(dir).unwrap();
 }
 
