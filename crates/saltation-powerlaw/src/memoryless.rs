@@ -14,7 +14,7 @@
 //! power law with the exponential ([`compare_censored`]) is not calibrated on
 //! small samples: the xmin scan keeps the longest waits, where the two laws
 //! are hard to tell apart, and the test is conservative there (on the
-//! records of the project's validation, by a factor 20–50).
+//! records of the project's validation, by a factor 20–60).
 //! [`exponential_null`] gives the Monte Carlo p-value instead: the share of
 //! simulated sets of records, with Poisson onsets at the observed rates
 //! through the observed quiet times, whose censored waits favour the power
