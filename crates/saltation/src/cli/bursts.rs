@@ -189,12 +189,12 @@ pub fn run(args: &BurstsArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let fits = if args.fit {
         let waiting = fit_or_why(&waits, args.compare);
         let mut censored = censored_fit_or_why(&waits, &censored_waits, &waiting, args.compare);
-        if let (Some(_), Some(r)) = (
+        if let (Some(replicates), Some(r)) = (
             args.poisson_null,
             censored["compare"]["exponential"]["R"].as_f64(),
         ) {
             let exposures: Vec<QuietExposure> = records.iter().map(|r| r.quiet).collect();
-            censored["poisson_null"] = poisson_null(&exposures, r, args);
+            censored["poisson_null"] = poisson_null(&exposures, r, replicates, args);
         }
         Some(json!({
             "size": fit_or_why(&sizes, args.compare),
@@ -510,15 +510,20 @@ fn censored_fit_or_why(
 }
 
 /// `--poisson-null`: [`exponential_null`] of the records' quiet times and
-/// onsets against the observed `r`, with the xmin scan and comparison of
-/// the observed fit, as JSON (`{"error": why}` where it cannot be run).
+/// onsets against the observed `r`, `replicates` times, with the xmin scan
+/// (`min_tail`) and comparison of the observed fit ([`NullOptions`]'
+/// defaults are those of `censored_fit_or_why`), as JSON (`{"error": why}`
+/// where it cannot be run).
 ///
 /// [`exponential_null`]: saltation_powerlaw::memoryless::exponential_null
-fn poisson_null(records: &[QuietExposure], r: f64, args: &BurstsArgs) -> serde_json::Value {
+/// [`NullOptions`]: saltation_powerlaw::memoryless::NullOptions
+fn poisson_null(
+    records: &[QuietExposure],
+    r: f64,
+    replicates: usize,
+    args: &BurstsArgs,
+) -> serde_json::Value {
     use saltation_powerlaw::memoryless::{NullOptions, OnsetRecord, Rates, exponential_null};
-    let Some(replicates) = args.poisson_null else {
-        return serde_json::Value::Null;
-    };
     let rates = match args.poisson_rate.as_str() {
         "pooled" => Rates::Pooled,
         _ => Rates::PerRecord,
