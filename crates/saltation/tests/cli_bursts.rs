@@ -629,21 +629,15 @@ fn poisson_null_pools_the_rates_of_several_records_when_asked() {
     let fast = gapped_series(|u| (10.0 * -(1.0 - u).ln()).ceil() as usize);
     let slow = gapped_series(|u| (20.0 * -(1.0 - u).ln()).ceil() as usize);
     let (dir, a, b) = two_records("poisson-rates", &fast, &slow);
+    // The two records with 50 replicates at `rate`, and `more` flags.
+    let with = |rate: &str, more: &[&str]| {
+        let mut args = vec![a.as_str(), b.as_str(), "--threshold", "0.5", "--fit"];
+        args.extend(["--compare", "--poisson-null", "50", "--poisson-rate", rate]);
+        args.extend_from_slice(more);
+        run(&args, "")
+    };
     let means = |rate: &str| {
-        let args = [
-            a.as_str(),
-            b.as_str(),
-            "--threshold",
-            "0.5",
-            "--fit",
-            "--compare",
-            "--poisson-null",
-            "50",
-            "--poisson-rate",
-            rate,
-            "--json",
-        ];
-        let v = json(&run(&args, ""));
+        let v = json(&with(rate, &["--json"]));
         let m = &v["fits"]["waiting_censored"]["poisson_null"]["mean_waits"];
         let m: Vec<f64> = m
             .as_array()
@@ -662,19 +656,7 @@ fn poisson_null_pools_the_rates_of_several_records_when_asked() {
         "{own:?} {pooled:?}"
     );
     // The human summary says it in a line of its own.
-    let args = [
-        a.as_str(),
-        b.as_str(),
-        "--threshold",
-        "0.5",
-        "--fit",
-        "--compare",
-        "--poisson-null",
-        "50",
-        "--poisson-rate",
-        "pooled",
-    ];
-    let out = run(&args, "");
+    let out = with("pooled", &[]);
     let text = String::from_utf8(out.stdout).unwrap();
     assert!(
         text.contains("against memoryless onsets (pooled rates): Monte Carlo p = "),
