@@ -114,6 +114,10 @@ pub struct Simulation {
     sample_every: u64,
     fine_every: u64,
     window_steps: u64,
+    /// Whether the tracer period does not divide the window, so that a
+    /// visit of the asleep grains can stand for fewer steps than the period
+    /// and a window can start between two visits (`weigh_asleep_visit`).
+    visits_split_windows: bool,
     particle_steps: u64,
     shields_ratio: f64,
     feed_rate: f64,
@@ -296,6 +300,7 @@ impl Simulation {
             sample_every: scene.steps_in(scene.sample_interval),
             fine_every: scene.tracer_every,
             window_steps: scene.wind_window_steps,
+            visits_split_windows: !scene.wind_window_steps.is_multiple_of(scene.tracer_every),
             scene,
             seed,
             dem,
@@ -410,6 +415,10 @@ impl Simulation {
     /// (the defaults: 10 and 100) every visit stands for one period, and a
     /// window never starts between two.
     fn weigh_asleep_visit(&mut self, step: u64) {
+        if !self.visits_split_windows {
+            // Every visit stands for one period, as set at the start.
+            return;
+        }
         let (every, window) = (self.scene.tracer_every, self.window_steps);
         let checks = self.forcing.fluid.checks_asleep();
         let starts = (step - 1).is_multiple_of(window);

@@ -455,6 +455,7 @@ impl Simulation {
             sample_every: scene.steps_in(scene.sample_interval),
             fine_every: scene.tracer_every,
             window_steps: scene.wind_window_steps,
+            visits_split_windows: !scene.wind_window_steps.is_multiple_of(scene.tracer_every),
             scene,
             seed: saved.seed,
             dem,
