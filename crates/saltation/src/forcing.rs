@@ -51,7 +51,8 @@ use crate::scene::TurbulenceMode;
 /// feedback window into [`FluidForce::window`]; the simulation records it
 /// once per window as Nw steps (`WindProfile::record_steps`). One visit of an
 /// asleep grain counts for [`FluidForce::asleep_steps`] steps, the steps
-/// until the next visit or the window's end (the simulation sets it before
+/// until the next visit or the window's end (the simulation sets it: once,
+/// to the tracer period, when the period divides the window, else before
 /// each visit), so a grain loads the window the same whether it is awake or
 /// asleep, and every window holds Nw steps of the asleep grains' load
 /// whatever the period of the visits. A window that starts between two
@@ -74,8 +75,9 @@ pub struct FluidForce {
     /// The feedback window: Σ Fx over the window's steps, binned by grain height.
     pub window: GrainStressBins,
     /// How many DEM steps the next visit of the asleep grains stands for in
-    /// the window (the simulation sets it before each visit: the steps until
-    /// the next visit or the window's end). Default 1.
+    /// the window: the steps until the next visit or the window's end (the
+    /// simulation sets it once to the tracer period when the period divides
+    /// the window, else before each visit). Default 1.
     pub asleep_steps: u32,
     /// When set (m/s²): an asleep grain is handed its fluid force only when
     /// the force differs from the one it felt at its last awake step by more
