@@ -234,6 +234,68 @@ fn bad_input_exits_2_and_a_missing_file_exits_1() {
 }
 
 #[test]
+fn a_table_of_several_columns_needs_column_or_time_column_instead_of_its_first_being_read() {
+    // Regression: a camera.csv (time, crossings) read without --time-column
+    // had its times taken for the activity: one burst from the second frame
+    // to the end, whatever the grains did.
+    let camera = "time,crossings\n0,0\n0.5,3\n1,0\n1.5,0\n2,4\n2.5,0\n";
+    let out = run(&["--threshold", "0", "--json", "-"], camera);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("line 2: 2 columns") && err.contains("--column"),
+        "{err}"
+    );
+    let timed = json(&run(
+        &["--time-column", "--threshold", "0", "--json", "-"],
+        camera,
+    ));
+    for column in ["2", "crossings"] {
+        let v = json(&run(
+            &[
+                "--column",
+                column,
+                "--dt",
+                "1/2",
+                "--threshold",
+                "0",
+                "--json",
+                "-",
+            ],
+            camera,
+        ));
+        assert_eq!(v["bursts"], timed["bursts"], "--column {column}");
+        let b = v["bursts"].as_array().unwrap();
+        assert_eq!(b.len(), 2);
+        assert_eq!(b[1]["start"], 2.0);
+    }
+    // With --time-column the values may be named too, not the times.
+    let named = json(&run(
+        &[
+            "--time-column",
+            "--column",
+            "crossings",
+            "--threshold",
+            "0",
+            "--json",
+            "-",
+        ],
+        camera,
+    ));
+    assert_eq!(named["bursts"], timed["bursts"]);
+    let bad: [&[&str]; 4] = [
+        &["--time-column", "--column", "1"],
+        &["--time-column", "--column", "time"],
+        &["--column", "count"],
+        &["--column", "3"],
+    ];
+    for bad in bad {
+        let out = run(&[bad, &["--threshold", "0", "-"]].concat(), camera);
+        assert_eq!(out.status.code(), Some(2), "{bad:?}");
+    }
+}
+
+#[test]
 fn json_output_is_byte_identical_across_runs() {
     let x: Vec<f64> = (0..3000).map(|k| ((k * 7919) % 97) as f64).collect();
     let a = run(

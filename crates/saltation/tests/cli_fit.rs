@@ -135,6 +135,63 @@ fn bad_input_is_an_error_that_names_the_line() {
 }
 
 #[test]
+fn a_value_the_law_refuses_is_told_by_its_line_not_its_index() {
+    // Was "value 3 is -1": the 0-based index of the sample, the file unnamed.
+    let (code, _, err) = run(&["-"], "# sizes\n1\n2\n\n3\n-1\n");
+    assert_eq!(code, 2);
+    assert!(err.contains("-: line 6: -1"), "{err}");
+    let (code, _, err) = run(&["--discrete", "-"], "size\n1\n2\n2.5\n");
+    assert_eq!(code, 2);
+    assert!(err.contains("-: line 4: 2.5 is not an integer"), "{err}");
+}
+
+#[test]
+fn a_one_column_file_with_a_header_is_read_as_the_simulators_waiting_times_csv_is_written() {
+    // Regression: `saltation fit run1/waiting_times.csv` (header
+    // `waiting_time`) failed with "line 1: not a number".
+    let body = sample_text(500);
+    let (code, plain, err) = run(&["--json", "-"], &body);
+    assert_eq!(code, 0, "{err}");
+    let (code, headed, err) = run(&["--json", "-"], &format!("waiting_time\n{body}"));
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(headed, plain);
+}
+
+#[test]
+fn column_flag_fits_the_column_named_or_numbered_and_the_report_says_which() {
+    // ids in the first column, the sample in the second: the default reads
+    // the first numeric column (the CLI contract), --column the other.
+    let sample: Vec<String> = sample_text(500)
+        .lines()
+        .filter(|l| l.parse::<f64>().is_ok())
+        .map(str::to_owned)
+        .collect();
+    let table: String = std::iter::once("id,size".to_owned())
+        .chain(
+            sample
+                .iter()
+                .enumerate()
+                .map(|(i, x)| format!("{},{x}", i + 1)),
+        )
+        .map(|l| l + "\n")
+        .collect();
+    let alone = run(&["--json", "-"], &sample.join("\n"));
+    let by_name = run(&["--json", "--column", "size", "-"], &table);
+    let by_number = run(&["--json", "--column", "2", "-"], &table);
+    assert_eq!(alone.0, 0, "{}", alone.2);
+    assert_eq!(by_name.1, alone.1, "{}", by_name.2);
+    assert_eq!(by_number.1, alone.1, "{}", by_number.2);
+    let (code, text, err) = run(&["-"], &table);
+    assert_eq!(code, 0, "{err}");
+    assert!(text.contains("sample: column 1 of the 2 of -"), "{text}");
+    let (code, _, err) = run(&["--column", "sizes", "-"], &table);
+    assert_eq!(code, 2);
+    assert!(err.contains("no column named \"sizes\""), "{err}");
+    let (code, _, _) = run(&["--column", "0", "-"], &table);
+    assert_eq!(code, 2);
+}
+
+#[test]
 fn censored_values_add_a_censored_fit_and_leave_the_plain_keys_alone() {
     let dir =
         std::env::temp_dir().join(format!("saltation-cli-fit-censored-{}", std::process::id()));

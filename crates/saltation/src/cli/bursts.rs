@@ -1,6 +1,11 @@
 //! `saltation bursts`: detect bursts in a time series (CSV with a header,
 //! or one value per line) and report sizes, durations and waiting times.
 //!
+//! A table of several columns says which holds the values: `--time-column`
+//! (times in the first, values in the second, as in the `camera.csv` of
+//! `saltation simulate`) or `--column N|NAME`; without either, a line of
+//! several columns is an error rather than a guess.
+//!
 //! Times are exact: `--dt` and `--gap` are read as decimals or fractions
 //! (`0.01`, `1001/30000`) and compared in integer ticks; `--time-column`
 //! timestamps are read to the nanosecond.
@@ -13,7 +18,7 @@ use saltation_bursts::{
 };
 use serde_json::json;
 
-use super::CliError;
+use super::{CliError, Column, fields};
 
 /// Arguments of `saltation bursts`.
 #[derive(Debug, clap::Args)]
@@ -26,6 +31,12 @@ pub struct BurstsArgs {
     /// the value is the second column.
     #[arg(long)]
     pub time_column: bool,
+    /// The column that holds the values: a number counted from 1 or a
+    /// name of the header line. Default: the only column, or the second with
+    /// --time-column. Without either flag a line of several columns is an
+    /// error: which one holds the values is not guessed.
+    #[arg(long, value_name = "N|NAME")]
+    pub column: Option<Column>,
     /// Level rule: a sample is active when its value is > X (with
     /// --hysteresis: the entry level).
     #[arg(long, value_name = "X", conflicts_with = "increment")]
@@ -132,7 +143,7 @@ fn record(args: &BurstsArgs, file: &str) -> Result<Record, CliError> {
         e => e,
     };
     let input = read_input(file)?;
-    let table = parse_table(&input, args.time_column).map_err(named)?;
+    let table = parse_table(&input, args.time_column, args.column.as_ref()).map_err(named)?;
     let cfg = build_config(args, &table)?;
     let detection = match &table.times {
         Some(t) => detect(&cfg, &[Segment::timestamps(t, &table.values)]),
@@ -308,16 +319,6 @@ struct Table {
     times: Option<Vec<i64>>,
 }
 
-fn fields(line: &str) -> Vec<&str> {
-    if line.contains(',') {
-        line.split(',').map(str::trim).collect()
-    } else if line.contains(';') {
-        line.split(';').map(str::trim).collect()
-    } else {
-        line.split_whitespace().collect()
-    }
-}
-
 fn parse_value(s: &str) -> Option<f64> {
     if s.is_empty() || s.eq_ignore_ascii_case("nan") || s.eq_ignore_ascii_case("na") {
         return Some(f64::NAN);
@@ -339,9 +340,11 @@ fn parse_time_ns(s: &str) -> Option<i64> {
     Some(if neg { -ns } else { ns })
 }
 
-fn parse_table(input: &str, time_column: bool) -> Result<Table, CliError> {
+fn parse_table(input: &str, time_column: bool, column: Option<&Column>) -> Result<Table, CliError> {
     let mut values = Vec::new();
     let mut times = Vec::new();
+    // The value column, found at the first line (a name needs the header).
+    let mut col = None;
     let mut first = true;
     for (no, raw) in input.lines().enumerate() {
         let line = raw.trim();
@@ -349,22 +352,48 @@ fn parse_table(input: &str, time_column: bool) -> Result<Table, CliError> {
             continue;
         }
         let f = fields(line);
-        let col = usize::from(time_column);
         let bad = |what: &str| CliError::Input(format!("line {}: {what}: {line:?}", no + 1));
-        if f.len() <= col {
-            return Err(bad(if time_column {
-                "expected a time and a value column"
+        let c = match col {
+            Some(c) => c,
+            None => {
+                let c = match column {
+                    None => usize::from(time_column),
+                    Some(c) => c.position(&f).map_err(CliError::Input)?,
+                };
+                if time_column && c == 0 {
+                    return Err(CliError::Input(
+                        "--column names the time column of --time-column".to_owned(),
+                    ));
+                }
+                *col.insert(c)
+            }
+        };
+        if first && matches!(column, Some(Column::Name(_))) {
+            first = false; // the header that named the column
+            continue;
+        }
+        if f.len() <= c {
+            return Err(bad(&if time_column && column.is_none() {
+                "expected a time and a value column".to_owned()
             } else {
-                "expected a value"
+                format!("expected a value in column {}", c + 1)
             }));
         }
-        let value = parse_value(f[col]);
+        let value = parse_value(f[c]);
         let time = if time_column {
             parse_time_ns(f[0])
         } else {
             Some(0)
         };
         match (value, time) {
+            (Some(_), Some(_)) if f.len() > 1 && column.is_none() && !time_column => {
+                return Err(bad(&format!(
+                    "{} columns, and which one holds the values is not guessed: give \
+                     --column N (or a header name), or --time-column when the first \
+                     holds times in seconds (as in the camera.csv of `saltation simulate`)",
+                    f.len()
+                )));
+            }
             (Some(v), Some(t)) => {
                 values.push(v);
                 if time_column {

@@ -1,9 +1,12 @@
 //! `saltation fit`: fit a power law (Clauset, Shalizi & Newman 2009) to any sample.
 //!
 //! Input: FILE (or `-` for stdin) with one number per line, or a CSV whose
-//! first numeric column is used; blank lines and `#` comments are skipped;
-//! a non-numeric first line of a CSV is taken as its header; any other bad
-//! line is an error that names the line.
+//! first numeric column is used (`--column N|NAME` picks another, and the
+//! human report names the column read from a table of several); blank
+//! lines and `#` comments are skipped; a non-numeric first line is taken as
+//! the header (of one column, as in the `waiting_times.csv` of `saltation
+//! simulate`, or of several); any other bad line, and a value the law
+//! refuses, is an error that names the line.
 //!
 //! With `--json`, exactly one JSON object is written, with keys `alpha`,
 //! `xmin`, `xmax`, `n`, `ntail`, `sigma`, `ks`, `loglik`, `p` (null without
@@ -32,7 +35,7 @@ use saltation_powerlaw::{
 };
 use serde_json::{Map, Value, json};
 
-use super::CliError;
+use super::{CliError, Column, fields};
 
 /// Arguments of `saltation fit`.
 #[derive(Debug, clap::Args)]
@@ -64,6 +67,11 @@ pub struct FitArgs {
     /// Write one JSON object instead of the human-readable report.
     #[arg(long)]
     pub json: bool,
+    /// The column of FILE that holds the sample: a number counted from 1 or
+    /// a name of its header line. Default: the first column whose first
+    /// value is a number. The --censored file is read as before.
+    #[arg(long, value_name = "N|NAME")]
+    pub column: Option<Column>,
     /// The sample: one number per line or a CSV; `-` reads stdin.
     #[arg(value_name = "FILE")]
     pub file: String,
@@ -84,11 +92,38 @@ fn fit_error(e: FitError) -> CliError {
 
 /// Reads a sample: one number per line, or the first numeric column of a CSV.
 pub fn read_sample(reader: &mut dyn BufRead, path: &str) -> Result<Vec<f64>, CliError> {
-    let mut out = Vec::new();
-    let mut column: Option<usize> = None;
-    let mut seen_data_line = false;
+    read_column(reader, path, None).map(|s| s.values)
+}
+
+/// A sample read from a file, with where each value stood.
+struct Sample {
+    values: Vec<f64>,
+    /// The line (from 1) of each value.
+    lines: Vec<usize>,
+    /// The column read (from 0), and the number of columns of its first line.
+    column: usize,
+    columns: usize,
+}
+
+/// Reads the values of `column` of a table (`None`: the first column whose
+/// first value is a number); a non-numeric first line is its header.
+fn read_column(
+    reader: &mut dyn BufRead,
+    path: &str,
+    column: Option<&Column>,
+) -> Result<Sample, CliError> {
+    let mut sample = Sample {
+        values: Vec::new(),
+        lines: Vec::new(),
+        column: 0,
+        columns: 1,
+    };
+    let mut col: Option<usize> = None;
+    let mut seen_line = false;
     let mut line = String::new();
     let mut lineno = 0usize;
+    let bad =
+        |lineno: usize, what: String| CliError::Input(format!("{path}: line {lineno}: {what}"));
     loop {
         line.clear();
         let read = reader.read_line(&mut line).map_err(|source| CliError::Io {
@@ -103,38 +138,74 @@ pub fn read_sample(reader: &mut dyn BufRead, path: &str) -> Result<Vec<f64>, Cli
         if text.is_empty() || text.starts_with('#') {
             continue;
         }
-        let fields: Vec<&str> = text.split([',', ';', '\t']).map(str::trim).collect();
-        let col = match column {
-            Some(c) => c,
-            None => match fields.iter().position(|f| f.parse::<f64>().is_ok()) {
-                Some(c) => {
-                    column = Some(c);
-                    c
-                }
-                None if !seen_data_line && fields.len() > 1 => {
-                    seen_data_line = true; // a CSV header
-                    continue;
-                }
-                None => {
-                    return Err(CliError::Input(format!(
-                        "{path}: line {lineno}: not a number: {text:?}"
-                    )));
-                }
+        let fields = fields(text);
+        let first = !seen_line;
+        seen_line = true;
+        let c = match (col, column) {
+            (Some(c), _) => c,
+            (None, Some(named @ Column::Name(_))) => {
+                // The first line is the header that holds the name.
+                let c = named.position(&fields).map_err(|m| bad(lineno, m))?;
+                (sample.column, sample.columns) = (c, fields.len());
+                col = Some(c);
+                continue;
+            }
+            (None, Some(Column::Index(c))) => *c,
+            (None, None) => match fields.iter().position(|f| f.parse::<f64>().is_ok()) {
+                Some(c) => c,
+                None if first => continue, // a header (one column or several)
+                None => return Err(bad(lineno, format!("not a number: {text:?}"))),
             },
         };
-        seen_data_line = true;
-        let field = fields.get(col).copied().unwrap_or("");
-        let value: f64 = field.parse().map_err(|_| {
-            CliError::Input(format!("{path}: line {lineno}: not a number: {field:?}"))
-        })?;
-        if !value.is_finite() {
-            return Err(CliError::Input(format!(
-                "{path}: line {lineno}: value is not finite: {field:?}"
-            )));
+        let field = fields.get(c).copied().unwrap_or("");
+        let value: f64 = match field.parse() {
+            Ok(v) => v,
+            Err(_) if first => continue, // a header
+            Err(_) => return Err(bad(lineno, format!("not a number: {field:?}"))),
+        };
+        if col.is_none() {
+            (sample.column, sample.columns) = (c, fields.len());
+            col = Some(c);
         }
-        out.push(value);
+        if !value.is_finite() {
+            return Err(bad(lineno, format!("value is not finite: {field:?}")));
+        }
+        sample.values.push(value);
+        sample.lines.push(lineno);
     }
-    Ok(out)
+    Ok(sample)
+}
+
+/// A fit's error about one value, told by the file and line it came from:
+/// `index` counts over `files`' values in turn (the censored fits check
+/// the sample and the censored values together).
+fn located(e: FitError, files: &[(&str, &Sample)]) -> CliError {
+    let (index, what) = match &e {
+        FitError::NonFinite { index, value } => (*index, format!("{value} is not finite")),
+        FitError::NonPositive {
+            index,
+            value,
+            law,
+            bound,
+        } => (
+            *index,
+            format!("{value}: the {law} power law needs values {bound}"),
+        ),
+        FitError::Negative { index, value } => (*index, format!("{value}: times must be >= 0")),
+        FitError::NotInteger { index, value } => (
+            *index,
+            format!("{value} is not an integer, but the discrete law was asked for"),
+        ),
+        _ => return fit_error(e),
+    };
+    let mut i = index;
+    for (path, s) in files {
+        match s.lines.get(i) {
+            Some(line) => return CliError::Input(format!("{path}: line {line}: {what}")),
+            None => i -= s.lines.len(),
+        }
+    }
+    fit_error(e)
 }
 
 /// A fit as the JSON object of `saltation fit --json` (`p` null: no bootstrap).
@@ -180,18 +251,18 @@ fn p_line(b: &saltation_powerlaw::Bootstrap, what: &str, seed: u64) -> String {
     )
 }
 
-/// Reads the sample of `path` (`-`: standard input).
-fn read_path(path: &str) -> Result<Vec<f64>, CliError> {
+/// Reads `column` of `path` (`-`: standard input).
+fn read_path(path: &str, column: Option<&Column>) -> Result<Sample, CliError> {
     if path == "-" {
         let stdin = std::io::stdin();
         let mut lock = stdin.lock();
-        read_sample(&mut lock, "-")
+        read_column(&mut lock, "-", column)
     } else {
         let file = std::fs::File::open(path).map_err(|source| CliError::Io {
             path: path.to_owned(),
             source,
         })?;
-        read_sample(&mut std::io::BufReader::new(file), path)
+        read_column(&mut std::io::BufReader::new(file), path, column)
     }
 }
 
@@ -222,11 +293,18 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
             "standard input (`-`) can be read only once".to_owned(),
         ));
     }
-    let sample = read_path(&args.file)?;
-    let censored = match &args.censored {
-        Some(path) => Some(read_path(path)?),
+    let read = read_path(&args.file, args.column.as_ref())?;
+    let censored_read = match &args.censored {
+        Some(path) => Some(read_path(path, None)?),
         None => None,
     };
+    let mut files = vec![(args.file.as_str(), &read)];
+    if let (Some(path), Some(c)) = (&args.censored, &censored_read) {
+        files.push((path.as_str(), c));
+    }
+    let located = |e| located(e, &files);
+    let sample: &[f64] = &read.values;
+    let censored: Option<&[f64]> = censored_read.as_ref().map(|c| c.values.as_slice());
     let mut opts = if args.discrete {
         FitOptions::discrete()
     } else {
@@ -239,12 +317,12 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
             "--compare is implemented for fits without --xmax only".to_owned(),
         ));
     }
-    let f = fit(&sample, &opts).map_err(fit_error)?;
+    let f = fit(sample, &opts).map_err(located)?;
     let mut obj = fit_object(&f);
     let mut boot = None;
     if let Some(reps) = args.bootstrap {
         let b = bootstrap_p(
-            &sample,
+            sample,
             &f,
             &opts,
             &BootstrapOptions {
@@ -259,27 +337,27 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
     // An alternative that cannot be fitted is reported as such; the fit and
     // the other alternatives stand.
     let comps = if args.compare {
-        test_plain(&sample, &f)
+        test_plain(sample, &f)
     } else {
         Vec::new()
     };
     if args.compare {
         obj.insert("compare".into(), tested_json(&comps));
     }
-    let censored_fit = match &censored {
+    let censored_fit = match censored {
         Some(c) => Some(
             match args.xmin {
-                Some(x) => saltation_powerlaw::censored::fit_censored(&sample, c, x),
-                None => saltation_powerlaw::censored::fit_censored_scan(&sample, c, opts.min_tail),
+                Some(x) => saltation_powerlaw::censored::fit_censored(sample, c, x),
+                None => saltation_powerlaw::censored::fit_censored_scan(sample, c, opts.min_tail),
             }
-            .map_err(fit_error)?,
+            .map_err(located)?,
         ),
         None => None,
     };
-    let censored_boot = match (&censored_fit, &censored, args.bootstrap) {
+    let censored_boot = match (&censored_fit, censored, args.bootstrap) {
         (Some(f), Some(c), Some(reps)) => Some(
             saltation_powerlaw::censored::bootstrap_censored_p(
-                &sample,
+                sample,
                 c,
                 f,
                 args.xmin.is_none().then_some(opts.min_tail),
@@ -292,8 +370,8 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         ),
         _ => None,
     };
-    let censored_comps = match (&censored_fit, &censored, args.compare) {
-        (Some(cf), Some(cut), true) => test_censored(&sample, cut, cf),
+    let censored_comps = match (&censored_fit, censored, args.compare) {
+        (Some(cf), Some(cut), true) => test_censored(sample, cut, cf),
         _ => Vec::new(),
     };
     if let Some(c) = &censored_fit {
@@ -318,6 +396,16 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
         "continuous"
     };
     writeln!(out, "power-law fit ({law}, Clauset-Shalizi-Newman 2009)").map_err(io)?;
+    if read.columns > 1 {
+        writeln!(
+            out,
+            "  sample: column {} of the {} of {} (--column picks another)",
+            read.column + 1,
+            read.columns,
+            args.file
+        )
+        .map_err(io)?;
+    }
     writeln!(
         out,
         "  alpha  = {:.6} ± {:.6}  (density exponent; CCDF slope {:.6})",
@@ -354,7 +442,7 @@ pub fn run(args: &FitArgs, out: &mut dyn Write) -> Result<(), CliError> {
             out,
             "with the {} censored values ({} at or above xmin): alpha = {:.6} ± {:.6}, xmin = {}{}, \
              {} seen whole in the tail, KS D to Kaplan–Meier = {:.6}",
-            censored.as_ref().map_or(0, Vec::len),
+            censored.map_or(0, <[f64]>::len),
             c.censored,
             c.alpha,
             c.sigma,

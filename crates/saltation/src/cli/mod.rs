@@ -80,6 +80,73 @@ pub enum CliError {
     Interrupted(String),
 }
 
+/// The column of a table that holds the values (`--column` of `saltation
+/// bursts` and `saltation fit`): a number counted from 1, or a name of the
+/// table's header line.
+///
+/// ```
+/// use saltation::cli::Column;
+///
+/// assert_eq!("2".parse::<Column>(), Ok(Column::Index(1)));
+/// assert_eq!("crossings".parse::<Column>(), Ok(Column::Name("crossings".into())));
+/// assert!("0".parse::<Column>().is_err());
+/// ```
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Column {
+    /// The column at this position counted from 0 (`--column 2` is `Index(1)`).
+    Index(usize),
+    /// The column whose field in the header line is this name.
+    Name(String),
+}
+
+impl std::str::FromStr for Column {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        let s = s.trim();
+        match s.parse::<usize>() {
+            Ok(0) => Err("columns are counted from 1".to_owned()),
+            Ok(n) => Ok(Self::Index(n - 1)),
+            Err(_) if s.is_empty() => {
+                Err("give a column number (from 1) or a header name".to_owned())
+            }
+            Err(_) => Ok(Self::Name(s.to_owned())),
+        }
+    }
+}
+
+impl Column {
+    /// The position (from 0) of this column in a table whose first line has
+    /// the fields `header`; a name not among them is an error that lists
+    /// them.
+    pub(crate) fn position(&self, header: &[&str]) -> Result<usize, String> {
+        match self {
+            Self::Index(i) => Ok(*i),
+            Self::Name(name) => header
+                .iter()
+                .position(|h| h.trim_matches('"') == name)
+                .ok_or_else(|| {
+                    format!(
+                        "no column named {name:?} in the first line ({})",
+                        header.join(", ")
+                    )
+                }),
+        }
+    }
+}
+
+/// The fields of a line of a table: split at commas if it has any, else at
+/// semicolons, else at white space.
+pub(crate) fn fields(line: &str) -> Vec<&str> {
+    if line.contains(',') {
+        line.split(',').map(str::trim).collect()
+    } else if line.contains(';') {
+        line.split(';').map(str::trim).collect()
+    } else {
+        line.split_whitespace().collect()
+    }
+}
+
 impl CliError {
     /// The process exit code for this error: 2 for bad input, 130 (the
     /// shell's code for SIGINT) when interrupted, 1 otherwise.
