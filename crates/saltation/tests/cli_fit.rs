@@ -189,6 +189,9 @@ fn column_flag_fits_the_column_named_or_numbered_and_the_report_says_which() {
     assert!(err.contains("no column named \"sizes\""), "{err}");
     let (code, _, _) = run(&["--column", "0", "-"], &table);
     assert_eq!(code, 2);
+    let (code, _, err) = run(&["--column", "3", "-"], &table);
+    assert_eq!(code, 2);
+    assert!(err.contains("line 1: no column 3"), "{err}");
 }
 
 #[test]

@@ -157,7 +157,9 @@ fn read_column(
                 None => return Err(bad(lineno, format!("not a number: {text:?}"))),
             },
         };
-        let field = fields.get(c).copied().unwrap_or("");
+        let Some(&field) = fields.get(c) else {
+            return Err(bad(lineno, format!("no column {} in {text:?}", c + 1)));
+        };
         let value: f64 = match field.parse() {
             Ok(v) => v,
             Err(_) if first => continue, // a header
