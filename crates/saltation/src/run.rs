@@ -574,12 +574,7 @@ pub fn resume_run_with(
         return Err(RunError::Duration(options.duration));
     }
     let scene = sim.scene();
-    if scene.steps_in(options.duration) < sim.steps() {
-        return Err(RunError::ResumeDuration {
-            saved: sim.time(),
-            requested: options.duration,
-        });
-    }
+    check_resume_duration(scene, options.duration, sim.steps(), sim.time())?;
     if let Some(dir) = &options.out_dir {
         prepare_out_dir(dir)?;
         // A fresh folder gets its metadata now (and an unwritable one fails
@@ -605,6 +600,27 @@ fn check_checkpoints(options: &RunOptions) -> Result<(), RunError> {
         }
         _ => Ok(()),
     }
+}
+
+/// Whether a resume of a checkpoint at `steps` (simulated time `time`, the
+/// sum of the steps' dt) may run to `duration`: at or beyond the checkpoint
+/// in steps, or at or beyond its time. The time can fall short of
+/// `steps · dt` by more than half a step in a long run (it is summed step by
+/// step), so the checkpoint's own time, as `saltation checkpoint` prints it,
+/// may round to fewer steps; it steps nothing.
+fn check_resume_duration(
+    scene: &SceneConfig,
+    duration: f64,
+    steps: u64,
+    time: f64,
+) -> Result<(), RunError> {
+    if scene.steps_in(duration) < steps && duration < time {
+        return Err(RunError::ResumeDuration {
+            saved: time,
+            requested: duration,
+        });
+    }
+    Ok(())
 }
 
 /// Steps `sim` until `options.duration`, writing snapshots and checkpoints
@@ -1003,7 +1019,31 @@ fn write_outputs(
 
 #[cfg(test)]
 mod tests {
+
     use super::*;
+
+    #[test]
+    fn a_resume_to_the_checkpoints_own_time_is_accepted_when_the_summed_time_rounds_to_fewer_steps()
+    {
+        // Regression: seed 7's 960 s checkpoint (dt = 1e-6 s) had t =
+        // 959.9999976682496 s after 960 000 000 steps of summed dt, which
+        // rounds to 959 999 998 steps; `saltation checkpoint` printed that t
+        // as the duration that writes the records so far, and the resume
+        // refused it ("a resumed run needs a duration at or beyond it").
+        let scene = SceneConfig::paper();
+        let (steps, time) = (960_000_000, 959.999_997_668_249_6);
+        assert!(scene.steps_in(time) < steps);
+        assert!(check_resume_duration(&scene, time, steps, time).is_ok());
+        assert!(check_resume_duration(&scene, 960.0, steps, time).is_ok());
+        assert!(matches!(
+            check_resume_duration(&scene, 959.9, steps, time),
+            Err(RunError::ResumeDuration { .. })
+        ));
+        // A summed time above steps · dt: the steps decide, as before.
+        let (steps, time) = (1_560_000_000, 1_560.000_057_089_54);
+        assert!(check_resume_duration(&scene, 1_560.0, steps, time).is_ok());
+        assert!(check_resume_duration(&scene, 1_559.999_999, steps, time).is_err());
+    }
 
     #[test]
     fn require_same_bits_refuses_a_checkpoint_with_another_or_no_probe() {
