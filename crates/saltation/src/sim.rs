@@ -300,7 +300,7 @@ impl Simulation {
             sample_every: scene.steps_in(scene.sample_interval),
             fine_every: scene.tracer_every,
             window_steps: scene.wind_window_steps,
-            visits_split_windows: !scene.wind_window_steps.is_multiple_of(scene.tracer_every),
+            visits_split_windows: Self::visits_split_windows(&scene),
             scene,
             seed,
             dem,
@@ -403,6 +403,12 @@ impl Simulation {
             self.moved_fine.restart(&self.awake_now);
         }
         Ok(())
+    }
+
+    /// Whether the tracer period of `scene` does not divide its feedback
+    /// window (`Simulation::visits_split_windows`, set by both constructors).
+    fn visits_split_windows(scene: &SceneConfig) -> bool {
+        !scene.wind_window_steps.is_multiple_of(scene.tracer_every)
     }
 
     /// The steps that a visit of the asleep grains above h0 on this step

@@ -455,7 +455,7 @@ impl Simulation {
             sample_every: scene.steps_in(scene.sample_interval),
             fine_every: scene.tracer_every,
             window_steps: scene.wind_window_steps,
-            visits_split_windows: !scene.wind_window_steps.is_multiple_of(scene.tracer_every),
+            visits_split_windows: Self::visits_split_windows(&scene),
             scene,
             seed: saved.seed,
             dem,
